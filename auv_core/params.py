@@ -1,0 +1,167 @@
+"""Vehicle parameters: the named presets of ``data/vehicles.toml`` and their physical validation.
+
+The parameter set is MODEL.md section 6. One frozen dataclass carries it to the dynamics, the reaction
+torque model and the controllers' internal models, so every equation reads the same numbers.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from typing import Any
+
+DATA_DIR = Path(__file__).resolve().parent / "data"
+
+REACTION_TORQUE_MODES = ("propeller", "paper", "off")
+
+
+class ParameterError(ValueError):
+    """A parameter value that is not physical or not allowed.
+
+    Attributes
+    ----------
+    name : str
+        The parameter's name (the FMU variable name).
+    value : object
+        The offending value.
+    """
+
+    def __init__(self, name: str, value: Any, reason: str, owner: str = "") -> None:
+        self.name = name
+        self.value = value
+        self.reason = reason
+        self.owner = owner
+        where = f"{owner}: " if owner else ""
+        super().__init__(f"{where}parameter {name} = {value!r} {reason}")
+
+
+def _read_data_files() -> dict[str, dict[str, Any]]:
+    tables = {}
+    for path in sorted(DATA_DIR.glob("*.toml")):
+        with path.open("rb") as f:
+            try:
+                tables[path.name] = tomllib.load(f)
+            except tomllib.TOMLDecodeError as exc:
+                raise ValueError(f"{path}: {exc}") from exc
+    return tables
+
+
+# Read once, at import: inside an FMU this package is imported from an extraction folder that the
+# importer may delete once that instance is freed, while other FMUs of the process still use the module.
+_DATA = _read_data_files()
+
+
+def load_toml(filename: str) -> dict[str, Any]:
+    """One of the bundled data files (``auv_core/data/<filename>``), as a fresh copy."""
+    if filename not in _DATA:
+        raise FileNotFoundError(f"{DATA_DIR / filename}: no such data file (have: {', '.join(_DATA)})")
+    return copy.deepcopy(_DATA[filename])
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Physical constants of the vehicle (MODEL.md section 6; symbols as in paper Eq. 10).
+
+    Units: kg, kg*m^2, m, kg/m, kg/s, N*m*s^2, N*m*s, kg/m^3, m/s^2, N (N*m).
+    """
+
+    m0: float
+    Ixx: float
+    Iyy: float
+    Izz: float
+    zG: float
+    dt1: float
+    dt2: float
+    d1: float
+    d2: float
+    K_T: float
+    K_Q: float
+    D_p: float
+    sigma: float
+    rho: float
+    g: float
+    tau_max: float
+    c_cor: int = 1
+    reaction_torque_mode: str = "propeller"
+
+    @property
+    def torque_ratio(self) -> float:
+        """K_Q / K_T, the torque-to-thrust coefficient ratio of paper Eq. 8."""
+        return self.K_Q / self.K_T
+
+    @property
+    def weight_zG(self) -> float:
+        """Restoring moment scale zG*m0*g of paper Eq. 10 (N*m)."""
+        return self.zG * self.m0 * self.g
+
+    def validate(self, owner: str = "") -> VehicleParams:
+        """Raise :class:`ParameterError` naming the first non-physical parameter; return self."""
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, float | int) and not isinstance(value, bool) and not math.isfinite(value):
+                raise ParameterError(f.name, value, "is not a finite number", owner)
+        for name in ("m0", "Ixx", "Iyy", "Izz", "K_T", "D_p", "rho", "g", "tau_max"):
+            if not getattr(self, name) > 0.0:
+                raise ParameterError(name, getattr(self, name), "must be > 0", owner)
+        for name in ("dt1", "dt2", "d1", "d2", "K_Q"):
+            if getattr(self, name) < 0.0:
+                raise ParameterError(name, getattr(self, name), "must be >= 0", owner)
+        if self.sigma not in (1.0, -1.0):
+            raise ParameterError("sigma", self.sigma, "must be +1 or -1 (propeller handedness)", owner)
+        if self.c_cor not in (1, 2):
+            raise ParameterError("c_cor", self.c_cor, "must be 1 (physical) or 2 (paper's literal factor)", owner)
+        if self.reaction_torque_mode not in REACTION_TORQUE_MODES:
+            raise ParameterError(
+                "reaction_torque_mode",
+                self.reaction_torque_mode,
+                f"is not one of {', '.join(REACTION_TORQUE_MODES)}",
+                owner,
+            )
+        # M of MODEL.md section 2 is positive definite iff both 2x2 blocks (u,q) and (v,p) are.
+        coupling = self.m0 * self.zG**2
+        for name in ("Ixx", "Iyy"):
+            if not getattr(self, name) > coupling:
+                raise ParameterError(
+                    name,
+                    getattr(self, name),
+                    f"must exceed m0*zG^2 = {coupling:g} for a positive-definite inertia matrix M",
+                    owner,
+                )
+        return self
+
+    def replace(self, **changes: Any) -> VehicleParams:
+        """A copy with some parameters changed (not validated)."""
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def vehicle_preset(name: str = "standin") -> VehicleParams:
+    """The named vehicle preset from ``data/vehicles.toml``, validated."""
+    table = load_toml("vehicles.toml")
+    if name not in table:
+        raise KeyError(f"vehicles.toml: no vehicle preset {name!r} (have: {', '.join(table)})")
+    entry = {k: v for k, v in table[name].items() if k != "description"}
+    known = {f.name for f in fields(VehicleParams)}
+    unknown = set(entry) - known
+    if unknown:
+        raise KeyError(f"vehicles.toml [{name}]: unknown parameter(s) {', '.join(sorted(unknown))}")
+    missing = known - set(entry) - {"c_cor", "reaction_torque_mode"}
+    if missing:
+        raise KeyError(f"vehicles.toml [{name}]: missing parameter(s) {', '.join(sorted(missing))}")
+    floats = {k: (float(v) if k not in ("c_cor", "reaction_torque_mode") else v) for k, v in entry.items()}
+    return VehicleParams(**floats).validate(owner=f"vehicles.toml [{name}]")
+
+
+STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
+"""Names of the 12 states: eta = (x, y, z, phi, theta, psi), nu = (u, v, w, p, q, r)."""
+
+
+def initial_state() -> tuple[float, ...]:
+    """The paper's initial state eta(0), nu(0) (Section 4.1) from ``data/scenes.toml``."""
+    table = load_toml("scenes.toml")["initial_state"]
+    return tuple(float(table[f"{n}0"]) for n in STATE_NAMES)

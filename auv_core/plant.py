@@ -1,0 +1,106 @@
+"""The AUV plant: the 12 states of eta and nu integrated by fixed-step RK4 under held inputs.
+
+This is the model the ``AuvPlant`` FMU wraps. Over one communication step the commanded thrust and the
+disturbance are held (zero-order hold, as a co-simulation master delivers them); the thrust is clipped to
+the thruster limit and the reaction torque follows from the clipped thrust (MODEL.md sections 2-3).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from .dynamics import accelerations
+from .kinematics import check_pitch, eta_dot
+from .params import STATE_NAMES, VehicleParams
+from .reaction_torque import reaction_torque
+
+
+class DivergenceError(ArithmeticError):
+    """A state of the plant became NaN or infinite."""
+
+    def __init__(self, name: str, value: float, time: float) -> None:
+        self.name = name
+        self.value = value
+        self.time = time
+        super().__init__(f"state {name} became {value!r} at t = {time:.6g} s: the run diverged")
+
+
+def clip(value: float, limit: float) -> float:
+    """value clipped to [-limit, limit] (the thruster limit of MODEL.md section 2)."""
+    return limit if value > limit else -limit if value < -limit else value
+
+
+def state_derivative(state: Sequence[float], force: Sequence[float], params: VehicleParams) -> tuple[float, ...]:
+    """d/dt (eta, nu) = (J(eta) nu, M^-1 (force - n(nu, eta))) for a held total force (paper Eqs. 6, 10)."""
+    eta = state[:6]
+    nu = state[6:]
+    return eta_dot(eta, nu) + accelerations(eta, nu, force, params)
+
+
+def rk4_step(state: Sequence[float], force: Sequence[float], h: float, params: VehicleParams) -> list[float]:
+    """One classical fourth-order Runge-Kutta step of :func:`state_derivative` (autonomous under a held force)."""
+    k1 = state_derivative(state, force, params)
+    s = [state[i] + 0.5 * h * k1[i] for i in range(12)]
+    k2 = state_derivative(s, force, params)
+    s = [state[i] + 0.5 * h * k2[i] for i in range(12)]
+    k3 = state_derivative(s, force, params)
+    s = [state[i] + h * k3[i] for i in range(12)]
+    k4 = state_derivative(s, force, params)
+    h6 = h / 6.0
+    return [state[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in range(12)]
+
+
+class Plant:
+    """The vehicle's state and its advance over one communication step.
+
+    Parameters
+    ----------
+    params : VehicleParams
+        Validated vehicle parameters.
+    state0 : sequence of 12 floats
+        Initial (x, y, z, phi, theta, psi, u, v, w, p, q, r) in m, rad, m/s, rad/s.
+    substeps : int
+        RK4 steps per communication step.
+    """
+
+    def __init__(self, params: VehicleParams, state0: Sequence[float], substeps: int = 1) -> None:
+        if substeps < 1:
+            raise ValueError(f"substeps = {substeps} must be >= 1")
+        self.params = params
+        self.substeps = int(substeps)
+        self.state = [float(s) for s in state0]
+        self.tau_applied = [0.0] * 6
+        self.reaction_torque = 0.0
+        check_finite(self.state, 0.0)
+        check_pitch(self.state[4], 0.0)
+
+    def applied_force(self, tau_cmd: Sequence[float]) -> tuple[list[float], float]:
+        """Clip the commanded thrust to +-tau_max and compute the reaction torque it causes."""
+        limit = self.params.tau_max
+        applied = [clip(t, limit) for t in tau_cmd]
+        return applied, reaction_torque(applied[0], applied[3], self.params)
+
+    def step(self, time: float, h: float, tau_cmd: Sequence[float], tau_d: Sequence[float]) -> None:
+        """Advance from ``time`` by ``h`` with the thrust ``tau_cmd`` and disturbance ``tau_d`` held."""
+        applied, t_f = self.applied_force(tau_cmd)
+        force = [applied[i] + tau_d[i] for i in range(6)]
+        force[3] += t_f
+        dt = h / self.substeps
+        state = self.state
+        for _ in range(self.substeps):
+            state = rk4_step(state, force, dt, self.params)
+        end = time + h
+        # Checked before committing, so a failed step leaves the plant at its last good state.
+        check_finite(state, end)
+        check_pitch(state[4], end)
+        self.state = state
+        self.tau_applied = applied
+        self.reaction_torque = t_f
+
+
+def check_finite(state: Sequence[float], time: float) -> None:
+    """Raise :class:`DivergenceError` naming the first NaN or infinite state."""
+    for name, value in zip(STATE_NAMES, state, strict=True):
+        if not math.isfinite(value):
+            raise DivergenceError(name, value, time)
