@@ -1,0 +1,114 @@
+"""AuvPlant.fmu: the 6-DOF AUV (paper Eqs. 1-10, MODEL.md sections 1-3) as an FMI 2.0 co-simulation slave.
+
+A thin adapter over ``auv_core.plant.Plant``: fixed-step RK4 inside doStep with ``substeps`` internal
+steps, the commanded thrust clipped to +-tau_max and held with the disturbance over the step. No output
+depends on an input at the same instant: tau_applied_* and reaction_torque report what was applied over
+the step that ended at the current communication point (zero before the first step).
+"""
+
+import math
+
+from auvfmu import AuvSlave
+
+from auv_core.kinematics import SingularAttitudeError, check_pitch
+from auv_core.params import STATE_NAMES, ParameterError, VehicleParams, initial_state, vehicle_preset
+from auv_core.plant import Plant
+
+AXES = ("u", "v", "w", "p", "q", "r")
+
+PARAMETER_DOC = {
+    "m0": "mass incl. added mass [kg]",
+    "Ixx": "roll inertia [kg m2]",
+    "Iyy": "pitch inertia [kg m2]",
+    "Izz": "yaw inertia [kg m2]",
+    "zG": "centre of gravity below the origin [m]",
+    "dt1": "quadratic damping of u, v, w [kg/m]",
+    "dt2": "linear damping of u, v, w [kg/s]",
+    "d1": "quadratic damping of p, q, r [N m s2]",
+    "d2": "linear damping of p, q, r [N m s]",
+    "K_T": "propeller thrust coefficient [-]",
+    "K_Q": "propeller torque coefficient [-]",
+    "D_p": "propeller diameter [m]",
+    "sigma": "propeller handedness, +1 or -1 [-]",
+    "rho": "water density [kg/m3]",
+    "g": "gravity [m/s2]",
+    "tau_max": "thruster limit of every DOF [N or N m]",
+    "c_cor": "Coriolis factor: 1 physical, 2 the paper's literal factor [-]",
+    "reaction_torque_mode": "propeller | paper | off (MODEL.md section 3)",
+}
+STATE_DOC = {
+    "x": "north position [m]", "y": "east position [m]", "z": "depth [m]",
+    "phi": "roll [rad]", "theta": "pitch [rad]", "psi": "yaw [rad]",
+    "u": "surge velocity [m/s]", "v": "sway velocity [m/s]", "w": "heave velocity [m/s]",
+    "p": "roll rate [rad/s]", "q": "pitch rate [rad/s]", "r": "yaw rate [rad/s]",
+}  # fmt: skip
+
+
+class AuvPlant(AuvSlave):
+    """6-DOF AUV plant with thruster saturation and propeller reaction torque."""
+
+    description = "6-DOF AUV (Ju et al., JMSE 2024, Eq. 10) with thruster limit and propeller reaction torque"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        defaults = vehicle_preset("standin").as_dict()
+        self._param_names = tuple(defaults)
+        for name, value in defaults.items():
+            self.parameter(name, value, PARAMETER_DOC[name])
+        for name, value in zip(STATE_NAMES, initial_state(), strict=True):
+            self.parameter(f"{name}0", value, f"initial {STATE_DOC[name]}")
+        self.parameter("substeps", 1, "RK4 steps per communication step [-]")
+        self._in_tau = [self.input(f"tau_{a}", 0.0, f"commanded generalised force, {a} axis [N or N m]") for a in AXES]
+        self._in_dist = [self.input(f"tau_d_{a}", 0.0, f"disturbance, {a} axis [N or N m]") for a in AXES]
+        self._out_state = [self.output(n, STATE_DOC[n]) for n in STATE_NAMES]
+        self._out_applied = [
+            self.output(f"tau_applied_{a}", f"thrust applied over the last step (after the limit), {a} [N or N m]")
+            for a in AXES
+        ]
+        self._out_tf = self.output("reaction_torque", "reaction torque T_f applied over the last step [N m]")
+        self.plant = None
+
+    def initialize_model(self):
+        params = VehicleParams(**{name: self.value(name) for name in self._param_names}).validate()
+        substeps = self.value("substeps")
+        if substeps < 1:
+            raise ParameterError("substeps", substeps, "must be >= 1")
+        state0 = [self.value(f"{n}0") for n in STATE_NAMES]
+        for name, value in zip(STATE_NAMES, state0, strict=True):
+            if not math.isfinite(value):
+                raise ParameterError(f"{name}0", value, "is not a finite number")
+        try:
+            check_pitch(state0[4])
+        except SingularAttitudeError as exc:
+            raise ParameterError("theta0", state0[4], str(exc)) from exc
+        plant = Plant(params, state0, substeps)
+        self.plant = plant
+        self._publish()
+
+    def _publish(self):
+        plant = self.plant
+        self.write(self._out_state, plant.state)
+        self.write(self._out_applied, plant.tau_applied)
+        self.values[self._out_tf] = plant.reaction_torque
+
+    def advance(self, time, step):
+        v = self.values
+        self.plant.step(time, step, [v[i] for i in self._in_tau], [v[i] for i in self._in_dist])
+        self._publish()
+
+    def hidden_state(self):
+        plant = self.plant
+        if plant is None:
+            return {}
+        return {
+            "state": list(plant.state),
+            "tau_applied": list(plant.tau_applied),
+            "reaction_torque": plant.reaction_torque,
+        }
+
+    def restore_hidden_state(self, state):
+        if state and self.plant is not None:
+            self.plant.state = list(state["state"])
+            self.plant.tau_applied = list(state["tau_applied"])
+            self.plant.reaction_torque = state["reaction_torque"]
+            self._publish()

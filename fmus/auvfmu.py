@@ -1,0 +1,394 @@
+"""Common adapter between pythonfmu and the FMI-free ``auv_core``: the base class of every auv-cosim FMU.
+
+Bundled into each FMU as the top-level module ``auvfmu`` beside ``auv_core`` and the FMU's own slave
+script. It keeps what pythonfmu 0.7 leaves out or gets wrong for our use:
+
+* ``ModelStructure`` with real output dependencies (pythonfmu declares none, which means "depends on
+  every input"), and ``InitialUnknowns``;
+* full-precision ``start`` values (pythonfmu writes 16 significant digits, which does not round-trip);
+* FMU state that includes the model's hidden state (pythonfmu saves only registered variables);
+* a clock check of the communication point, clear errors naming the FMU, instance, variable and time;
+* a check that the ``auv_core`` already imported in this process is the same code as the bundled one
+  (pythonfmu imports bundled modules by name, so the first FMU loaded in a process wins).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import math
+import sys
+from pathlib import Path
+from typing import Any
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
+
+BUNDLED_MODULES = ("auv_core", "auvfmu")
+"""Modules every FMU bundles under these exact names (besides its own uniquely named slave script)."""
+
+
+def tree_digest(root: Path) -> str:
+    """SHA-256 over the source and data files of a package directory (or one module file)."""
+    root = Path(root)
+    files = (
+        [root]
+        if root.is_file()
+        else sorted(
+            p for p in root.rglob("*") if p.is_file() and p.suffix in (".py", ".toml") and "__pycache__" not in p.parts
+        )
+    )
+    h = hashlib.sha256()
+    for path in files:
+        rel = path.name if root.is_file() else path.relative_to(root).as_posix()
+        h.update(rel.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _module_root(module: Any) -> Path | None:
+    file = getattr(module, "__file__", None)
+    if file is None:
+        return None
+    return Path(file).parent if Path(file).name == "__init__.py" else Path(file)
+
+
+# Digests of the bundled modules as this process first imported them, taken while their files exist
+# (an importer may delete an FMU's extraction folder once the instance is freed).
+_LOADED_DIGESTS: dict[str, tuple[Path, str]] = {}
+
+
+def _check_bundle_consistency(resources: str | None) -> None:
+    """Fail if a module we bundle was already imported in this process from different code."""
+    if not resources:
+        return
+    res = Path(resources)
+    for name in BUNDLED_MODULES:
+        module = sys.modules.get(name)
+        root = _module_root(module) if module is not None else None
+        if root is None:
+            continue
+        if name not in _LOADED_DIGESTS:
+            _LOADED_DIGESTS[name] = (root, tree_digest(root))
+        loaded, loaded_digest = _LOADED_DIGESTS[name]
+        bundled = res / name if (res / name).is_dir() else res / f"{name}.py"
+        if not bundled.exists() or loaded.resolve() == bundled.resolve():
+            continue
+        if tree_digest(bundled) != loaded_digest:
+            raise ImportError(
+                f"this process already imported module {name!r} from {loaded}, which differs from the copy "
+                f"bundled in {bundled}: FMUs built from different auv-cosim sources cannot share one "
+                "process (pythonfmu imports bundled modules by name); rebuild them together with `auv-cosim build`"
+            )
+
+
+class FmuError(RuntimeError):
+    """An error inside one of our FMUs, its message naming the FMU, instance, variable and time."""
+
+
+class AuvSlave(Fmi2Slave):
+    """Base of the auv-cosim FMUs: declared variables in one value table, state, structure, errors.
+
+    A subclass declares its variables in ``__init__`` with :meth:`parameter`, :meth:`input` and
+    :meth:`output`, builds its model from parameter values in :meth:`initialize_model`, advances it in
+    :meth:`advance` and writes outputs with :meth:`write`. Outputs listed with ``depends_on`` are direct
+    feedthrough of those inputs and are recomputed by :meth:`update_feedthrough` when an input changed.
+    """
+
+    author = "auv-cosim"
+    license = "MIT"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        _check_bundle_consistency(self.resources)
+        self.values: list[Any] = []
+        self._names: dict[str, int] = {}
+        self._types: list[type] = []
+        self._starts: dict[int, Any] = {}
+        self._dependencies: dict[int, tuple[int, ...]] = {}
+        self._real_vrs: set[int] = set()
+        self._int_vrs: set[int] = set()
+        self._bool_vrs: set[int] = set()
+        self._str_vrs: set[int] = set()
+        self._param_vrs: list[int] = []
+        self._fixed_vrs: set[int] = set()
+        self._input_vrs: set[int] = set()
+        self._feedthrough = False
+        self._inputs_changed = True
+        self._params_changed = True
+        self._mode = "instantiated"  # -> "initialization" -> "step"
+        self.time = 0.0
+
+    # ----------------------------------------------------------------------------------- declaring
+    def _declare(self, var: Any, start: Any, kind: type, depends_on: tuple[str, ...] | None = None) -> int:
+        vr = len(self.values)
+        self.values.append(start)
+        self._types.append(kind)
+        self._names[var.name] = vr
+        {float: self._real_vrs, int: self._int_vrs, bool: self._bool_vrs, str: self._str_vrs}[kind].add(vr)
+        values = self.values
+        var.getter = lambda: values[vr]
+        if var.causality != Fmi2Causality.output:
+            var.setter = lambda value: self._set(vr, value)
+        self.register_variable(var, nested=False)
+        assert var.value_reference == vr
+        if depends_on is not None:
+            self._dependencies[vr] = tuple(self._names[n] for n in depends_on)
+        return vr
+
+    def parameter(self, name: str, start: Any, description: str = "", tunable: bool = False) -> int:
+        """Declare a parameter (fixed, or tunable during stepping) with start value ``start``."""
+        kind = type(start)
+        cls = {float: Real, int: Integer, bool: Boolean, str: String}[kind]
+        var = cls(
+            name,
+            causality=Fmi2Causality.parameter,
+            variability=Fmi2Variability.tunable if tunable else Fmi2Variability.fixed,
+            description=description or None,
+        )
+        vr = self._declare(var, start, kind)
+        self._starts[vr] = start
+        self._param_vrs.append(vr)
+        if not tunable:
+            self._fixed_vrs.add(vr)
+        return vr
+
+    def input(self, name: str, start: float = 0.0, description: str = "") -> int:
+        """Declare a continuous Real input."""
+        var = Real(name, causality=Fmi2Causality.input, description=description or None)
+        vr = self._declare(var, float(start), float)
+        self._starts[vr] = float(start)
+        self._input_vrs.add(vr)
+        return vr
+
+    def output(self, name: str, description: str = "", depends_on: tuple[str, ...] = (), discrete: bool = False) -> int:
+        """Declare a Real output; ``depends_on`` names the inputs it feeds through at the same instant."""
+        var = Real(
+            name,
+            causality=Fmi2Causality.output,
+            variability=Fmi2Variability.discrete if discrete else Fmi2Variability.continuous,
+            initial=Fmi2Initial.calculated,
+            description=description or None,
+        )
+        if depends_on:
+            self._feedthrough = True
+        return self._declare(var, 0.0, float, depends_on=tuple(depends_on))
+
+    def vr(self, name: str) -> int:
+        return self._names[name]
+
+    def value(self, name: str) -> Any:
+        return self.values[self._names[name]]
+
+    def write(self, vrs: list[int], values: Any) -> None:
+        """Write output values (a sequence matching ``vrs``)."""
+        table = self.values
+        for vr, value in zip(vrs, values, strict=True):
+            table[vr] = value
+
+    # --------------------------------------------------------------------------- subclass hooks
+    def initialize_model(self) -> None:
+        """Build the model from parameter values; raise auv_core.params.ParameterError on bad ones."""
+
+    def advance(self, time: float, step: float) -> None:
+        """Advance the model from ``time`` by ``step`` and write the outputs at ``time + step``."""
+        raise NotImplementedError
+
+    def update_feedthrough(self) -> None:
+        """Recompute direct-feedthrough outputs from the current inputs (only if any are declared)."""
+
+    def tunables_changed(self) -> None:
+        """Apply tunable parameters changed during stepping; raise on bad values.
+
+        The default rebuilds the model from the parameters and puts the dynamic state back.
+        """
+        state = copy.deepcopy(self.hidden_state())
+        self.initialize_model()
+        self.restore_hidden_state(state)
+
+    def hidden_state(self) -> dict[str, Any]:
+        """Model state that is not a declared variable, JSON-serialisable (floats, lists, dicts)."""
+        return {}
+
+    def restore_hidden_state(self, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`hidden_state`."""
+
+    # ---------------------------------------------------------------------------- FMI callbacks
+    def _set(self, vr: int, value: Any) -> None:
+        if self._mode == "step" and vr in self._fixed_vrs:
+            name = self.vars[vr].name
+            raise FmuError(f"{self.where(self.time)}: parameter {name} is fixed and cannot change after initialization")
+        kind = self._types[vr]
+        if kind is float:
+            value = float(value)
+        elif kind is int:
+            value = int(value)
+        elif kind is bool:
+            value = bool(value)
+        else:
+            value = str(value)
+        self.values[vr] = value
+        if vr in self._input_vrs:
+            self._inputs_changed = True
+        else:
+            self._params_changed = True
+
+    def _check(self, vrs: list[int], allowed: set[int], kind: str) -> None:
+        if not allowed.issuperset(vrs):
+            bad = [vr for vr in vrs if vr not in allowed]
+            raise TypeError(f"{self.where()}: value reference(s) {bad} are not {kind} variables")
+
+    def _refresh(self) -> None:
+        """Bring the model and the outputs up to date with the parameters and inputs set so far."""
+        if self._params_changed:
+            if self._mode == "step":
+                self.tunables_changed()
+            else:
+                self.initialize_model()
+            self._params_changed = False
+            self._inputs_changed = True
+        if self._feedthrough and self._inputs_changed:
+            self.update_feedthrough()
+        self._inputs_changed = False
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        self._check(vrs, self._real_vrs, "Real")
+        if self._mode != "instantiated" and (self._inputs_changed or self._params_changed):
+            try:
+                self._refresh()
+            except Exception as exc:
+                raise FmuError(f"{self.where(self.time)}: {exc}") from exc
+        v = self.values
+        return [v[vr] for vr in vrs]
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        self._check(vrs, self._real_vrs, "Real")
+        v = self.values
+        inputs = self._input_vrs
+        for vr, value in zip(vrs, values, strict=True):
+            if vr in inputs:
+                v[vr] = value
+                self._inputs_changed = True
+            else:
+                self._set(vr, value)
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        self._check(vrs, self._int_vrs, "Integer")
+        return [self.values[vr] for vr in vrs]
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        self._check(vrs, self._int_vrs, "Integer")
+        for vr, value in zip(vrs, values, strict=True):
+            self._set(vr, value)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        self._check(vrs, self._bool_vrs, "Boolean")
+        return [self.values[vr] for vr in vrs]
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        self._check(vrs, self._bool_vrs, "Boolean")
+        for vr, value in zip(vrs, values, strict=True):
+            self._set(vr, value)
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        self._check(vrs, self._str_vrs, "String")
+        return [self.values[vr] for vr in vrs]
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        self._check(vrs, self._str_vrs, "String")
+        for vr, value in zip(vrs, values, strict=True):
+            self._set(vr, value)
+
+    def where(self, time: float | None = None) -> str:
+        when = f" at t = {time:.9g} s" if time is not None else ""
+        return f"{self.modelName} instance {self.instance_name!r}{when}"
+
+    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
+        self.time = float(start_time)
+
+    def enter_initialization_mode(self) -> None:
+        self._mode = "initialization"
+        self._params_changed = True
+
+    def exit_initialization_mode(self) -> None:
+        # Built afresh here whatever happened in initialization mode, so a bad parameter fails this call.
+        self._params_changed = True
+        try:
+            self._refresh()
+        except Exception as exc:
+            raise FmuError(f"{self.where()}: initialization failed: {exc}") from exc
+        self._mode = "step"
+        self._inputs_changed = True
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._mode != "step":
+            raise FmuError(f"{self.where(current_time)}: doStep called before initialization ended")
+        tolerance = 1e-12 * max(1.0, abs(self.time))
+        if abs(current_time - self.time) > tolerance:
+            raise FmuError(
+                f"{self.where(current_time)}: communication point {current_time!r} does not match this FMU's "
+                f"time {self.time!r} (a step was skipped or repeated; compute t = n*h)"
+            )
+        if not (step_size > 0.0 and math.isfinite(step_size)):
+            raise FmuError(f"{self.where(current_time)}: communication step {step_size!r} must be > 0")
+        try:
+            if self._inputs_changed or self._params_changed:
+                self._refresh()
+            self.advance(current_time, step_size)
+        except Exception as exc:
+            raise FmuError(f"{self.where(current_time)}: {exc}") from exc
+        self.time = current_time + step_size
+        self._inputs_changed = True
+        return True
+
+    # --------------------------------------------------------------------------------- FMU state
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return {
+            "values": list(self.values),
+            "time": self.time,
+            "mode": self._mode,
+            "inputs_changed": self._inputs_changed,
+            "params_changed": self._params_changed,
+            "hidden": copy.deepcopy(self.hidden_state()),
+        }
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        values = state["values"]
+        if len(values) != len(self.values):
+            raise FmuError(f"{self.where()}: FMU state has {len(values)} variables, expected {len(self.values)}")
+        self.values[:] = values
+        self.time = state["time"]
+        self._mode = state["mode"]
+        if self._mode != "instantiated":
+            # Rebuild from the restored parameter values (tunables may have changed since the state was
+            # saved), then put the hidden state back on top.
+            self.initialize_model()
+        self.restore_hidden_state(copy.deepcopy(state["hidden"]))
+        self._inputs_changed = state["inputs_changed"]
+        self._params_changed = state["params_changed"]
+
+    # ------------------------------------------------------------------------ model description
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
+        root = super().to_xml(model_options or {})
+        # Full-precision start values: repr() of a float round-trips, pythonfmu's 16 digits do not.
+        for sv in root.iter("ScalarVariable"):
+            vr = int(sv.get("valueReference"))
+            real = sv.find("Real")
+            if real is not None and vr in self._starts:
+                real.set("start", repr(float(self._starts[vr])))
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        index = {vr: vr + 1 for vr in range(len(self.values))}  # ModelVariables are listed in vr order
+        outputs = sorted(self._dependencies)
+        if outputs:
+            node = SubElement(structure, "Outputs")
+            for vr in outputs:
+                deps = self._dependencies[vr]
+                SubElement(node, "Unknown", index=str(index[vr]), dependencies=" ".join(str(index[d]) for d in deps))
+            init = SubElement(structure, "InitialUnknowns")
+            params = [index[p] for p in self._param_vrs]
+            for vr in outputs:
+                # During initialization an output may also depend on any parameter (e.g. x on x0).
+                deps = sorted(set(params) | {index[d] for d in self._dependencies[vr]})
+                SubElement(init, "Unknown", index=str(index[vr]), dependencies=" ".join(map(str, deps)))
+        return root

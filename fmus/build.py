@@ -1,0 +1,189 @@
+"""Build every FMU under ``fmus/`` into ``build/fmus/``, reproducibly, skipping the ones that are current.
+
+Each FMU is one slave script ``fmus/<block>/<name>_fmu.py`` whose class derives from ``auvfmu.AuvSlave``.
+pythonfmu packs it with the bundled ``auv_core`` package and ``auvfmu`` module; we then re-pack the
+archive so that the same sources give the same bytes: sorted entries, fixed timestamps, a GUID derived
+from the sources' digest, no generation date. The digest of everything that goes into an FMU is stored in
+``resources/auvcosim_build.json``; an FMU whose stored digest matches is not rebuilt.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import uuid
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from xml.etree import ElementTree
+
+from .auvfmu import tree_digest
+
+HERE = Path(__file__).resolve().parent
+PROJECT_ROOT = HERE.parent
+CORE_DIR = PROJECT_ROOT / "auv_core"
+COMMON_MODULE = HERE / "auvfmu.py"
+BUILD_INFO = "resources/auvcosim_build.json"
+DEFAULT_DEST = Path("build") / "fmus"
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+GUID_NAMESPACE = uuid.UUID("5f1d0c4e-6a52-4c55-9d0e-5a0b1f2c3d4e")
+
+
+class BuildError(RuntimeError):
+    """An FMU could not be built."""
+
+
+@dataclass(frozen=True)
+class FmuSource:
+    """One FMU to build: its slave script and the model identifier (class name) it defines."""
+
+    script: Path
+    model_identifier: str
+
+    @property
+    def filename(self) -> str:
+        return f"{self.model_identifier}.fmu"
+
+
+def _slave_class(script: Path) -> str:
+    """The name of the class in ``script`` that derives from AuvSlave (read with ast, not imported)."""
+    tree = ast.parse(script.read_text(), filename=str(script))
+    names = [
+        node.name
+        for node in tree.body
+        if isinstance(node, ast.ClassDef) and any(isinstance(b, ast.Name) and b.id == "AuvSlave" for b in node.bases)
+    ]
+    if len(names) != 1:
+        raise BuildError(f"{script}: expected exactly one class deriving from AuvSlave, found {names or 'none'}")
+    return names[0]
+
+
+def discover(root: Path = HERE) -> list[FmuSource]:
+    """Every ``<block>/*_fmu.py`` under ``root``, sorted; slave module names must be unique."""
+    scripts = sorted(root.glob("*/*_fmu.py"))
+    stems = [s.stem for s in scripts]
+    duplicates = {s for s in stems if stems.count(s) > 1}
+    if duplicates:
+        raise BuildError(f"slave module names must be unique across FMUs (pythonfmu keys them by name): {duplicates}")
+    return [FmuSource(s, _slave_class(s)) for s in scripts]
+
+
+def source_digest(source: FmuSource) -> str:
+    """Digest of everything that determines the FMU's bytes."""
+    import pythonfmu
+
+    h = hashlib.sha256()
+    h.update(f"pythonfmu {pythonfmu.__version__}\n".encode())
+    for path in sorted((Path(pythonfmu.__file__).parent / "resources" / "binaries").rglob("*")):
+        if path.is_file():
+            h.update(hashlib.sha256(path.read_bytes()).digest())
+    for part in (source.script, CORE_DIR, COMMON_MODULE, Path(__file__).resolve()):
+        h.update(part.name.encode() + b"\0" + tree_digest(part).encode() + b"\n")
+    return h.hexdigest()
+
+
+def stored_digest(fmu: Path) -> str | None:
+    """The source digest recorded in a built FMU, or None if absent or unreadable."""
+    try:
+        with zipfile.ZipFile(fmu) as zf:
+            return json.loads(zf.read(BUILD_INFO))["source_digest"]
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return None
+
+
+def _pythonfmu_build(source: FmuSource, workdir: Path) -> Path:
+    """Run pythonfmu's builder in a fresh interpreter, with the bundled modules importable by name."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(HERE), str(PROJECT_ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    env["PYTHONDONTWRITEBYTECODE"] = "1"
+    code = (
+        "import sys; from pythonfmu.builder import FmuBuilder; "
+        "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], project_files=sys.argv[3:], "
+        "canGetAndSetFMUstate=True, canSerializeFMUstate=True)"
+    )
+    cmd = [sys.executable, "-c", code, str(source.script), str(workdir), str(CORE_DIR), str(COMMON_MODULE)]
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=workdir)
+    if proc.returncode != 0:
+        raise BuildError(f"pythonfmu failed to build {source.script}:\n{proc.stdout}{proc.stderr}")
+    built = workdir / source.filename
+    if not built.exists():
+        raise BuildError(f"pythonfmu did not produce {built} from {source.script}")
+    return built
+
+
+def _repack(raw: Path, dest: Path, source: FmuSource, digest: str) -> None:
+    """Rewrite pythonfmu's archive deterministically, with a digest-derived GUID and the build info."""
+    with zipfile.ZipFile(raw) as zf:
+        entries = {info.filename: zf.read(info.filename) for info in zf.infolist() if not info.is_dir()}
+    root = ElementTree.fromstring(entries["modelDescription.xml"])
+    root.set("guid", "{" + str(uuid.uuid5(GUID_NAMESPACE, digest)) + "}")
+    root.attrib.pop("generationDateAndTime", None)
+    ElementTree.indent(root, space="  ")
+    entries["modelDescription.xml"] = ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+    import pythonfmu
+
+    info = {
+        "model_identifier": source.model_identifier,
+        "slave_module": source.script.stem,
+        "source_digest": digest,
+        "pythonfmu": pythonfmu.__version__,
+        "bundled": ["auv_core", "auvfmu", source.script.stem, "pythonfmu"],
+    }
+    entries[BUILD_INFO] = (json.dumps(info, indent=2, sort_keys=True) + "\n").encode()
+    tmp = dest.with_suffix(".fmu.part")
+    with zipfile.ZipFile(tmp, "w") as out:
+        for name in sorted(entries):
+            zinfo = zipfile.ZipInfo(name, date_time=ZIP_DATE)
+            zinfo.compress_type = zipfile.ZIP_DEFLATED
+            zinfo.external_attr = 0o644 << 16
+            zinfo.create_system = 3
+            out.writestr(zinfo, entries[name], compresslevel=9)
+    tmp.replace(dest)
+
+
+def build_fmu(source: FmuSource, dest_dir: Path, force: bool = False) -> tuple[Path, bool]:
+    """Build one FMU into ``dest_dir``; return its path and whether it was (re)built."""
+    dest_dir.mkdir(parents=True, exist_ok=True)
+    dest = dest_dir / source.filename
+    digest = source_digest(source)
+    if not force and dest.exists() and stored_digest(dest) == digest:
+        return dest, False
+    with tempfile.TemporaryDirectory(prefix="auvcosim_build_") as tmp:
+        raw = _pythonfmu_build(source, Path(tmp))
+        _repack(raw, dest, source, digest)
+    return dest, True
+
+
+def build_all(dest_dir: Path | str = DEFAULT_DEST, force: bool = False, log=print) -> list[Path]:
+    """Build every FMU of the project into ``dest_dir`` (default ``build/fmus``); return their paths."""
+    dest_dir = Path(dest_dir)
+    paths = []
+    for source in discover():
+        path, rebuilt = build_fmu(source, dest_dir, force)
+        if log is not None:
+            log(f"{'built' if rebuilt else 'up to date'}: {path}")
+        paths.append(path)
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m fmus.build", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=str(DEFAULT_DEST), help="destination folder (default build/fmus)")
+    parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    args = parser.parse_args(argv)
+    try:
+        build_all(args.out, args.force)
+    except BuildError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

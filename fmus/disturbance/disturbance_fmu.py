@@ -1,0 +1,52 @@
+"""Disturbance.fmu: ocean disturbance forces and moments tau_d(t) (paper Section 4.1, MODEL.md section 4).
+
+A thin adapter over ``auv_core.disturbance``: per axis a bias, one sinusoid and optional seeded
+band-limited noise, a function of time only (no inputs). The outputs at a communication point are tau_d
+at that time.
+"""
+
+from auvfmu import AuvSlave
+
+from auv_core import disturbance as core
+
+UNITS = {"u": "N", "v": "N", "w": "N", "p": "N m", "q": "N m", "r": "N m"}
+
+
+class Disturbance(AuvSlave):
+    """tau_d(t) = bias + amplitude sin(omega t + phase) + band-limited noise, per axis."""
+
+    description = "Ocean disturbance of Ju et al., JMSE 2024, Section 4.1, with optional seeded noise"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        preset = core.disturbance_preset("paper")
+        self._coefficient_vrs = {}
+        for j, axis in enumerate(core.AXES):
+            unit = UNITS[axis]
+            for key, unit_of in (
+                ("amplitude", unit), ("omega", "rad/s"), ("phase", "rad"), ("bias", unit), ("noise_rms", unit),
+            ):  # fmt: skip
+                self._coefficient_vrs[key, j] = self.parameter(
+                    f"{key}_{axis}",
+                    getattr(preset, key)[j],
+                    f"{key.replace('_', ' ')} of tau_d_{axis} [{unit_of}]",
+                )
+        self.parameter("noise_bandwidth", preset.noise_bandwidth, "highest noise frequency [rad/s]")
+        self.parameter("noise_components", preset.noise_components, "sinusoids in the noise sum [-]")
+        self.parameter("seed", preset.seed, "seed of the noise phases [-]")
+        self._out = [self.output(f"tau_d_{a}", f"disturbance, {a} axis [{UNITS[a]}]") for a in core.AXES]
+        self.model = None
+
+    def initialize_model(self):
+        params = core.DisturbanceParams(
+            noise_bandwidth=self.value("noise_bandwidth"),
+            noise_components=self.value("noise_components"),
+            seed=self.value("seed"),
+        )
+        for (key, j), vr in self._coefficient_vrs.items():
+            getattr(params, key)[j] = self.values[vr]
+        self.model = core.Disturbance(params)
+        self.write(self._out, self.model(self.time))
+
+    def advance(self, time, step):
+        self.write(self._out, self.model(time + step))
