@@ -1,0 +1,38 @@
+"""Shared fixtures: the FMUs are built once per session by the project's own build command."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+TESTS = Path(__file__).resolve().parent
+ROOT = TESTS.parent
+sys.path.insert(0, str(TESTS))
+
+
+@pytest.fixture(scope="session")
+def fmu_paths() -> dict[str, Path]:
+    """Model identifier -> path of every FMU, built (or found current) in build/fmus."""
+    from fmus.build import build_all
+
+    paths = build_all(ROOT / "build" / "fmus", log=None)
+    return {p.stem: p for p in paths}
+
+
+@pytest.fixture
+def fmu(fmu_paths):
+    """Factory for standalone FMU instances, freed at the end of the test."""
+    from fmu_harness import StandaloneFmu
+
+    made = []
+
+    def make(name: str, instance_name: str = "fmu") -> StandaloneFmu:
+        instance = StandaloneFmu(fmu_paths[name], instance_name)
+        made.append(instance)
+        return instance
+
+    yield make
+    for instance in made:
+        instance.free()
