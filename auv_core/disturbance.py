@@ -5,20 +5,40 @@ Each axis j in (u, v, w, p, q, r) gets a bias, one sinusoid and optional band-li
     tau_d_j(t) = bias_j + A_j sin(omega_j t + phase_j) + sum_k a_j sin(Omega_k t + phi_jk)
 
 The noise is a sum of N sinusoids with frequencies Omega_k = bandwidth (k - 1/2) / N, k = 1..N, and
-phases phi_jk drawn from a seeded generator, each with amplitude a_j = rms_j sqrt(2/N) so its RMS is
-rms_j. It is a smooth, deterministic function of time: a repeated or rolled-back run sees the same
+phases phi_jk = 2 pi U_jk, each with amplitude a_j = rms_j sqrt(2/N) so its RMS is rms_j. The uniform
+numbers U_jk come from SplitMix64 (:func:`splitmix64_uniforms`), a generator simple enough to reproduce
+bit for bit in any language, so an FMU of this block written in C or Modelica can match it exactly.
+tau_d is a smooth, deterministic function of time: a repeated or rolled-back run sees the same
 disturbance, and an integrator of any order meets it at its true values.
 """
 
 from __future__ import annotations
 
 import math
-import random
 from dataclasses import dataclass, field
 
 from .params import ParameterError, load_toml
 
 AXES = ("u", "v", "w", "p", "q", "r")
+_MASK64 = (1 << 64) - 1
+
+
+def splitmix64_uniforms(seed: int, count: int) -> list[float]:
+    """``count`` uniform numbers in [0, 1) from SplitMix64 started at ``seed`` (taken modulo 2^64).
+
+    Each output z is mixed from x += 0x9E3779B97F4A7C15 by the SplitMix64 finaliser, and mapped to
+    (z >> 11) * 2^-53. Stream j of the disturbance (axis j) starts at ``seed * 6 + j``.
+    """
+    x = seed & _MASK64
+    out = []
+    for _ in range(count):
+        x = (x + 0x9E3779B97F4A7C15) & _MASK64
+        z = x
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK64
+        z ^= z >> 31
+        out.append((z >> 11) * (1.0 / 9007199254740992.0))
+    return out
 
 
 @dataclass
@@ -76,11 +96,8 @@ class Disturbance:
         n = params.noise_components
         self._noise_omega = [params.noise_bandwidth * (k + 0.5) / n for k in range(n)]
         self._noise_amplitude = [rms * math.sqrt(2.0 / n) for rms in params.noise_rms]
-        self._noise_phase = []
-        for j in range(6):
-            # One stream per (seed, axis): adding an axis or a component elsewhere changes nothing here.
-            rng = random.Random(f"auv-cosim-disturbance:{params.seed}:{AXES[j]}")
-            self._noise_phase.append([rng.uniform(0.0, 2.0 * math.pi) for _ in range(n)])
+        # One stream per (seed, axis): changing the number of components of one axis leaves the others.
+        self._noise_phase = [[2.0 * math.pi * u for u in splitmix64_uniforms(params.seed * 6 + j, n)] for j in range(6)]
 
     def __call__(self, t: float) -> tuple[float, ...]:
         """The six disturbance components at time t (s)."""

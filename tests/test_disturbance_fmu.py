@@ -70,3 +70,12 @@ def test_band_limited_noise_has_the_set_rms_and_is_reproducible_by_seed(fmu):
     spectrum = np.abs(np.fft.rfft(a[:, 0] * np.hanning(len(a)))) ** 2
     omega = 2 * math.pi * np.fft.rfftfreq(len(a), 0.05)
     assert spectrum[omega > 2.2].sum() < 1e-6 * spectrum.sum()
+
+
+def test_splitmix64_matches_the_published_reference_sequence():
+    # Published reference outputs of SplitMix64 seeded with 1234567 (Rosetta Code, "Pseudo-random
+    # numbers/Splitmix64"; Vigna's splitmix64.c), as raw 64-bit integers.
+    from auv_core.disturbance import splitmix64_uniforms
+
+    expected = [6457827717110365317, 3203168211198807973, 9817491932198370423, 4593380528125082431]
+    assert splitmix64_uniforms(1234567, 4) == [(z >> 11) / 2.0**53 for z in expected]
