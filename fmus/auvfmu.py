@@ -81,6 +81,15 @@ def _check_bundle_consistency(resources: str | None) -> None:
             )
 
 
+def _xml_double(value: float) -> str:
+    """A float as xs:double text that reads back exactly (repr, but INF/-INF/NaN as XML Schema spells them)."""
+    if math.isnan(value):
+        return "NaN"
+    if math.isinf(value):
+        return "INF" if value > 0 else "-INF"
+    return repr(value)
+
+
 class FmuError(RuntimeError):
     """An error inside one of our FMUs, its message naming the FMU, instance, variable and time."""
 
@@ -152,26 +161,39 @@ class AuvSlave(Fmi2Slave):
             self._fixed_vrs.add(vr)
         return vr
 
-    def input(self, name: str, start: float = 0.0, description: str = "") -> int:
-        """Declare a continuous Real input."""
-        var = Real(name, causality=Fmi2Causality.input, description=description or None)
-        vr = self._declare(var, float(start), float)
-        self._starts[vr] = float(start)
+    def input(self, name: str, start: Any = 0.0, description: str = "") -> int:
+        """Declare an input, Real (continuous) or, for an int/bool start, Integer/Boolean (discrete)."""
+        kind = type(start)
+        cls = {float: Real, int: Integer, bool: Boolean}[kind]
+        variability = None if kind is float else Fmi2Variability.discrete
+        var = cls(name, causality=Fmi2Causality.input, variability=variability, description=description or None)
+        vr = self._declare(var, start, kind)
+        self._starts[vr] = start
         self._input_vrs.add(vr)
         return vr
 
-    def output(self, name: str, description: str = "", depends_on: tuple[str, ...] = (), discrete: bool = False) -> int:
-        """Declare a Real output; ``depends_on`` names the inputs it feeds through at the same instant."""
-        var = Real(
+    def output(
+        self,
+        name: str,
+        description: str = "",
+        depends_on: tuple[str, ...] = (),
+        discrete: bool = False,
+        start: Any = 0.0,
+    ) -> int:
+        """Declare an output (Real unless ``start`` is an int/bool); ``depends_on`` names the inputs it
+        feeds through at the same instant."""
+        kind = type(start)
+        cls = {float: Real, int: Integer, bool: Boolean}[kind]
+        var = cls(
             name,
             causality=Fmi2Causality.output,
-            variability=Fmi2Variability.discrete if discrete else Fmi2Variability.continuous,
+            variability=Fmi2Variability.discrete if discrete or kind is not float else Fmi2Variability.continuous,
             initial=Fmi2Initial.calculated,
             description=description or None,
         )
         if depends_on:
             self._feedthrough = True
-        return self._declare(var, 0.0, float, depends_on=tuple(depends_on))
+        return self._declare(var, start, kind, depends_on=tuple(depends_on))
 
     def vr(self, name: str) -> int:
         return self._names[name]
@@ -250,8 +272,8 @@ class AuvSlave(Fmi2Slave):
             self.update_feedthrough()
         self._inputs_changed = False
 
-    def get_real(self, vrs: list[int]) -> list[float]:
-        self._check(vrs, self._real_vrs, "Real")
+    def _read(self, vrs: list[int], allowed: set[int], kind: str) -> list[Any]:
+        self._check(vrs, allowed, kind)
         if self._mode != "instantiated" and (self._inputs_changed or self._params_changed):
             try:
                 self._refresh()
@@ -259,6 +281,9 @@ class AuvSlave(Fmi2Slave):
                 raise FmuError(f"{self.where(self.time)}: {exc}") from exc
         v = self.values
         return [v[vr] for vr in vrs]
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        return self._read(vrs, self._real_vrs, "Real")
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         self._check(vrs, self._real_vrs, "Real")
@@ -272,8 +297,7 @@ class AuvSlave(Fmi2Slave):
                 self._set(vr, value)
 
     def get_integer(self, vrs: list[int]) -> list[int]:
-        self._check(vrs, self._int_vrs, "Integer")
-        return [self.values[vr] for vr in vrs]
+        return self._read(vrs, self._int_vrs, "Integer")
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
         self._check(vrs, self._int_vrs, "Integer")
@@ -281,8 +305,7 @@ class AuvSlave(Fmi2Slave):
             self._set(vr, value)
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:
-        self._check(vrs, self._bool_vrs, "Boolean")
-        return [self.values[vr] for vr in vrs]
+        return self._read(vrs, self._bool_vrs, "Boolean")
 
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
         self._check(vrs, self._bool_vrs, "Boolean")
@@ -290,8 +313,7 @@ class AuvSlave(Fmi2Slave):
             self._set(vr, value)
 
     def get_string(self, vrs: list[int]) -> list[str]:
-        self._check(vrs, self._str_vrs, "String")
-        return [self.values[vr] for vr in vrs]
+        return self._read(vrs, self._str_vrs, "String")
 
     def set_string(self, vrs: list[int], values: list[str]) -> None:
         self._check(vrs, self._str_vrs, "String")
@@ -374,7 +396,7 @@ class AuvSlave(Fmi2Slave):
             vr = int(sv.get("valueReference"))
             real = sv.find("Real")
             if real is not None and vr in self._starts:
-                real.set("start", repr(float(self._starts[vr])))
+                real.set("start", _xml_double(float(self._starts[vr])))
         structure = root.find("ModelStructure")
         for child in list(structure):
             structure.remove(child)

@@ -1,0 +1,381 @@
+"""The execution: owns the FMU instances and the clock, and runs one co-simulation to its end.
+
+An :class:`Execution` reads nothing and plots nothing: it takes a :class:`~orchestrator.ssp.SystemDescription`
+(what is connected to what), an algorithm (how values cross the connections, :mod:`orchestrator.algorithms`)
+and observers (who records, :mod:`orchestrator.observers`). It loads each FMU file once, instantiates a
+component per use, applies parameters, initializes (propagating outputs to inputs inside initialization
+mode), then steps at t_n = t0 + n h (never a sum of steps) to the stop time.
+
+Whatever ends the run (the stop time, an error, Ctrl-C), observers are finished, so recorded results stay
+on disk; instances are terminated and freed (except after fmi2Fatal, which allows no further call);
+extracted FMUs are removed; and ``run.json`` says how the run ended.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import fnmatch
+import json
+import math
+import platform
+import sys
+import time as _time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .algorithms import ALGORITHMS
+from .errors import CosimError, FmuCallError, ParameterError
+from .fmu import DISCARD, FmuArchive, FmuInstance
+from .observers import CsvRecorder, Observer, ProgressBar
+from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv
+from .wiring import Wiring, resolve
+
+DEFAULT_STEP = 0.01
+
+
+@dataclass
+class RunSettings:
+    """Experiment settings; ``None`` falls back to the system file, then to the defaults."""
+
+    start_time: float | None = None
+    stop_time: float | None = None
+    step_size: float | None = None
+    algorithm: str | None = None
+    record: Sequence[str] = ("*",)
+    record_every: int = 1
+
+
+@dataclass
+class RunSummary:
+    status: str
+    steps: int
+    time: float
+    wall_time: float
+    columns: list[str]
+    out_dir: Path | None
+    error: CosimError | None = None
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def parameter_overrides(
+    parameter_sets: Iterable[str | Path] = (), values: Mapping[str, Any] | None = None
+) -> dict[str, ParameterValue]:
+    """``component.variable`` values from SSV files (later ones win), then from a plain mapping."""
+    out: dict[str, ParameterValue] = {}
+    for path in parameter_sets:
+        out.update(read_ssv(path))
+    for name, value in (values or {}).items():
+        kind = (
+            "Boolean" if isinstance(value, bool) else "Integer" if isinstance(value, int)
+            else "Real" if isinstance(value, float) else "String"
+        )  # fmt: skip
+        out[name] = ParameterValue(name, kind, value, "<command line>", None)
+    return out
+
+
+def _settle(value: ParameterValue, var_type: str) -> Any:
+    if var_type == "Real":
+        return float(value.value)
+    if var_type in ("Integer", "Enumeration"):
+        return int(value.value)
+    return value.value
+
+
+class Execution:
+    """One co-simulation run of a system."""
+
+    def __init__(
+        self,
+        system: SystemDescription | str | Path,
+        settings: RunSettings | None = None,
+        overrides: Mapping[str, ParameterValue] | None = None,
+        observers: Sequence[Observer] = (),
+        out_dir: str | Path | None = None,
+        progress: bool = False,
+        parameter_sets: Sequence[str | Path] = (),
+    ) -> None:
+        self.system = system if isinstance(system, SystemDescription) else read_ssd(system)
+        self.settings = settings or RunSettings()
+        self.overrides = dict(overrides or {})
+        self.parameter_sets = [str(p) for p in parameter_sets]
+        self.observers: list[Observer] = list(observers)
+        self.out_dir = Path(out_dir) if out_dir is not None else None
+        self.progress = progress
+        self.archives: dict[str, FmuArchive] = {}
+        self.instances: dict[str, FmuInstance] = {}
+        self.wiring: Wiring | None = None
+        self.columns: list[str] = []
+        self.steps = 0
+        self.time_reached: float | None = None
+        self._initialized: set[str] = set()
+        self._log_file = None
+        exp = self.system.experiment
+        s = self.settings
+        self.start_time = s.start_time if s.start_time is not None else exp.start_time
+        self.stop_time = s.stop_time if s.stop_time is not None else exp.stop_time
+        self.step_size = s.step_size if s.step_size is not None else (exp.step_size or DEFAULT_STEP)
+        self.algorithm_name = s.algorithm or exp.algorithm or "gauss-seidel"
+        file = str(self.system.path)
+        if self.algorithm_name not in ALGORITHMS:
+            raise CosimError(f"unknown algorithm {self.algorithm_name!r} ({', '.join(ALGORITHMS)})", file=file)
+        if self.stop_time is None:
+            raise CosimError("no stop time: give one or set DefaultExperiment stopTime", file=file)
+        if not (self.step_size > 0 and math.isfinite(self.step_size)):
+            raise CosimError(f"step size {self.step_size!r} must be a positive number", file=file)
+        span = self.stop_time - self.start_time
+        if span < 0:
+            raise CosimError(f"stop time {self.stop_time} is before start time {self.start_time}", file=file)
+        self.n_steps = round(span / self.step_size)
+        if abs(self.n_steps * self.step_size - span) > 1e-9 * max(1.0, abs(self.stop_time)):
+            raise CosimError(
+                f"step {self.step_size!r} does not divide the interval [{self.start_time}, {self.stop_time}] "
+                f"({span / self.step_size:.6g} steps)",
+                file=file,
+            )
+        if self.settings.record_every < 1:
+            raise CosimError(f"record_every = {self.settings.record_every} must be >= 1", file=file)
+
+    # ------------------------------------------------------------------------------------ set-up
+    def _log(self, component: str, status: int, text: str) -> None:
+        if self._log_file is not None:
+            self._log_file.write(f"[{component}] status {status}: {text}\n")
+
+    def load(self) -> None:
+        """Check and extract each FMU file once; instantiate one instance per component."""
+        by_path: dict[Path, FmuArchive] = {}
+        for name, component in self.system.components.items():
+            key = component.source.resolve()
+            if key not in by_path:
+                by_path[key] = FmuArchive(component.source, component=name)
+            self.archives[name] = by_path[key]
+        self.wiring = resolve(self.system, self.archives, self.overrides)
+        for name in self.system.components:
+            self.instances[name] = FmuInstance(self.archives[name], name, log_sink=self._log)
+
+    def _record_columns(self) -> list[tuple[str, str]]:
+        out = []
+        for name in self.system.components:
+            for var in self.archives[name].md.modelVariables:
+                if var.type != "Real" or var.causality not in ("output", "local"):
+                    continue
+                qualified = f"{name}.{var.name}"
+                if var.causality == "output" or any(p != "*" for p in self.settings.record):
+                    if any(fnmatch.fnmatchcase(qualified, p) for p in self.settings.record):
+                        out.append((name, var.name))
+        unmatched = [
+            p for p in self.settings.record
+            if p != "*" and not any(fnmatch.fnmatchcase(f"{c}.{v}", p) for c, v in out)
+        ]  # fmt: skip
+        if unmatched:
+            raise CosimError(f"recorded variable pattern(s) match no Real output: {', '.join(unmatched)}",
+                             file=str(self.system.path))  # fmt: skip
+        return out
+
+    def apply_parameters(self) -> None:
+        for name, values in self.wiring.parameters.items():
+            inst = self.instances[name]
+            for var_name, value in values.items():
+                try:
+                    inst.set_value(var_name, _settle(value, inst.variable(var_name).type))
+                except FmuCallError as exc:
+                    raise ParameterError(
+                        f"the FMU rejected {var_name} = {value.value!r}: {exc.message}",
+                        file=value.file,
+                        line=value.line,
+                        component=name,
+                        variable=var_name,
+                    ) from None
+
+    def initialize(self, plan) -> None:
+        for inst in self.instances.values():
+            inst.time = self.start_time
+            inst.call("setupExperiment", None, self.start_time, self.stop_time)
+        for inst in self.instances.values():
+            inst.call("enterInitializationMode")
+            self._initialized.add(inst.name)
+        plan.exchange(self.start_time)  # initial values reach the inputs inside initialization mode
+        for inst in self.instances.values():
+            inst.call("exitInitializationMode")
+
+    # --------------------------------------------------------------------------------------- run
+    def info(self) -> dict[str, Any]:
+        from . import __version__
+
+        return {
+            "system": str(self.system.path),
+            "system_name": self.system.name,
+            "algorithm": self.algorithm_name,
+            "start_time": self.start_time,
+            "stop_time": self.stop_time,
+            "step_size": self.step_size,
+            "steps_planned": self.n_steps,
+            "record_every": self.settings.record_every,
+            "parameter_sets": self.parameter_sets,
+            "fmus": {
+                name: {
+                    "source": str(self.system.components[name].source),
+                    "sha256": a.sha256,
+                    "model_identifier": a.model_identifier,
+                    "guid": a.md.guid,
+                    "generation_tool": a.md.generationTool,
+                }
+                for name, a in self.archives.items()
+            },
+            "parameters": {
+                name: {k: v.value for k, v in values.items()}
+                for name, values in (self.wiring.parameters if self.wiring else {}).items()
+            },
+            "versions": {
+                "auv_cosim": __version__,
+                "python": platform.python_version(),
+                "fmpy": __import__("fmpy").__version__,
+            },
+        }
+
+    def _write_run_json(self, info: dict[str, Any], status: dict[str, Any]) -> None:
+        if self.out_dir is None:
+            return
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        tmp = self.out_dir / "run.json.part"
+        tmp.write_text(json.dumps({**info, **status}, indent=2, default=str) + "\n")
+        tmp.replace(self.out_dir / "run.json")
+
+    def run(self) -> RunSummary:
+        """Run to the stop time; on failure raise the CosimError after saving everything."""
+        wall0 = _time.perf_counter()
+        observers = list(self.observers)
+        error: CosimError | None = None
+        state = "running"
+        info: dict[str, Any] = {}
+        started: list[Observer] = []
+        try:
+            if self.out_dir is not None:
+                self.out_dir.mkdir(parents=True, exist_ok=True)
+                self._log_file = open(self.out_dir / "fmu.log", "w", buffering=1)
+                observers.insert(0, CsvRecorder(self.out_dir / "results.csv"))
+            if self.progress:
+                observers.append(ProgressBar(self.n_steps, label=self.system.name))
+            self.load()
+            record = self._record_columns()
+            self.columns = [f"{c}.{v}" for c, v in record]
+            plan = ALGORITHMS[self.algorithm_name]().plan(self.wiring, self.instances, record, str(self.system.path))
+            info = self.info()
+            info["columns"] = self.columns
+            info["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+            self._write_run_json(info, {"status": state})
+            for obs in observers:
+                obs.start(self.columns, info)
+                started.append(obs)
+            self.apply_parameters()
+            self.initialize(plan)
+            self._loop(plan, observers)
+            state = "completed"
+        except CosimError as exc:
+            error, state = exc, "failed"
+        except KeyboardInterrupt:
+            state = "interrupted"
+            error = CosimError("interrupted by the user", time=self.time_reached, file=str(self.system.path))
+        finally:
+            wall = _time.perf_counter() - wall0
+            status = {
+                "status": state,
+                "steps": self.steps,
+                "time_reached": self.time_reached,
+                "wall_time_s": wall,
+                "error": error.as_dict() if error else None,
+            }
+            for obs in started:
+                try:
+                    obs.finish(status)
+                except Exception as exc:  # a failing recorder must not hide the run's own error
+                    print(f"warning: observer {type(obs).__name__} failed to finish: {exc}", file=sys.stderr)
+            self.close()
+            if not info:
+                try:
+                    info = self.info()
+                except Exception:
+                    info = {"system": str(self.system.path)}
+            self._write_run_json(info, status)
+        summary = RunSummary(state, self.steps, self.time_reached, wall, self.columns, self.out_dir, error, info)
+        if error is not None:
+            raise error
+        return summary
+
+    def _loop(self, plan, observers: Sequence[Observer]) -> None:
+        t0, h, n_steps = self.start_time, self.step_size, self.n_steps
+        every = self.settings.record_every
+        instances = [self.instances[c] for c in self.wiring.components]
+        row = plan.row
+        exchange = plan.exchange
+        for n in range(n_steps + 1):
+            t = t0 + n * h
+            exchange(t)
+            self.time_reached = t
+            if n % every == 0 or n == n_steps:
+                for obs in observers:
+                    obs.sample(n, t, row)
+            if n == n_steps:
+                break
+            for inst in instances:
+                if inst.do_step(t, h) == DISCARD:
+                    raise FmuCallError(
+                        "fmi2DoStep returned Discard (the FMU could not complete the step)" + inst._last_messages(),
+                        status=DISCARD,
+                        function="fmi2DoStep",
+                        file=inst.archive.path,
+                        component=inst.name,
+                        time=t,
+                    )
+            self.steps = n + 1
+
+    def close(self) -> None:
+        """Terminate and free every instance, remove extracted FMUs. Safe to call twice."""
+        for name, inst in self.instances.items():
+            if inst.freed:
+                continue
+            if name in self._initialized and not inst.fatal:
+                try:
+                    inst.slave.fmi2Terminate(inst.slave.component)
+                except Exception:
+                    pass
+            inst.free()
+        for archive in set(self.archives.values()):
+            archive.close()
+        if self._log_file is not None:
+            self._log_file.close()
+            self._log_file = None
+
+
+def simulate(
+    system: SystemDescription | str | Path,
+    *,
+    stop_time: float | None = None,
+    step_size: float | None = None,
+    start_time: float | None = None,
+    algorithm: str | None = None,
+    parameter_sets: Sequence[str | Path] = (),
+    parameters: Mapping[str, Any] | None = None,
+    record: Sequence[str] = ("*",),
+    record_every: int = 1,
+    out_dir: str | Path | None = None,
+    observers: Sequence[Observer] = (),
+    progress: bool = False,
+):
+    """Run a system and return its recorded results as a structured numpy array (and write them to
+    ``out_dir`` when given). Parameters: SSV files, then ``parameters`` (``{"controller.alpha1_x": 1.0}``)."""
+    from .observers import MemoryRecorder
+
+    memory = MemoryRecorder()
+    execution = Execution(
+        system,
+        RunSettings(start_time, stop_time, step_size, algorithm, tuple(record), record_every),
+        parameter_overrides(parameter_sets, parameters),
+        [memory, *observers],
+        out_dir,
+        progress,
+        parameter_sets,
+    )
+    execution.run()
+    return memory.result()

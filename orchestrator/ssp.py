@@ -1,0 +1,408 @@
+"""System description: read SSP 1.0 system structure (``.ssd``) and parameter value (``.ssv``) files.
+
+The reader checks each file against the SSP 1.0 XML schemas (as shipped with fmpy), then builds plain
+data: components with their FMU source, connections, parameter bindings and the experiment settings.
+It knows nothing about FMUs or stepping; resolving connections against the FMUs' model descriptions is
+the execution's job (:mod:`orchestrator.execution`).
+
+Supported subset (errors name the file and line of anything outside it): one flat system of FMU
+components; connections between component connectors; parameter bindings with a ``source`` ``.ssv``
+file or inline ``ParameterValues``, on the system (names ``component.variable``) or on a component
+(names ``variable``, with an optional ``prefix``); ``DefaultExperiment`` start and stop time; and an
+annotation of type ``org.auv-cosim.master`` with ``stepSize`` and ``algorithm`` attributes. Unlike the
+SSP standard, which ignores parameters that match no variable, we report them: a misspelt gain must not
+be silently dropped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+from urllib.parse import unquote, urlparse
+
+from lxml import etree
+from lxml.builder import ElementMaker
+
+from .errors import SystemFileError
+
+NS = {
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+}
+MASTER_ANNOTATION = "org.auv-cosim.master"
+VALUE_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
+ALGORITHMS = ("gauss-seidel", "jacobi")
+
+
+@dataclass(frozen=True)
+class ParameterValue:
+    """One parameter value from an SSV parameter set or inline binding."""
+
+    name: str
+    type: str
+    value: Any
+    file: str
+    line: int | None
+
+
+@dataclass
+class Connector:
+    name: str
+    kind: str
+    type: str | None
+    line: int | None
+
+
+@dataclass
+class Component:
+    name: str
+    source: Path
+    source_text: str
+    line: int | None
+    connectors: dict[str, Connector] = field(default_factory=dict)
+    parameters: dict[str, ParameterValue] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Connection:
+    start_element: str
+    start_connector: str
+    end_element: str
+    end_connector: str
+    line: int | None
+
+    def __str__(self) -> str:
+        return f"{self.start_element}.{self.start_connector} -> {self.end_element}.{self.end_connector}"
+
+
+@dataclass
+class Experiment:
+    start_time: float = 0.0
+    stop_time: float | None = None
+    step_size: float | None = None
+    algorithm: str | None = None
+
+
+@dataclass
+class SystemDescription:
+    """A flat SSP system: components, connections, parameters (``component.variable`` -> value)."""
+
+    path: Path
+    name: str
+    components: dict[str, Component]
+    connections: list[Connection]
+    parameters: dict[str, ParameterValue]
+    experiment: Experiment
+
+    def component_parameters(self, component: str) -> dict[str, ParameterValue]:
+        """Every value bound to ``component``: its own bindings, then the system's (which take precedence)."""
+        values = dict(self.components[component].parameters)
+        prefix = component + "."
+        for name, value in self.parameters.items():
+            if name.startswith(prefix):
+                values[name[len(prefix) :]] = value
+        return values
+
+
+_SCHEMAS: dict[str, etree.XMLSchema] = {}
+
+
+def _schema(name: str) -> etree.XMLSchema:
+    if name not in _SCHEMAS:
+        import fmpy.ssp
+
+        path = Path(fmpy.ssp.__file__).parent / "schema" / name
+        _SCHEMAS[name] = etree.XMLSchema(etree.parse(str(path)))
+    return _SCHEMAS[name]
+
+
+def _parse(path: Path, schema: str, what: str) -> etree._Element:
+    if not path.is_file():
+        raise SystemFileError(f"{what} not found", file=path)
+    try:
+        tree = etree.parse(str(path), etree.XMLParser(remove_blank_text=True, resolve_entities=False, no_network=True))
+    except etree.XMLSyntaxError as exc:
+        raise SystemFileError(f"malformed XML: {exc.msg}", file=path, line=exc.lineno) from None
+    validator = _schema(schema)
+    if not validator.validate(tree):
+        err = validator.error_log[0]
+        raise SystemFileError(f"not a valid SSP 1.0 {what}: {err.message}", file=path, line=err.line) from None
+    return tree.getroot()
+
+
+def _resolve_source(base: Path, source: str, file: Path, line: int | None) -> Path:
+    url = urlparse(source)
+    if url.scheme in ("", "file"):
+        raw = unquote(url.path if url.scheme == "file" else source)
+        path = Path(raw)
+        return path if path.is_absolute() else (base / path)
+    raise SystemFileError(f"unsupported source URI {source!r} (use a relative or file: path)", file=file, line=line)
+
+
+def _typed_value(element: etree._Element, name: str, file: Path) -> ParameterValue:
+    for kind in VALUE_TYPES:
+        child = element.find(f"ssv:{kind}", NS)
+        if child is None:
+            continue
+        text = child.get("value")
+        try:
+            if kind == "Real":
+                value: Any = float(text)
+            elif kind in ("Integer",):
+                value = int(text)
+            elif kind == "Boolean":
+                if text not in ("true", "false", "1", "0"):
+                    raise ValueError(text)
+                value = text in ("true", "1")
+            else:
+                value = text
+        except (TypeError, ValueError):
+            raise SystemFileError(
+                f"parameter {name!r}: {text!r} is not a valid {kind} value", file=file, line=child.sourceline
+            ) from None
+        return ParameterValue(name, kind, value, str(file), child.sourceline)
+    raise SystemFileError(f"parameter {name!r} has no value element", file=file, line=element.sourceline)
+
+
+def _parameter_set(root: etree._Element, file: Path, prefix: str = "") -> dict[str, ParameterValue]:
+    values: dict[str, ParameterValue] = {}
+    for p in root.iterfind("ssv:Parameters/ssv:Parameter", NS):
+        name = prefix + p.get("name")
+        if name in values:
+            raise SystemFileError(f"parameter {name!r} is given twice", file=file, line=p.sourceline)
+        values[name] = _typed_value(p, name, file)
+    return values
+
+
+def read_ssv(path: str | Path, prefix: str = "") -> dict[str, ParameterValue]:
+    """The parameters of an SSV parameter set, keyed by ``prefix + name``."""
+    path = Path(path)
+    root = _parse(path, "SystemStructureParameterValues.xsd", "parameter set (.ssv)")
+    return _parameter_set(root, path, prefix)
+
+
+def _bindings(element: etree._Element, file: Path, base: Path) -> dict[str, ParameterValue]:
+    values: dict[str, ParameterValue] = {}
+    for binding in element.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+        prefix = binding.get("prefix", "")
+        source = binding.get("source")
+        inline = binding.find("ssd:ParameterValues/ssv:ParameterSet", NS)
+        if source and inline is not None:
+            raise SystemFileError(
+                "a ParameterBinding has both a source and inline values", file=file, line=binding.sourceline
+            )
+        if binding.find("ssd:ParameterMapping", NS) is not None:
+            raise SystemFileError("ParameterMapping is not supported", file=file, line=binding.sourceline)
+        if source:
+            values.update(read_ssv(_resolve_source(base, source, file, binding.sourceline), prefix))
+        elif inline is not None:
+            values.update(_parameter_set(inline, file, prefix))
+        else:
+            raise SystemFileError(
+                "a ParameterBinding has neither a source nor inline values", file=file, line=binding.sourceline
+            )
+    return values
+
+
+def _connectors(element: etree._Element) -> dict[str, Connector]:
+    out = {}
+    for c in element.iterfind("ssd:Connectors/ssd:Connector", NS):
+        kind_el = next((k for k in c if etree.QName(k).localname in VALUE_TYPES), None)
+        out[c.get("name")] = Connector(
+            c.get("name"), c.get("kind"), etree.QName(kind_el).localname if kind_el is not None else None, c.sourceline
+        )
+    return out
+
+
+def _experiment(root: etree._Element, file: Path) -> Experiment:
+    exp = Experiment()
+    default = root.find("ssd:DefaultExperiment", NS)
+    if default is not None:
+        exp.start_time = float(default.get("startTime", "0"))
+        if default.get("stopTime") is not None:
+            exp.stop_time = float(default.get("stopTime"))
+    for annotation in root.iterfind("ssd:Annotations/ssc:Annotation", NS):
+        if annotation.get("type") != MASTER_ANNOTATION:
+            continue
+        master = next(iter(annotation), None)
+        if master is None:
+            continue
+        if master.get("stepSize") is not None:
+            try:
+                exp.step_size = float(master.get("stepSize"))
+            except ValueError:
+                raise SystemFileError(
+                    f"stepSize {master.get('stepSize')!r} is not a number", file=file, line=master.sourceline
+                ) from None
+        if master.get("algorithm") is not None:
+            exp.algorithm = master.get("algorithm")
+            if exp.algorithm not in ALGORITHMS:
+                raise SystemFileError(
+                    f"algorithm {exp.algorithm!r} is not one of {', '.join(ALGORITHMS)}",
+                    file=file,
+                    line=master.sourceline,
+                )
+    return exp
+
+
+def read_ssd(path: str | Path) -> SystemDescription:
+    """Read and check a system structure description; FMU sources are resolved relative to the file."""
+    path = Path(path)
+    root = _parse(path, "SystemStructureDescription.xsd", "system structure description (.ssd)")
+    base = path.resolve().parent
+    system = root.find("ssd:System", NS)
+    elements = system.find("ssd:Elements", NS)
+    components: dict[str, Component] = {}
+    for element in elements if elements is not None else ():
+        tag = etree.QName(element).localname
+        if tag != "Component":
+            raise SystemFileError(
+                f"element <{tag}> is not supported (only a flat system of FMU components)",
+                file=path,
+                line=element.sourceline,
+            )
+        name = element.get("name")
+        if name in components:
+            raise SystemFileError(f"component {name!r} is defined twice", file=path, line=element.sourceline)
+        kind = element.get("type", "application/x-fmu-sharedlibrary")
+        if kind != "application/x-fmu-sharedlibrary":
+            raise SystemFileError(
+                f"component {name!r} has type {kind!r}; only FMUs are supported", file=path, line=element.sourceline
+            )
+        if "." in name:
+            raise SystemFileError(f"component name {name!r} must not contain '.'", file=path, line=element.sourceline)
+        source_text = element.get("source")
+        components[name] = Component(
+            name=name,
+            source=_resolve_source(base, source_text, path, element.sourceline),
+            source_text=source_text,
+            line=element.sourceline,
+            connectors=_connectors(element),
+            parameters=_bindings(element, path, base),
+        )
+    connections = []
+    for c in system.iterfind("ssd:Connections/ssd:Connection", NS):
+        start, end = c.get("startElement"), c.get("endElement")
+        if start is None or end is None:
+            raise SystemFileError("connections to system connectors are not supported", file=path, line=c.sourceline)
+        for element_name in (start, end):
+            if element_name not in components:
+                raise SystemFileError(
+                    f"connection refers to unknown component {element_name!r}", file=path, line=c.sourceline
+                )
+        if any(etree.QName(child).localname.endswith("Transformation") for child in c):
+            raise SystemFileError("connection transformations are not supported", file=path, line=c.sourceline)
+        connections.append(Connection(start, c.get("startConnector"), end, c.get("endConnector"), c.sourceline))
+    seen: dict[tuple[str, str], Connection] = {}
+    for c in connections:
+        key = (c.end_element, c.end_connector)
+        if key in seen:
+            raise SystemFileError(
+                f"input {c.end_element}.{c.end_connector} is connected twice (line {seen[key].line} and here)",
+                file=path,
+                line=c.line,
+            )
+        seen[key] = c
+    parameters = _bindings(system, path, base)
+    for name, value in parameters.items():
+        if name.split(".", 1)[0] not in components or "." not in name:
+            raise SystemFileError(
+                f"system-level parameter {name!r} must be named component.variable with a known component",
+                file=value.file,
+                line=value.line,
+            )
+    return SystemDescription(
+        path=path,
+        name=system.get("name"),
+        components=components,
+        connections=connections,
+        parameters=parameters,
+        experiment=_experiment(root, path),
+    )
+
+
+def write_ssv(path: str | Path, name: str, values: dict[str, Any], description: str = "") -> None:
+    """Write a parameter set; Python bool/int/float/str map to Boolean/Integer/Real/String."""
+    E = ElementMaker(namespace=NS["ssv"], nsmap={"ssv": NS["ssv"]})
+    params = []
+    for key, value in values.items():
+        if isinstance(value, bool):
+            typed = E.Boolean(value="true" if value else "false")
+        elif isinstance(value, int):
+            typed = E.Integer(value=str(value))
+        elif isinstance(value, float):
+            typed = E.Real(value=repr(value))
+        else:
+            typed = E.String(value=str(value))
+        params.append(E.Parameter(typed, name=key))
+    attrs = {"version": "1.0", "name": name}
+    if description:
+        attrs["description"] = description
+    root = E.ParameterSet(E.Parameters(*params), **attrs)
+    Path(path).write_bytes(etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8"))
+
+
+def write_ssd(
+    path: str | Path,
+    name: str,
+    components: dict[str, str],
+    connections: list[tuple[str, str, str, str]],
+    parameters: dict[str, dict[str, Any]] | None = None,
+    parameter_sources: dict[str, list[str]] | None = None,
+    start_time: float = 0.0,
+    stop_time: float | None = None,
+    step_size: float | None = None,
+    algorithm: str | None = None,
+) -> None:
+    """Write a flat SSP 1.0 system: ``components`` name -> FMU source (relative to ``path``'s folder or
+    absolute), ``connections`` (start element, start connector, end element, end connector),
+    ``parameters`` component -> {variable: value} inline, ``parameter_sources`` component (or "" for the
+    system) -> .ssv files bound there."""
+    E = ElementMaker(namespace=NS["ssd"], nsmap={"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"]})
+    V = ElementMaker(namespace=NS["ssv"])
+    C = ElementMaker(namespace=NS["ssc"])
+    parameters = parameters or {}
+    parameter_sources = parameter_sources or {}
+
+    def bindings(key: str):
+        items = [E.ParameterBinding(source=src) for src in parameter_sources.get(key, [])]
+        values = parameters.get(key)
+        if values:
+            params = []
+            for var, value in values.items():
+                if isinstance(value, bool):
+                    typed = V.Boolean(value="true" if value else "false")
+                elif isinstance(value, int):
+                    typed = V.Integer(value=str(value))
+                elif isinstance(value, float):
+                    typed = V.Real(value=repr(value))
+                else:
+                    typed = V.String(value=str(value))
+                params.append(V.Parameter(typed, name=var))
+            items.append(
+                E.ParameterBinding(
+                    E.ParameterValues(V.ParameterSet(V.Parameters(*params), version="1.0", name=key or name))
+                )
+            )
+        return [E.ParameterBindings(*items)] if items else []
+
+    elements = [E.Component(*bindings(comp), name=comp, source=source) for comp, source in components.items()]
+    links = [E.Connection(startElement=a, startConnector=b, endElement=c, endConnector=d) for a, b, c, d in connections]
+    system = E.System(*bindings(""), E.Elements(*elements), *([E.Connections(*links)] if links else []), name=name)
+    children = [system]
+    experiment = {"startTime": repr(float(start_time))}
+    if stop_time is not None:
+        experiment["stopTime"] = repr(float(stop_time))
+    children.append(E.DefaultExperiment(**experiment))
+    master = {}
+    if step_size is not None:
+        master["stepSize"] = repr(float(step_size))
+    if algorithm is not None:
+        master["algorithm"] = algorithm
+    if master:
+        M = ElementMaker(namespace="urn:auv-cosim:master", nsmap={"auv": "urn:auv-cosim:master"})
+        children.append(E.Annotations(C.Annotation(M.Master(**master), type=MASTER_ANNOTATION)))
+    root = E.SystemStructureDescription(*children, version="1.0", name=name)
+    Path(path).write_bytes(etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8"))

@@ -1,0 +1,208 @@
+"""Connections resolved against the FMUs' model descriptions, and their direct-feedthrough graph.
+
+Checks every connection (both ends exist, output to input, same type), every parameter binding (the
+variable exists and may be set), that every input is connected or given a value, and derives from the
+FMUs' ``ModelStructure`` which inputs feed outputs through at the same instant. Nothing here steps
+anything.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from .errors import ParameterError, SystemFileError
+from .fmu import FmuArchive
+from .ssp import Connection, ParameterValue, SystemDescription
+
+COMPATIBLE = {
+    # SSV value type -> FMU variable types it may set
+    "Real": {"Real"},
+    "Integer": {"Integer", "Real", "Enumeration"},
+    "Boolean": {"Boolean"},
+    "String": {"String"},
+    "Enumeration": {"Enumeration", "Integer"},
+}
+
+
+@dataclass(frozen=True)
+class Link:
+    """A resolved connection: output ``src_var`` of component ``src`` feeds input ``dst_var`` of ``dst``."""
+
+    src: str
+    src_var: str
+    dst: str
+    dst_var: str
+    type: str
+    connection: Connection
+
+
+@dataclass
+class Wiring:
+    """The resolved system: components in declaration order, links, parameter values, feedthrough."""
+
+    components: list[str]
+    links: list[Link]
+    parameters: dict[str, dict[str, ParameterValue]]
+    feedthrough_inputs: dict[str, set[str]]  # component -> inputs some output depends on directly
+
+    def feedthrough_link(self, link: Link) -> bool:
+        return link.dst_var in self.feedthrough_inputs[link.dst]
+
+    def dependency_order(self, file: str | None = None) -> list[str]:
+        """Components so that each comes after the sources of its feedthrough inputs (Kahn, stable)."""
+        before: dict[str, set[str]] = {c: set() for c in self.components}
+        for link in self.links:
+            if self.feedthrough_link(link) and link.src != link.dst:
+                before[link.dst].add(link.src)
+        order: list[str] = []
+        remaining = list(self.components)
+        while remaining:
+            ready = [c for c in remaining if before[c] <= set(order)]
+            if not ready:
+                raise SystemFileError(
+                    "algebraic loop: the components " + ", ".join(remaining) + " feed each other through at the same "
+                    "instant (direct feedthrough in ModelStructure); break the loop or use --algorithm jacobi",
+                    file=file,
+                )
+            order.append(ready[0])
+            remaining.remove(ready[0])
+        for link in self.links:
+            if link.src == link.dst and self.feedthrough_link(link):
+                raise SystemFileError(
+                    f"algebraic loop: {link.src}.{link.src_var} feeds its own input {link.dst_var} at the same instant",
+                    file=file,
+                    component=link.src,
+                )
+        return order
+
+
+def _settable(var) -> bool:
+    if var.causality in ("parameter", "input"):
+        return var.variability != "constant"
+    return var.variability != "constant" and var.initial in ("exact", "approx")
+
+
+def resolve(
+    system: SystemDescription,
+    archives: Mapping[str, FmuArchive],
+    overrides: Mapping[str, ParameterValue] | None = None,
+) -> Wiring:
+    """Check the system against its FMUs; ``overrides`` are ``component.variable`` values applied last."""
+    file = str(system.path)
+    links: list[Link] = []
+    for c in system.connections:
+        ends = []
+        for element, connector, causality in (
+            (c.start_element, c.start_connector, "output"),
+            (c.end_element, c.end_connector, "input"),
+        ):
+            variables = archives[element].variables
+            if connector not in variables:
+                raise SystemFileError(
+                    f"connection {c}: {archives[element].path.name} has no variable {connector!r}",
+                    file=file,
+                    line=c.line,
+                    component=element,
+                    variable=connector,
+                )
+            var = variables[connector]
+            if var.causality != causality:
+                raise SystemFileError(
+                    f"connection {c}: {element}.{connector} has causality {var.causality!r}, expected {causality!r}",
+                    file=file,
+                    line=c.line,
+                    component=element,
+                    variable=connector,
+                )
+            ends.append(var)
+        if ends[0].type != ends[1].type:
+            raise SystemFileError(
+                f"connection {c}: incompatible types {ends[0].type} -> {ends[1].type}",
+                file=file,
+                line=c.line,
+                component=c.end_element,
+                variable=c.end_connector,
+            )
+        links.append(Link(c.start_element, c.start_connector, c.end_element, c.end_connector, ends[0].type, c))
+
+    for name, component in system.components.items():
+        variables = archives[name].variables
+        for connector in component.connectors.values():
+            var = variables.get(connector.name)
+            if var is None:
+                raise SystemFileError(
+                    f"connector {connector.name!r} is declared but {archives[name].path.name} has no such variable",
+                    file=file,
+                    line=connector.line,
+                    component=name,
+                    variable=connector.name,
+                )
+            if connector.type is not None and connector.type != var.type:
+                raise SystemFileError(
+                    f"connector {connector.name!r} is declared {connector.type} but the FMU variable is {var.type}",
+                    file=file,
+                    line=connector.line,
+                    component=name,
+                    variable=connector.name,
+                )
+
+    parameters: dict[str, dict[str, ParameterValue]] = {}
+    overrides = dict(overrides or {})
+    for name in overrides:
+        if "." not in name or name.split(".", 1)[0] not in system.components:
+            value = overrides[name]
+            raise ParameterError(
+                f"parameter {name!r} must be named component.variable with a component of the system",
+                file=value.file,
+                line=value.line,
+            )
+    for name in system.components:
+        values = system.component_parameters(name)
+        prefix = name + "."
+        values.update({k[len(prefix) :]: v for k, v in overrides.items() if k.startswith(prefix)})
+        variables = archives[name].variables
+        for var_name, value in values.items():
+            var = variables.get(var_name)
+            if var is None:
+                raise ParameterError(
+                    f"{archives[name].path.name} has no variable {var_name!r} to set",
+                    file=value.file,
+                    line=value.line,
+                    component=name,
+                    variable=var_name,
+                )
+            if not _settable(var):
+                raise ParameterError(
+                    f"{var_name!r} (causality {var.causality}, variability {var.variability}) cannot be set",
+                    file=value.file,
+                    line=value.line,
+                    component=name,
+                    variable=var_name,
+                )
+            if var.type not in COMPATIBLE[value.type]:
+                raise ParameterError(
+                    f"a {value.type} value cannot set the {var.type} variable {var_name!r}",
+                    file=value.file,
+                    line=value.line,
+                    component=name,
+                    variable=var_name,
+                )
+        parameters[name] = values
+
+    connected = {(link.dst, link.dst_var) for link in links}
+    for name in system.components:
+        for var in archives[name].md.modelVariables:
+            if var.causality == "input" and (name, var.name) not in connected and var.name not in parameters[name]:
+                raise SystemFileError(
+                    f"input {name}.{var.name} is neither connected nor given a value",
+                    file=file,
+                    component=name,
+                    variable=var.name,
+                )
+
+    feedthrough = {
+        name: set().union(*archives[name].feedthrough.values()) if archives[name].feedthrough else set()
+        for name in system.components
+    }
+    return Wiring(list(system.components), links, parameters, feedthrough)
