@@ -30,7 +30,7 @@ PROJECT_ROOT = HERE.parent
 CORE_DIR = PROJECT_ROOT / "auv_core"
 COMMON_MODULE = HERE / "auvfmu.py"
 BUILD_INFO = "resources/auvcosim_build.json"
-DEFAULT_DEST = Path("build") / "fmus"
+DEFAULT_DEST = PROJECT_ROOT / "build" / "fmus"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 GUID_NAMESPACE = uuid.UUID("5f1d0c4e-6a52-4c55-9d0e-5a0b1f2c3d4e")
 

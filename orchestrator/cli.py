@@ -1,37 +1,211 @@
-"""The ``auv-cosim`` command line."""
+"""The ``auv-cosim`` command line: build, run, compare, plot, validate, systems."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
+
+from .errors import CosimError
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 
-def _cmd_build(args: argparse.Namespace) -> int:
-    from fmus.build import BuildError, build_all
+def _value(text: str):
+    """A --set value: int, float, true/false, or else a string."""
+    for convert in (int, float):
+        try:
+            return convert(text)
+        except ValueError:
+            pass
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
+    return text
 
-    try:
-        build_all(args.out, force=args.force)
-    except BuildError as exc:
-        print(f"auv-cosim build: {exc}", file=sys.stderr)
-        return 1
+
+def _assignments(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or "." not in name:
+            raise CosimError(f"--set {item!r}: expected component.variable=value")
+        out[name.strip()] = _value(value.strip())
+    return out
+
+
+def _build(out: Path | None = None, force: bool = False, quiet: bool = False) -> list[Path]:
+    from fmus.build import DEFAULT_DEST, build_all
+    from fmus.build_c import build_c_fmu
+
+    dest = Path(out) if out else DEFAULT_DEST
+    log = None if quiet else print
+    paths = build_all(dest, force=force, log=log)
+    path, rebuilt = build_c_fmu(dest, force=force)
+    if log:
+        log(f"{'built' if rebuilt else 'up to date'}: {path}")
+    return [*paths, path]
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    _build(args.out, args.force)
     return 0
+
+
+def cmd_systems(args: argparse.Namespace) -> int:
+    from .systems import write_all, write_parameter_sets
+
+    paths = write_parameter_sets(Path(args.dir) / "parameters") if args.parameters_only else write_all(Path(args.dir))
+    for p in paths:
+        print(f"wrote {p}")
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .execution import Execution, RunSettings, parameter_overrides
+
+    if not args.no_build:
+        _build(quiet=True)
+    out = Path(args.out) if args.out else Path("results") / Path(args.system).stem
+    execution = Execution(
+        args.system,
+        RunSettings(
+            args.start_time, args.stop_time, args.step, args.algorithm, tuple(args.record or ("*",)), args.record_every
+        ),  # fmt: skip
+        parameter_overrides(args.parameter_set or (), _assignments(args.set or [])),
+        out_dir=out,
+        progress=not args.no_progress,
+        parameter_sets=args.parameter_set or (),
+    )
+    summary = execution.run()
+    print(f"{summary.status}: {summary.steps} steps to t = {summary.time:g} s in {summary.wall_time:.2f} s "
+          f"({summary.steps / max(summary.wall_time, 1e-9):.0f} steps/s); results in {out}")  # fmt: skip
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import SYSTEMS_DIR, compare
+
+    if not args.no_build:
+        _build(quiet=True)
+    outcomes = compare(
+        args.out,
+        scenes=args.scenes,
+        controllers=args.controllers,
+        presets=args.presets,
+        stop_time=args.stop_time,
+        step_size=args.step,
+        jobs=args.jobs,
+        systems_dir=Path(args.systems) if args.systems else SYSTEMS_DIR,
+        plots=not args.no_plots,
+    )
+    return 0 if all(o.status == "completed" for o in outcomes) else 1
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from .compare import CONTROLLERS
+    from .plots import scene_figures
+    from .results import read_results, read_run_info
+
+    root = Path(args.results)
+    runs = sorted(p.parent for p in root.rglob("results.csv"))
+    if not runs:
+        raise CosimError("no results.csv under this folder", file=root)
+    groups: dict[tuple[Path, int], dict] = {}
+    for run in runs:
+        info = read_run_info(run)
+        scene = int(info.get("parameters", {}).get("reference", {}).get("scene", 1))
+        label = CONTROLLERS.get(run.name, run.name)
+        groups.setdefault((run.parent, scene), {})[label] = read_results(run)
+    for (folder, scene), group in groups.items():
+        for path in scene_figures(group, scene, Path(args.out) if args.out else folder):
+            print(f"wrote {path}")
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from .validate import validate_paths
+
+    paths = [Path(p) for p in args.paths] or [
+        *sorted((PROJECT_ROOT / "build" / "fmus").glob("*.fmu")),
+        *sorted((PROJECT_ROOT / "systems").glob("*.ssd")),
+    ]
+    problems = validate_paths(paths, log=print)
+    print(f"{len(paths)} file(s) checked, {problems} with problems")
+    return 1 if problems else 0
 
 
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="auv-cosim", description="Co-simulation of a 6-DOF AUV with DLISMC, PID and DLPID"
+        prog="auv-cosim", description="Co-simulation of a 6-DOF AUV with DLISMC, PID and DLPID (FMI 2.0)."
     )
     sub = parser.add_subparsers(dest="command", required=True)
+
     p = sub.add_parser("build", help="build every FMU into build/fmus (skips those that are current)")
-    p.add_argument("--out", default="build/fmus", help="destination folder (default: build/fmus)")
+    p.add_argument("--out", help="destination folder (default: build/fmus of the project)")
     p.add_argument("--force", action="store_true", help="rebuild even if current")
-    p.set_defaults(func=_cmd_build)
+    p.set_defaults(func=cmd_build)
+
+    p = sub.add_parser("run", help="run one system (.ssd)")
+    p.add_argument("system", help="the system structure file, e.g. systems/dlismc.ssd")
+    p.add_argument("--stop-time", type=float, help="stop time [s] (default: the system's DefaultExperiment)")
+    p.add_argument("--start-time", type=float, help="start time [s]")
+    p.add_argument("--step", type=float, help="communication step [s] (default: the system's, else 0.01)")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="stepping algorithm")
+    p.add_argument("--parameter-set", "-p", action="append", metavar="FILE.ssv",
+                   help="system-level parameter set (component.variable); repeatable, later ones win")  # fmt: skip
+    p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="one parameter; repeatable")
+    p.add_argument("--record", action="append", metavar="PATTERN",
+                   help="recorded variables, e.g. 'plant.*' or 'controller.tau_*' (default: every output)")  # fmt: skip
+    p.add_argument("--record-every", type=int, default=1, metavar="N", help="record every N-th step")
+    p.add_argument("--out", help="output folder (default: results/<system name>)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("compare", help="the paper's matrix: scenes x controllers (x presets), in parallel")
+    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--scenes", type=int, nargs="+", default=[1, 2])
+    p.add_argument("--controllers", nargs="+", default=["dlismc", "pid", "dlpid"], choices=["dlismc", "pid", "dlpid"])
+    p.add_argument("--presets", nargs="+", default=["paper"], choices=["paper", "tuned"],
+                   help="gain presets; a controller without a 'tuned' preset runs its 'paper' gains")  # fmt: skip
+    p.add_argument("--stop-time", type=float, default=100.0)
+    p.add_argument("--step", type=float, default=0.01)
+    p.add_argument("--jobs", type=int, help="worker processes (default: one per core)")
+    p.add_argument("--systems", help="folder of the system files (default: the project's systems/)")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--no-build", action="store_true")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("plot", help="the figure set from saved results (a compare or run folder)")
+    p.add_argument("results", help="folder with run folders (each with results.csv and run.json)")
+    p.add_argument("--out", help="where to write the figures (default: beside the runs)")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("validate", help="check FMUs and system files")
+    p.add_argument("paths", nargs="*", help=".fmu and .ssd files (default: build/fmus/*.fmu and systems/*.ssd)")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("systems", help="rewrite systems/*.ssd and the parameter sets from the data files")
+    p.add_argument("--dir", default=str(PROJECT_ROOT / "systems"))
+    p.add_argument("--parameters-only", action="store_true", help="only systems/parameters/*.ssv")
+    p.set_defaults(func=cmd_systems)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except CosimError as exc:
+        print(f"auv-cosim {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except Exception as exc:  # the builders' and presets' own errors
+        from fmus.build import BuildError
+
+        if isinstance(exc, BuildError | KeyError | ValueError):
+            print(f"auv-cosim {args.command}: error: {exc}", file=sys.stderr)
+            return 1
+        raise
 
 
 if __name__ == "__main__":

@@ -1,0 +1,269 @@
+"""The paper's comparison matrix: scenes x controllers (x gain presets), run in parallel processes, then
+the figure set per scene and the metrics table.
+
+Layout of the output folder::
+
+    OUT/<preset>/scene<k>/<controller>/results.csv, run.json, fmu.log
+    OUT/<preset>/scene<k>/fig07_trajectory.png ...      (Figures 7-13 for Scene 1, 14-20 for Scene 2)
+    OUT/metrics.csv, OUT/metrics.md, OUT/compare.json
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from .metrics import markdown_table, run_metrics
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+SYSTEMS_DIR = PROJECT_ROOT / "systems"
+CONTROLLERS = {"dlismc": "DLISMC", "pid": "PID", "dlpid": "DLPID"}
+PRESETS = ("paper", "tuned")
+METRIC_COLUMNS = ("convergence_time", "iae", "rmse", "max_abs", "final_rms", "effort", "saturated_fraction",
+                  "chattering")  # fmt: skip
+
+
+@dataclass
+class Task:
+    preset: str
+    scene: int
+    controller: str
+    system: str
+    parameter_sets: list[str]
+    out_dir: str
+    stop_time: float
+    step_size: float
+
+
+@dataclass
+class Outcome:
+    task: Task
+    status: str
+    wall_time: float
+    steps: int
+    error: str | None
+
+
+def preset_file(controller: str, preset: str, systems_dir: Path = SYSTEMS_DIR) -> tuple[Path, str]:
+    """The controller's parameter set for ``preset``; a controller without that preset uses ``paper``."""
+    path = systems_dir / "parameters" / f"{controller}_{preset}.ssv"
+    if path.is_file():
+        return path, preset
+    return systems_dir / "parameters" / f"{controller}_paper.ssv", "paper"
+
+
+def make_tasks(
+    out: Path,
+    scenes: Sequence[int] = (1, 2),
+    controllers: Sequence[str] = tuple(CONTROLLERS),
+    presets: Sequence[str] = ("paper",),
+    stop_time: float = 100.0,
+    step_size: float = 0.01,
+    systems_dir: Path = SYSTEMS_DIR,
+) -> list[Task]:
+    tasks = []
+    for preset in presets:
+        for scene in scenes:
+            for controller in controllers:
+                gains, _ = preset_file(controller, preset, systems_dir)
+                tasks.append(
+                    Task(
+                        preset, scene, controller,
+                        str(systems_dir / f"{controller}.ssd"),
+                        [str(systems_dir / "parameters" / f"scene{scene}.ssv"), str(gains)],
+                        str(out / preset / f"scene{scene}" / controller),
+                        stop_time, step_size,
+                    )
+                )  # fmt: skip
+    return tasks
+
+
+def run_task(task: Task) -> Outcome:
+    """One co-simulation (in a worker process); never raises: failures are reported in the outcome."""
+    from .errors import CosimError
+    from .execution import Execution, RunSettings, parameter_overrides
+
+    t0 = time.perf_counter()
+    try:
+        execution = Execution(
+            task.system,
+            RunSettings(stop_time=task.stop_time, step_size=task.step_size),
+            parameter_overrides(task.parameter_sets),
+            out_dir=task.out_dir,
+            parameter_sets=task.parameter_sets,
+        )
+        summary = execution.run()
+        return Outcome(task, summary.status, summary.wall_time, summary.steps, None)
+    except CosimError as exc:
+        return Outcome(task, "failed", time.perf_counter() - t0, getattr(exc, "steps", 0), str(exc))
+
+
+def run_matrix(tasks: Sequence[Task], jobs: int | None = None, log=print) -> list[Outcome]:
+    """Run the tasks in ``jobs`` worker processes (default: one per core), in order of completion."""
+    jobs = jobs or os.cpu_count() or 1
+    outcomes: list[Outcome] = []
+    if jobs == 1:
+        for k, task in enumerate(tasks, start=1):
+            outcomes.append(run_task(task))
+            _report(log, k, len(tasks), outcomes[-1])
+        return outcomes
+    context = multiprocessing.get_context("spawn")  # no fork of a process that may hold FMU libraries
+    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
+        futures = [pool.submit(run_task, task) for task in tasks]
+        for k, future in enumerate(as_completed(futures), start=1):
+            outcomes.append(future.result())
+            _report(log, k, len(tasks), outcomes[-1])
+    order = {id(t): i for i, t in enumerate(tasks)}
+    outcomes.sort(key=lambda o: order.get(id(o.task), 0))
+    return outcomes
+
+
+def _report(log, k: int, n: int, outcome: Outcome) -> None:
+    if log is None:
+        return
+    t = outcome.task
+    line = f"[{k}/{n}] {t.preset:6s} scene {t.scene} {CONTROLLERS.get(t.controller, t.controller):7s} {outcome.status}"
+    line += f" in {outcome.wall_time:.1f} s"
+    if outcome.error:
+        line += f": {outcome.error}"
+    log(line)
+
+
+def metric_rows(outcomes: Sequence[Outcome]) -> list[dict]:
+    """One row per (preset, scene, controller, quantity) with every metric (blank where not defined)."""
+    from .results import read_results
+
+    rows = []
+    for outcome in outcomes:
+        t = outcome.task
+        results_path = Path(t.out_dir) / "results.csv"
+        if not results_path.is_file():
+            continue
+        results = read_results(results_path)
+        if len(results) < 2:
+            continue
+        metrics = run_metrics(results)
+        for quantity, values in metrics.items():
+            row = {"preset": t.preset, "scene": t.scene, "controller": CONTROLLERS.get(t.controller, t.controller),
+                   "status": outcome.status, "quantity": quantity}  # fmt: skip
+            row.update({m: values.get(m, "") for m in METRIC_COLUMNS})
+            rows.append(row)
+    return rows
+
+
+def write_metrics(rows: Sequence[dict], out: Path) -> tuple[Path, Path]:
+    csv_path, md_path = out / "metrics.csv", out / "metrics.md"
+    fields = ["preset", "scene", "controller", "status", "quantity", *METRIC_COLUMNS]
+    with open(csv_path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+    md_path.write_text(summary_markdown(rows))
+    return csv_path, md_path
+
+
+def summary_markdown(rows: Sequence[dict]) -> str:
+    """The Markdown metrics table: one line per run, the quantities a reader compares first."""
+    by_run: dict[tuple, dict] = {}
+    for row in rows:
+        key = (row["preset"], row["scene"], row["controller"])
+        entry = by_run.setdefault(
+            key, {"preset": key[0], "scene": key[1], "controller": key[2], "status": row["status"]}
+        )
+        q = row["quantity"]
+        if q in ("x", "y", "z"):
+            entry[f"conv_{q}"] = row["convergence_time"]
+        if q == "position":
+            entry.update(iae=row["iae"], rmse=row["rmse"], max_abs=row["max_abs"], final_rms=row["final_rms"])
+        if q == "phi":
+            entry["roll_rms"] = row["rmse"]
+            entry["roll_final"] = row["final_rms"]
+        if q.startswith("tau_"):
+            entry["sat"] = max(entry.get("sat", 0.0), row["saturated_fraction"])
+            entry["effort"] = entry.get("effort", 0.0) + row["effort"]
+            entry["chatter"] = entry.get("chatter", 0.0) + row["chattering"]
+    columns = [
+        ("preset", "preset", ""), ("scene", "scene", ""), ("controller", "controller", ""), ("status", "status", ""),
+        ("conv_x", "t_conv x [s]", ".2f"), ("conv_y", "t_conv y [s]", ".2f"), ("conv_z", "t_conv z [s]", ".2f"),
+        ("iae", "IAE of e_pos [m s]", ".3g"), ("rmse", "RMSE [m]", ".3g"), ("max_abs", "max e_pos [m]", ".3g"),
+        ("final_rms", "final-20 s RMS [m]", ".3g"), ("roll_rms", "roll RMS [rad]", ".3g"),
+        ("sat", "max sat. fraction", ".2f"), ("effort", "effort sum |tau| dt", ".4g"),
+        ("chatter", "chattering TV(tau)", ".4g"),
+    ]  # fmt: skip
+    text = (
+        "# Metrics\n\n"
+        "Position error e_pos = |(x, y, z) - (x_d, y_d, z_d)|; t_conv: first time after which the error of that "
+        "axis stays within 0.1 m to the end (n/c: never); final-20 s RMS over the last 20 s; saturated fraction: "
+        "the largest over the six thrust channels; effort and chattering (total variation) summed over them. "
+        "Full per-axis metrics in metrics.csv.\n\n"
+    )
+    return text + markdown_table(list(by_run.values()), columns)
+
+
+def figures(outcomes: Sequence[Outcome], out: Path) -> list[Path]:
+    """The figure set of every (preset, scene) from the saved results."""
+    from .plots import scene_figures
+    from .results import read_results
+
+    groups: dict[tuple[str, int], dict[str, object]] = {}
+    for outcome in outcomes:
+        t = outcome.task
+        path = Path(t.out_dir) / "results.csv"
+        if path.is_file():
+            results = read_results(path)
+            if len(results) >= 2:
+                groups.setdefault((t.preset, t.scene), {})[CONTROLLERS.get(t.controller, t.controller)] = results
+    paths = []
+    for (preset, scene), runs in groups.items():
+        paths += scene_figures(runs, scene, out / preset / f"scene{scene}", title_suffix=f"{preset} gains")
+    return paths
+
+
+def compare(
+    out: str | Path = "results",
+    scenes: Sequence[int] = (1, 2),
+    controllers: Sequence[str] = tuple(CONTROLLERS),
+    presets: Sequence[str] = ("paper",),
+    stop_time: float = 100.0,
+    step_size: float = 0.01,
+    jobs: int | None = None,
+    systems_dir: Path = SYSTEMS_DIR,
+    plots: bool = True,
+    log=print,
+) -> list[Outcome]:
+    """Run the matrix, then write metrics and figures; return the outcomes."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    tasks = make_tasks(out, scenes, controllers, presets, stop_time, step_size, systems_dir)
+    outcomes = run_matrix(tasks, jobs, log)
+    wall = time.perf_counter() - t0
+    rows = metric_rows(outcomes)
+    csv_path, md_path = write_metrics(rows, out)
+    figure_paths = figures(outcomes, out) if plots else []
+    summary = {
+        "wall_time_s": wall,
+        "jobs": jobs or os.cpu_count(),
+        "runs": [asdict(o) for o in outcomes],
+        "metrics": [str(csv_path), str(md_path)],
+        "figures": [str(p) for p in figure_paths],
+    }
+    (out / "compare.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    if log is not None:
+        failed = [o for o in outcomes if o.status != "completed"]
+        log(f"{len(outcomes)} runs in {wall:.1f} s ({len(failed)} not completed); metrics: {md_path}; "
+            f"{len(figure_paths)} figures under {out}")  # fmt: skip
+    return outcomes
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(0 if all(o.status == "completed" for o in compare()) else 1)
