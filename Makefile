@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 ## run: the main job (both paper scenes x DLISMC, PID, DLPID; figures and metrics in results/)
 run: $(STAMP)
 	$(BIN)/auv-cosim build
-	$(BIN)/auv-cosim compare --out results
+	$(BIN)/auv-cosim compare --presets paper tuned --out results
 
 ## test: the whole test suite
 test: $(STAMP)

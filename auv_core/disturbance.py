@@ -107,8 +107,11 @@ class Disturbance:
             value = p.bias[j] + p.amplitude[j] * math.sin(p.omega[j] * t + p.phase[j])
             a = self._noise_amplitude[j]
             if a != 0.0:
-                value += a * sum(
-                    math.sin(om * t + ph) for om, ph in zip(self._noise_omega, self._noise_phase[j], strict=True)
-                )
+                # A plain left-to-right sum, not sum(): from Python 3.12 sum() compensates rounding, and an
+                # implementation of this block in another language must be able to match it bit for bit.
+                noise = 0.0
+                for om, ph in zip(self._noise_omega, self._noise_phase[j], strict=True):
+                    noise += math.sin(om * t + ph)
+                value += a * noise
             out.append(value)
         return tuple(out)

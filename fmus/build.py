@@ -136,6 +136,12 @@ def _repack(raw: Path, dest: Path, source: FmuSource, digest: str) -> None:
         "bundled": ["auv_core", "auvfmu", source.script.stem, "pythonfmu"],
     }
     entries[BUILD_INFO] = (json.dumps(info, indent=2, sort_keys=True) + "\n").encode()
+    write_deterministic_zip(entries, dest)
+
+
+def write_deterministic_zip(entries: dict[str, bytes], dest: Path) -> None:
+    """Write an archive whose bytes depend only on ``entries``: sorted names, fixed timestamps and
+    permissions, deflate level 9; atomically (a partial file never has the final name)."""
     tmp = dest.with_suffix(".fmu.part")
     with zipfile.ZipFile(tmp, "w") as out:
         for name in sorted(entries):

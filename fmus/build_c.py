@@ -24,14 +24,13 @@ import subprocess
 import sys
 import tempfile
 import uuid
-import zipfile
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from xml.etree import ElementTree
 from xml.etree.ElementTree import Element, SubElement
 
-from .build import BUILD_INFO, DEFAULT_DEST, GUID_NAMESPACE, ZIP_DATE, BuildError, stored_digest
+from .build import BUILD_INFO, DEFAULT_DEST, GUID_NAMESPACE, BuildError, stored_digest, write_deterministic_zip
 
 HERE = Path(__file__).resolve().parent
 SOURCE_DIR = HERE / "disturbance_c"
@@ -285,19 +284,6 @@ def _compile(work: Path, headers: Path, compiler: str) -> bytes:
     return (work / library).read_bytes()
 
 
-def _write_archive(entries: dict[str, bytes], dest: Path) -> None:
-    # Same entry attributes as fmus.build._repack (sorted, ZIP_DATE, 0644, deflate 9), written atomically.
-    tmp = dest.with_suffix(".fmu.part")
-    with zipfile.ZipFile(tmp, "w") as out:
-        for name in sorted(entries):
-            zinfo = zipfile.ZipInfo(name, date_time=ZIP_DATE)
-            zinfo.compress_type = zipfile.ZIP_DEFLATED
-            zinfo.external_attr = 0o644 << 16
-            zinfo.create_system = 3
-            out.writestr(zinfo, entries[name], compresslevel=9)
-    tmp.replace(dest)
-
-
 def build_c_fmu(dest_dir: Path | str = DEFAULT_DEST, force: bool = False, compiler: str = "gcc") -> tuple[Path, bool]:
     """Build ``DisturbanceC.fmu`` into ``dest_dir``; return its path and whether it was (re)built."""
     import fmpy
@@ -334,7 +320,7 @@ def build_c_fmu(dest_dir: Path | str = DEFAULT_DEST, force: bool = False, compil
         BUILD_INFO: (json.dumps(info, indent=2, sort_keys=True) + "\n").encode(),
     }
     dest_dir.mkdir(parents=True, exist_ok=True)
-    _write_archive(entries, dest)
+    write_deterministic_zip(entries, dest)
     return dest, True
 
 

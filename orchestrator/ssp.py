@@ -196,7 +196,10 @@ def _bindings(element: etree._Element, file: Path, base: Path) -> dict[str, Para
         if binding.find("ssd:ParameterMapping", NS) is not None:
             raise SystemFileError("ParameterMapping is not supported", file=file, line=binding.sourceline)
         if source:
-            values.update(read_ssv(_resolve_source(base, source, file, binding.sourceline), prefix))
+            ssv = _resolve_source(base, source, file, binding.sourceline)
+            if not ssv.is_file():
+                raise SystemFileError(f"parameter set {source!r} ({ssv}) not found", file=file, line=binding.sourceline)
+            values.update(read_ssv(ssv, prefix))
         elif inline is not None:
             values.update(_parameter_set(inline, file, prefix))
         else:

@@ -1,0 +1,120 @@
+"""The command line end to end on the paper's systems, and the compare matrix on a short horizon."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator.cli import main
+from orchestrator.compare import compare
+from orchestrator.results import read_results, read_run_info
+
+ROOT = Path(__file__).resolve().parent.parent
+SYSTEMS = ROOT / "systems"
+
+
+@pytest.mark.parametrize("controller", ["dlismc", "pid", "dlpid"])
+def test_cli_runs_scene_1_with_each_controller(tmp_path, fmu_paths, controller, capsys):
+    out = tmp_path / controller
+    code = main(["run", str(SYSTEMS / f"{controller}.ssd"), "--stop-time", "2", "--step", "0.01",
+                 "--out", str(out), "--no-progress", "--no-build"])  # fmt: skip
+    assert code == 0
+    assert "completed: 200 steps" in capsys.readouterr().out
+    results = read_results(out)
+    assert len(results) == 201 and results["time"][-1] == 2.0
+    info = read_run_info(out)
+    assert info["status"] == "completed" and info["parameters"]["reference"]["scene"] == 1
+    assert set(info["fmus"]) == {"plant", "disturbance", "reference", "controller"}
+    # The controller's thrust reaches the plant one-for-one (Gauss-Seidel: no delay): the plant reports
+    # as applied over [t_n, t_n+1) what the controller commanded at t_n.
+    np.testing.assert_array_equal(results["plant.tau_applied_u"][1:], results["controller.tau_u"][:-1])
+    assert np.all(np.abs(results["controller.tau_u"]) <= 200.0)
+
+
+def test_cli_run_takes_parameter_sets_and_single_values(tmp_path, fmu_paths):
+    out = tmp_path / "run"
+    parameters = SYSTEMS / "parameters"
+    code = main(["run", str(SYSTEMS / "dlismc.ssd"), "--stop-time", "1", "--out", str(out), "--no-progress",
+                 "--no-build", "-p", str(parameters / "scene2.ssv"), "-p", str(parameters / "dlismc_tuned.ssv"),
+                 "--set", "controller.alpha1_x=2.5", "--record", "plant.*",
+                 "--record", "controller.tau_u"])  # fmt: skip
+    assert code == 0
+    info = read_run_info(out)
+    assert info["parameters"]["reference"]["scene"] == 2
+    assert info["parameters"]["controller"]["alpha1_x"] == 2.5
+    assert info["parameters"]["controller"]["alpha1_y"] == 1.0  # from the tuned preset
+    header = (out / "results.csv").read_text().splitlines()[0].split(",")
+    assert header[0] == "time" and "controller.tau_u" in header and "reference.x_d" not in header
+    assert all(h.startswith("plant.") for h in header[1:-1])
+
+
+def copy_of_systems(tmp_path: Path) -> Path:
+    """A writable copy of systems/ whose relative FMU paths still reach build/fmus."""
+    import shutil
+
+    shutil.copytree(SYSTEMS, tmp_path / "systems")
+    (tmp_path / "build").symlink_to(ROOT / "build", target_is_directory=True)
+    return tmp_path / "systems"
+
+
+def test_cli_reports_a_bad_system_with_file_and_exit_code(tmp_path, fmu_paths, capsys):
+    bad = copy_of_systems(tmp_path) / "bad.ssd"
+    bad.write_text((SYSTEMS / "pid.ssd").read_text().replace('endConnector="tau_u"', 'endConnector="tau_uu"'))
+    assert main(["run", str(bad), "--stop-time", "1", "--out", str(tmp_path / "o"), "--no-build", "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert str(bad) in err and "tau_uu" in err and "component 'plant'" in err
+    assert json.loads((tmp_path / "o" / "run.json").read_text())["status"] == "failed"
+
+
+def test_a_missing_parameter_set_is_named_with_the_system_file_that_binds_it(tmp_path, capsys):
+    systems = copy_of_systems(tmp_path)
+    (systems / "parameters" / "scene1.ssv").unlink()
+    assert main(["run", str(systems / "pid.ssd"), "--stop-time", "1", "--no-build", "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err
+    assert f"{systems / 'pid.ssd'}:" in err and "'parameters/scene1.ssv'" in err and "not found" in err
+
+
+def test_compare_runs_the_matrix_in_parallel_and_writes_metrics_and_figures(tmp_path, fmu_paths):
+    outcomes = compare(tmp_path, presets=("paper", "tuned"), stop_time=3.0, jobs=2, log=None)
+    assert len(outcomes) == 12 and all(o.status == "completed" for o in outcomes)
+    for preset in ("paper", "tuned"):
+        for scene, first in ((1, 7), (2, 14)):
+            figs = sorted((tmp_path / preset / f"scene{scene}").glob("fig*.png"))
+            assert [int(f.name[3:5]) for f in figs] == list(range(first, first + 7))
+    with open(tmp_path / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    runs = {(r["preset"], r["scene"], r["controller"]) for r in rows}
+    assert len(runs) == 12
+    # The table's numbers are the metrics of the saved results, recomputed here independently.
+    row = next(
+        r for r in rows if (r["preset"], r["scene"], r["controller"], r["quantity"]) == ("tuned", "2", "DLISMC", "x")
+    )
+    results = read_results(tmp_path / "tuned" / "scene2" / "dlismc")
+    e = results["plant.x"] - results["reference.x_d"]
+    assert float(row["max_abs"]) == pytest.approx(np.max(np.abs(e)), rel=1e-12)
+    assert float(row["rmse"]) == pytest.approx(math.sqrt(np.mean(e**2)), rel=1e-12)
+    assert "| tuned | 2 | DLISMC |" in (tmp_path / "metrics.md").read_text()
+
+
+def test_the_console_script_is_installed():
+    proc = subprocess.run([str(Path(sys.executable).parent / "auv-cosim"), "--help"], capture_output=True, text=True)
+    assert proc.returncode == 0 and "compare" in proc.stdout and "validate" in proc.stdout
+
+
+def test_validate_passes_every_fmu_and_system_and_flags_a_broken_one(tmp_path, fmu_paths, capsys):
+    assert main(["validate"]) == 0
+    out = capsys.readouterr().out
+    for name in ("AuvPlant", "DlismcController", "PidController", "DlpidController", "Reference", "Disturbance"):
+        assert f"ok: {ROOT / 'build' / 'fmus' / name}.fmu" in out
+    assert f"ok: {SYSTEMS / 'dlismc.ssd'}" in out
+    bad = copy_of_systems(tmp_path) / "broken.ssd"
+    bad.write_text((SYSTEMS / "dlpid.ssd").read_text().replace('endConnector="x_d_dot"', 'endConnector="x_d"', 1))
+    assert main(["validate", str(bad)]) == 1
+    assert "input controller.x_d is connected twice" in capsys.readouterr().out

@@ -1,0 +1,32 @@
+"""The committed system files: the paper's wiring, and presets generated from their one source."""
+
+from pathlib import Path
+
+from orchestrator.ssp import read_ssd, read_ssv
+from orchestrator.systems import paper_connections, write_parameter_sets
+
+SYSTEMS = Path(__file__).resolve().parent.parent / "systems"
+
+
+def test_parameter_sets_are_current_with_controllers_toml(tmp_path):
+    generated = write_parameter_sets(tmp_path)
+    assert {p.name for p in generated} == {p.name for p in (SYSTEMS / "parameters").glob("*.ssv")}
+    for path in generated:
+
+        def values(p):
+            return {k: (v.type, v.value) for k, v in read_ssv(p).items()}
+
+        assert values(path) == values(SYSTEMS / "parameters" / path.name), (
+            f"{path.name} is stale: run `auv-cosim systems --parameters-only`"
+        )
+
+
+def test_each_system_wires_the_papers_block_diagram():
+    for controller, fmu in (("dlismc", "DlismcController"), ("pid", "PidController"), ("dlpid", "DlpidController")):
+        system = read_ssd(SYSTEMS / f"{controller}.ssd")
+        assert set(system.components) == {"plant", "disturbance", "reference", "controller"}
+        assert system.components["controller"].source.name == f"{fmu}.fmu"
+        links = {(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections}
+        assert links == set(paper_connections()) and len(links) == 6 + 6 + 12 + 18
+        assert system.experiment.stop_time == 100.0 and system.experiment.step_size == 0.01
+        assert system.parameters["reference.scene"].value == 1
