@@ -95,8 +95,11 @@ class Execution:
         out_dir: str | Path | None = None,
         progress: bool = False,
         parameter_sets: Sequence[str | Path] = (),
+        archives: Mapping[Path, FmuArchive] | None = None,
     ) -> None:
         self.system = system if isinstance(system, SystemDescription) else read_ssd(system)
+        # Pre-loaded FMU archives by resolved path (e.g. a worker's cache): used as they are, not closed here.
+        self._shared_archives = dict(archives or {})
         self.settings = settings or RunSettings()
         self.overrides = dict(overrides or {})
         self.parameter_sets = [str(p) for p in parameter_sets]
@@ -144,7 +147,7 @@ class Execution:
 
     def load(self) -> None:
         """Check and extract each FMU file once; instantiate one instance per component."""
-        by_path: dict[Path, FmuArchive] = {}
+        by_path: dict[Path, FmuArchive] = dict(self._shared_archives)
         for name, component in self.system.components.items():
             key = component.source.resolve()
             if key not in by_path:
@@ -341,8 +344,10 @@ class Execution:
                 except Exception:
                     pass
             inst.free()
+        shared = {id(a) for a in self._shared_archives.values()}
         for archive in set(self.archives.values()):
-            archive.close()
+            if id(archive) not in shared:
+                archive.close()
         if self._log_file is not None:
             self._log_file.close()
             self._log_file = None

@@ -267,3 +267,18 @@ def test_an_algebraic_loop_is_refused_by_gauss_seidel_and_run_by_jacobi(tmp_path
     with pytest.raises(SystemFileError, match="algebraic loop"):
         Execution(path).run()
     assert len(simulate(path, algorithm="jacobi")) == 3
+
+
+def test_pre_loaded_archives_are_used_and_left_open(tmp_path, blocks):
+    from orchestrator.fmu import FmuArchive
+
+    cache = {p.resolve(): FmuArchive(p) for p in blocks.values()}
+    try:
+        for _ in range(2):
+            execution = Execution(loop_system(tmp_path / "loop.ssd", blocks, stop=0.3), archives=cache)
+            execution.run()
+            assert {id(a) for a in execution.archives.values()} <= {id(a) for a in cache.values()}
+        assert all(a.unzip_dir.exists() for a in cache.values())
+    finally:
+        for archive in cache.values():
+            archive.close()
