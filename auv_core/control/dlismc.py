@@ -46,8 +46,6 @@ from .common import (
 
 KIND = "dlismc"
 
-_UNIT = {"x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad"}
-_VUNIT = {"u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s"}
 
 PARAMETERS = (
     tuple(
