@@ -18,6 +18,7 @@ import copy
 import hashlib
 import math
 import sys
+from operator import itemgetter
 from pathlib import Path
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
@@ -122,8 +123,11 @@ class AuvSlave(Fmi2Slave):
         self._fixed_vrs: set[int] = set()
         self._input_vrs: set[int] = set()
         self._feedthrough = False
-        self._inputs_changed = True
+        self._stale = True  # outputs must be recomputed from the inputs before they are read
         self._params_changed = True
+        self._ft_inputs: set[int] | None = None
+        self._real_getters: dict[tuple[int, ...], Any] = {}
+        self._real_setters: dict[tuple[int, ...], int] = {}
         self._mode = "instantiated"  # -> "initialization" -> "step"
         self.time = 0.0
 
@@ -250,7 +254,8 @@ class AuvSlave(Fmi2Slave):
             value = str(value)
         self.values[vr] = value
         if vr in self._input_vrs:
-            self._inputs_changed = True
+            if vr in self._feedthrough_inputs():
+                self._stale = True
         else:
             self._params_changed = True
 
@@ -261,40 +266,70 @@ class AuvSlave(Fmi2Slave):
 
     def _refresh(self) -> None:
         """Bring the model and the outputs up to date with the parameters and inputs set so far."""
-        if self._params_changed:
-            if self._mode == "step":
-                self.tunables_changed()
-            else:
-                self.initialize_model()
-            self._params_changed = False
-            self._inputs_changed = True
-        if self._feedthrough and self._inputs_changed:
-            self.update_feedthrough()
-        self._inputs_changed = False
+        if self._mode == "instantiated":
+            return
+        try:
+            if self._params_changed:
+                if self._mode == "step":
+                    self.tunables_changed()
+                else:
+                    self.initialize_model()
+                self._params_changed = False
+            if self._feedthrough:
+                self.update_feedthrough()
+        except Exception as exc:
+            raise FmuError(f"{self.where(self.time)}: {exc}") from exc
+        self._stale = False
 
     def _read(self, vrs: list[int], allowed: set[int], kind: str) -> list[Any]:
         self._check(vrs, allowed, kind)
-        if self._mode != "instantiated" and (self._inputs_changed or self._params_changed):
-            try:
-                self._refresh()
-            except Exception as exc:
-                raise FmuError(f"{self.where(self.time)}: {exc}") from exc
+        if self._stale or self._params_changed:
+            self._refresh()
         v = self.values
         return [v[vr] for vr in vrs]
 
+    # The two calls a master makes every step: validated once per list of value references, then an
+    # itemgetter (get) or a plain store (set), with no per-variable Python work beyond that.
     def get_real(self, vrs: list[int]) -> list[float]:
-        return self._read(vrs, self._real_vrs, "Real")
+        key = tuple(vrs)
+        getter = self._real_getters.get(key)
+        if getter is None:
+            self._check(vrs, self._real_vrs, "Real")
+            if len(key) > 1:
+                getter = itemgetter(*key)
+            elif key:
+                getter = itemgetter(slice(key[0], key[0] + 1))
+            else:
+                getter = itemgetter(slice(0, 0))
+            self._real_getters[key] = getter
+        if self._stale or self._params_changed:
+            self._refresh()
+        return list(getter(self.values))
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        self._check(vrs, self._real_vrs, "Real")
-        v = self.values
-        inputs = self._input_vrs
-        for vr, value in zip(vrs, values, strict=True):
-            if vr in inputs:
-                v[vr] = value
-                self._inputs_changed = True
+        key = tuple(vrs)
+        kind = self._real_setters.get(key)
+        if kind is None:
+            self._check(vrs, self._real_vrs, "Real")
+            if self._input_vrs.issuperset(key):
+                kind = 2 if self._feedthrough_inputs().intersection(key) else 1
             else:
+                kind = 0
+            self._real_setters[key] = kind
+        if kind:
+            v = self.values
+            for vr, value in zip(vrs, values, strict=True):
+                v[vr] = value
+            if kind == 2:
+                self._stale = True
+        else:
+            for vr, value in zip(vrs, values, strict=True):
                 self._set(vr, value)
+
+    def _feedthrough_inputs(self) -> set[int]:
+        if self._ft_inputs is None:
+            self._ft_inputs = set().union(*self._dependencies.values()) if self._dependencies else set()
+        return self._ft_inputs
 
     def get_integer(self, vrs: list[int]) -> list[int]:
         return self._read(vrs, self._int_vrs, "Integer")
@@ -339,27 +374,28 @@ class AuvSlave(Fmi2Slave):
         except Exception as exc:
             raise FmuError(f"{self.where()}: initialization failed: {exc}") from exc
         self._mode = "step"
-        self._inputs_changed = True
+        self._stale = self._feedthrough
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._mode != "step":
             raise FmuError(f"{self.where(current_time)}: doStep called before initialization ended")
-        tolerance = 1e-12 * max(1.0, abs(self.time))
-        if abs(current_time - self.time) > tolerance:
+        now = self.time
+        if abs(current_time - now) > 1e-12 * (abs(now) if abs(now) > 1.0 else 1.0):
             raise FmuError(
                 f"{self.where(current_time)}: communication point {current_time!r} does not match this FMU's "
-                f"time {self.time!r} (a step was skipped or repeated; compute t = n*h)"
+                f"time {now!r} (a step was skipped or repeated; compute t = n*h)"
             )
-        if not (step_size > 0.0 and math.isfinite(step_size)):
+        if not (0.0 < step_size < math.inf):
             raise FmuError(f"{self.where(current_time)}: communication step {step_size!r} must be > 0")
+        if self._stale or self._params_changed:
+            self._refresh()
         try:
-            if self._inputs_changed or self._params_changed:
-                self._refresh()
             self.advance(current_time, step_size)
         except Exception as exc:
             raise FmuError(f"{self.where(current_time)}: {exc}") from exc
         self.time = current_time + step_size
-        self._inputs_changed = True
+        if self._feedthrough:
+            self._stale = True  # the state moved on: outputs follow at the next read
         return True
 
     # --------------------------------------------------------------------------------- FMU state
@@ -368,7 +404,7 @@ class AuvSlave(Fmi2Slave):
             "values": list(self.values),
             "time": self.time,
             "mode": self._mode,
-            "inputs_changed": self._inputs_changed,
+            "stale": self._stale,
             "params_changed": self._params_changed,
             "hidden": copy.deepcopy(self.hidden_state()),
         }
@@ -385,7 +421,7 @@ class AuvSlave(Fmi2Slave):
             # saved), then put the hidden state back on top.
             self.initialize_model()
         self.restore_hidden_state(copy.deepcopy(state["hidden"]))
-        self._inputs_changed = state["inputs_changed"]
+        self._stale = state["stale"]
         self._params_changed = state["params_changed"]
 
     # ------------------------------------------------------------------------ model description

@@ -142,14 +142,18 @@ def _repack(raw: Path, dest: Path, source: FmuSource, digest: str) -> None:
 def write_deterministic_zip(entries: dict[str, bytes], dest: Path) -> None:
     """Write an archive whose bytes depend only on ``entries``: sorted names, fixed timestamps and
     permissions, deflate level 9; atomically (a partial file never has the final name)."""
-    tmp = dest.with_suffix(".fmu.part")
+    # A private temporary name: two builds of the same FMU at once must not write into one file.
+    fd, name = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".part")
+    os.close(fd)
+    tmp = Path(name)
     with zipfile.ZipFile(tmp, "w") as out:
-        for name in sorted(entries):
-            zinfo = zipfile.ZipInfo(name, date_time=ZIP_DATE)
+        for entry in sorted(entries):
+            zinfo = zipfile.ZipInfo(entry, date_time=ZIP_DATE)
             zinfo.compress_type = zipfile.ZIP_DEFLATED
             zinfo.external_attr = 0o644 << 16
             zinfo.create_system = 3
-            out.writestr(zinfo, entries[name], compresslevel=9)
+            out.writestr(zinfo, entries[entry], compresslevel=9)
+    os.chmod(tmp, 0o644)
     tmp.replace(dest)
 
 

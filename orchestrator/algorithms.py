@@ -23,9 +23,21 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
-from .errors import DivergenceError
+from .errors import CosimError, DivergenceError
 from .fmu import FmuInstance
 from .wiring import Link, Wiring
+
+
+def _runs(pairs: list[tuple[int, int]]) -> list[tuple[int, int, int]]:
+    """Group (source position, destination position) pairs into runs (src start, dst start, length) where
+    both advance by one: a run is copied with one slice assignment instead of one item at a time."""
+    runs: list[list[int]] = []
+    for src, dst in sorted(pairs, key=lambda p: p[1]):
+        if runs and src == runs[-1][0] + runs[-1][2] and dst == runs[-1][1] + runs[-1][2]:
+            runs[-1][2] += 1
+        else:
+            runs.append([src, dst, 1])
+    return [tuple(r) for r in runs]
 
 
 class ExchangePlan:
@@ -39,6 +51,9 @@ class ExchangePlan:
     early : (component, input) pairs set right before that component's outputs are read; all other
         connected inputs are set after every output was read
     record : (component, variable) Real variables whose values :attr:`row` carries after an exchange
+
+    The exchange calls the FMUs' fmi2GetReal/fmi2SetReal directly on preallocated ctypes arrays, copies
+    values between them by slices, and allocates nothing but one list per component read.
     """
 
     def __init__(
@@ -63,61 +78,64 @@ class ExchangePlan:
         for comp, var in self.record:
             if var not in fetch[comp]:
                 fetch[comp].append(var)
-        early_inputs: dict[str, list[str]] = {c: [] for c in self.order}
-        late_inputs: dict[str, list[str]] = {c: [] for c in self.order}
+        inputs: dict[tuple[str, bool], list[str]] = {(c, e): [] for c in self.order for e in (True, False)}
         for link in real:
-            (early_inputs if (link.dst, link.dst_var) in early else late_inputs)[link.dst].append(link.dst_var)
+            inputs[link.dst, (link.dst, link.dst_var) in early].append(link.dst_var)
+        buffers = {key: instances[key[0]].real_buffer(names) for key, names in inputs.items() if names}
 
-        self._steps = []  # per component in order: (instance, early buffer, fetch buffer, fetch names, routes)
-        buffers_in: dict[tuple[str, str], tuple] = {}
-        self._late = []
+        self.row = [0.0] * len(self.record)
+        row_index = {cv: k for k, cv in enumerate(self.record)}
+        self._fetch_names: dict[str, list[str]] = fetch
+        # Per component in order: (instance, early set buffer or None, fetch buffer or None, copies, row runs)
+        # where copies = [(destination ctypes array, [(src, dst, n) runs])].
+        self._steps = []
         for comp in self.order:
             inst = instances[comp]
-            early_buf = inst.real_buffer(early_inputs[comp]) if early_inputs[comp] else None
-            late_buf = inst.real_buffer(late_inputs[comp]) if late_inputs[comp] else None
-            for names, buf in ((early_inputs[comp], early_buf), (late_inputs[comp], late_buf)):
-                for pos, name in enumerate(names):
-                    buffers_in[comp, name] = (buf[1], pos)
-            if late_buf is not None:
-                self._late.append((inst, late_buf))
+            names = fetch[comp]
+            copies: dict[int, tuple] = {}
+            for link in real:
+                if link.src != comp:
+                    continue
+                key = (link.dst, (link.dst, link.dst_var) in early)
+                buf = buffers[key]
+                entry = copies.setdefault(id(buf), (buf[1], []))
+                entry[1].append((names.index(link.src_var), inputs[key].index(link.dst_var)))
+            copy_runs = [(array, _runs(pairs)) for array, pairs in copies.values()]
+            row_runs = _runs([(names.index(v), row_index[c, v]) for c, v in self.record if c == comp])
             self._steps.append(
-                [inst, early_buf, inst.real_buffer(fetch[comp]) if fetch[comp] else None, fetch[comp], []]
+                (inst, buffers.get((comp, True)), inst.real_buffer(names) if names else None, copy_runs, row_runs)
             )
-        index = {comp: i for i, comp in enumerate(self.order)}
-        for link in real:
-            step = self._steps[index[link.src]]
-            array, pos = buffers_in[link.dst, link.dst_var]
-            step[4].append((step[3].index(link.src_var), array, pos))
-        self.row = [0.0] * len(self.record)
-        self._row_routes = []  # per step: list of (row index, position in fetch buffer)
-        for step in self._steps:
-            comp = step[0].name
-            self._row_routes.append([(k, step[3].index(var)) for k, (c, var) in enumerate(self.record) if c == comp])
+        self._late = [(instances[c], buffers[c, False]) for c in self.order if (c, False) in buffers]
 
     def exchange(self, time: float) -> None:
         """Move every connected value at communication point ``time`` and fill :attr:`row`."""
         row = self.row
         late: list = []
-        for (inst, early_buf, fetch_buf, names, routes), row_routes in zip(self._steps, self._row_routes, strict=True):
-            inst.time = time
-            if early_buf is not None:
-                inst.set_reals(early_buf)
-            if fetch_buf is None:
-                continue
-            values = inst.get_reals(fetch_buf)
-            total = sum(values)
-            if total - total != 0.0:  # NaN or infinite somewhere (inf - inf is NaN)
-                self._diverged(inst, names, values, time)
-            for src_pos, array, dst_pos in routes:
-                array[dst_pos] = values[src_pos]
-            for k, pos in row_routes:
-                row[k] = values[pos]
-            if self.other_links:
-                self._exchange_other(inst.name, late)
-        for inst, late_buf in self._late:
-            inst.set_reals(late_buf)
-        for link, value in late:
-            self.instances[link.dst].set_value(link.dst_var, value)
+        try:
+            for inst, early_buf, fetch_buf, copies, row_runs in self._steps:
+                if early_buf is not None:
+                    inst.set_reals(early_buf)
+                if fetch_buf is None:
+                    continue
+                values = inst.get_reals(fetch_buf)[:]
+                total = sum(values)
+                if total - total != 0.0:  # NaN or infinite somewhere (inf - inf is NaN)
+                    self._diverged(inst, values, time)
+                for array, runs in copies:
+                    for src, dst, n in runs:
+                        array[dst : dst + n] = values[src : src + n]
+                for src, dst, n in row_runs:
+                    row[dst : dst + n] = values[src : src + n]
+                if self.other_links:
+                    self._exchange_other(inst.name, late)
+            for inst, late_buf in self._late:
+                inst.set_reals(late_buf)
+            for link, value in late:
+                self.instances[link.dst].set_value(link.dst_var, value)
+        except CosimError as exc:
+            exc.time = time  # every call of an exchange happens at this communication point
+            exc.args = (exc.describe(),)
+            raise
 
     def _exchange_other(self, source: str, late: list) -> None:
         """Non-Real connections (rare): through fmpy's typed get/set, early or late like the Real ones."""
@@ -129,9 +147,8 @@ class ExchangePlan:
                 else:
                     late.append((link, value))
 
-    @staticmethod
-    def _diverged(inst: FmuInstance, names: Sequence[str], values: Sequence[float], time: float) -> None:
-        for name, value in zip(names, values, strict=True):
+    def _diverged(self, inst: FmuInstance, values: Sequence[float], time: float) -> None:
+        for name, value in zip(self._fetch_names[inst.name], values, strict=True):
             if not math.isfinite(value):
                 raise DivergenceError(
                     f"output is {value!r}: the run diverged",
@@ -151,7 +168,10 @@ class GaussSeidel:
         self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file: str | None = None
     ) -> ExchangePlan:
         order = wiring.dependency_order(file)
-        early = {(link.dst, link.dst_var) for link in wiring.links if wiring.feedthrough_link(link)}
+        rank = {c: i for i, c in enumerate(order)}
+        # Every input whose source comes earlier is set before the component's outputs are read: required
+        # for the feedthrough ones, and for the rest it saves a second call (and a needless recomputation).
+        early = {(link.dst, link.dst_var) for link in wiring.links if rank[link.src] < rank[link.dst]}
         return ExchangePlan(wiring, instances, order, early, record)
 
 
