@@ -134,6 +134,32 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 1 if problems else 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweeps import load_study, run_sweep
+    from .sweeps.plots import box_plots
+
+    if not args.no_build:
+        _build(quiet=True)
+    study = load_study(args.spec, samples=args.samples)
+    try:
+        summary = run_sweep(study, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
+                            force=args.force, progress=not args.no_progress, quiet=not args.verbose)  # fmt: skip
+    except KeyboardInterrupt:
+        return 130
+    if summary.interrupted:
+        return 130
+    if args.plot and summary.completed + summary.skipped:
+        box_plots(summary.out)
+    return 0 if summary.finished else 1
+
+
+def cmd_sweep_plot(args: argparse.Namespace) -> int:
+    from .sweeps.plots import box_plots
+
+    box_plots(args.results, args.out, args.metrics)
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="auv-cosim", description="Co-simulation of a 6-DOF AUV with DLISMC, PID and DLPID (FMI 2.0)."
@@ -189,6 +215,27 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--dir", default=str(PROJECT_ROOT / "systems"))
     p.add_argument("--parameters-only", action="store_true", help="only systems/parameters/*.ssv")
     p.set_defaults(func=cmd_systems)
+
+    p = sub.add_parser("sweep", help="a parameter sweep or Monte Carlo study (TOML) on Dask; docs/SWEEPS.md")
+    p.add_argument("spec", help="the study file, e.g. studies/robustness.toml")
+    p.add_argument("--out", help="results file: .csv (default) or .parquet (default: results/sweeps/<name>.csv)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler (default: a local "
+                   "cluster of one worker process per core)")  # fmt: skip
+    p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--samples", type=int, help="number of random draws, instead of the study's `samples`")
+    p.add_argument("--resume", action="store_true", help="keep the samples already done in --out, run the rest")
+    p.add_argument("--force", action="store_true", help="overwrite an existing results file")
+    p.add_argument("--plot", action="store_true", help="draw the box plots and the summary table at the end")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")
+    p.add_argument("--verbose", action="store_true", help="show the Dask cluster's warnings")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("sweep-plot", help="box plots and median/IQR table per case of a sweep's results")
+    p.add_argument("results", help="the results file of `auv-cosim sweep` (.csv or .parquet)")
+    p.add_argument("--out", help="folder for the PNG and the summary (default: beside the results)")
+    p.add_argument("--metrics", nargs="+", help="metrics to plot (default: the study's [plot] metrics)")
+    p.set_defaults(func=cmd_sweep_plot)
     return parser
 
 

@@ -1,0 +1,251 @@
+"""Running a study on Dask distributed: one task per sample, rows written as tasks finish.
+
+By default the sweep starts a :class:`distributed.LocalCluster` on 127.0.0.1 with one worker process per
+core and one thread each (the FMUs run Python inside: processes, not threads, give parallelism), without
+a dashboard. ``scheduler="tcp://host:port"`` runs it on an existing cluster instead, whose workers must have
+this package installed and see the system and FMU files at the same paths.
+
+At most a window of tasks (twice the cluster's threads, plus a few) is submitted at a time, and more as
+tasks finish: a study of a million samples does not sit in the scheduler's memory, and an interrupted
+sweep wastes little work. A worker that dies takes its running and queued tasks with it; the scheduler
+reruns them on the other workers (Dask's ``allowed-failures``; a task that has killed too many workers is
+recorded as ``lost`` and run again on ``--resume``).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import logging
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..errors import CosimError
+from .spec import Sample, Study
+from .store import ResultsFile
+from .worker import PLUGIN_NAME, FmuCachePlugin, cache_stats, run_sample
+
+
+@dataclass
+class SweepSummary:
+    out: Path
+    total: int
+    skipped: int = 0
+    ran: int = 0
+    completed: int = 0
+    failed: int = 0
+    errors: int = 0
+    lost: int = 0
+    wall_time_s: float = 0.0  # from the first submission to the last row (cluster start-up excluded)
+    startup_s: float = 0.0  # connecting to (or starting) the cluster
+    workers: int = 0
+    scheduler: str = ""
+    interrupted: bool = False
+    worker_caches: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def finished(self) -> bool:
+        """Every sample of the study has a row that is done (completed or failed)."""
+        return self.skipped + self.completed + self.failed == self.total
+
+    @property
+    def samples_per_second(self) -> float:
+        return self.ran / self.wall_time_s if self.wall_time_s > 0 else 0.0
+
+
+def default_out(study: Study) -> Path:
+    return Path("results") / "sweeps" / f"{study.name}.csv"
+
+
+def local_cluster(workers: int | None = None, quiet: bool = True):
+    """A LocalCluster on loopback: ``workers`` processes (default: one per core), one thread each, no dashboard."""
+    from distributed import LocalCluster
+
+    return LocalCluster(
+        n_workers=workers or os.cpu_count() or 1,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=logging.ERROR if quiet else logging.WARNING,
+    )
+
+
+@contextmanager
+def connect(scheduler: str | None = None, workers: int | None = None, client=None, quiet: bool = True) -> Iterator:
+    """A Dask client: the one given, one of the cluster at ``scheduler``, or one of a new local cluster."""
+    from distributed import Client
+
+    if client is not None:
+        yield client
+        return
+    if scheduler is not None:
+        try:
+            c = Client(scheduler, timeout="20s")
+        except OSError as exc:
+            raise CosimError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+        try:
+            yield c
+        finally:
+            c.close()
+        return
+    cluster = local_cluster(workers, quiet)
+    c = Client(cluster)
+    try:
+        yield c
+    finally:
+        c.close()
+        cluster.close()
+
+
+def _row(sample: Sample, outcome: dict[str, Any]) -> dict[str, Any]:
+    row = {"sample": sample.index, "case": sample.case, "draw": sample.draw, "point": sample.point, "key": sample.key}
+    row.update(sample.inputs)
+    row.update({k: v for k, v in outcome.items() if k not in ("sample", "key")})
+    return row
+
+
+def run_sweep(
+    study: Study,
+    out: str | Path | None = None,
+    *,
+    client=None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    resume: bool = False,
+    force: bool = False,
+    progress: bool = True,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
+    log: Callable[[str], None] | None = print,
+    flush_rows: int = 64,
+    flush_seconds: float = 5.0,
+    max_in_flight: int | None = None,
+    quiet: bool = True,
+) -> SweepSummary:
+    """Run every sample of ``study`` not yet done in ``out`` and return what happened.
+
+    ``client`` (a ``distributed.Client``) or ``scheduler`` (its address) choose the cluster; otherwise a
+    local cluster of ``workers`` processes is started and closed. ``on_row`` is called with each row as it
+    is written. Ctrl-C (or a ``KeyboardInterrupt`` from ``on_row``) stops the sweep with what finished on
+    disk; the summary then has ``interrupted`` set.
+    """
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    out = Path(out) if out is not None else default_out(study)
+    samples = study.all_samples()
+    keys = {s.index: s.key for s in samples}
+    store, done = ResultsFile.open(out, study.columns(), study.describe(), keys, resume=resume, force=force,
+                                   flush_rows=flush_rows, flush_seconds=flush_seconds)  # fmt: skip
+    todo = [s for s in samples if s.index not in done]
+    summary = SweepSummary(out, len(samples), skipped=len(done))
+    started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    t_connect = t0 = time.perf_counter()
+    bar = None
+    try:
+        with connect(scheduler, workers, client, quiet) as c:
+            try:
+                c.register_plugin(FmuCachePlugin(), name=PLUGIN_NAME)
+            except Exception as exc:
+                raise CosimError(f"the Dask workers could not load the FMU cache plugin ({exc}): is auv-cosim "
+                                 "installed on every worker?") from None  # fmt: skip
+            summary.scheduler = c.scheduler.address
+            summary.workers = len(c.nthreads())
+            t0 = time.perf_counter()
+            summary.startup_s = t0 - t_connect
+            if log is not None:
+                log(f"sweep {study.name!r}: {len(samples)} samples ({len(study.cases)} case(s) x "
+                    f"{study.n_points} grid point(s) x {study.samples} draw(s)); {len(done)} already done, "
+                    f"{len(todo)} to run on {summary.workers} worker(s) at {summary.scheduler}; "
+                    f"results: {out}")  # fmt: skip
+            bar = tqdm(total=len(samples), initial=len(done), desc=study.name, unit="run", disable=not progress,
+                       file=sys.stderr, dynamic_ncols=True, smoothing=0.05)  # fmt: skip
+            try:
+                _drive(c, study, todo, store, summary, bar, on_row, max_in_flight, as_completed)
+            finally:
+                summary.wall_time_s = time.perf_counter() - t0
+            try:
+                summary.worker_caches = c.run(cache_stats)
+            except Exception:  # statistics only; a worker may be going away
+                summary.worker_caches = {}
+    except KeyboardInterrupt:
+        summary.interrupted = True
+    finally:
+        if bar is not None:
+            bar.close()
+        session = {k: v for k, v in asdict(summary).items() if k != "out"}
+        session.update(started=started, finished=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"))
+        store.close(session)
+    if log is not None:
+        state = "interrupted" if summary.interrupted else "finished" if summary.finished else "incomplete"
+        log(f"sweep {state}: ran {summary.ran} in {summary.wall_time_s:.1f} s ({summary.samples_per_second:.2f}/s): "
+            f"{summary.completed} completed, {summary.failed} failed, {summary.errors} error(s), {summary.lost} lost; "
+            f"{summary.skipped} were done before; results in {out}"
+            + ("" if summary.finished else " (run again with --resume for the rest)"))  # fmt: skip
+    return summary
+
+
+def _drive(client, study, todo, store, summary, bar, on_row, max_in_flight, as_completed) -> None:
+    from distributed import KilledWorker
+
+    pending = iter(todo)
+    running: dict[str, Sample] = {}
+    futures: dict[str, Any] = {}
+    queue = as_completed()
+    window_checked = 0.0
+    window = max_in_flight or 8
+
+    def refill() -> None:
+        nonlocal window_checked, window
+        now = time.monotonic()
+        if max_in_flight is None and now - window_checked > 2.0:
+            window = 2 * sum(client.nthreads().values()) + 4
+            window_checked = now
+        while len(running) < window:
+            sample = next(pending, None)
+            if sample is None:
+                return
+            key = f"auv-cosim-{study.name}-{sample.index}-{sample.key}"
+            future = client.submit(run_sample, study.task(sample), key=key, pure=False)
+            running[future.key] = sample
+            futures[future.key] = future
+            queue.add(future)
+
+    try:
+        refill()
+        for future in queue:
+            sample = running.pop(future.key)
+            futures.pop(future.key, None)
+            try:
+                outcome = future.result()
+            except KilledWorker as exc:
+                outcome = {"status": "lost", "error": f"the task killed its workers: {exc}"}
+            except Exception as exc:  # e.g. a result that could not travel back
+                outcome = {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
+            future.release()
+            row = _row(sample, outcome)
+            store.write(row)
+            summary.ran += 1
+            status = row["status"]
+            if status == "completed":
+                summary.completed += 1
+            elif status == "failed":
+                summary.failed += 1
+            elif status == "lost":
+                summary.lost += 1
+            else:
+                summary.errors += 1
+            bar.update(1)
+            if summary.failed + summary.errors + summary.lost:
+                bar.set_postfix(failed=summary.failed + summary.errors + summary.lost, refresh=False)
+            if on_row is not None:
+                on_row(row)
+            refill()
+    finally:
+        if futures:  # interrupted: do not leave work queued on a shared cluster
+            client.cancel(list(futures.values()))

@@ -1,0 +1,689 @@
+"""Study files: what a sweep varies, over which systems, and which metrics it collects (``docs/SWEEPS.md``).
+
+A study file is TOML. :func:`load_study` reads and checks it completely before anything runs (every path,
+every ``component.variable`` name against the FMU it names, every distribution and metric), so a mistake
+is reported at once with the file, the key and the value, not 300 samples into a cluster run.
+
+Samples are a pure function of the study and their index: sample ``i`` is draw ``d``, case ``c`` and grid
+point ``g`` with ``i = (d * n_cases + c) * n_points + g``, and its random values come from a SplitMix64
+stream seeded by a hash of (seed, d, parameter name). So a sample's inputs do not depend on the number of
+workers, the order of completion, the number of samples (raising ``samples`` only appends) or the order
+of the ``[random]`` entries, and every case and grid point sees the same realisation ``d`` (common random
+numbers: controllers are compared on identical disturbances).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from auv_core.disturbance import splitmix64_uniforms
+
+from ..errors import CosimError
+from ..execution import Execution, RunSettings, parameter_overrides
+from ..fmu import sha256_file
+from ..ssp import ParameterValue, SystemDescription, read_ssd
+
+DISTRIBUTIONS = {
+    # kind -> (required keys, optional keys)
+    "uniform": ({"low", "high"}, {"relative"}),
+    "loguniform": ({"low", "high"}, {"relative"}),
+    "normal": ({"mean", "std"}, {"relative"}),
+    "choice": ({"values"}, set()),
+}
+TABLES = {"study", "fixed", "cases", "grid", "random", "plot"}
+STUDY_KEYS = {"name", "description", "system", "preset", "parameter_sets", "values", "samples", "seed",
+              "stop_time", "step", "algorithm", "metrics"}  # fmt: skip
+CASE_KEYS = {"name", "system", "preset", "parameter_sets", "values"}
+FIXED_KEYS = {"parameter_sets", "values"}
+PLOT_KEYS = {"metrics", "title"}
+# The columns that describe a sample in a results file; inputs and metrics follow.
+ROW_COLUMNS = ("sample", "case", "draw", "point", "key", "status", "error", "wall_time_s", "worker")
+# What run_metrics needs from a run (INTERFACES.md component names), so the rest is not recorded.
+RECORD = ("plant.x", "plant.y", "plant.z", "plant.phi", "plant.theta", "plant.psi", "plant.u", "plant.v", "plant.w",
+          "plant.p", "plant.q", "plant.r", "plant.reaction_torque", "reference.*_d", "reference.*_d_dot",
+          "controller.tau_*")  # fmt: skip
+
+
+class StudyError(CosimError):
+    """A study file that is malformed or names something that does not exist."""
+
+
+def known_metrics() -> list[str]:
+    """Every flattened metric name of :func:`orchestrator.metrics.run_metrics` (``position.iae`` ...)."""
+    import numpy as np
+
+    from ..metrics import AXES, COORDS, flatten, run_metrics
+
+    names = [*(f"plant.{c}" for c in (*COORDS, *AXES, "reaction_torque")), "time"]
+    names += [f"reference.{c}_d{s}" for c in COORDS for s in ("", "_dot")]
+    names += [f"controller.tau_{a}" for a in AXES]
+    probe = np.zeros(3, dtype=[(n, float) for n in names])
+    probe["time"] = [0.0, 1.0, 2.0]
+    return list(flatten(run_metrics(probe)))
+
+
+def _scalar_type(value: Any) -> str | None:
+    """The column type of a parameter value: bool, int, float or str (None if it is none of them)."""
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, int):
+        return "int"
+    if isinstance(value, float):
+        return "float"
+    if isinstance(value, str):
+        return "str"
+    return None
+
+
+def _column_type(values: Sequence[Any]) -> str | None:
+    kinds = {_scalar_type(v) for v in values}
+    if kinds == {"int", "float"}:
+        return "float"
+    return kinds.pop() if len(kinds) == 1 else None
+
+
+def _canonical(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), default=str)
+
+
+def _digest(value: Any) -> str:
+    return hashlib.sha256(_canonical(value).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A random parameter: ``uniform(low, high)``, ``loguniform(low, high)``, ``normal(mean, std)``,
+    ``choice(values)``; with ``relative = true`` the drawn number multiplies the parameter's nominal value."""
+
+    name: str
+    kind: str
+    low: float = 0.0
+    high: float = 1.0
+    mean: float = 0.0
+    std: float = 1.0
+    values: tuple = ()
+    relative: bool = False
+
+    def value(self, u0: float, u1: float, nominal: float | None = None) -> Any:
+        """The parameter value for uniforms ``u0``, ``u1`` in [0, 1)."""
+        if self.kind == "choice":
+            return self.values[min(int(u0 * len(self.values)), len(self.values) - 1)]
+        if self.kind == "uniform":
+            x = self.low + (self.high - self.low) * u0
+        elif self.kind == "loguniform":
+            x = math.exp(math.log(self.low) + (math.log(self.high) - math.log(self.low)) * u0)
+        else:  # Box-Muller: 1 - u0 is in (0, 1], so the logarithm is finite
+            x = self.mean + self.std * math.sqrt(-2.0 * math.log(1.0 - u0)) * math.cos(2.0 * math.pi * u1)
+        return x * nominal if self.relative else x
+
+    def column_type(self) -> str:
+        return _column_type(self.values) if self.kind == "choice" else "float"
+
+    def describe(self) -> dict[str, Any]:
+        keys = {"choice": ("values",), "normal": ("mean", "std")}.get(self.kind, ("low", "high"))
+        out = {"distribution": self.kind, **{k: getattr(self, k) for k in keys}}
+        if self.kind != "choice":
+            out["relative"] = self.relative
+        if self.kind == "choice":
+            out["values"] = list(self.values)
+        return out
+
+
+def uniforms(seed: int, draw: int, name: str) -> tuple[float, float]:
+    """The two uniform numbers of parameter ``name`` in draw ``draw``: SplitMix64 (as the disturbance's noise)
+    started at the first 8 bytes of sha256("seed:draw:name")."""
+    start = int.from_bytes(hashlib.sha256(f"{seed}:{draw}:{name}".encode()).digest()[:8], "little")
+    u0, u1 = splitmix64_uniforms(start, 2)
+    return u0, u1
+
+
+@dataclass
+class Case:
+    """One system with its parameter sets and values: a controller of the comparison, say."""
+
+    name: str
+    system_path: Path
+    system: SystemDescription
+    preset: str | None
+    parameter_sets: list[Path]
+    overrides: dict[str, ParameterValue]
+    fmus: dict[str, str]  # resolved FMU path -> sha256
+    nominal: dict[str, Any]  # parameter -> its value in this case before any variation
+    tau_max: float
+    stop_time: float
+    step: float
+    algorithm: str
+    fingerprint: str
+
+
+@dataclass(frozen=True)
+class Sample:
+    index: int
+    case: str
+    draw: int
+    point: int
+    inputs: dict[str, Any]
+    key: str
+
+
+@dataclass(frozen=True)
+class SampleTask:
+    """Everything a worker needs to run one sample; picklable, no open resources."""
+
+    index: int
+    key: str
+    system: SystemDescription
+    fmus: dict[str, str]
+    overrides: dict[str, ParameterValue]
+    stop_time: float
+    step: float
+    algorithm: str
+    metrics: tuple[str, ...]
+    tau_max: float
+
+
+@dataclass
+class Study:
+    path: Path
+    name: str
+    description: str
+    seed: int
+    samples: int
+    metrics: list[str]
+    cases: list[Case]
+    grid: dict[str, list[Any]]
+    random: dict[str, Distribution]
+    plot_metrics: list[str]
+    plot_title: str
+    input_types: dict[str, str] = field(default_factory=dict)
+
+    # ---------------------------------------------------------------------------------- samples
+    @property
+    def n_points(self) -> int:
+        return math.prod(len(v) for v in self.grid.values())
+
+    @property
+    def n_samples(self) -> int:
+        return self.samples * len(self.cases) * self.n_points
+
+    @property
+    def inputs(self) -> list[str]:
+        """The varied parameters, in file order: grid, then random."""
+        return [*self.grid, *self.random]
+
+    def grid_point(self, point: int) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for name in reversed(list(self.grid)):  # the last entry varies fastest, like itertools.product
+            point, k = divmod(point, len(self.grid[name]))
+            out[name] = self.grid[name][k]
+        return {name: out[name] for name in self.grid}
+
+    def sample(self, index: int) -> Sample:
+        if not 0 <= index < self.n_samples:
+            raise IndexError(f"sample {index} is not in 0..{self.n_samples - 1}")
+        draw, rest = divmod(index, len(self.cases) * self.n_points)
+        case_index, point = divmod(rest, self.n_points)
+        case = self.cases[case_index]
+        inputs = self.grid_point(point)
+        for name, dist in self.random.items():
+            inputs[name] = dist.value(*uniforms(self.seed, draw, name), nominal=case.nominal.get(name))
+        key = _digest({"case": case.fingerprint, "inputs": inputs})[:16]
+        return Sample(index, case.name, draw, point, inputs, key)
+
+    def all_samples(self) -> list[Sample]:
+        return [self.sample(i) for i in range(self.n_samples)]
+
+    def task(self, sample: Sample) -> SampleTask:
+        case = next(c for c in self.cases if c.name == sample.case)
+        overrides = dict(case.overrides)
+        overrides.update(parameter_overrides(values=sample.inputs))
+        for name, value in sample.inputs.items():  # name the study in errors about a varied value
+            kind = overrides[name].type
+            overrides[name] = ParameterValue(name, kind, value, f"{self.path} (sample {sample.index})", None)
+        return SampleTask(sample.index, sample.key, case.system, case.fmus, overrides, case.stop_time, case.step,
+                          case.algorithm, tuple(self.metrics), case.tau_max)  # fmt: skip
+
+    # ---------------------------------------------------------------------------------- results
+    def columns(self) -> dict[str, str]:
+        """Column name -> type (int, float, bool, str) of a results row."""
+        cols = {"sample": "int", "case": "str", "draw": "int", "point": "int", "key": "str", "status": "str",
+                "error": "str", "wall_time_s": "float", "worker": "str"}  # fmt: skip
+        cols.update({name: self.input_types[name] for name in self.inputs})
+        cols.update({m: "float" for m in self.metrics})
+        return cols
+
+    def describe(self) -> dict[str, Any]:
+        """What the results file's metadata keeps of the study (for plots and a reader)."""
+        return {
+            "study": str(self.path),
+            "name": self.name,
+            "description": self.description,
+            "seed": self.seed,
+            "samples": self.samples,
+            "n_samples": self.n_samples,
+            "cases": [
+                {
+                    "name": c.name,
+                    "system": str(c.system_path),
+                    "preset": c.preset,
+                    "parameter_sets": [str(p) for p in c.parameter_sets],
+                    "stop_time": c.stop_time,
+                    "step": c.step,
+                    "algorithm": c.algorithm,
+                    "fingerprint": c.fingerprint,
+                }
+                for c in self.cases
+            ],  # fmt: skip
+            "grid": self.grid,
+            "random": {name: d.describe() for name, d in self.random.items()},
+            "metrics": self.metrics,
+            "plot": {"metrics": self.plot_metrics, "title": self.plot_title},
+        }
+
+
+# ------------------------------------------------------------------------------------------ reading
+class _Missing:
+    def __repr__(self) -> str:
+        return "<missing>"
+
+
+_MISSING = _Missing()
+
+
+class _Reader:
+    """Checks one study file; every error names the file, the key and the value."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.base = path.resolve().parent
+        self._md_cache: dict[Path, Any] = {}
+
+    def fail(self, key: str, value: Any, what: str) -> StudyError:
+        shown = f" = {_canonical(value)}" if value is not _MISSING else ""
+        return StudyError(f"{key}{shown}: {what}", file=self.path)
+
+    def table(self, data: Any, key: str, allowed: set[str]) -> dict[str, Any]:
+        if not isinstance(data, dict):
+            raise self.fail(key, data, "must be a table")
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            raise self.fail(
+                f"{key}.{unknown[0]}", data[unknown[0]], f"unknown key (allowed: {', '.join(sorted(allowed))})"
+            )
+        return data
+
+    def number(self, data: Mapping, key: str, where: str, *, positive: bool = False, default: Any = _MISSING) -> float:
+        value = data.get(key, default)
+        if value is _MISSING:
+            raise self.fail(f"{where}.{key}", _MISSING, "is required")
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise self.fail(f"{where}.{key}", value, "must be a finite number")
+        if positive and value <= 0:
+            raise self.fail(f"{where}.{key}", value, "must be > 0")
+        return float(value)
+
+    def integer(self, data: Mapping, key: str, where: str, default: Any = _MISSING, minimum: int | None = None) -> int:
+        value = data.get(key, default)
+        if value is _MISSING:
+            raise self.fail(f"{where}.{key}", _MISSING, "is required")
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(f"{where}.{key}", value, "must be an integer")
+        if minimum is not None and value < minimum:
+            raise self.fail(f"{where}.{key}", value, f"must be >= {minimum}")
+        return value
+
+    def string(self, data: Mapping, key: str, where: str, default: Any = _MISSING) -> str | None:
+        value = data.get(key, default)
+        if value is _MISSING:
+            raise self.fail(f"{where}.{key}", _MISSING, "is required")
+        if value is not None and not isinstance(value, str):
+            raise self.fail(f"{where}.{key}", value, "must be a string")
+        return value
+
+    def file(self, text: Any, key: str, suffix: str) -> Path:
+        if not isinstance(text, str) or not text:
+            raise self.fail(key, text, "must be a file path (relative to the study file)")
+        path = (self.base / text).resolve() if not Path(text).is_absolute() else Path(text)
+        if not path.is_file():
+            raise self.fail(key, text, f"file not found: {path}")
+        if path.suffix != suffix:
+            raise self.fail(key, text, f"expected a {suffix} file")
+        return path
+
+    def parameter_sets(self, data: Mapping, where: str) -> list[Path]:
+        value = data.get("parameter_sets", [])
+        if not isinstance(value, list):
+            raise self.fail(f"{where}.parameter_sets", value, "must be a list of .ssv files")
+        return [self.file(p, f"{where}.parameter_sets", ".ssv") for p in value]
+
+    def values(self, data: Mapping, where: str) -> dict[str, Any]:
+        value = data.get("values", {})
+        if not isinstance(value, dict):
+            raise self.fail(f"{where}.values", value, 'must be a table of "component.variable" = value')
+        for name, v in value.items():
+            if _scalar_type(v) is None or (isinstance(v, float) and not math.isfinite(v)):
+                raise self.fail(f'{where}.values."{name}"', v, "must be a finite number, a boolean or a string")
+        return dict(value)
+
+    def model_description(self, fmu: Path, key: str):
+        if fmu not in self._md_cache:
+            from fmpy import read_model_description
+
+            if not fmu.is_file():
+                raise self.fail(key, str(fmu), "FMU file not found (run `auv-cosim build`)")
+            try:
+                self._md_cache[fmu] = read_model_description(str(fmu), validate=False)
+            except Exception as exc:
+                raise self.fail(key, str(fmu), f"cannot read the FMU's modelDescription.xml: {exc}") from None
+        return self._md_cache[fmu]
+
+    def check_parameter(self, system: SystemDescription, name: str, key: str, value: Any = _MISSING):
+        """The FMU variable ``name`` (component.variable) names in ``system``, checked to be a parameter that
+        takes ``value``'s type."""
+        component, dot, variable = name.partition(".")
+        if not dot or not variable:
+            raise self.fail(key, value, f"{name!r} must be named component.variable")
+        if component not in system.components:
+            raise self.fail(key, value, f"{system.path.name} has no component {component!r} "
+                                        f"(have: {', '.join(system.components)})")  # fmt: skip
+        fmu = system.components[component].source
+        md = self.model_description(fmu, key)
+        var = next((v for v in md.modelVariables if v.name == variable), None)
+        if var is None:
+            raise self.fail(key, value, f"{fmu.name} (component {component!r}) has no variable {variable!r}")
+        if var.causality != "parameter" or var.variability == "constant":
+            raise self.fail(key, value, f"{component}.{variable} is not a settable parameter "
+                                        f"(causality {var.causality}, variability {var.variability})")  # fmt: skip
+        if value is not _MISSING:
+            kind = _scalar_type(value)
+            accepts = {"Real": {"int", "float"}, "Integer": {"int"}, "Enumeration": {"int"}, "Boolean": {"bool"},
+                       "String": {"str"}}[var.type]  # fmt: skip
+            if kind not in accepts:
+                raise self.fail(key, value, f"{component}.{variable} is a {var.type} parameter")
+        return var
+
+
+def _start_value(var) -> Any:
+    if var.start is None:
+        return None
+    if var.type == "Real":
+        return float(var.start)
+    if var.type in ("Integer", "Enumeration"):
+        return int(var.start)
+    if var.type == "Boolean":
+        return str(var.start).lower() in ("true", "1")
+    return var.start
+
+
+def _preset_file(reader: _Reader, system_path: Path, preset: str, where: str) -> Path:
+    """``<system folder>/parameters/<system stem>_<preset>.ssv`` (systems/dlismc.ssd + tuned -> dlismc_tuned)."""
+    folder = system_path.parent / "parameters"
+    path = folder / f"{system_path.stem}_{preset}.ssv"
+    if not path.is_file():
+        have = sorted(p.stem[len(system_path.stem) + 1 :] for p in folder.glob(f"{system_path.stem}_*.ssv"))
+        raise reader.fail(f"{where}.preset", preset, f"no parameter set {path} (presets of {system_path.name}: "
+                                                     f"{', '.join(have) or 'none'})")  # fmt: skip
+    return path
+
+
+def load_study(path: str | Path, samples: int | None = None) -> Study:
+    """Read and check a study file; ``samples`` overrides its ``study.samples``."""
+    path = Path(path)
+    if not path.is_file():
+        raise StudyError("study file not found", file=path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise StudyError(f"not valid TOML: {exc}", file=path) from None
+    return parse_study(data, path, samples)
+
+
+def parse_study(data: Mapping[str, Any], path: Path, samples: int | None = None) -> Study:
+    r = _Reader(path)
+    unknown = sorted(set(data) - TABLES)
+    if unknown:
+        raise r.fail(unknown[0], data[unknown[0]], f"unknown table (allowed: {', '.join(sorted(TABLES))})")
+    if "study" not in data:
+        raise r.fail("study", _MISSING, "the [study] table is required")
+    study = r.table(data["study"], "study", STUDY_KEYS)
+    name = r.string(study, "name", "study", default=path.stem)
+    description = r.string(study, "description", "study", default="") or ""
+    n_draws = r.integer(study, "samples", "study", default=1, minimum=1)
+    if samples is not None:
+        if samples < 1:
+            raise StudyError(f"--samples {samples} must be >= 1", file=path)
+        n_draws = samples
+    stop_time = r.number(study, "stop_time", "study", positive=True, default=None)
+    step = r.number(study, "step", "study", positive=True, default=None)
+    algorithm = r.string(study, "algorithm", "study", default=None)
+
+    # Metrics
+    known = known_metrics()
+    metrics = study.get("metrics", ["*"])
+    if not isinstance(metrics, list) or not metrics or not all(isinstance(m, str) for m in metrics):
+        raise r.fail("study.metrics", metrics, 'must be a non-empty list of metric names (or ["*"] for all)')
+    if metrics == ["*"]:
+        metrics = known
+    for m in metrics:
+        if m not in known:
+            groups = sorted({k.split(".")[0] for k in known})
+            raise r.fail("study.metrics", m, f"unknown metric (names are <group>.<metric> with group in "
+                                             f"{', '.join(groups)}, e.g. position.iae, phi.rmse, "
+                                             f"tau_u.saturated_fraction)")  # fmt: skip
+    if len(set(metrics)) != len(metrics):
+        raise r.fail("study.metrics", metrics, "lists a metric twice")
+
+    # Grid and random draws
+    grid_table = data.get("grid", {})
+    if not isinstance(grid_table, dict):
+        raise r.fail("grid", grid_table, 'must be a table of "component.variable" = [values]')
+    grid: dict[str, list[Any]] = {}
+    for pname, values in grid_table.items():
+        key = f'grid."{pname}"'
+        if not isinstance(values, list) or not values:
+            raise r.fail(key, values, "must be a non-empty list of values")
+        for v in values:
+            if _scalar_type(v) is None or (isinstance(v, float) and not math.isfinite(v)):
+                raise r.fail(key, values, f"value {v!r} is not a finite number, a boolean or a string")
+        if _column_type(values) is None:
+            raise r.fail(key, values, "mixes values of different types")
+        if len({_canonical(v) for v in values}) != len(values):
+            raise r.fail(key, values, "lists a value twice")
+        grid[pname] = list(values)
+
+    random_table = data.get("random", {})
+    if not isinstance(random_table, dict):
+        raise r.fail("random", random_table, 'must be a table of "component.variable" = { distribution = ... }')
+    random: dict[str, Distribution] = {}
+    for pname, entry in random_table.items():
+        key = f'random."{pname}"'
+        if pname in grid:
+            raise r.fail(key, entry, "is varied in [grid] too: vary a parameter in one way only")
+        if not isinstance(entry, dict):
+            raise r.fail(key, entry, 'must be a table such as { distribution = "uniform", low = 0, high = 1 }')
+        kind = entry.get("distribution", _MISSING)
+        if kind not in DISTRIBUTIONS:
+            raise r.fail(f"{key}.distribution", kind, f"must be one of {', '.join(DISTRIBUTIONS)}")
+        required, optional = DISTRIBUTIONS[kind]
+        extra = sorted(set(entry) - required - optional - {"distribution"})
+        if extra:
+            takes = ", ".join(sorted(required | optional))
+            raise r.fail(f"{key}.{extra[0]}", entry[extra[0]], f"is not a parameter of a {kind} distribution "
+                                                               f"(it takes {takes})")  # fmt: skip
+        relative = entry.get("relative", False)
+        if not isinstance(relative, bool):
+            raise r.fail(f"{key}.relative", relative, "must be true or false")
+        if kind == "choice":
+            values = entry.get("values", _MISSING)
+            if not isinstance(values, list) or not values or _column_type(values) is None:
+                raise r.fail(f"{key}.values", values, "must be a non-empty list of values of one type")
+            dist = Distribution(pname, kind, values=tuple(values))
+        elif kind == "normal":
+            mean = r.number(entry, "mean", key)
+            std = r.number(entry, "std", key)
+            if std < 0:
+                raise r.fail(f"{key}.std", std, "must be >= 0")
+            dist = Distribution(pname, kind, mean=mean, std=std, relative=relative)
+        else:
+            low, high = r.number(entry, "low", key), r.number(entry, "high", key)
+            if not low < high:
+                raise r.fail(key, entry, f"needs low < high (low = {low!r}, high = {high!r})")
+            if kind == "loguniform" and low <= 0:
+                raise r.fail(f"{key}.low", low, "must be > 0 for a loguniform distribution")
+            dist = Distribution(pname, kind, low=low, high=high, relative=relative)
+        random[pname] = dist
+    if random:
+        seed = r.integer(study, "seed", "study")
+    else:
+        seed = r.integer(study, "seed", "study", default=0)
+        if n_draws > 1:
+            raise r.fail("study.samples", n_draws, "is more than 1 but there is no [random] table: every draw "
+                                                   "would be the same run")  # fmt: skip
+
+    # Cases
+    fixed = r.table(data.get("fixed", {}), "fixed", FIXED_KEYS)
+    fixed_sets = r.parameter_sets(fixed, "fixed")
+    fixed_values = r.values(fixed, "fixed")
+    for pname in fixed_values:
+        if pname in grid or pname in random:
+            raise r.fail(f'fixed.values."{pname}"', fixed_values[pname], "is varied too: drop one of the two")
+    case_tables = data.get("cases")
+    if case_tables is None:
+        if "system" not in study:
+            raise r.fail("study.system", _MISSING, "name a system here or give [[cases]]")
+        case_tables = [{k: study[k] for k in CASE_KEYS - {"name"} if k in study}]
+        case_where = ["study"]
+    else:
+        for k in ("system", "preset", "parameter_sets", "values"):
+            if k in study:
+                raise r.fail(f"study.{k}", study[k], "goes into each [[cases]] entry when there are cases")
+        if not isinstance(case_tables, list) or not case_tables:
+            raise r.fail("cases", case_tables, "must be a non-empty array of tables ([[cases]])")
+        case_where = [f"cases[{k}]" for k in range(len(case_tables))]
+
+    cases: list[Case] = []
+    input_types: dict[str, str] = {}
+    for where, table in zip(case_where, case_tables, strict=True):
+        table = r.table(table, where, CASE_KEYS if where != "study" else CASE_KEYS - {"name"})
+        system_path = r.file(table.get("system", _MISSING), f"{where}.system", ".ssd")
+        try:
+            system = read_ssd(system_path)
+        except CosimError as exc:
+            raise r.fail(f"{where}.system", table["system"], f"the system file does not load: {exc}") from None
+        preset = r.string(table, "preset", where, default=None)
+        sets = list(fixed_sets)
+        if preset is not None:
+            sets.append(_preset_file(r, system_path, preset, where))
+        sets += r.parameter_sets(table, where)
+        case_values = {**fixed_values, **r.values(table, where)}
+        for pname in case_values:
+            if pname in grid or pname in random:
+                raise r.fail(f'{where}.values."{pname}"', case_values[pname], "is varied too: drop one of the two")
+        default_name = system_path.stem if preset is None else f"{system_path.stem}_{preset}"
+        case_name = r.string(table, "name", where, default=default_name)
+        if any(c.name == case_name for c in cases):
+            raise r.fail(f"{where}.name", case_name, "is the name of another case: give each case a name")
+        try:
+            overrides = parameter_overrides(sets, case_values)
+        except CosimError as exc:
+            raise r.fail(f"{where}.parameter_sets", [str(s) for s in sets], str(exc)) from None
+        for pname, value in case_values.items():
+            r.check_parameter(system, pname, f'{where}.values."{pname}"', value)
+        for pname, value in overrides.items():
+            if pname.split(".", 1)[0] not in system.components:
+                raise r.fail(f"{where}.parameter_sets", value.file, f"sets {pname!r}, a component "
+                                                                    f"{system.path.name} does not have")  # fmt: skip
+
+        # Nominal values: FMU start < the system's bindings < parameter sets < values.
+        nominal: dict[str, Any] = {}
+        for pname, values in grid.items():
+            r.check_parameter(system, pname, f'grid."{pname}"', values[0])
+            for v in values[1:]:
+                r.check_parameter(system, pname, f'grid."{pname}"', v)
+        for pname, dist in random.items():
+            var = r.check_parameter(system, pname, f'random."{pname}"')
+            if dist.kind == "choice":
+                for v in dist.values:
+                    r.check_parameter(system, pname, f'random."{pname}".values', v)
+            elif var.type != "Real":
+                raise r.fail(f'random."{pname}"', dist.describe(), f"{pname} is a {var.type} parameter: only Real "
+                                                                   "parameters take a continuous distribution "
+                                                                   "(use choice)")  # fmt: skip
+            component, _, variable = pname.partition(".")
+            value = _start_value(var)
+            bound = system.component_parameters(component).get(variable)
+            if bound is not None:
+                value = bound.value
+            if pname in overrides:
+                value = overrides[pname].value
+            if dist.relative:
+                if isinstance(value, bool) or not isinstance(value, int | float):
+                    raise r.fail(f'random."{pname}".relative', True, f"{pname} has no numeric nominal value")
+                nominal[pname] = float(value)
+        for pname in grid:
+            input_types[pname] = _column_type(grid[pname])
+        for pname, dist in random.items():
+            input_types[pname] = dist.column_type()
+
+        # Settings, checked as the execution checks them
+        try:
+            check = Execution(system, RunSettings(stop_time=stop_time, step_size=step, algorithm=algorithm))
+        except CosimError as exc:
+            raise r.fail("study", {"stop_time": stop_time, "step": step, "algorithm": algorithm},
+                         f"not valid for {system_path.name}: {exc.message}") from None  # fmt: skip
+        fmus = {
+            str(c.source.resolve()): sha256_file(c.source) for c in system.components.values() if c.source.is_file()
+        }
+        for c in system.components.values():
+            r.model_description(c.source, f"{where}.system")  # every FMU is there and readable
+        plant_tau = system.component_parameters("plant").get("tau_max") if "plant" in system.components else None
+        tau_max = 200.0
+        if "plant" in system.components:
+            md = r.model_description(system.components["plant"].source, f"{where}.system")
+            var = next((v for v in md.modelVariables if v.name == "tau_max"), None)
+            tau_max = float(var.start) if var is not None and var.start is not None else 200.0
+        if plant_tau is not None:
+            tau_max = float(plant_tau.value)
+        if "plant.tau_max" in overrides:
+            tau_max = float(overrides["plant.tau_max"].value)
+        effective = {
+            comp: {n: [v.type, v.value] for n, v in sorted(system.component_parameters(comp).items())}
+            for comp in system.components
+        }
+        for pname, v in overrides.items():
+            comp, _, var_name = pname.partition(".")
+            effective[comp][var_name] = [v.type, v.value]
+        fingerprint = _digest({
+            "ssd_sha256": sha256_file(system_path),
+            "fmus": {c.name: fmus.get(str(c.source.resolve())) for c in system.components.values()},
+            "parameters": effective,
+            "stop_time": check.stop_time,
+            "step": check.step_size,
+            "start_time": check.start_time,
+            "algorithm": check.algorithm_name,
+            "metrics": metrics,
+        })  # fmt: skip
+        cases.append(Case(case_name, system_path, system, preset, sets, overrides, fmus, nominal, tau_max,
+                          check.stop_time, check.step_size, check.algorithm_name, fingerprint))  # fmt: skip
+
+    reserved = set(ROW_COLUMNS) | set(metrics)
+    for pname in [*grid, *random]:
+        if pname in reserved:
+            raise r.fail(pname, _MISSING, "collides with a results column")
+
+    plot = r.table(data.get("plot", {}), "plot", PLOT_KEYS)
+    plot_metrics = plot.get("metrics", [m for m in ("position.iae", "phi.rmse") if m in metrics] or metrics[:2])
+    if not isinstance(plot_metrics, list) or not all(isinstance(m, str) and m in metrics for m in plot_metrics):
+        raise r.fail("plot.metrics", plot_metrics, "must be a list of metrics the study collects (study.metrics)")
+    plot_title = r.string(plot, "title", "plot", default=name) or name
+    return Study(path, name, description, seed, n_draws, list(metrics), cases, grid, random, list(plot_metrics),
+                 plot_title, input_types)  # fmt: skip
