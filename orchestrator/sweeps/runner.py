@@ -72,6 +72,8 @@ def local_cluster(workers: int | None = None, quiet: bool = True):
         processes=True,
         host="127.0.0.1",
         dashboard_address=None,
+        # No dashboard; the scheduler's small HTTP server (health routes) on a free loopback port, not 8787
+        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
         silence_logs=logging.ERROR if quiet else logging.WARNING,
     )
 

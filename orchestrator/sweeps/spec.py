@@ -386,9 +386,15 @@ class _Reader:
                 raise self.fail(key, str(fmu), f"cannot read the FMU's modelDescription.xml: {exc}") from None
         return self._md_cache[fmu]
 
-    def check_parameter(self, system: SystemDescription, name: str, key: str, value: Any = _MISSING):
+    def check_parameter(self, system: SystemDescription, name: str, key: str, value: Any = _MISSING,
+                        values: Sequence[Any] | None = None, shown: Any = _MISSING):  # fmt: skip
         """The FMU variable ``name`` (component.variable) names in ``system``, checked to be a parameter that
-        takes ``value``'s type."""
+        takes ``value``'s type (or each of ``values``, a list the errors show whole; or none, showing ``shown``)."""
+        checked = list(values) if values is not None else [] if value is _MISSING else [value]
+        if values is not None:
+            value = list(values)
+        if shown is not _MISSING:
+            value = shown
         component, dot, variable = name.partition(".")
         if not dot or not variable:
             raise self.fail(key, value, f"{name!r} must be named component.variable")
@@ -403,12 +409,11 @@ class _Reader:
         if var.causality != "parameter" or var.variability == "constant":
             raise self.fail(key, value, f"{component}.{variable} is not a settable parameter "
                                         f"(causality {var.causality}, variability {var.variability})")  # fmt: skip
-        if value is not _MISSING:
-            kind = _scalar_type(value)
-            accepts = {"Real": {"int", "float"}, "Integer": {"int"}, "Enumeration": {"int"}, "Boolean": {"bool"},
-                       "String": {"str"}}[var.type]  # fmt: skip
-            if kind not in accepts:
-                raise self.fail(key, value, f"{component}.{variable} is a {var.type} parameter")
+        accepts = {"Real": {"int", "float"}, "Integer": {"int"}, "Enumeration": {"int"}, "Boolean": {"bool"},
+                   "String": {"str"}}[var.type]  # fmt: skip
+        for v in checked:
+            if _scalar_type(v) not in accepts:
+                raise self.fail(key, value, f"{component}.{variable} is a {var.type} parameter ({v!r} is not)")
         return var
 
 
@@ -606,15 +611,13 @@ def parse_study(data: Mapping[str, Any], path: Path, samples: int | None = None)
         # Nominal values: FMU start < the system's bindings < parameter sets < values.
         nominal: dict[str, Any] = {}
         for pname, values in grid.items():
-            r.check_parameter(system, pname, f'grid."{pname}"', values[0])
-            for v in values[1:]:
-                r.check_parameter(system, pname, f'grid."{pname}"', v)
+            r.check_parameter(system, pname, f'grid."{pname}"', values=values)
         for pname, dist in random.items():
-            var = r.check_parameter(system, pname, f'random."{pname}"')
             if dist.kind == "choice":
-                for v in dist.values:
-                    r.check_parameter(system, pname, f'random."{pname}".values', v)
-            elif var.type != "Real":
+                var = r.check_parameter(system, pname, f'random."{pname}".values', values=dist.values)
+            else:
+                var = r.check_parameter(system, pname, f'random."{pname}"', shown=dist.describe())
+            if dist.kind != "choice" and var.type != "Real":
                 raise r.fail(f'random."{pname}"', dist.describe(), f"{pname} is a {var.type} parameter: only Real "
                                                                    "parameters take a continuous distribution "
                                                                    "(use choice)")  # fmt: skip

@@ -7,8 +7,9 @@ for all its tasks instead of once per task. The cache lives for the worker's lif
 worker teardown by :class:`FmuCachePlugin` (a Dask worker plugin), or at interpreter exit outside Dask.
 
 A task never raises for a failing sample: a :class:`~orchestrator.errors.CosimError` (a rejected
-parameter, a diverged run, an FMU error) becomes a row with status ``failed`` and the error's text; any
-other exception a row with status ``error``.
+parameter, a diverged run, an FMU error) becomes a row with status ``failed`` and the error's text; an
+FMU file that changed under the sweep, or any other exception, a row with status ``error`` (run again on
+``--resume``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,10 @@ from .spec import RECORD, SampleTask
 PLUGIN_NAME = "auv-cosim-fmu-cache"
 
 
+class FmuChangedError(FmuLoadError):
+    """An FMU file is not the one the sweep started with: a property of the cluster, not of the sample."""
+
+
 class FmuCache:
     """The FMU archives of one process, extracted once each, keyed by (resolved path, sha256)."""
 
@@ -46,10 +51,19 @@ class FmuCache:
         with self._lock:
             archive = self._archives.get(key)
             if archive is None:
+                other = next((sha for p, sha in self._archives if p == str(path)), None)
+                if other is not None:
+                    # pythonfmu imports an FMU's Python modules by name, once per process: a second build of
+                    # the same FMU in this process would run the first build's code.
+                    raise FmuChangedError(
+                        f"this worker process already runs another build of this FMU (sha256 {other[:12]}...); "
+                        "restart the cluster's workers (Client.restart()) after rebuilding FMUs, then resume",
+                        file=path,
+                    )
                 archive = FmuArchive(path, workdir=self.workdir)
                 if archive.sha256 != sha256:
                     archive.close()
-                    raise FmuLoadError(
+                    raise FmuChangedError(
                         f"the FMU changed since the sweep started (sha256 {archive.sha256[:12]}..., expected "
                         f"{sha256[:12]}...): rebuild, then resume the sweep",
                         file=path,
@@ -132,6 +146,7 @@ def run_sample(task: SampleTask) -> dict[str, Any]:
 
     t0 = time.perf_counter()
     outcome: dict[str, Any] = {"sample": task.index, "key": task.key, "worker": _worker_name(), "error": None}
+    outcome.update(dict.fromkeys(task.metrics))
     _CACHE.tasks += 1
     try:
         memory = MemoryRecorder()
@@ -146,6 +161,8 @@ def run_sample(task: SampleTask) -> dict[str, Any]:
         metrics = flatten(run_metrics(memory.result(), tau_max=task.tau_max))
         outcome.update({m: metrics.get(m) for m in task.metrics})
         outcome["status"] = "completed"
+    except FmuChangedError as exc:  # not the sample's fault: status "error", so --resume runs it again
+        outcome.update(status="error", error=str(exc))
     except CosimError as exc:
         outcome.update(status="failed", error=str(exc))
     except Exception as exc:  # a bug, not a property of the sample: recorded, rerun on --resume

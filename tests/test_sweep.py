@@ -1,0 +1,218 @@
+"""Sweeps on a real Dask LocalCluster of two worker processes: rows, failures, a killed worker, resume."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+distributed = pytest.importorskip("distributed")
+
+from orchestrator.cli import main  # noqa: E402
+from orchestrator.execution import simulate  # noqa: E402
+from orchestrator.metrics import flatten, run_metrics  # noqa: E402
+from orchestrator.sweeps import load_study, local_cluster, read_rows, run_sweep  # noqa: E402
+from orchestrator.sweeps.worker import cache_stats  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+SYSTEMS = ROOT / "systems"
+
+
+def study_file(tmp_path: Path, samples: int, stop_time: float = 1.0, grid: str = "", name: str = "s") -> Path:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(
+        textwrap.dedent(f"""
+        [study]
+        name = "{name}"
+        system = "{SYSTEMS / "dlismc.ssd"}"
+        preset = "tuned"
+        samples = {samples}
+        seed = 11
+        stop_time = {stop_time}
+        step = 0.01
+        metrics = ["position.iae", "position.rmse", "phi.rmse", "tau_u.saturated_fraction"]
+
+        [grid]
+        {grid}
+
+        [random]
+        "disturbance.phase_u" = {{ distribution = "uniform", low = 0.0, high = 6.283185307179586 }}
+        "disturbance.amplitude_u" = {{ distribution = "uniform", low = 0.5, high = 1.5, relative = true }}
+        """)
+    )
+    return path
+
+
+@pytest.fixture(scope="module")
+def client(fmu_paths):
+    cluster = local_cluster(2, quiet=True)
+    c = distributed.Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def test_small_sweep_on_two_workers_gives_one_row_per_sample_and_extracts_each_fmu_once_per_worker(tmp_path, client):
+    study = load_study(study_file(tmp_path, samples=4, grid='"controller.alpha2_x" = [0.2, 0.3]'))
+    before = client.run(cache_stats)
+    summary = run_sweep(study, tmp_path / "r.csv", client=client, progress=False, log=None)
+    assert summary.finished and summary.completed == summary.ran == 8 and summary.workers == 2
+    meta, rows = read_rows(tmp_path / "r.csv")
+    assert [r["sample"] for r in rows] == list(range(8))
+    for row in rows:
+        sample = study.sample(row["sample"])
+        assert row["status"] == "completed" and row["error"] is None and row["key"] == sample.key
+        assert all(row[name] == value for name, value in sample.inputs.items())
+        assert all(math.isfinite(row[m]) for m in study.metrics)
+    # The sweep's numbers are those of a direct run with the same parameters
+    task = study.task(study.sample(5))
+    direct = flatten(run_metrics(simulate(SYSTEMS / "dlismc.ssd", stop_time=1.0, step_size=0.01,
+                                          parameters={n: v.value for n, v in task.overrides.items()})))  # fmt: skip
+    assert rows[5]["position.iae"] == direct["position.iae"] and rows[5]["phi.rmse"] == direct["phi.rmse"]
+    # Both workers ran samples; each checked and extracted each of the system's four FMUs once for all its tasks
+    assert len({r["worker"] for r in rows}) == 2
+    after = client.run(cache_stats)
+    assert sum(after[w]["tasks"] - before[w]["tasks"] for w in after) == 8
+    for stats in after.values():
+        assert stats["tasks"] > 1 and stats["extractions"] == 4
+        assert sorted(a.split(".fmu@")[0] for a in stats["archives"]) == [
+            "AuvPlant", "Disturbance", "DlismcController", "Reference"]  # fmt: skip
+    assert meta["sessions"][-1]["completed"] == 8
+
+
+def test_a_failing_sample_is_recorded_with_its_error_and_the_sweep_goes_on(tmp_path, client):
+    # m0 = -1 is rejected by the plant FMU; a 1e9 N surge force makes the explicit integration blow up
+    grid = '"plant.m0" = [-1.0, 215.0]\n"disturbance.bias_u" = [0.0, 1e9]'
+    study = load_study(study_file(tmp_path, samples=1, stop_time=2.0, grid=grid))
+    summary = run_sweep(study, tmp_path / "r.parquet", client=client, progress=False, log=None)
+    assert summary.finished and (summary.completed, summary.failed) == (1, 3)
+    _, rows = read_rows(tmp_path / "r.parquet")
+    by_point = {(r["plant.m0"], r["disturbance.bias_u"]): r for r in rows}
+    assert len(rows) == 4 and len(by_point) == 4
+    for bias in (0.0, 1e9):
+        rejected = by_point[(-1.0, bias)]
+        assert rejected["status"] == "failed" and "m0 = -1.0 must be > 0" in rejected["error"]
+        assert "component 'plant'" in rejected["error"] and rejected["position.iae"] is None
+    diverged = by_point[(215.0, 1e9)]
+    assert diverged["status"] == "failed" and "the run diverged" in diverged["error"] and "t = " in diverged["error"]
+    assert diverged["phi.rmse"] is None
+    assert by_point[(215.0, 0.0)]["status"] == "completed" and by_point[(215.0, 0.0)]["position.iae"] > 0
+
+
+def test_a_killed_worker_s_tasks_rerun_on_the_other_workers(tmp_path, fmu_paths):
+    study = load_study(study_file(tmp_path, samples=16, stop_time=3.0))
+    killed: dict = {}
+    cluster = local_cluster(2, quiet=True)
+    c = distributed.Client(cluster)
+    try:
+        pids = c.run(os.getpid)
+
+        def kill_a_busy_worker(row):
+            if killed:
+                return
+            processing = c.processing()
+            victim = next(w for w in sorted(processing, key=lambda w: -len(processing[w])) if w in pids)
+            killed.update(pid=pids[victim], keys=set(processing[victim]))
+            os.kill(pids[victim], signal.SIGKILL)
+
+        summary = run_sweep(study, tmp_path / "r.csv", client=c, progress=False, log=None, on_row=kill_a_busy_worker)
+    finally:
+        c.close()
+        cluster.close()
+    assert killed["keys"], "the killed worker had no task: the test proved nothing"
+    _, rows = read_rows(tmp_path / "r.csv")
+    assert sorted(r["sample"] for r in rows) == list(range(16))  # every sample exactly once
+    assert all(r["status"] == "completed" for r in rows) and summary.finished and summary.lost == 0
+    lost = [r for r in rows if f"auv-cosim-{study.name}-{r['sample']}-{r['key']}" in killed["keys"]]
+    assert len(lost) == len(killed["keys"])
+    assert all(not r["worker"].endswith(f":{killed['pid']}") for r in lost)  # rerun by another worker
+
+
+def test_an_interrupted_sweep_keeps_what_finished_and_resume_runs_only_the_rest(tmp_path, client):
+    study = load_study(study_file(tmp_path, samples=10))
+    out = tmp_path / "r.csv"
+
+    def interrupt_after_three(row):
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+        seen.append(row["sample"])
+
+    seen: list[int] = []
+    first = run_sweep(study, out, client=client, progress=False, log=None, on_row=interrupt_after_three)
+    assert first.interrupted and not first.finished
+    _, rows = read_rows(out)
+    done = {r["sample"]: r for r in rows}
+    assert len(done) == 4 and set(seen) < set(done)  # the fourth row was written before the hook interrupted
+
+    resumed: list[int] = []
+    second = run_sweep(study, out, client=client, progress=False, log=None, resume=True,
+                       on_row=lambda r: resumed.append(r["sample"]))  # fmt: skip
+    assert second.finished and second.skipped == 4 and sorted(resumed) == sorted(set(range(10)) - set(done))
+    _, rows = read_rows(out)
+    assert [r["sample"] for r in rows] == list(range(10))
+    for row in rows:  # what was done before was kept as it was, not run again
+        if row["sample"] in done:
+            assert row == done[row["sample"]]
+
+
+def test_resume_after_the_sweep_process_is_killed(tmp_path, client):
+    spec = study_file(tmp_path, samples=16, stop_time=2.0)
+    out = tmp_path / "r.csv"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "orchestrator.cli", "sweep", str(spec), "--out", str(out), "--workers", "2",
+         "--no-build", "--no-progress"],
+        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None:
+            if out.is_file() and out.read_text().count("\n") >= 1 + 4:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the sweep ended before it could be killed"
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its cluster's processes, all at once, mid-write
+        proc.wait(10)
+    _, rows = read_rows(out)
+    done = {r["sample"]: r for r in rows}
+    assert 4 <= len(done) < 16
+
+    study = load_study(spec)
+    resumed: list[int] = []
+    summary = run_sweep(study, out, client=client, progress=False, log=None, resume=True,
+                        on_row=lambda r: resumed.append(r["sample"]))  # fmt: skip
+    assert summary.finished and summary.skipped == len(done)
+    assert sorted(resumed) == sorted(set(range(16)) - set(done))  # only the missing samples ran
+    _, rows = read_rows(out)
+    assert [r["sample"] for r in rows] == list(range(16))
+    assert all(r == done[r["sample"]] for r in rows if r["sample"] in done)
+
+
+def test_cli_sweep_on_an_existing_scheduler_then_sweep_plot(tmp_path, client, capsys):
+    spec = study_file(tmp_path, samples=3, grid='"controller.alpha2_x" = [0.2, 0.3]', name="cli")
+    out = tmp_path / "cli.csv"
+    args = ["sweep", str(spec), "--scheduler", client.scheduler.address, "--out", str(out), "--no-build",
+            "--no-progress", "--plot"]  # fmt: skip
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "6 samples (1 case(s) x 2 grid point(s) x 3 draw(s)); 0 already done, 6 to run on 2 worker(s)" in text
+    png, md = tmp_path / "cli_boxplots.png", tmp_path / "cli_summary.md"
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+    _, rows = read_rows(out)
+    iae = np.array([r["position.iae"] for r in rows])
+    assert f"| position.iae | dlismc_tuned | 6 | 6 | {np.median(iae):.4g} |" in md.read_text()
+    assert main(args[:-1]) == 1  # the results exist: --resume or --force
+    assert "--resume to continue the sweep" in capsys.readouterr().err
+    assert main([*args[:-1], "--resume"]) == 0
+    assert "6 already done, 0 to run" in capsys.readouterr().out
+    assert main(["sweep-plot", str(out), "--out", str(tmp_path / "figs"), "--metrics", "phi.rmse"]) == 0
+    assert (tmp_path / "figs" / "cli_boxplots.png").is_file()
+    assert "| phi.rmse | dlismc_tuned | 6 | 6 |" in capsys.readouterr().out
