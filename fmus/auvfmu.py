@@ -127,7 +127,10 @@ class AuvSlave(Fmi2Slave):
         self._params_changed = True
         self._ft_inputs: set[int] | None = None
         self._real_getters: dict[tuple[int, ...], Any] = {}
-        self._real_setters: dict[tuple[int, ...], int] = {}
+        self._real_setters: dict[tuple[int, ...], Any] = {}
+        self._blocks: dict[int, tuple[list[int], slice | None]] = {}
+        self._last_get: tuple[list[int] | None, Any] = (None, None)
+        self._last_set: tuple[list[int] | None, Any] = (None, None)
         self._mode = "instantiated"  # -> "initialization" -> "step"
         self.time = 0.0
 
@@ -205,8 +208,29 @@ class AuvSlave(Fmi2Slave):
     def value(self, name: str) -> Any:
         return self.values[self._names[name]]
 
+    def _block(self, vrs: list[int]) -> slice | None:
+        """The slice of the value table that ``vrs`` covers, if its references are consecutive (cached per list)."""
+        entry = self._blocks.get(id(vrs))
+        if entry is None:
+            consecutive = bool(vrs) and list(vrs) == list(range(vrs[0], vrs[0] + len(vrs)))
+            entry = (vrs, slice(vrs[0], vrs[0] + len(vrs)) if consecutive else None)  # vrs kept: its id stays valid
+            self._blocks[id(vrs)] = entry
+        return entry[1]
+
+    def read(self, vrs: list[int]) -> list[Any]:
+        """The values of ``vrs`` (e.g. a group of inputs) as a new list."""
+        block = self._block(vrs)
+        if block is not None:
+            return self.values[block]
+        v = self.values
+        return [v[vr] for vr in vrs]
+
     def write(self, vrs: list[int], values: Any) -> None:
         """Write output values (a sequence matching ``vrs``)."""
+        block = self._block(vrs)
+        if block is not None and len(values) == block.stop - block.start:
+            self.values[block] = values
+            return
         table = self.values
         for vr, value in zip(vrs, values, strict=True):
             table[vr] = value
@@ -291,6 +315,10 @@ class AuvSlave(Fmi2Slave):
     # The two calls a master makes every step: validated once per list of value references, then an
     # itemgetter (get) or a plain store (set), with no per-variable Python work beyond that.
     def get_real(self, vrs: list[int]) -> list[float]:
+        if vrs == self._last_get[0]:  # a master asks for the same list every step: one list comparison
+            if self._stale or self._params_changed:
+                self._refresh()
+            return list(self._last_get[1](self.values))
         key = tuple(vrs)
         getter = self._real_getters.get(key)
         if getter is None:
@@ -302,29 +330,47 @@ class AuvSlave(Fmi2Slave):
             else:
                 getter = itemgetter(slice(0, 0))
             self._real_getters[key] = getter
+        self._last_get = (list(vrs), getter)
         if self._stale or self._params_changed:
             self._refresh()
         return list(getter(self.values))
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        key = tuple(vrs)
-        kind = self._real_setters.get(key)
-        if kind is None:
-            self._check(vrs, self._real_vrs, "Real")
-            if self._input_vrs.issuperset(key):
-                kind = 2 if self._feedthrough_inputs().intersection(key) else 1
+        if vrs == self._last_set[0]:
+            plan = self._last_set[1]
+        else:
+            plan = self._setter_plan(vrs)
+            self._last_set = (list(vrs), plan)
+        if plan:
+            stale, block = plan
+            if block is not None and len(values) == block.stop - block.start:
+                self.values[block] = values
             else:
-                kind = 0
-            self._real_setters[key] = kind
-        if kind:
-            v = self.values
-            for vr, value in zip(vrs, values, strict=True):
-                v[vr] = value
-            if kind == 2:
+                v = self.values
+                for vr, value in zip(vrs, values, strict=True):
+                    v[vr] = value
+            if stale:
                 self._stale = True
         else:
             for vr, value in zip(vrs, values, strict=True):
                 self._set(vr, value)
+
+    def _setter_plan(self, vrs: list[int]) -> Any:
+        """(marks outputs stale, slice or None) for a list of inputs; False if it holds anything else."""
+        key = tuple(vrs)
+        plan = self._real_setters.get(key)
+        if plan is None:
+            self._check(vrs, self._real_vrs, "Real")
+            if self._input_vrs.issuperset(key):
+                consecutive = list(key) == list(range(key[0], key[0] + len(key))) if key else False
+                plan = (
+                    bool(self._feedthrough_inputs().intersection(key)),
+                    slice(key[0], key[0] + len(key)) if consecutive else None,
+                )
+            else:
+                plan = False  # parameters among them: the checked path
+            self._real_setters[key] = plan
+        return plan
 
     def _feedthrough_inputs(self) -> set[int]:
         if self._ft_inputs is None:

@@ -24,7 +24,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 from .errors import CosimError, DivergenceError
-from .fmu import FmuInstance
+from .fmu import WARNING, FmuInstance
 from .wiring import Link, Wiring
 
 
@@ -102,22 +102,44 @@ class ExchangePlan:
                 entry[1].append((names.index(link.src_var), inputs[key].index(link.dst_var)))
             copy_runs = [(array, _runs(pairs)) for array, pairs in copies.values()]
             row_runs = _runs([(names.index(v), row_index[c, v]) for c, v in self.record if c == comp])
+            early_buf = buffers.get((comp, True))
+            fetch_buf = inst.real_buffer(names) if names else None
             self._steps.append(
-                (inst, buffers.get((comp, True)), inst.real_buffer(names) if names else None, copy_runs, row_runs)
+                (
+                    inst,
+                    inst.handle,
+                    inst.raw_set_real,
+                    early_buf,
+                    inst.raw_get_real,
+                    fetch_buf,
+                    copy_runs,
+                    row_runs,
+                )
             )
-        self._late = [(instances[c], buffers[c, False]) for c in self.order if (c, False) in buffers]
+        self._late = [
+            (instances[c], instances[c].handle, instances[c].raw_set_real, buffers[c, False])
+            for c in self.order
+            if (c, False) in buffers
+        ]
 
     def exchange(self, time: float) -> None:
         """Move every connected value at communication point ``time`` and fill :attr:`row`."""
         row = self.row
         late: list = []
         try:
-            for inst, early_buf, fetch_buf, copies, row_runs in self._steps:
-                if early_buf is not None:
-                    inst.set_reals(early_buf)
-                if fetch_buf is None:
+            # The FMI calls are made on the raw ctypes functions: this loop runs 10,000 times per simulated
+            # 100 s and a Python method frame per call is a measurable part of it.
+            for inst, handle, set_real, early, get_real, fetch, copies, row_runs in self._steps:
+                if early is not None:
+                    status = set_real(handle, early[0], early[2], early[1])
+                    if status > WARNING:
+                        raise inst.fail("fmi2SetReal", status)
+                if fetch is None:
                     continue
-                values = inst.get_reals(fetch_buf)[:]
+                status = get_real(handle, fetch[0], fetch[2], fetch[1])
+                if status > WARNING:
+                    raise inst.fail("fmi2GetReal", status)
+                values = fetch[1][:]
                 total = sum(values)
                 if total - total != 0.0:  # NaN or infinite somewhere (inf - inf is NaN)
                     self._diverged(inst, values, time)
@@ -128,8 +150,10 @@ class ExchangePlan:
                     row[dst : dst + n] = values[src : src + n]
                 if self.other_links:
                     self._exchange_other(inst.name, late)
-            for inst, late_buf in self._late:
-                inst.set_reals(late_buf)
+            for inst, handle, set_real, buf in self._late:
+                status = set_real(handle, buf[0], buf[2], buf[1])
+                if status > WARNING:
+                    raise inst.fail("fmi2SetReal", status)
             for link, value in late:
                 self.instances[link.dst].set_value(link.dst_var, value)
         except CosimError as exc:

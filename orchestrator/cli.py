@@ -75,6 +75,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         out_dir=out,
         progress=not args.no_progress,
         parameter_sets=args.parameter_set or (),
+        csv_process=not args.inline_csv,
     )
     summary = execution.run()
     print(f"{summary.status}: {summary.steps} steps to t = {summary.time:g} s in {summary.wall_time:.2f} s "
@@ -186,6 +187,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output folder (default: results/<system name>)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")
+    p.add_argument("--inline-csv", action="store_true",
+                   help="format results.csv in this process (default: a writer process on a spare core)")  # fmt: skip
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("compare", help="the paper's matrix: scenes x controllers (x presets), in parallel")

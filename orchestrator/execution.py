@@ -27,7 +27,7 @@ from typing import Any
 
 from .algorithms import ALGORITHMS
 from .errors import CosimError, FmuCallError, ParameterError
-from .fmu import DISCARD, FmuArchive, FmuInstance
+from .fmu import DISCARD, WARNING, FmuArchive, FmuInstance
 from .observers import CsvRecorder, Observer, ProgressBar
 from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv
 from .wiring import Wiring, resolve
@@ -96,10 +96,12 @@ class Execution:
         progress: bool = False,
         parameter_sets: Sequence[str | Path] = (),
         archives: Mapping[Path, FmuArchive] | None = None,
+        csv_process: bool = False,
     ) -> None:
         self.system = system if isinstance(system, SystemDescription) else read_ssd(system)
         # Pre-loaded FMU archives by resolved path (e.g. a worker's cache): used as they are, not closed here.
         self._shared_archives = dict(archives or {})
+        self.csv_process = csv_process  # format results.csv in a writer process (a spare core)
         self.settings = settings or RunSettings()
         self.overrides = dict(overrides or {})
         self.parameter_sets = [str(p) for p in parameter_sets]
@@ -250,6 +252,7 @@ class Execution:
         wall0 = _time.perf_counter()
         observers = list(self.observers)
         error: CosimError | None = None
+        unexpected: Exception | None = None
         state = "running"
         info: dict[str, Any] = {}
         started: list[Observer] = []
@@ -257,7 +260,7 @@ class Execution:
             if self.out_dir is not None:
                 self.out_dir.mkdir(parents=True, exist_ok=True)
                 self._log_file = open(self.out_dir / "fmu.log", "w", buffering=1)
-                observers.insert(0, CsvRecorder(self.out_dir / "results.csv"))
+                observers.insert(0, CsvRecorder(self.out_dir / "results.csv", process=self.csv_process))
             if self.progress:
                 observers.append(ProgressBar(self.n_steps, label=self.system.name))
             self.load()
@@ -280,6 +283,10 @@ class Execution:
         except KeyboardInterrupt:
             state = "interrupted"
             error = CosimError("interrupted by the user", time=self.time_reached, file=str(self.system.path))
+        except Exception as exc:  # a bug of ours or of an observer: record it, then let it propagate
+            state, unexpected = "failed", exc
+            error = CosimError(f"internal error: {type(exc).__name__}: {exc}", time=self.time_reached,
+                               file=str(self.system.path))  # fmt: skip
         finally:
             wall = _time.perf_counter() - wall0
             status = {
@@ -294,6 +301,10 @@ class Execution:
                     obs.finish(status)
                 except Exception as exc:  # a failing recorder must not hide the run's own error
                     print(f"warning: observer {type(obs).__name__} failed to finish: {exc}", file=sys.stderr)
+                    if error is None:
+                        state = status["status"] = "failed"
+                        error = CosimError(f"recording failed: {exc}", file=str(self.system.path))
+                        status["error"] = error.as_dict()
             self.close()
             if not info:
                 try:
@@ -302,6 +313,8 @@ class Execution:
                     info = {"system": str(self.system.path)}
             self._write_run_json(info, status)
         summary = RunSummary(state, self.steps, self.time_reached, wall, self.columns, self.out_dir, error, info)
+        if unexpected is not None:
+            raise unexpected
         if error is not None:
             raise error
         return summary
@@ -309,7 +322,9 @@ class Execution:
     def _loop(self, plan, observers: Sequence[Observer]) -> None:
         t0, h, n_steps = self.start_time, self.step_size, self.n_steps
         every = self.settings.record_every
-        instances = [self.instances[c] for c in self.wiring.components]
+        steppers = [
+            (inst, inst.handle, inst.raw_do_step) for inst in (self.instances[c] for c in self.wiring.components)
+        ]
         row = plan.row
         exchange = plan.exchange
         for n in range(n_steps + 1):
@@ -321,16 +336,20 @@ class Execution:
                     obs.sample(n, t, row)
             if n == n_steps:
                 break
-            for inst in instances:
-                if inst.do_step(t, h) == DISCARD:
-                    raise FmuCallError(
-                        "fmi2DoStep returned Discard (the FMU could not complete the step)" + inst._last_messages(),
-                        status=DISCARD,
-                        function="fmi2DoStep",
-                        file=inst.archive.path,
-                        component=inst.name,
-                        time=t,
-                    )
+            for inst, handle, do_step in steppers:
+                status = do_step(handle, t, h, 1)
+                if status > WARNING:
+                    inst.time = t
+                    if status == DISCARD:
+                        raise FmuCallError(
+                            "fmi2DoStep returned Discard (the FMU could not complete the step)" + inst._last_messages(),
+                            status=DISCARD,
+                            function="fmi2DoStep",
+                            file=inst.archive.path,
+                            component=inst.name,
+                            time=t,
+                        )
+                    raise inst.fail("fmi2DoStep", status)
             self.steps = n + 1
 
     def close(self) -> None:

@@ -186,11 +186,13 @@ class FmuInstance:
                 "fmi2Instantiate failed" + self._last_messages(), file=archive.path, component=name
             ) from None
         archive.users += 1
+        # The raw ctypes functions and the component handle, for the master's hot loop (status returned,
+        # not raised; see get_reals/set_reals/do_step for the checked forms).
         f = self.slave._functions
-        self._component = self.slave.component
-        self._do_step = f["fmi2DoStep"]
-        self._get_real = f["fmi2GetReal"]
-        self._set_real = f["fmi2SetReal"]
+        self.handle = self._component = self.slave.component
+        self.raw_do_step = self._do_step = f["fmi2DoStep"]
+        self.raw_get_real = self._get_real = f["fmi2GetReal"]
+        self.raw_set_real = self._set_real = f["fmi2SetReal"]
 
     # ------------------------------------------------------------------------------------ logging
     def _log(self, env, instance, status, category, message) -> None:

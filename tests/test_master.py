@@ -20,6 +20,7 @@ from orchestrator.errors import (
     SystemFileError,
 )
 from orchestrator.execution import Execution, RunSettings, parameter_overrides, simulate
+from orchestrator.observers import MemoryRecorder
 from orchestrator.ssp import write_ssd
 
 TEST_FMUS = Path(__file__).resolve().parent / "test_fmus"
@@ -282,3 +283,18 @@ def test_pre_loaded_archives_are_used_and_left_open(tmp_path, blocks):
     finally:
         for archive in cache.values():
             archive.close()
+
+
+@pytest.mark.parametrize("process", [False, True], ids=["inline", "writer-process"])
+def test_results_csv_is_the_same_from_either_writer(tmp_path, blocks, process):
+    out = tmp_path / "run"
+    path = loop_system(tmp_path / "loop.ssd", blocks, stop=60.0, step=0.1)
+    memory = MemoryRecorder()
+    Execution(path, observers=[memory], out_dir=out, csv_process=process).run()
+    expected = memory.result()
+    with open(out / "results.csv") as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ["time", *memory.columns] and len(rows) == 602
+    got = np.array([[float(x) for x in r] for r in rows[1:]])
+    for k, name in enumerate(rows[0]):
+        np.testing.assert_array_equal(got[:, k], expected[name])

@@ -92,8 +92,7 @@ class AuvPlant(AuvSlave):
         self.values[self._out_tf] = plant.reaction_torque
 
     def advance(self, time, step):
-        v = self.values
-        self.plant.step(time, step, [v[i] for i in self._in_tau], [v[i] for i in self._in_dist])
+        self.plant.step(time, step, self.read(self._in_tau), self.read(self._in_dist))
         self._publish()
 
     def hidden_state(self):

@@ -71,9 +71,8 @@ class DlpidController(AuvSlave):
         self.controller = Dlpid({spec.name: self.value(spec.name) for spec in PARAMETERS})
 
     def update_feedthrough(self):
-        v = self.values
         controller = self.controller
-        tau = controller.output(self.time, [v[i] for i in self._in_measured], [v[i] for i in self._in_reference])
+        tau = controller.output(self.time, self.read(self._in_measured), self.read(self._in_reference))
         self.write(self._out_tau, tau)
         self.write(self._out_nud, controller.virtual_velocity)
 

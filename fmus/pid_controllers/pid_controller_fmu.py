@@ -64,8 +64,7 @@ class PidController(AuvSlave):
         self.controller = Pid({spec.name: self.value(spec.name) for spec in PARAMETERS})
 
     def update_feedthrough(self):
-        v = self.values
-        tau = self.controller.output(self.time, [v[i] for i in self._in_measured], [v[i] for i in self._in_reference])
+        tau = self.controller.output(self.time, self.read(self._in_measured), self.read(self._in_reference))
         self.write(self._out_tau, tau)
 
     def advance(self, time, step):
