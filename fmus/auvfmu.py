@@ -256,7 +256,8 @@ class AuvSlave(Fmi2Slave):
         self.restore_hidden_state(state)
 
     def hidden_state(self) -> dict[str, Any]:
-        """Model state that is not a declared variable, JSON-serialisable (floats, lists, dicts)."""
+        """Model state that is not a declared variable, JSON-serialisable (floats, lists, dicts), built
+        afresh on each call (it is stored as it is: no reference into the live model may be kept)."""
         return {}
 
     def restore_hidden_state(self, state: dict[str, Any]) -> None:
@@ -452,7 +453,7 @@ class AuvSlave(Fmi2Slave):
             "mode": self._mode,
             "stale": self._stale,
             "params_changed": self._params_changed,
-            "hidden": copy.deepcopy(self.hidden_state()),
+            "hidden": self.hidden_state(),  # fresh lists by contract: no copy needed on the frequent save
         }
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
@@ -467,6 +468,7 @@ class AuvSlave(Fmi2Slave):
             # saved), then put the hidden state back on top.
             self.initialize_model()
         self.restore_hidden_state(copy.deepcopy(state["hidden"]))
+        self.values[:] = values  # last: building the model may have written outputs of the initial state
         self._stale = state["stale"]
         self._params_changed = state["params_changed"]
 

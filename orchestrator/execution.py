@@ -17,6 +17,7 @@ import datetime as _dt
 import fnmatch
 import json
 import math
+import os
 import platform
 import sys
 import time as _time
@@ -27,12 +28,14 @@ from typing import Any
 
 from .algorithms import ALGORITHMS
 from .errors import CosimError, FmuCallError, ParameterError
+from .faults import Rollback, StepTimeoutInterrupt, Watchdog
 from .fmu import DISCARD, WARNING, FmuArchive, FmuInstance
 from .observers import CsvRecorder, Observer, ProgressBar
 from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv
 from .wiring import Wiring, resolve
 
 DEFAULT_STEP = 0.01
+EXIT_STUCK = 3  # exit status of a process ended by the watchdog
 
 
 @dataclass
@@ -45,6 +48,10 @@ class RunSettings:
     algorithm: str | None = None
     record: Sequence[str] = ("*",)
     record_every: int = 1
+    on_discard: str = "retry"  # "retry" (roll back and halve the step, when the FMUs allow it) or "stop"
+    checkpoint_every: int = 100  # communication points between saved states, for a retry
+    max_halvings: int = 4  # a discarded step is retried in 2, 4, ... 2**max_halvings sub-steps
+    step_timeout: float | None = None  # wall-clock limit (s) of one doStep; None: no limit
 
 
 @dataclass
@@ -116,6 +123,10 @@ class Execution:
         self.time_reached: float | None = None
         self._initialized: set[str] = set()
         self._log_file = None
+        self.retries: list[dict[str, Any]] = []  # discarded steps that were retried
+        self._started: list[Observer] = []
+        self._info: dict[str, Any] = {}
+        self._wall0 = 0.0
         exp = self.system.experiment
         s = self.settings
         self.start_time = s.start_time if s.start_time is not None else exp.start_time
@@ -249,13 +260,13 @@ class Execution:
 
     def run(self) -> RunSummary:
         """Run to the stop time; on failure raise the CosimError after saving everything."""
-        wall0 = _time.perf_counter()
+        wall0 = self._wall0 = _time.perf_counter()
         observers = list(self.observers)
         error: CosimError | None = None
         unexpected: Exception | None = None
         state = "running"
         info: dict[str, Any] = {}
-        started: list[Observer] = []
+        started: list[Observer] = self._started
         try:
             if self.out_dir is not None:
                 self.out_dir.mkdir(parents=True, exist_ok=True)
@@ -267,7 +278,7 @@ class Execution:
             record = self._record_columns()
             self.columns = [f"{c}.{v}" for c, v in record]
             plan = ALGORITHMS[self.algorithm_name]().plan(self.wiring, self.instances, record, str(self.system.path))
-            info = self.info()
+            info = self._info = self.info()
             info["columns"] = self.columns
             info["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
             self._write_run_json(info, {"status": state})
@@ -280,6 +291,11 @@ class Execution:
             state = "completed"
         except CosimError as exc:
             error, state = exc, "failed"
+        except StepTimeoutInterrupt:  # the watchdog's interrupt landed outside the stepping loop
+            state = "failed"
+            error = CosimError(
+                "a doStep exceeded the wall-clock limit", time=self.time_reached, file=str(self.system.path)
+            )
         except KeyboardInterrupt:
             state = "interrupted"
             error = CosimError("interrupted by the user", time=self.time_reached, file=str(self.system.path))
@@ -295,6 +311,7 @@ class Execution:
                 "time_reached": self.time_reached,
                 "wall_time_s": wall,
                 "error": error.as_dict() if error else None,
+                "retries": self.retries,
             }
             for obs in started:
                 try:
@@ -321,36 +338,90 @@ class Execution:
 
     def _loop(self, plan, observers: Sequence[Observer]) -> None:
         t0, h, n_steps = self.start_time, self.step_size, self.n_steps
-        every = self.settings.record_every
-        steppers = [
-            (inst, inst.handle, inst.raw_do_step) for inst in (self.instances[c] for c in self.wiring.components)
-        ]
+        s = self.settings
+        every = s.record_every
+        instances = [self.instances[c] for c in self.wiring.components]
+        steppers = [(inst, inst.handle, inst.raw_do_step) for inst in instances]
         row = plan.row
         exchange = plan.exchange
-        for n in range(n_steps + 1):
-            t = t0 + n * h
-            exchange(t)
-            self.time_reached = t
-            if n % every == 0 or n == n_steps:
-                for obs in observers:
-                    obs.sample(n, t, row)
-            if n == n_steps:
-                break
-            for inst, handle, do_step in steppers:
-                status = do_step(handle, t, h, 1)
-                if status > WARNING:
-                    inst.time = t
-                    if status == DISCARD:
-                        raise FmuCallError(
-                            "fmi2DoStep returned Discard (the FMU could not complete the step)" + inst._last_messages(),
-                            status=DISCARD,
-                            function="fmi2DoStep",
-                            file=inst.archive.path,
-                            component=inst.name,
-                            time=t,
-                        )
-                    raise inst.fail("fmi2DoStep", status)
-            self.steps = n + 1
+        watchdog = None
+        if s.step_timeout is not None:
+            watchdog = Watchdog(s.step_timeout, self._abandon)
+            watchdog.start()
+        rollback, no_rollback = None, "retrying is off (on_discard = 'stop')"
+        if s.on_discard == "retry":
+            no_rollback = Rollback.possible(instances)
+            if no_rollback is None:
+                rollback = Rollback(instances, s.checkpoint_every, s.max_halvings, watchdog)
+        try:
+            for n in range(n_steps + 1):
+                t = t0 + n * h
+                exchange(t)
+                self.time_reached = t
+                if n % every == 0 or n == n_steps:
+                    for obs in observers:
+                        obs.sample(n, t, row)
+                if n == n_steps:
+                    break
+                if rollback is not None:
+                    rollback.maybe_checkpoint(n)
+                for inst, handle, do_step in steppers:
+                    if watchdog is not None:
+                        watchdog.arm(inst, t)
+                    status = do_step(handle, t, h, 1)
+                    if watchdog is not None:
+                        watchdog.disarm()
+                    if status > WARNING:
+                        inst.time = t
+                        if status != DISCARD:
+                            raise inst.fail("fmi2DoStep", status)
+                        if rollback is None:
+                            raise FmuCallError(
+                                "fmi2DoStep returned Discard (the FMU could not complete the step) and the step "
+                                f"cannot be retried: {no_rollback}" + inst._last_messages(),
+                                status=DISCARD, function="fmi2DoStep", file=inst.archive.path, component=inst.name,
+                                time=t,
+                            )  # fmt: skip
+                        sub_steps = 2 ** rollback.retry(n, t0, h, exchange, inst)
+                        self.retries.append({"time": t, "component": inst.name, "sub_steps": sub_steps})
+                        break
+                self.steps = n + 1
+        except StepTimeoutInterrupt:
+            raise watchdog.fired from None
+        except FmuCallError as exc:
+            if watchdog is not None and watchdog.fired is not None:
+                raise watchdog.fired from exc
+            raise
+        finally:
+            if watchdog is not None:
+                watchdog.stop()
+            if rollback is not None:
+                rollback.close()
+
+    def _abandon(self, error: CosimError) -> None:
+        """From the watchdog: an FMU is stuck in native code. Save what was recorded, say so, end the process."""
+        error.message += "; the FMU was stuck in native code, so the process ended without freeing it"
+        error.args = (error.describe(),)
+        status = {
+            "status": "failed",
+            "steps": self.steps,
+            "time_reached": self.time_reached,
+            "wall_time_s": _time.perf_counter() - self._wall0,
+            "error": error.as_dict(),
+            "retries": self.retries,
+        }
+        for obs in self._started:
+            try:
+                obs.finish(status)
+            except Exception as exc:
+                print(f"warning: observer {type(obs).__name__} failed to finish: {exc}", file=sys.stderr)
+        self._write_run_json(self._info, status)
+        shared = {id(a) for a in self._shared_archives.values()}
+        for archive in set(self.archives.values()):
+            if id(archive) not in shared:
+                archive.close()
+        print(f"auv-cosim: error: {error}", file=sys.stderr, flush=True)
+        os._exit(EXIT_STUCK)
 
     def close(self) -> None:
         """Terminate and free every instance, remove extracted FMUs. Safe to call twice."""

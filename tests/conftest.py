@@ -36,3 +36,18 @@ def fmu(fmu_paths):
     yield make
     for instance in made:
         instance.free()
+
+
+@pytest.fixture(scope="session")
+def blocks(tmp_path_factory) -> dict[str, Path]:
+    """The master's test blocks (integrator and gain, tests/test_fmus), built once per session."""
+    from fmus.build import FmuSource, build_fmu
+
+    dest = tmp_path_factory.mktemp("test_fmus")
+    out = {}
+    for script, name in (
+        ("mastertest_integrator_fmu.py", "MasterTestIntegrator"),
+        ("mastertest_gain_fmu.py", "MasterTestGain"),
+    ):
+        out[name], _ = build_fmu(FmuSource(TESTS / "test_fmus" / script, name), dest)
+    return out

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from systems_for_tests import loop_system
 
-from fmus.build import FmuSource, build_fmu
 from orchestrator.errors import (
     CosimError,
     DivergenceError,
@@ -22,39 +22,6 @@ from orchestrator.errors import (
 from orchestrator.execution import Execution, RunSettings, parameter_overrides, simulate
 from orchestrator.observers import MemoryRecorder
 from orchestrator.ssp import write_ssd
-
-TEST_FMUS = Path(__file__).resolve().parent / "test_fmus"
-
-
-@pytest.fixture(scope="session")
-def blocks(tmp_path_factory) -> dict[str, Path]:
-    dest = tmp_path_factory.mktemp("test_fmus")
-    out = {}
-    for script, name in (
-        ("mastertest_integrator_fmu.py", "MasterTestIntegrator"),
-        ("mastertest_gain_fmu.py", "MasterTestGain"),
-    ):
-        out[name], _ = build_fmu(FmuSource(TEST_FMUS / script, name), dest)
-    return out
-
-
-def loop_system(path: Path, blocks, gains=(-0.5,), stop=10.0, step=0.1, algorithm=None, integrator=None) -> Path:
-    """integrator.x -> gain1 -> ... -> gainN -> integrator.u"""
-    components = {"integrator": str(blocks["MasterTestIntegrator"])}
-    connections = []
-    source = ("integrator", "x")
-    for i, _ in enumerate(gains, start=1):
-        components[f"gain{i}"] = str(blocks["MasterTestGain"])
-        connections.append((*source, f"gain{i}", "u"))
-        connections.append((f"gain{i}", "count_out", f"gain{i + 1}", "count_in") if i < len(gains) else None)
-        source = (f"gain{i}", "y")
-    connections = [c for c in connections if c]
-    connections.append((*source, "integrator", "u"))
-    parameters = {f"gain{i}": {"k": k} for i, k in enumerate(gains, start=1)}
-    parameters["gain1"]["count_in"] = 0
-    parameters["integrator"] = {"x0": 1.0, **(integrator or {})}
-    write_ssd(path, "loop", components, connections, parameters, stop_time=stop, step_size=step, algorithm=algorithm)
-    return path
 
 
 def test_gauss_seidel_feeds_a_gain_through_without_delay(tmp_path, blocks):

@@ -1,7 +1,8 @@
 """MasterTestIntegrator.fmu: x' = u under a held input, integrated exactly (x += h*u): a test block.
 
 Fault knobs for the master's tests: ``nan_at`` makes x NaN from that time on, ``fail_at`` raises inside
-doStep (pythonfmu reports fmi2Fatal), ``discard_at`` returns Discard.
+doStep (pythonfmu reports fmi2Fatal), ``discard_at`` returns Discard for steps ending after it that are
+longer than ``max_step``, ``hang_at`` spins forever in Python.
 """
 
 import math
@@ -17,7 +18,9 @@ class MasterTestIntegrator(AuvSlave):
         self.parameter("x0", 1.0, "initial state")
         self.parameter("nan_at", math.inf, "time from which x is NaN")
         self.parameter("fail_at", math.inf, "time at which doStep raises")
-        self.parameter("discard_at", math.inf, "time at which doStep returns Discard")
+        self.parameter("discard_at", math.inf, "from this time on, doStep returns Discard for long steps")
+        self.parameter("max_step", 0.0, "the longest step accepted after discard_at")
+        self.parameter("hang_at", math.inf, "time at which doStep never returns (a busy loop in Python)")
         self._u = self.input("u", 0.0, "rate")
         self._n_in = None
         self._x = self.output("x", "state")
@@ -35,8 +38,11 @@ class MasterTestIntegrator(AuvSlave):
         self.values[self._x] = math.nan if end >= self.value("nan_at") else self.x
 
     def do_step(self, current_time, step_size):
-        if current_time + step_size > self.value("discard_at"):
+        if current_time + step_size > self.value("discard_at") and step_size > self.value("max_step"):
             return False
+        if current_time + step_size > self.value("hang_at"):
+            while True:
+                pass
         return super().do_step(current_time, step_size)
 
     def hidden_state(self):

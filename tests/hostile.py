@@ -1,0 +1,109 @@
+"""Builders of hostile FMUs and archives for the robustness tests (all made here, from nothing but gcc and zip)."""
+
+from __future__ import annotations
+
+import shutil
+import stat
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+
+import fmpy
+
+TEST_FMUS = Path(__file__).resolve().parent / "test_fmus"
+
+HOSTILE_MD = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="Hostile" guid="{8d3d9f3e-1c11-4a6e-9f6e-0e0b6c0a1f01}"
+    generationTool="auv-cosim tests" variableNamingConvention="flat">
+  <CoSimulation modelIdentifier="Hostile" canHandleVariableCommunicationStepSize="true"
+      canGetAndSetFMUstate="false" canSerializeFMUstate="false"/>
+  <ModelVariables>
+    <ScalarVariable name="mode" valueReference="0" causality="parameter" variability="fixed">
+      <Integer start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="trigger_time" valueReference="1" causality="parameter" variability="fixed">
+      <Real start="INF"/>
+    </ScalarVariable>
+    <ScalarVariable name="max_step" valueReference="2" causality="parameter" variability="fixed">
+      <Real start="INF"/>
+    </ScalarVariable>
+    <ScalarVariable name="y" valueReference="3" causality="output" initial="calculated">
+      <Real/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="4" dependencies=""/></Outputs>
+    <InitialUnknowns><Unknown index="4" dependencies=""/></InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def build_hostile_c_fmu(dest: Path) -> Path:
+    """Hostile.fmu from tests/test_fmus/hostile.c (see its header for the modes)."""
+    headers = Path(fmpy.__file__).resolve().parent / "c-code"
+    with tempfile.TemporaryDirectory() as tmp:
+        so = Path(tmp) / "Hostile.so"
+        cmd = ["gcc", "-std=c99", "-D_DEFAULT_SOURCE", "-O1", "-fPIC", "-shared", "-Wall", "-Werror",
+               f"-I{headers}", str(TEST_FMUS / "hostile.c"), "-o", str(so), "-lm"]  # fmt: skip
+        subprocess.run(cmd, check=True, capture_output=True, text=True)
+        fmu = dest / "Hostile.fmu"
+        with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("modelDescription.xml", HOSTILE_MD)
+            zf.write(so, f"binaries/{fmpy.platform}/Hostile.so")
+    return fmu
+
+
+def rewrite(source: Path, dest: Path, *, drop: str | None = None, replace: dict[str, bytes] | None = None,
+            add: dict[str, bytes] | None = None) -> Path:  # fmt: skip
+    """A copy of an FMU archive with entries dropped, replaced or added."""
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            if drop is not None and item.filename.startswith(drop):
+                continue
+            data = (replace or {}).get(item.filename, zin.read(item.filename))
+            zout.writestr(item, data)
+        for name, data in (add or {}).items():
+            zout.writestr(name, data)
+    return dest
+
+
+def with_symlink(source: Path, dest: Path, name: str, target: str) -> Path:
+    shutil.copy(source, dest)
+    with zipfile.ZipFile(dest, "a") as zf:
+        info = zipfile.ZipInfo(name)
+        info.create_system = 3
+        info.external_attr = (stat.S_IFLNK | 0o777) << 16
+        zf.writestr(info, target)
+    return dest
+
+
+def zip_bomb(source: Path, dest: Path, megabytes: int = 64) -> Path:
+    """An FMU with one entry of zeros that deflates ~1000:1: small on disk, huge when extracted."""
+    shutil.copy(source, dest)
+    block = b"\0" * (1 << 20)
+    with (
+        zipfile.ZipFile(dest, "a", zipfile.ZIP_DEFLATED) as zf,
+        zf.open("resources/zeros.bin", "w", force_zip64=True) as f,
+    ):
+        for _ in range(megabytes):
+            f.write(block)
+    return dest
+
+
+def claims_huge_size(source: Path, dest: Path, entries: int = 1100) -> Path:
+    """An FMU whose central directory claims ``entries`` files of 1 MiB each (without storing them): more
+    than the extraction limit in all, though no single entry looks like a bomb."""
+    claims = {f"resources/claim_{k:04d}.bin": b"x" * 64 for k in range(entries)}
+    rewrite(source, dest, add=claims)
+    data = bytearray(dest.read_bytes())
+    at = data.find(b"PK\x01\x02")
+    while at != -1:
+        name_length = int.from_bytes(data[at + 28 : at + 30], "little")
+        name = bytes(data[at + 46 : at + 46 + name_length])
+        if name.startswith(b"resources/claim_"):
+            data[at + 24 : at + 28] = (1 << 20).to_bytes(4, "little")  # uncompressed size: 1 MiB
+        at = data.find(b"PK\x01\x02", at + 4)
+    dest.write_bytes(bytes(data))
+    return dest
