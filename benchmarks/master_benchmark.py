@@ -1,0 +1,252 @@
+"""Benchmark of the co-simulation master against its limits (issue 6). Prints figures, never asserts.
+
+Measured in one run on this machine, medians over repeats:
+
+1. macro steps per second of the closed loop (Scene 1, DLISMC, h = 10 ms, 100 s), three ways: with the
+   default recording (every output to results.csv, formatted by a writer process, as ``auv-cosim run``
+   does), with the CSV formatted in-process (as ``compare`` workers do), and with no recording;
+2. the same closed loop computed by the physics and control cores directly in one Python loop, no FMI
+   (the limit for our Python code), and the ratio of 1 to 2;
+3. time inside the FMUs' doStep and get/set calls vs the master's own time per step;
+4. wall time of the ``compare`` matrix (6 runs) with one worker per core, and the speed-up over running
+   them one after another;
+5. peak memory (RSS of the whole process tree) of one run and of ``compare``, and of a run 4x longer
+   (memory must not grow with the horizon).
+
+Usage: ``.venv/bin/python benchmarks/master_benchmark.py [--repeats 5] [--quick]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from orchestrator.execution import Execution, RunSettings, parameter_overrides  # noqa: E402
+
+SYSTEM = ROOT / "systems" / "dlismc.ssd"
+SCENE1 = [ROOT / "systems" / "parameters" / "scene1.ssv", ROOT / "systems" / "parameters" / "dlismc_paper.ssv"]
+
+
+class LoopTimer:
+    """Wraps Execution._loop to time only the stepping (not FMU extraction or set-up)."""
+
+    def __init__(self, execution: Execution) -> None:
+        self.seconds = 0.0
+        original = execution._loop
+
+        def timed(plan, observers):
+            t0 = time.perf_counter()
+            try:
+                original(plan, observers)
+            finally:
+                self.seconds = time.perf_counter() - t0
+
+        execution._loop = timed
+
+
+def cosim(stop: float, mode: str, out: Path) -> tuple[float, float]:
+    """(loop seconds, whole-run seconds) of one co-simulation; mode: writer, inline, none."""
+    settings = RunSettings(stop_time=stop, record=() if mode == "none" else ("*",))
+    execution = Execution(
+        SYSTEM, settings, parameter_overrides(SCENE1),
+        out_dir=None if mode == "none" else out, csv_process=mode == "writer",
+    )  # fmt: skip
+    timer = LoopTimer(execution)
+    t0 = time.perf_counter()
+    summary = execution.run()
+    assert summary.steps == round(stop / 0.01)
+    return timer.seconds, time.perf_counter() - t0
+
+
+def core_loop(stop: float) -> float:
+    """The closed loop of the cores in one Python loop (no FMI): same semantics, same numbers."""
+    from auv_core.control.dlismc import Dlismc
+    from auv_core.control.presets import controller_preset
+    from auv_core.disturbance import Disturbance, disturbance_preset
+    from auv_core.params import initial_state, vehicle_preset
+    from auv_core.plant import Plant
+    from auv_core.reference import scene
+
+    h = 0.01
+    n_steps = round(stop / h)
+    plant = Plant(vehicle_preset(), initial_state(), 1)
+    controller = Dlismc(controller_preset("dlismc", "paper"))
+    trajectory, disturbance = scene(1), Disturbance(disturbance_preset())
+    t0 = time.perf_counter()
+    for n in range(n_steps + 1):
+        t = n * h
+        pos, vel, acc = trajectory(t)
+        tau = controller.output(t, plant.state, pos + vel + acc)
+        if n == n_steps:
+            break
+        controller.commit(h)
+        plant.step(t, h, tau, disturbance(t))
+    return time.perf_counter() - t0
+
+
+def split_times(stop: float) -> dict[str, float]:
+    """Seconds per step inside fmi2DoStep (per FMU) and fmi2Get/SetReal, from an instrumented run."""
+    execution = Execution(SYSTEM, RunSettings(stop_time=stop, record=()), parameter_overrides(SCENE1))
+    spent: dict[str, float] = {}
+    clock = time.perf_counter
+    original_load = execution.load
+
+    def load():
+        original_load()
+        for inst in execution.instances.values():
+            for attr, label in (("raw_do_step", f"doStep {inst.name}"), ("raw_get_real", "getReal"),
+                                ("raw_set_real", "setReal")):  # fmt: skip
+                fn = getattr(inst, attr)
+
+                def timed(*args, _fn=fn, _label=label):
+                    t0 = clock()
+                    status = _fn(*args)
+                    spent[_label] = spent.get(_label, 0.0) + clock() - t0
+                    return status
+
+                setattr(inst, attr, timed)
+
+    execution.load = load
+    timer = LoopTimer(execution)
+    execution.run()
+    n = round(stop / 0.01)
+    out = {k: v / n for k, v in sorted(spent.items())}
+    out["total"] = timer.seconds / n
+    return out
+
+
+def _tree_rss(pid: int) -> int:
+    """RSS (bytes) of a process and all its descendants, from /proc."""
+    children: dict[int, list[int]] = {}
+    rss: dict[int, int] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            children.setdefault(int(fields[1]), []).append(int(entry))
+            rss[int(entry)] = int(fields[21]) * os.sysconf("SC_PAGE_SIZE")
+        except (OSError, IndexError, ValueError):
+            continue
+    total, stack = 0, [pid]
+    while stack:
+        p = stack.pop()
+        total += rss.get(p, 0)
+        stack.extend(children.get(p, []))
+    return total
+
+
+def peak_memory(args: list[str]) -> tuple[float, float]:
+    """(peak RSS of the process tree in MB, wall seconds) of a command, sampled every 20 ms."""
+    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    peak = 0
+    t0 = time.perf_counter()
+    done = threading.Event()
+
+    def watch():
+        nonlocal peak
+        while not done.is_set():
+            peak = max(peak, _tree_rss(proc.pid))
+            time.sleep(0.02)
+
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
+    proc.wait()
+    wall = time.perf_counter() - t0
+    done.set()
+    watcher.join()
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(args)} failed with {proc.returncode}")
+    return peak / 2**20, wall
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--quick", action="store_true", help="20 s horizon, 3 repeats (a smoke test)")
+    parser.add_argument("--json", help="also write the figures to this file")
+    args = parser.parse_args()
+    stop = 20.0 if args.quick else 100.0
+    repeats = 3 if args.quick else args.repeats
+    steps = round(stop / 0.01)
+    cli = str(Path(sys.executable).parent / "auv-cosim")
+    subprocess.run([cli, "build"], check=True, stdout=subprocess.DEVNULL)
+    figures: dict[str, object] = {"cores": os.cpu_count(), "horizon_s": stop, "repeats": repeats}
+    print(f"machine: {os.cpu_count()} cores, Python {sys.version.split()[0]}; horizon {stop:g} s at h = 10 ms "
+          f"({steps} macro steps), medians over {repeats} repeats\n")  # fmt: skip
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "run"
+        cosim(2.0, "none", out)  # warm-up: imports, first extraction
+        core = statistics.median(core_loop(stop) for _ in range(repeats))
+        results = {}
+        for mode in ("writer", "inline", "none"):
+            runs = [cosim(stop, mode, out) for _ in range(repeats)]
+            results[mode] = (statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs))
+    print("1. macro steps/s of the closed loop (Scene 1, DLISMC):")
+    labels = {"writer": "recording every output, CSV by a writer process (auv-cosim run)",
+              "inline": "recording every output, CSV formatted in-process (compare workers)",
+              "none": "no recording"}  # fmt: skip
+    for mode, (loop, whole) in results.items():
+        print(f"   {labels[mode]:68s} {steps / loop:8.0f} steps/s  (loop {loop:.3f} s, whole run {whole:.3f} s)")
+        figures[f"steps_per_s_{mode}"] = steps / loop
+        figures[f"whole_run_s_{mode}"] = whole
+    print(f"   target >= 10,000 steps/s; Scene 1 in {results['writer'][1]:.2f} s (target < 1 s)\n")
+    print(f"2. the cores in one Python loop, no FMI:  {steps / core:8.0f} steps/s  ({core:.3f} s)")
+    for mode in ("none", "writer"):
+        ratio = core / results[mode][0]
+        figures[f"ratio_{mode}"] = ratio
+        print(f"   ratio 1/2 ({labels[mode].split(',')[0]}): {ratio:.2f}   (target >= 0.6)")
+    figures["core_steps_per_s"] = steps / core
+
+    split = split_times(stop)
+    total = split.pop("total")
+    inside = sum(split.values())
+    print(f"\n3. per macro step (instrumented run, no recording): {total * 1e6:.1f} us in all")
+    for label, seconds in split.items():
+        print(f"   {label:28s} {seconds * 1e6:7.1f} us  {100 * seconds / total:5.1f} %")
+    master = total - inside
+    print(f"   {'master (the rest)':28s} {master * 1e6:7.1f} us  {100 * master / total:5.1f} %   (target <= 20 %)")
+    figures["per_step_us"] = {k: v * 1e6 for k, v in split.items()} | {"master": master * 1e6, "total": total * 1e6}
+    figures["master_overhead_fraction"] = master / total
+
+    with tempfile.TemporaryDirectory() as tmp:
+        base = [cli, "compare", "--no-build", "--no-plots", "--stop-time", str(stop), "--presets", "paper"]
+        parallel = [peak_memory([*base, "--jobs", str(os.cpu_count()), "--out", f"{tmp}/p{k}"]) for k in range(repeats)]
+        serial = [peak_memory([*base, "--jobs", "1", "--out", f"{tmp}/s{k}"]) for k in range(max(1, repeats // 2))]
+        wall_parallel = statistics.median(w for _, w in parallel)
+        wall_serial = statistics.median(w for _, w in serial)
+        print(f"\n4. compare (2 scenes x 3 controllers, {stop:g} s): {wall_parallel:.2f} s on {os.cpu_count()} "
+              f"workers vs {wall_serial:.2f} s one after another: speed-up {wall_serial / wall_parallel:.2f} "
+              "(target >= 1.8 on 2 cores)")  # fmt: skip
+        figures |= {"compare_parallel_s": wall_parallel, "compare_serial_s": wall_serial,
+                    "compare_speedup": wall_serial / wall_parallel}  # fmt: skip
+
+        run = [cli, "run", str(SYSTEM), "--no-build", "--no-progress"]
+        one = statistics.median(peak_memory([*run, "--stop-time", str(stop), "--out", f"{tmp}/m"])[0] for _ in range(3))
+        longer = statistics.median(
+            peak_memory([*run, "--stop-time", str(4 * stop), "--out", f"{tmp}/m4"])[0] for _ in range(3)
+        )
+        compare_peak = max(m for m, _ in parallel)
+        print(f"\n5. peak memory (RSS of the process tree): one run {one:.0f} MB ({4 * stop:g} s horizon: "
+              f"{longer:.0f} MB; target <= 150 MB and flat in the horizon); compare {compare_peak:.0f} MB")  # fmt: skip
+        figures |= {"peak_mb_run": one, "peak_mb_run_4x": longer, "peak_mb_compare": compare_peak}
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
