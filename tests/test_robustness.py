@@ -258,3 +258,15 @@ def test_arbitrary_bytes_as_a_system_file_fail_only_with_our_error(tmp_path_fact
     path.write_bytes(data)
     with pytest.raises(SystemFileError):
         read_ssd(path)
+
+
+def test_validate_accepts_a_foreign_c_fmu_and_flags_hostile_archives(tmp_path, hostile, blocks, capsys):
+    from orchestrator.cli import main
+
+    assert main(["validate", str(hostile)]) == 0
+    assert f"ok: {hostile}" in capsys.readouterr().out
+    archives = hostile_archives(tmp_path, blocks["MasterTestGain"])
+    bad = [archives[k][0] for k in ("zip-slip", "no-binary", "schema-invalid-md")]
+    assert main(["validate", *map(str, bad)]) == 1
+    out = capsys.readouterr().out
+    assert out.count("PROBLEMS:") == 3 and "escapes the extraction folder" in out and "3 with problems" in out
