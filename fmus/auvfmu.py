@@ -316,25 +316,31 @@ class AuvSlave(Fmi2Slave):
     # The two calls a master makes every step: validated once per list of value references, then an
     # itemgetter (get) or a plain store (set), with no per-variable Python work beyond that.
     def get_real(self, vrs: list[int]) -> list[float]:
-        if vrs == self._last_get[0]:  # a master asks for the same list every step: one list comparison
-            if self._stale or self._params_changed:
-                self._refresh()
-            return list(self._last_get[1](self.values))
-        key = tuple(vrs)
-        getter = self._real_getters.get(key)
-        if getter is None:
-            self._check(vrs, self._real_vrs, "Real")
-            if len(key) > 1:
-                getter = itemgetter(*key)
-            elif key:
-                getter = itemgetter(slice(key[0], key[0] + 1))
-            else:
-                getter = itemgetter(slice(0, 0))
-            self._real_getters[key] = getter
-        self._last_get = (list(vrs), getter)
+        last_vrs, reader = self._last_get
+        if vrs != last_vrs:  # a master asks for the same list every step: then one list comparison
+            key = tuple(vrs)
+            reader = self._real_getters.get(key)
+            if reader is None:
+                self._check(vrs, self._real_vrs, "Real")
+                if key and list(key) == list(range(key[0], key[0] + len(key))):
+                    block = slice(key[0], key[0] + len(key))
+
+                    def reader(values, block=block):  # consecutive references: one slice, already a list
+                        return values[block]
+                elif len(key) > 1:
+
+                    def reader(values, getter=itemgetter(*key)):
+                        return list(getter(values))
+                else:
+
+                    def reader(values, key=key):
+                        return [values[i] for i in key]
+
+                self._real_getters[key] = reader
+            self._last_get = (list(vrs), reader)
         if self._stale or self._params_changed:
             self._refresh()
-        return list(getter(self.values))
+        return reader(self.values)
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         if vrs == self._last_set[0]:
@@ -424,16 +430,13 @@ class AuvSlave(Fmi2Slave):
         self._stale = self._feedthrough
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self._mode != "step":
-            raise FmuError(f"{self.where(current_time)}: doStep called before initialization ended")
         now = self.time
-        if abs(current_time - now) > 1e-12 * (abs(now) if abs(now) > 1.0 else 1.0):
-            raise FmuError(
-                f"{self.where(current_time)}: communication point {current_time!r} does not match this FMU's "
-                f"time {now!r} (a step was skipped or repeated; compute t = n*h)"
-            )
-        if not (0.0 < step_size < math.inf):
-            raise FmuError(f"{self.where(current_time)}: communication step {step_size!r} must be > 0")
+        if (
+            self._mode != "step"
+            or abs(current_time - now) > 1e-12 * (abs(now) if abs(now) > 1.0 else 1.0)
+            or not 0.0 < step_size < math.inf
+        ):
+            self._refuse_step(current_time, step_size)
         if self._stale or self._params_changed:
             self._refresh()
         try:
@@ -444,6 +447,16 @@ class AuvSlave(Fmi2Slave):
         if self._feedthrough:
             self._stale = True  # the state moved on: outputs follow at the next read
         return True
+
+    def _refuse_step(self, current_time: float, step_size: float) -> None:
+        if self._mode != "step":
+            raise FmuError(f"{self.where(current_time)}: doStep called before initialization ended")
+        if not 0.0 < step_size < math.inf:
+            raise FmuError(f"{self.where(current_time)}: communication step {step_size!r} must be > 0")
+        raise FmuError(
+            f"{self.where(current_time)}: communication point {current_time!r} does not match this FMU's "
+            f"time {self.time!r} (a step was skipped or repeated; compute t = n*h)"
+        )
 
     # --------------------------------------------------------------------------------- FMU state
     def _get_fmu_state(self) -> dict[str, Any]:
