@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -26,13 +27,14 @@ ROOT = Path(__file__).resolve().parent.parent
 SYSTEMS = ROOT / "systems"
 
 
-def study_file(tmp_path: Path, samples: int, stop_time: float = 1.0, grid: str = "", name: str = "s") -> Path:
+def study_file(tmp_path: Path, systems: Path, samples: int, stop_time: float = 1.0, grid: str = "",
+               name: str = "s") -> Path:  # fmt: skip
     path = tmp_path / f"{name}.toml"
     path.write_text(
         textwrap.dedent(f"""
         [study]
         name = "{name}"
-        system = "{SYSTEMS / "dlismc.ssd"}"
+        system = "{systems / "dlismc.ssd"}"
         preset = "tuned"
         samples = {samples}
         seed = 11
@@ -51,8 +53,17 @@ def study_file(tmp_path: Path, samples: int, stop_time: float = 1.0, grid: str =
     return path
 
 
+@pytest.fixture(scope="session")
+def systems(tmp_path_factory, fmu_paths) -> Path:
+    """A private copy of systems/ and build/fmus: other work rebuilding the FMUs meanwhile cannot touch it."""
+    root = tmp_path_factory.mktemp("snapshot")
+    shutil.copytree(SYSTEMS, root / "systems")
+    shutil.copytree(ROOT / "build" / "fmus", root / "build" / "fmus")
+    return root / "systems"
+
+
 @pytest.fixture(scope="module")
-def client(fmu_paths):
+def client(systems):
     cluster = local_cluster(2, quiet=True)
     c = distributed.Client(cluster)
     yield c
@@ -60,8 +71,10 @@ def client(fmu_paths):
     cluster.close()
 
 
-def test_small_sweep_on_two_workers_gives_one_row_per_sample_and_extracts_each_fmu_once_per_worker(tmp_path, client):
-    study = load_study(study_file(tmp_path, samples=4, grid='"controller.alpha2_x" = [0.2, 0.3]'))
+def test_small_sweep_on_two_workers_gives_one_row_per_sample_and_extracts_each_fmu_once_per_worker(
+    tmp_path, systems, client
+):
+    study = load_study(study_file(tmp_path, systems, samples=4, grid='"controller.alpha2_x" = [0.2, 0.3]'))
     before = client.run(cache_stats)
     summary = run_sweep(study, tmp_path / "r.csv", client=client, progress=False, log=None)
     assert summary.finished and summary.completed == summary.ran == 8 and summary.workers == 2
@@ -74,7 +87,7 @@ def test_small_sweep_on_two_workers_gives_one_row_per_sample_and_extracts_each_f
         assert all(math.isfinite(row[m]) for m in study.metrics)
     # The sweep's numbers are those of a direct run with the same parameters
     task = study.task(study.sample(5))
-    direct = flatten(run_metrics(simulate(SYSTEMS / "dlismc.ssd", stop_time=1.0, step_size=0.01,
+    direct = flatten(run_metrics(simulate(systems / "dlismc.ssd", stop_time=1.0, step_size=0.01,
                                           parameters={n: v.value for n, v in task.overrides.items()})))  # fmt: skip
     assert rows[5]["position.iae"] == direct["position.iae"] and rows[5]["phi.rmse"] == direct["phi.rmse"]
     # Both workers ran samples; each checked and extracted each of the system's four FMUs once for all its tasks
@@ -88,10 +101,10 @@ def test_small_sweep_on_two_workers_gives_one_row_per_sample_and_extracts_each_f
     assert meta["sessions"][-1]["completed"] == 8
 
 
-def test_a_failing_sample_is_recorded_with_its_error_and_the_sweep_goes_on(tmp_path, client):
+def test_a_failing_sample_is_recorded_with_its_error_and_the_sweep_goes_on(tmp_path, systems, client):
     # m0 = -1 is rejected by the plant FMU; a 1e9 N surge force makes the explicit integration blow up
     grid = '"plant.m0" = [-1.0, 215.0]\n"disturbance.bias_u" = [0.0, 1e9]'
-    study = load_study(study_file(tmp_path, samples=1, stop_time=2.0, grid=grid))
+    study = load_study(study_file(tmp_path, systems, samples=1, stop_time=2.0, grid=grid))
     summary = run_sweep(study, tmp_path / "r.parquet", client=client, progress=False, log=None)
     assert summary.finished and (summary.completed, summary.failed) == (1, 3)
     _, rows = read_rows(tmp_path / "r.parquet")
@@ -107,8 +120,8 @@ def test_a_failing_sample_is_recorded_with_its_error_and_the_sweep_goes_on(tmp_p
     assert by_point[(215.0, 0.0)]["status"] == "completed" and by_point[(215.0, 0.0)]["position.iae"] > 0
 
 
-def test_a_killed_worker_s_tasks_rerun_on_the_other_workers(tmp_path, fmu_paths):
-    study = load_study(study_file(tmp_path, samples=16, stop_time=3.0))
+def test_a_killed_worker_s_tasks_rerun_on_the_other_workers(tmp_path, systems):
+    study = load_study(study_file(tmp_path, systems, samples=16, stop_time=3.0))
     killed: dict = {}
     cluster = local_cluster(2, quiet=True)
     c = distributed.Client(cluster)
@@ -137,8 +150,8 @@ def test_a_killed_worker_s_tasks_rerun_on_the_other_workers(tmp_path, fmu_paths)
     assert any(not r["worker"].endswith(f":{killed['pid']}") for r in lost)
 
 
-def test_an_interrupted_sweep_keeps_what_finished_and_resume_runs_only_the_rest(tmp_path, client):
-    study = load_study(study_file(tmp_path, samples=10))
+def test_an_interrupted_sweep_keeps_what_finished_and_resume_runs_only_the_rest(tmp_path, systems, client):
+    study = load_study(study_file(tmp_path, systems, samples=10))
     out = tmp_path / "r.csv"
 
     def interrupt_after_three(row):
@@ -164,8 +177,8 @@ def test_an_interrupted_sweep_keeps_what_finished_and_resume_runs_only_the_rest(
             assert row == done[row["sample"]]
 
 
-def test_resume_after_the_sweep_process_is_killed(tmp_path, client):
-    spec = study_file(tmp_path, samples=24, stop_time=3.0)
+def test_resume_after_the_sweep_process_is_killed(tmp_path, systems, client):
+    spec = study_file(tmp_path, systems, samples=24, stop_time=3.0)
     out = tmp_path / "r.csv"
     proc = subprocess.Popen(
         [sys.executable, "-m", "orchestrator.cli", "sweep", str(spec), "--out", str(out), "--workers", "2",
@@ -197,8 +210,8 @@ def test_resume_after_the_sweep_process_is_killed(tmp_path, client):
     assert all(r == done[r["sample"]] for r in rows if r["sample"] in done)
 
 
-def test_cli_sweep_on_an_existing_scheduler_then_sweep_plot(tmp_path, client, capsys):
-    spec = study_file(tmp_path, samples=3, grid='"controller.alpha2_x" = [0.2, 0.3]', name="cli")
+def test_cli_sweep_on_an_existing_scheduler_then_sweep_plot(tmp_path, systems, client, capsys):
+    spec = study_file(tmp_path, systems, samples=3, grid='"controller.alpha2_x" = [0.2, 0.3]', name="cli")
     out = tmp_path / "cli.csv"
     args = ["sweep", str(spec), "--scheduler", client.scheduler.address, "--out", str(out), "--no-build",
             "--no-progress", "--plot"]  # fmt: skip

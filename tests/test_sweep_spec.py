@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import shutil
 import textwrap
 from pathlib import Path
 
@@ -18,10 +19,10 @@ from orchestrator.sweeps.worker import process_cache, run_sample
 ROOT = Path(__file__).resolve().parent.parent
 SYSTEMS = ROOT / "systems"
 
-BASE = f"""
+BASE = """
 [study]
 name = "t"
-system = "{SYSTEMS / "dlismc.ssd"}"
+system = "@SYSTEMS@/dlismc.ssd"
 preset = "tuned"
 samples = 4
 seed = 7
@@ -33,16 +34,31 @@ metrics = ["position.iae", "phi.rmse"]
 "controller.alpha2_x" = [0.2, 0.3]
 
 [random]
-"disturbance.phase_u" = {{ distribution = "uniform", low = 0.0, high = 6.283185307179586 }}
-"disturbance.amplitude_v" = {{ distribution = "uniform", low = 0.5, high = 1.5, relative = true }}
-"controller.m0" = {{ distribution = "normal", mean = 1.0, std = 0.05, relative = true }}
+"disturbance.phase_u" = { distribution = "uniform", low = 0.0, high = 6.283185307179586 }
+"disturbance.amplitude_v" = { distribution = "uniform", low = 0.5, high = 1.5, relative = true }
+"controller.m0" = { distribution = "normal", mean = 1.0, std = 0.05, relative = true }
 """
 
 
-def write(tmp_path: Path, text: str, name: str = "study.toml") -> Path:
-    path = tmp_path / name
-    path.write_text(textwrap.dedent(text))
-    return path
+@pytest.fixture(scope="session")
+def systems(tmp_path_factory, fmu_paths) -> Path:
+    """A private copy of systems/ and build/fmus: other work rebuilding the FMUs meanwhile cannot touch it."""
+    root = tmp_path_factory.mktemp("snapshot")
+    shutil.copytree(SYSTEMS, root / "systems")
+    shutil.copytree(ROOT / "build" / "fmus", root / "build" / "fmus")
+    return root / "systems"
+
+
+@pytest.fixture
+def write(systems):
+    """write(folder, study text, file name): the study file, with @SYSTEMS@ the private copy of systems/."""
+
+    def write(tmp_path: Path, text: str, name: str = "study.toml") -> Path:
+        path = tmp_path / name
+        path.write_text(textwrap.dedent(text).replace("@SYSTEMS@", str(systems)))
+        return path
+
+    return write
 
 
 BAD = [
@@ -72,7 +88,7 @@ BAD = [
 
 
 @pytest.mark.parametrize(("old", "new", "expected"), BAD, ids=[b[1].split("=")[0].strip() or "no seed" for b in BAD])
-def test_study_errors_name_the_file_the_key_and_the_value(tmp_path, fmu_paths, old, new, expected):
+def test_study_errors_name_the_file_the_key_and_the_value(tmp_path, write, old, new, expected):
     assert old in BASE
     path = write(tmp_path, BASE.replace(old, new))
     with pytest.raises(StudyError) as info:
@@ -83,14 +99,14 @@ def test_study_errors_name_the_file_the_key_and_the_value(tmp_path, fmu_paths, o
         assert text in message
 
 
-def test_a_study_without_random_draws_cannot_ask_for_several(tmp_path, fmu_paths):
+def test_a_study_without_random_draws_cannot_ask_for_several(tmp_path, write):
     text = BASE[: BASE.index("[random]")]
     with pytest.raises(StudyError, match=r"study.samples = 4: is more than 1 but there is no \[random\] table"):
         load_study(write(tmp_path, text))
     assert load_study(write(tmp_path, text.replace("samples = 4", "samples = 1"))).n_samples == 2
 
 
-def test_samples_are_a_function_of_the_seed_and_their_index_only(tmp_path, fmu_paths):
+def test_samples_are_a_function_of_the_seed_and_their_index_only(tmp_path, write):
     study = load_study(write(tmp_path, BASE))
     assert study.n_samples == 4 * 2
     longer = load_study(write(tmp_path, BASE.replace("samples = 4", "samples = 40"), "longer.toml"))
@@ -117,7 +133,7 @@ def test_samples_are_a_function_of_the_seed_and_their_index_only(tmp_path, fmu_p
     assert all(0.0 <= longer.sample(i).inputs["disturbance.phase_u"] < 2 * math.pi for i in range(longer.n_samples))
 
 
-def test_a_sample_key_changes_with_what_changes_the_run_only(tmp_path, fmu_paths):
+def test_a_sample_key_changes_with_what_changes_the_run_only(tmp_path, write):
     keys = [s.key for s in load_study(write(tmp_path, BASE)).all_samples()]
     assert len(set(keys)) == len(keys)
     same = BASE.replace('name = "t"', 'name = "t"\ndescription = "words"')
@@ -206,7 +222,7 @@ def test_results_file_survives_a_kill_and_resume_keeps_only_the_samples_done(tmp
     assert read_rows(out)[1] == []
 
 
-def test_a_sample_rejected_by_the_fmu_is_a_failed_row_and_a_good_one_matches_a_direct_run(tmp_path, fmu_paths):
+def test_a_sample_rejected_by_the_fmu_is_a_failed_row_and_a_good_one_matches_a_direct_run(tmp_path, write, systems):
     text = BASE.replace('"controller.alpha2_x" = [0.2, 0.3]', '"plant.m0" = [-1.0, 215.0]')
     study = load_study(write(tmp_path, text.replace("samples = 4", "samples = 1")))
     bad, good = study.all_samples()
@@ -221,12 +237,12 @@ def test_a_sample_rejected_by_the_fmu_is_a_failed_row_and_a_good_one_matches_a_d
     assert after["extractions"] - before["extractions"] <= 4  # each FMU extracted at most once for both runs
 
     parameters = {name: v.value for name, v in study.task(good).overrides.items()}
-    results = simulate(SYSTEMS / "dlismc.ssd", stop_time=1.0, step_size=0.01, parameters=parameters)
+    results = simulate(systems / "dlismc.ssd", stop_time=1.0, step_size=0.01, parameters=parameters)
     direct = flatten(run_metrics(results))
     assert completed["position.iae"] == direct["position.iae"] and completed["phi.rmse"] == direct["phi.rmse"]
 
 
-def test_study_error_is_a_cosim_error_the_cli_reports(tmp_path, fmu_paths, capsys):
+def test_study_error_is_a_cosim_error_the_cli_reports(tmp_path, write, capsys):
     from orchestrator.cli import main
 
     path = write(tmp_path, BASE.replace('"phi.rmse"', '"phi.rmsd"'))
