@@ -14,6 +14,7 @@ phases and amplitudes. Printed, not asserted: the numbers depend on the machine 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import tempfile
@@ -80,8 +81,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="sweeps per cluster size (default 3)")
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="cluster sizes (default 1 2)")
     args = parser.parse_args(argv)
+    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="sweep_bench_") as tmp:
         results = [measure(n, args.samples, args.stop_time, args.repeats, Path(tmp)) for n in args.workers]
+    load_after = os.getloadavg()[0]
     base = results[0]["median"]
     print(f"sweep throughput: {args.samples} samples of {args.stop_time:g} s (h = 0.01 s, DLISMC system), "
           f"median of {args.repeats} sweeps per cluster size")  # fmt: skip
@@ -90,6 +93,9 @@ def main(argv: list[str] | None = None) -> int:
         spread = f"{min(r['rates']):.2f} - {max(r['rates']):.2f}"
         print(f"{r['workers']:>7} {r['median']:>10.2f} {spread:>17} {r['task_s']:>15.3f} {r['median'] / base:>8.2f}x "
               f"{r['startup_s']:>13.1f}")  # fmt: skip
+    cores = os.cpu_count() or 1
+    print(f"{cores} cores; 1-min load average {load_before:.2f} before, {load_after:.2f} after"
+          + (" (other work shares the cores: the speed-up is a lower bound)" if load_before > 0.5 else ""))  # fmt: skip
     return 0
 
 
