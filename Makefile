@@ -24,5 +24,10 @@ test: $(STAMP)
 build: $(STAMP)
 	$(BIN)/auv-cosim build
 
+## benchmark: speed and memory of the master and of sweeps (prints figures; asserts nothing)
+benchmark: $(STAMP)
+	$(BIN)/python benchmarks/master_benchmark.py
+	$(BIN)/python benchmarks/sweep_throughput.py
+
 clean:
 	rm -rf build results
