@@ -162,6 +162,12 @@ def cmd_sweep_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from verification.report import run_from_args
+
+    return run_from_args(args, "auv-cosim report")
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="auv-cosim", description="Co-simulation of a 6-DOF AUV with DLISMC, PID and DLPID (FMI 2.0)."
@@ -244,6 +250,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="folder for the PNG and the summary (default: beside the results)")
     p.add_argument("--metrics", nargs="+", help="metrics to plot (default: the study's [plot] metrics)")
     p.set_defaults(func=cmd_sweep_plot)
+
+    p = sub.add_parser("report", help="the reproduction report: docs/REPRODUCTION.md from a fresh run")
+    from verification.options import add_arguments as add_report_arguments
+
+    add_report_arguments(p)
+    p.set_defaults(func=cmd_report)
     return parser
 
 
