@@ -134,9 +134,9 @@ def test_relay_like_presets_agree_to_1e_6_until_the_relay_amplifies_the_integrat
 @pytest.mark.parametrize("case", RELAY, ids=_ids)
 @uses(lambda p: [("relay", p["case"])])
 def test_relay_like_presets_part_even_between_two_accurate_references(computed, case):
-    # The reference at rtol 1e-10 and at rtol 1e-12 (atol 1e-14): both accurate, yet the closed loop
-    # amplifies their differences to far beyond 1e-6 within 100 s. 1e-6 over 100 s is not a property any
-    # solver can have here, so it is not asked of the co-simulation.
+    # The reference at rtol 1e-10 and the tight one (rtol 1e-12, atol 1e-14, 4 steps per interval): both
+    # accurate, yet the closed loop amplifies their differences to far beyond 1e-6 within 100 s. 1e-6 over
+    # 100 s is not a property any solver can have here, so it is not asked of the co-simulation.
     study = computed[("relay", case)]
     assert study.tolerance_first_above is not None and study.tolerance_first_above < 100.0
     assert study.tolerance_drift > 100 * TOLERANCE
@@ -180,7 +180,7 @@ def test_with_the_nominal_quadratic_damping_halving_the_plant_step_still_converg
 
 @uses(lambda p: [("order", ORDER_SMOOTH)])
 def test_the_reference_is_a_thousand_times_more_accurate_than_the_tolerance(computed):
-    # rtol 1e-10 against rtol 1e-12 over 100 s.
+    # rtol 1e-10 against the tight reference (rtol 1e-12, 4 steps per interval) over 100 s.
     assert computed[("order", ORDER_SMOOTH)].reference_error < TOLERANCE / 1000
 
 

@@ -13,8 +13,8 @@ compares the recorded plant states sample by sample.
 * :func:`local_errors`: every step of the co-simulation's plant against the exact flow from the state it
   started from, under the input it held. Where the closed loop amplifies tiny differences (the relay-like
   presets) a whole-run agreement is impossible, but each step must still be right.
-* :func:`sensitivity`: the reference against itself at a tighter tolerance (and with a perturbed initial
-  state): how far two accurate solutions drift apart, i.e. what agreement is possible at all.
+* :func:`relay_study`: for the relay-like presets, how far two accurate references drift apart (what
+  agreement is possible at all), how long the co-simulation keeps 1e-6, and its one-step errors.
 * :func:`rk4_order`: the co-simulation with 1, 2, 4 ... RK4 substeps in the plant against the reference.
 
 :func:`run_parallel` runs such checks in worker processes (spawned, as the orchestrator's matrix runner does).
@@ -46,8 +46,11 @@ ATTITUDE = ("phi", "theta", "psi")
 TOLERANCE = 1e-6
 """The agreement the co-simulation must reach: 1e-6 m in position and 1e-6 rad in attitude."""
 
-TIGHT_RTOL, TIGHT_ATOL = 1e-12, 1e-14
-"""The tighter reference used to estimate the rtol 1e-10 reference's own error."""
+TIGHT_RTOL, TIGHT_ATOL, TIGHT_STEPS = 1e-12, 1e-14, 4
+"""The tighter reference that estimates the rtol 1e-10 reference's own error: rtol 1e-12, atol 1e-14 and at
+least 4 solver steps per communication step. Where the solution is smooth DOP853 meets rtol 1e-10 and 1e-12
+alike with one step per 10 ms interval, and two runs that take the same steps agree bit for bit, which says
+nothing about their error; bounding the step makes the tight run a different, more accurate computation."""
 
 SCENES = (1, 2)
 SMOOTH_PRESETS = (("dlismc", "tuned"), ("pid", "paper"), ("dlpid", "tuned"))
@@ -126,6 +129,11 @@ def reference(
     parameters = case.overrides(**kw.pop("parameters", {}))
     loop = closed_loop(case.controller, case.preset, case.scene, parameters)
     return simulate_reference(loop, stop_time=stop_time, step_size=step_size, rtol=rtol, atol=atol, **kw)
+
+
+def tight_reference(case: Case, stop_time: float = 100.0, step_size: float = 0.01) -> np.ndarray:
+    """The reference of ``case`` at the tighter settings of :data:`TIGHT_RTOL`."""
+    return reference(case, stop_time, step_size, rtol=TIGHT_RTOL, atol=TIGHT_ATOL, max_step=step_size / TIGHT_STEPS)
 
 
 def configuration_mismatches(case: Case, info: Mapping[str, Any]) -> list[str]:
@@ -293,37 +301,6 @@ def local_errors(case: Case, results: np.ndarray, step_size: float) -> LocalErro
 
 # ----------------------------------------------------------------------------- sensitivity and order
 @dataclass
-class Sensitivity:
-    """Two accurate references of one case, apart: rtol 1e-10 vs 1e-12, and x0 vs x0 + ``perturbation``."""
-
-    case: Case
-    stop_time: float
-    tolerance_max: float
-    tolerance_first_above: float | None
-    perturbation: float
-    perturbed_max: float
-    perturbed_first_above: float | None
-
-
-def sensitivity(
-    case: Case, stop_time: float = 100.0, step_size: float = 0.01, perturbation: float = 1e-12
-) -> Sensitivity:
-    """How far apart two accurate solutions of the closed loop drift: the agreement any solver can reach."""
-    base = reference(case, stop_time, step_size)
-    tight = reference(case, stop_time, step_size, rtol=TIGHT_RTOL, atol=TIGHT_ATOL)
-    loop = closed_loop(case.controller, case.preset, case.scene, case.overrides())
-    x0 = loop.state0[0]
-    perturbed = reference(case, stop_time, step_size, parameters={"plant.x0": x0 + perturbation})
-    d_tol = np.maximum(difference(base, tight, POSITION), difference(base, tight, ATTITUDE))
-    d_x0 = np.maximum(difference(base, perturbed, POSITION), difference(base, perturbed, ATTITUDE))
-    t = base["time"]
-    return Sensitivity(
-        case, stop_time, float(d_tol.max()), first_exceedance(t, d_tol, TOLERANCE),
-        perturbation, float(d_x0.max()), first_exceedance(t, d_x0, TOLERANCE),
-    )  # fmt: skip
-
-
-@dataclass
 class Order:
     """Co-simulation errors against the reference for several RK4 substep counts."""
 
@@ -331,7 +308,7 @@ class Order:
     substeps: list[int]
     errors: list[float]  # max over the run and over position and attitude
     successive: list[float]  # max |cosim(s) - cosim(2s)|
-    reference_error: float  # max |reference(rtol 1e-10) - reference(rtol 1e-12)|
+    reference_error: float  # max |reference - tight_reference| (rtol 1e-10 against TIGHT_RTOL)
 
     @property
     def ratios(self) -> list[float]:
@@ -349,7 +326,7 @@ def rk4_order(
     """Errors of the co-simulation with ``substeps`` RK4 steps per communication step (each a halving)."""
     names = POSITION + ATTITUDE
     ref = reference(case, stop_time, step_size)
-    tight = reference(case, stop_time, step_size, rtol=TIGHT_RTOL, atol=TIGHT_ATOL)
+    tight = tight_reference(case, stop_time, step_size)
     runs = [cosimulate(case, stop_time, step_size, **{"plant.substeps": s})[0] for s in substeps]
     errors = [float(difference(r, ref, names).max()) for r in runs]
     successive = [float(difference(a, b, names).max()) for a, b in zip(runs, runs[1:], strict=False)]
@@ -363,7 +340,8 @@ RELAY_HORIZON = {("dlismc", "paper"): 1.0, ("dlpid", "paper"): 10.0}
 DLISMC ``paper``: alpha2/alpha1 = 1e10 in x and y (MODEL.md 7.1) turns the position loop into a relay,
 u_d, v_d, w_d = +-1.5 m/s by the sign of a position error, and tau_u, tau_v, tau_w switch between +-200 N.
 DLPID ``paper``: P_y = 800 m/s per m outer and P_v = 800 N per m/s inner (MODEL.md 7.3) make tau_v a relay.
-Which side of a switch a sample falls on is decided by differences of 1e-12, so two accurate solutions part
+Which side of a switch a sample falls on is decided by differences far below any solver's error, so two accurate
+solutions part
 after a while and the co-simulation's RK4 (local error up to ~1e-8 at h = 10 ms) parts from the reference
 sooner: measured, 1e-6 is first exceeded at 1.1-1.4 s (DLISMC) and 14-17 s (DLPID). The horizons here
 leave a margin below that; past them the tests check what still holds (see tests/test_verification.py).
@@ -396,7 +374,7 @@ class RelayStudy:
 
     agreement: Agreement
     horizon: dict[int, float | None]  # RK4 substeps -> first time the co-simulation is 1e-6 off the reference
-    tolerance_drift: float  # max |reference(rtol 1e-10) - reference(rtol 1e-12)| over the run
+    tolerance_drift: float  # max |reference - tight_reference| over the run
     tolerance_first_above: float | None  # first time that drift exceeds 1e-6
     local: LocalErrors
 
@@ -409,7 +387,7 @@ def relay_study(case: Case, stop_time: float = 100.0, step_size: float = 0.01, r
     ref = reference(case, stop_time, step_size)
     t2 = time.perf_counter()
     result = compare_runs(case, base, info, ref, step_size, (t1 - t0, t2 - t1))
-    tight = reference(case, stop_time, step_size, rtol=TIGHT_RTOL, atol=TIGHT_ATOL)
+    tight = tight_reference(case, stop_time, step_size)
     refined, _ = cosimulate(case, stop_time, step_size, **{"plant.substeps": refined_substeps})
     horizon = {}
     for substeps, run in ((1, base), (refined_substeps, refined)):

@@ -192,13 +192,17 @@ def flow(
     rtol: float = RTOL,
     atol: float = ATOL,
     method: str = METHOD,
+    max_step: float = math.inf,
 ) -> list[float]:
     """The plant state after a time h under a held ``force``, by ``solve_ivp`` (paper Eqs. 6, 10).
 
     The held system is autonomous, so the interval is (0, h): exactly the length h. The first trial step
-    is the whole interval; the error control shrinks it where it must.
+    is the whole interval (or ``max_step``); the error control shrinks it where it must.
     """
-    sol = solve_ivp(_rhs, (0.0, h), state, method=method, rtol=rtol, atol=atol, args=(force, vehicle), first_step=h)
+    sol = solve_ivp(
+        _rhs, (0.0, h), state, method=method, rtol=rtol, atol=atol, args=(force, vehicle),
+        first_step=min(h, max_step), max_step=max_step,
+    )  # fmt: skip
     if not sol.success:
         raise RuntimeError(f"solve_ivp failed: {sol.message}")
     out = sol.y[:, -1].tolist()
@@ -219,6 +223,7 @@ def simulate_reference(
     from_sample: int = 0,
     state: Sequence[float] | None = None,
     controller_state: Mapping[str, Any] | None = None,
+    max_step: float = math.inf,
 ) -> np.ndarray:
     """Run the closed loop; a structured array with ``time`` and the :func:`columns` at every t_n.
 
@@ -229,6 +234,7 @@ def simulate_reference(
     The clock is t_n = start_time + n step_size. A run may start later than start_time, at sample
     ``from_sample``, from a given plant ``state`` and controller state (``get_state()`` of the controller
     core at that sample, before its output): a window of a longer run, restarted from that run's values.
+    ``max_step`` bounds solve_ivp's steps (an accuracy check with more steps per interval).
     """
     h = float(step_size)
     n_steps = round((stop_time - start_time) / h)
@@ -263,7 +269,7 @@ def simulate_reference(
         # Zero-order hold over [t_n, t_n+1): the clipped thrust, its reaction torque and the disturbance.
         applied, t_f, force = held_force(tau, tau_d, vehicle)
         try:
-            state = flow(state, force, h, vehicle, rtol, atol, method)
+            state = flow(state, force, h, vehicle, rtol, atol, method, max_step)
         except (RuntimeError, ArithmeticError) as exc:
             raise type(exc)(f"on [{t!r}, {t + h!r}]: {exc}") from exc
     out = np.empty(len(data), dtype=[("time", float)] + [(c, float) for c in cols])

@@ -24,6 +24,7 @@ import json
 import math
 import os
 import platform
+import re
 import shutil
 import subprocess
 import sys
@@ -202,6 +203,7 @@ def verification_entries(results: Sequence[Any]) -> dict[str, Any]:
         "atol": agree.ATOL,
         "tight_rtol": agree.TIGHT_RTOL,
         "tight_atol": agree.TIGHT_ATOL,
+        "tight_steps": agree.TIGHT_STEPS,
         "cases": sorted(cases, key=key),
         "relay": sorted(relay, key=key),
         "order": order,
@@ -447,6 +449,11 @@ def _num(value: Any, spec: str = ".3g", missing: str = "n/c") -> str:
     return format(value, spec)
 
 
+def _g(value: float) -> str:
+    """A number in %g, exponents without padding: 1e-6, not 1e-06."""
+    return re.sub(r"e([+-])0*(\d)", lambda m: "e" + ("-" if m.group(1) == "-" else "") + m.group(2), f"{value:g}")
+
+
 def _pct(value: float | None, bound: str = "exact") -> str:
     if value is None:
         return "n/a"
@@ -561,7 +568,7 @@ def _verification_summary(claims) -> list[str]:
     smooth_outside = [c for c in outside if (c["scene"], c["controller"], c["preset"]) not in relay]
     text = (
         f"Verification: {len(within)} of {len(v['cases'])} scene x controller x preset runs agree with the "
-        f"independent monolithic reference to {v['tolerance']:g} m and rad over the whole run"
+        f"independent monolithic reference to {_g(v['tolerance'])} m and rad over the whole run"
     )
     if outside and not smooth_outside:
         text += (
@@ -587,7 +594,7 @@ def _verification_section(claims) -> list[str]:
         "t_n the controller core samples plant and reference and its thrust is held over [t_n, t_n+1), the "
         "disturbance is sampled at t_n and held, the plant clips the thrust and the reaction torque follows "
         "from the clipped thrust; between samples `scipy.integrate.solve_ivp` (DOP853) integrates "
-        f"`auv_core.plant.state_derivative` at rtol {v['rtol']:g}, atol {v['atol']:g}. The equations are "
+        f"`auv_core.plant.state_derivative` at rtol {_g(v['rtol'])}, atol {_g(v['atol'])}. The equations are "
         "`auv_core`'s; the integration and the orchestration are independent of the co-simulation's. "
         "`replay`: the largest difference between the controller FMU's thrust and the controller core fed "
         "with the inputs the master delivered (0 = bit for bit)."
@@ -615,7 +622,7 @@ def _verification_section(claims) -> list[str]:
             "preset",
             "max abs position diff. [m]",
             "max abs attitude diff. [rad]",
-            f"first t above {v['tolerance']:g} [s]",
+            f"first t above {_g(v['tolerance'])} [s]",
             "within",
             "replay",
             "configuration",
@@ -628,8 +635,9 @@ def _verification_section(claims) -> list[str]:
             f"+-{claims['facts']['dlismc_nu_d_max_linear']:g} m/s by the sign of a position error) and DLPID "
             f"`paper` (P_y = {claims['facts']['dlpid_paper']['Kp_y']:g} outer, P_v = "
             f"{claims['facts']['dlpid_paper']['Kp_v']:g} inner: tau_v switches between the limits) decide each "
-            "sample by the side of a switch the state lies on. Two accurate references, at rtol "
-            f"{v['rtol']:g} and {v['tight_rtol']:g}, part too (table): agreement to {v['tolerance']:g} over the whole "
+            "sample by the side of a switch the state lies on. Two accurate references, the reference and a tight "
+            f"one (rtol {_g(v['tight_rtol'])}, atol {_g(v['tight_atol'])}, at least {v['tight_steps']} solver steps "
+            f"per communication step), part too (table): agreement to {_g(v['tolerance'])} over the whole "
             "run is not a property any solver has for these cases. What holds instead: the agreement up to the "
             "horizon in the table (which grows when the plant's RK4 is refined, so the parting is seeded by "
             "integration error, not by a difference in the system), every single step (the co-simulation's step "
@@ -660,10 +668,10 @@ def _verification_section(claims) -> list[str]:
                 "scene",
                 "controller",
                 "preset",
-                "1e-6 kept until [s], 1 RK4 substep",
+                f"{_g(v['tolerance'])} kept until [s], 1 RK4 substep",
                 "... 4 substeps",
                 "required [s]",
-                f"ref. rtol {v['rtol']:g} vs {v['tight_rtol']:g}: max diff.",
+                "reference vs tight reference: max diff.",
                 "... first t above 1e-6 [s]",
                 "max one-step error pos. [m] / att. [rad]",
                 "position IAE co-sim / ref. [m s]",
@@ -683,7 +691,8 @@ def _verification_section(claims) -> list[str]:
             + " (successive differences: "
             + ", ".join(_num(r, ".1f") for r in o["successive_ratios"])
             + "); "
-            f"the reference's own error (rtol {v['rtol']:g} vs {v['tight_rtol']:g}) is "
+            f"the reference's own error (against the tight reference, rtol {_g(v['tight_rtol'])} with "
+            f"{v['tight_steps']} steps per interval) is "
             f"{_num(o['reference_error'], '.1e')}. "
             + (
                 "RK4 predicts 16 per halving for a smooth right-hand side."
