@@ -15,11 +15,12 @@ from fmpy.validation import validate_fmu
 
 from fmus.build import build_all, build_fmu, discover
 
-EXPECTED = {"AuvPlant", "Disturbance", "Reference"}
+EXPECTED = {"AuvPlant", "Disturbance", "Reference"}  # no direct feedthrough
+CONTROLLERS = {"DlismcController", "PidController", "DlpidController"}  # feedthrough by design
 
 
 def test_every_fmu_validates_with_no_problems(fmu_paths):
-    assert EXPECTED <= set(fmu_paths)
+    assert EXPECTED | CONTROLLERS <= set(fmu_paths)
     for name, path in fmu_paths.items():
         assert validate_fmu(str(path)) == [], name
         md = read_model_description(str(path))
@@ -181,5 +182,5 @@ def test_a_stale_fmu_beside_a_current_one_in_one_process_is_refused(fmu_paths, t
 
 def test_build_all_lists_every_block(tmp_path):
     names = {s.model_identifier for s in discover()}
-    assert EXPECTED <= names
+    assert EXPECTED | CONTROLLERS <= names
     assert {p.stem for p in build_all(tmp_path, log=None)} == names
