@@ -116,14 +116,14 @@ def run_matrix(tasks: Sequence[Task], jobs: int | None = None, log=print) -> lis
             _report(log, k, len(tasks), outcomes[-1])
         return outcomes
     context = multiprocessing.get_context("spawn")  # no fork of a process that may hold FMU libraries
+    done: dict[int, Outcome] = {}
     with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
-        futures = [pool.submit(run_task, task) for task in tasks]
-        for k, future in enumerate(as_completed(futures), start=1):
-            outcomes.append(future.result())
-            _report(log, k, len(tasks), outcomes[-1])
-    order = {id(t): i for i, t in enumerate(tasks)}
-    outcomes.sort(key=lambda o: order.get(id(o.task), 0))
-    return outcomes
+        index = {pool.submit(run_task, task): i for i, task in enumerate(tasks)}
+        for k, future in enumerate(as_completed(index), start=1):
+            done[index[future]] = future.result()
+            _report(log, k, len(tasks), done[index[future]])
+    # In the order of the tasks (each outcome carries a copy of its task from the worker: match by index).
+    return [done[i] for i in range(len(tasks))]
 
 
 def _report(log, k: int, n: int, outcome: Outcome) -> None:

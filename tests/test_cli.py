@@ -118,3 +118,11 @@ def test_validate_passes_every_fmu_and_system_and_flags_a_broken_one(tmp_path, f
     bad.write_text((SYSTEMS / "dlpid.ssd").read_text().replace('endConnector="x_d_dot"', 'endConnector="x_d"', 1))
     assert main(["validate", str(bad)]) == 1
     assert "input controller.x_d is connected twice" in capsys.readouterr().out
+
+
+def test_run_matrix_returns_the_outcomes_in_the_order_of_the_tasks(tmp_path, fmu_paths):
+    from orchestrator.compare import make_tasks, run_matrix
+
+    tasks = make_tasks(tmp_path, scenes=(1, 2), controllers=("pid", "dlpid"), stop_time=0.5)
+    outcomes = run_matrix(tasks, jobs=2, log=None)
+    assert [(o.task.scene, o.task.controller) for o in outcomes] == [(t.scene, t.controller) for t in tasks]
