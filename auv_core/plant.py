@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from .dynamics import accelerations
+from .dynamics import nonlinear_terms, solve_mass
 from .kinematics import check_pitch, eta_dot
 from .params import STATE_NAMES, VehicleParams
 from .reaction_torque import reaction_torque
@@ -33,22 +33,21 @@ def clip(value: float, limit: float) -> float:
 
 def state_derivative(state: Sequence[float], force: Sequence[float], params: VehicleParams) -> tuple[float, ...]:
     """d/dt (eta, nu) = (J(eta) nu, M^-1 (force - n(nu, eta))) for a held total force (paper Eqs. 6, 10)."""
-    eta = state[:6]
     nu = state[6:]
-    return eta_dot(eta, nu) + accelerations(eta, nu, force, params)
+    n = nonlinear_terms(state, nu, params)  # reads only the angles state[3], state[4] of eta
+    rhs = (force[0] - n[0], force[1] - n[1], force[2] - n[2], force[3] - n[3], force[4] - n[4], force[5] - n[5])
+    return eta_dot(state, nu) + solve_mass(rhs, params)
 
 
 def rk4_step(state: Sequence[float], force: Sequence[float], h: float, params: VehicleParams) -> list[float]:
     """One classical fourth-order Runge-Kutta step of :func:`state_derivative` (autonomous under a held force)."""
+    half = 0.5 * h
     k1 = state_derivative(state, force, params)
-    s = [state[i] + 0.5 * h * k1[i] for i in range(12)]
-    k2 = state_derivative(s, force, params)
-    s = [state[i] + 0.5 * h * k2[i] for i in range(12)]
-    k3 = state_derivative(s, force, params)
-    s = [state[i] + h * k3[i] for i in range(12)]
-    k4 = state_derivative(s, force, params)
+    k2 = state_derivative([x + half * k for x, k in zip(state, k1, strict=True)], force, params)
+    k3 = state_derivative([x + half * k for x, k in zip(state, k2, strict=True)], force, params)
+    k4 = state_derivative([x + h * k for x, k in zip(state, k3, strict=True)], force, params)
     h6 = h / 6.0
-    return [state[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in range(12)]
+    return [x + h6 * (a + 2.0 * (b + c) + d) for x, a, b, c, d in zip(state, k1, k2, k3, k4, strict=True)]
 
 
 class Plant:

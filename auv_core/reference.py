@@ -16,6 +16,20 @@ COORDINATES = ("x", "y", "z", "phi", "theta", "psi")
 COEFFICIENTS = ("offset", "rate", "amplitude", "omega", "phase")
 
 
+def _evaluate(rows, t: float) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+    """The formula, once: c = offset + rate t + a sin(w t + phase), its first and second derivatives, for
+    each (offset, rate, a, w, phase) of ``rows``; a plain loop, since it runs at every communication point."""
+    pos, vel, acc = [], [], []
+    sin, cos = math.sin, math.cos
+    for offset, rate, a, w, phase in rows:
+        arg = w * t + phase
+        s = sin(arg)
+        pos.append(offset + rate * t + a * s)
+        vel.append(rate + a * w * cos(arg))
+        acc.append(-a * w * w * s)
+    return tuple(pos), tuple(vel), tuple(acc)
+
+
 @dataclass(frozen=True)
 class Coordinate:
     """c(t) = offset + rate t + amplitude sin(omega t + phase); units m or rad, s."""
@@ -28,10 +42,8 @@ class Coordinate:
 
     def evaluate(self, t: float) -> tuple[float, float, float]:
         """(c, c_dot, c_ddot) at time t."""
-        arg = self.omega * t + self.phase
-        s, c = math.sin(arg), math.cos(arg)
-        a, w = self.amplitude, self.omega
-        return (self.offset + self.rate * t + a * s, self.rate + a * w * c, -a * w * w * s)
+        pos, vel, acc = _evaluate(((self.offset, self.rate, self.amplitude, self.omega, self.phase),), t)
+        return pos[0], vel[0], acc[0]
 
 
 @dataclass(frozen=True)
@@ -41,10 +53,14 @@ class Trajectory:
     coordinates: tuple[Coordinate, ...]
     description: str = ""
 
+    def __post_init__(self) -> None:
+        # The coefficients as plain tuples: this runs at every communication point.
+        rows = tuple((c.offset, c.rate, c.amplitude, c.omega, c.phase) for c in self.coordinates)
+        object.__setattr__(self, "_rows", rows)
+
     def __call__(self, t: float) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
         """(eta_d, eta_d_dot, eta_d_ddot) at time t, each a 6-tuple."""
-        values = [c.evaluate(t) for c in self.coordinates]
-        return tuple(v[0] for v in values), tuple(v[1] for v in values), tuple(v[2] for v in values)
+        return _evaluate(self._rows, t)
 
     def validate(self, owner: str = "") -> Trajectory:
         for name, coordinate in zip(COORDINATES, self.coordinates, strict=True):

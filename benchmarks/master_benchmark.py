@@ -126,30 +126,59 @@ def split_times(stop: float) -> dict[str, float]:
     return out
 
 
+CORE_LOOP_SCRIPT = """
+import sys, time
+sys.path.insert(0, {here!r})
+from master_benchmark import core_loop
+t = time.perf_counter()
+for _ in range(3):
+    core_loop({stop!r})
+print(time.perf_counter() - t)
+"""
+
+
+def hardware_ceiling(stop: float) -> float:
+    """Speed-up of N CPU-bound copies of the core loop run at once over one after another (N = cores)."""
+    code = CORE_LOOP_SCRIPT.format(here=str(Path(__file__).resolve().parent), stop=stop)
+    n = os.cpu_count() or 1
+
+    def batch(k: int) -> float:
+        t0 = time.perf_counter()
+        procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL) for _ in range(k)]
+        for p in procs:
+            p.wait()
+        return time.perf_counter() - t0
+
+    alone = statistics.median(batch(1) for _ in range(3))
+    together = statistics.median(batch(n) for _ in range(3))
+    return n * alone / together
+
+
 def _tree_rss(pid: int) -> int:
-    """RSS (bytes) of a process and all its descendants, from /proc."""
-    children: dict[int, list[int]] = {}
-    rss: dict[int, int] = {}
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat") as f:
-                fields = f.read().rsplit(")", 1)[1].split()
-            children.setdefault(int(fields[1]), []).append(int(entry))
-            rss[int(entry)] = int(fields[21]) * os.sysconf("SC_PAGE_SIZE")
-        except (OSError, IndexError, ValueError):
-            continue
+    """RSS (bytes) of a process and all its descendants, from /proc (children lists, not a full scan)."""
+    page = os.sysconf("SC_PAGE_SIZE")
     total, stack = 0, [pid]
     while stack:
         p = stack.pop()
-        total += rss.get(p, 0)
-        stack.extend(children.get(p, []))
+        try:
+            with open(f"/proc/{p}/statm") as f:
+                total += int(f.read().split()[1]) * page
+            for task in os.listdir(f"/proc/{p}/task"):
+                with open(f"/proc/{p}/task/{task}/children") as f:
+                    stack.extend(int(c) for c in f.read().split())
+        except (OSError, ValueError):
+            continue
     return total
 
 
+def wall_time(args: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(args, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
 def peak_memory(args: list[str]) -> tuple[float, float]:
-    """(peak RSS of the process tree in MB, wall seconds) of a command, sampled every 20 ms."""
+    """(peak RSS of the process tree in MB, wall seconds) of a command, sampled every 50 ms."""
     proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     peak = 0
     t0 = time.perf_counter()
@@ -159,7 +188,7 @@ def peak_memory(args: list[str]) -> tuple[float, float]:
         nonlocal peak
         while not done.is_set():
             peak = max(peak, _tree_rss(proc.pid))
-            time.sleep(0.02)
+            time.sleep(0.05)
 
     watcher = threading.Thread(target=watch, daemon=True)
     watcher.start()
@@ -224,22 +253,35 @@ def main() -> int:
 
     with tempfile.TemporaryDirectory() as tmp:
         base = [cli, "compare", "--no-build", "--no-plots", "--stop-time", str(stop), "--presets", "paper"]
-        parallel = [peak_memory([*base, "--jobs", str(os.cpu_count()), "--out", f"{tmp}/p{k}"]) for k in range(repeats)]
-        serial = [peak_memory([*base, "--jobs", "1", "--out", f"{tmp}/s{k}"]) for k in range(max(1, repeats // 2))]
-        wall_parallel = statistics.median(w for _, w in parallel)
-        wall_serial = statistics.median(w for _, w in serial)
-        print(f"\n4. compare (2 scenes x 3 controllers, {stop:g} s): {wall_parallel:.2f} s on {os.cpu_count()} "
-              f"workers vs {wall_serial:.2f} s one after another: speed-up {wall_serial / wall_parallel:.2f} "
-              "(target >= 1.8 on 2 cores)")  # fmt: skip
+        # Wall times without the memory sampler (it takes CPU from the workers); memory in runs of its own.
+        parallel = [wall_time([*base, "--jobs", str(os.cpu_count()), "--out", f"{tmp}/p{k}"]) for k in range(repeats)]
+        serial = [wall_time([*base, "--jobs", "1", "--out", f"{tmp}/s{k}"]) for k in range(repeats)]
+        matrix_parallel = statistics.median(
+            json.loads((Path(tmp) / f"p{k}" / "compare.json").read_text())["wall_time_s"] for k in range(repeats)
+        )
+        matrix_serial = statistics.median(
+            json.loads((Path(tmp) / f"s{k}" / "compare.json").read_text())["wall_time_s"] for k in range(repeats)
+        )
+        wall_parallel, wall_serial = statistics.median(parallel), statistics.median(serial)
+        print(f"\n4. compare (2 scenes x 3 controllers, {stop:g} s), the whole command: {wall_parallel:.2f} s on "
+              f"{os.cpu_count()} workers vs {wall_serial:.2f} s one after another: speed-up "
+              f"{wall_serial / wall_parallel:.2f} (target >= 1.8 on 2 cores)")  # fmt: skip
+        print(f"   the matrix of runs alone (compare.json): {matrix_parallel:.2f} s vs {matrix_serial:.2f} s: "
+              f"speed-up {matrix_serial / matrix_parallel:.2f}")  # fmt: skip
         figures |= {"compare_parallel_s": wall_parallel, "compare_serial_s": wall_serial,
-                    "compare_speedup": wall_serial / wall_parallel}  # fmt: skip
+                    "compare_speedup": wall_serial / wall_parallel,
+                    "matrix_speedup": matrix_serial / matrix_parallel}  # fmt: skip
+        compare_peak = peak_memory([*base, "--jobs", str(os.cpu_count()), "--out", f"{tmp}/mem"])[0]
+        ceiling = hardware_ceiling(stop)
+        print(f"   the machine's own ceiling: the core loop alone vs {os.cpu_count()} copies at once gives a "
+              f"speed-up of {ceiling:.2f} (each copy's CPU time grows when all cores are busy)")  # fmt: skip
+        figures["hardware_speedup_ceiling"] = ceiling
 
         run = [cli, "run", str(SYSTEM), "--no-build", "--no-progress"]
         one = statistics.median(peak_memory([*run, "--stop-time", str(stop), "--out", f"{tmp}/m"])[0] for _ in range(3))
         longer = statistics.median(
             peak_memory([*run, "--stop-time", str(4 * stop), "--out", f"{tmp}/m4"])[0] for _ in range(3)
         )
-        compare_peak = max(m for m, _ in parallel)
         print(f"\n5. peak memory (RSS of the process tree): one run {one:.0f} MB ({4 * stop:g} s horizon: "
               f"{longer:.0f} MB; target <= 150 MB and flat in the horizon); compare {compare_peak:.0f} MB")  # fmt: skip
         figures |= {"peak_mb_run": one, "peak_mb_run_4x": longer, "peak_mb_compare": compare_peak}

@@ -50,6 +50,7 @@ class Outcome:
     wall_time: float
     steps: int
     error: str | None
+    metrics: dict | None = None  # run_metrics of what was recorded, computed in the worker
 
 
 def preset_file(controller: str, preset: str, systems_dir: Path = SYSTEMS_DIR) -> tuple[Path, str]:
@@ -101,9 +102,32 @@ def run_task(task: Task) -> Outcome:
             parameter_sets=task.parameter_sets,
         )
         summary = execution.run()
-        return Outcome(task, summary.status, summary.wall_time, summary.steps, None)
+        outcome = Outcome(task, summary.status, summary.wall_time, summary.steps, None)
     except CosimError as exc:
-        return Outcome(task, "failed", time.perf_counter() - t0, getattr(exc, "steps", 0), str(exc))
+        outcome = Outcome(task, "failed", time.perf_counter() - t0, getattr(exc, "steps", 0), str(exc))
+    outcome.metrics = _saved_metrics(task)  # here, in the worker: the parent's share stays small
+    return outcome
+
+
+def _saved_metrics(task: Task) -> dict | None:
+    from .results import read_results
+
+    path = Path(task.out_dir) / "results.csv"
+    if not path.is_file():
+        return None
+    results = read_results(path)
+    return run_metrics(results) if len(results) >= 2 else None
+
+
+def _pool_context():
+    """fork where it is safe (POSIX, no FMU ever loaded in this process): it starts workers in
+    milliseconds; spawn otherwise, since a forked child of a process that holds FMU libraries (and,
+    for pythonfmu, their Python objects) inherits them half-alive."""
+    from . import fmu
+
+    if os.name == "posix" and sys.platform != "darwin" and fmu.instances_created == 0:
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
 
 
 def run_matrix(tasks: Sequence[Task], jobs: int | None = None, log=print) -> list[Outcome]:
@@ -115,7 +139,7 @@ def run_matrix(tasks: Sequence[Task], jobs: int | None = None, log=print) -> lis
             outcomes.append(run_task(task))
             _report(log, k, len(tasks), outcomes[-1])
         return outcomes
-    context = multiprocessing.get_context("spawn")  # no fork of a process that may hold FMU libraries
+    context = _pool_context()
     done: dict[int, Outcome] = {}
     with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
         index = {pool.submit(run_task, task): i for i, task in enumerate(tasks)}
@@ -139,18 +163,12 @@ def _report(log, k: int, n: int, outcome: Outcome) -> None:
 
 def metric_rows(outcomes: Sequence[Outcome]) -> list[dict]:
     """One row per (preset, scene, controller, quantity) with every metric (blank where not defined)."""
-    from .results import read_results
-
     rows = []
     for outcome in outcomes:
         t = outcome.task
-        results_path = Path(t.out_dir) / "results.csv"
-        if not results_path.is_file():
+        metrics = outcome.metrics if outcome.metrics is not None else _saved_metrics(t)
+        if metrics is None:
             continue
-        results = read_results(results_path)
-        if len(results) < 2:
-            continue
-        metrics = run_metrics(results)
         for quantity, values in metrics.items():
             row = {"preset": t.preset, "scene": t.scene, "controller": CONTROLLERS.get(t.controller, t.controller),
                    "status": outcome.status, "quantity": quantity}  # fmt: skip

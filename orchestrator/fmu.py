@@ -36,6 +36,7 @@ OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 MAX_UNCOMPRESSED = 1 << 30  # 1 GiB: far above any real FMU, far below a zip bomb's claim
 MAX_RATIO = 1000  # uncompressed / compressed per entry
 MAX_ENTRIES = 100_000
+instances_created = 0  # FMU instances this process has made (a process that loaded FMUs must not fork)
 
 
 def sha256_file(path: Path) -> str:
@@ -169,6 +170,8 @@ class FmuInstance:
         self._callbacks.logger = self._logger
         self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
         self._callbacks.freeMemory = defaultCallbacks.freeMemory
+        global instances_created
+        instances_created += 1  # from here on the FMU's library may be loaded in this process
         try:
             self.slave = FMU2Slave(
                 guid=self.md.guid,
