@@ -95,6 +95,14 @@ class FmuError(RuntimeError):
     """An error inside one of our FMUs, its message naming the FMU, instance, variable and time."""
 
 
+# pythonfmu 0.7's findClass re-executes the slave script in the script module's globals at every
+# fmi2Instantiate, then releases a reference to those globals that it never took (a Py_DECREF of the
+# borrowed result of PyModule_GetDict). A script whose module holds few references to its own globals
+# has them freed after a few instances, and the process then runs on freed memory. Each execution of a
+# slave class statement (at import and at every re-execution) leaves one reference here to balance it.
+_PYTHONFMU_GLOBALS_GUARD: list[dict] = []
+
+
 class AuvSlave(Fmi2Slave):
     """Base of the auv-cosim FMUs: declared variables in one value table, state, structure, errors.
 
@@ -106,6 +114,12 @@ class AuvSlave(Fmi2Slave):
 
     author = "auv-cosim"
     license = "MIT"
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        module = sys.modules.get(cls.__module__)
+        if module is not None:
+            _PYTHONFMU_GLOBALS_GUARD.append(vars(module))
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -511,3 +525,89 @@ class AuvSlave(Fmi2Slave):
                 deps = sorted(set(params) | {index[d] for d in self._dependencies[vr]})
                 SubElement(init, "Unknown", index=str(index[vr]), dependencies=" ".join(map(str, deps)))
         return root
+
+
+_UNITS = {
+    "x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad",
+    "u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s",
+}  # fmt: skip
+_FORCES = {"u": "N", "v": "N", "w": "N", "p": "N m", "q": "N m", "r": "N m"}
+
+
+class ControllerSlave(AuvSlave):
+    """Base of the controller FMUs: a sampled-data controller core of ``auv_core.control`` as a slave.
+
+    A subclass sets ``kind`` (``"dlismc"``, ``"pid"``, ``"dlpid"``). The controller samples at the
+    communication points: its outputs at t_n follow from the inputs set at t_n and the state committed by
+    the previous doStep (direct feedthrough, declared per output in ModelStructure from the core's
+    ``OUTPUT_DEPENDENCIES``), and are held over [t_n, t_n + h); doStep commits the core's state from the
+    sample at t_n. Parameters are the core's ``PARAMETERS`` (tunable as they declare), with the ``paper``
+    preset of ``controllers.toml`` as start values. A controller with a position loop also outputs its
+    virtual velocities ``u_d ... r_d``.
+    """
+
+    kind = ""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        from auv_core.control.common import AXES, MEASURED, REFERENCE
+        from auv_core.control.presets import CLASSES, CONTROLLERS, controller_preset
+
+        core = CONTROLLERS[self.kind]
+        self._core_class = CLASSES[self.kind]
+        self._specs = core.PARAMETERS
+        dependencies = core.OUTPUT_DEPENDENCIES
+        used = set().union(*dependencies.values())
+        start = controller_preset(self.kind, "paper")
+        for spec in self._specs:
+            self.parameter(spec.name, start[spec.name], spec.description, tunable=spec.tunable)
+
+        def doc(name: str) -> str:
+            base = name.split("_d")[0]
+            unit = _UNITS[base]
+            unused = "" if name in used else " (not used by this controller)"
+            if name in MEASURED:
+                return f"measured {name}{unused} [{unit}]"
+            order = (
+                "second derivative" if name.endswith("_ddot") else "first derivative" if name.endswith("_dot") else ""
+            )
+            suffix = "/s2" if name.endswith("_ddot") else "/s" if name.endswith("_dot") else ""
+            return f"reference {base}{', ' + order if order else ''}{unused} [{unit}{suffix}]"
+
+        self._in_measured = [self.input(n, 0.0, doc(n)) for n in MEASURED]
+        self._in_reference = [self.input(n, 0.0, doc(n)) for n in REFERENCE]
+        self._out_tau = [
+            self.output(f"tau_{a}", f"commanded generalised force, {a} axis, clipped to +-tau_max [{_FORCES[a]}]",
+                        depends_on=dependencies[f"tau_{a}"], discrete=True)
+            for a in AXES
+        ]  # fmt: skip
+        self._out_nud = [
+            self.output(f"{a}_d", f"virtual velocity {a}_d of the position loop, clipped [{_UNITS[a]}]",
+                        depends_on=dependencies[f"{a}_d"], discrete=True)
+            for a in AXES
+            if f"{a}_d" in dependencies
+        ]  # fmt: skip
+        self.controller = None
+
+    def initialize_model(self) -> None:
+        self.controller = self._core_class({spec.name: self.value(spec.name) for spec in self._specs})
+
+    def update_feedthrough(self) -> None:
+        controller = self.controller
+        self.write(
+            self._out_tau, controller.output(self.time, self.read(self._in_measured), self.read(self._in_reference))
+        )
+        if self._out_nud:
+            self.write(self._out_nud, controller.virtual_velocity)
+
+    def advance(self, time: float, step: float) -> None:
+        if not self.controller.pending:  # e.g. right after an FMU state was restored
+            self.update_feedthrough()
+        self.controller.commit(step)
+
+    def hidden_state(self) -> dict[str, Any]:
+        return self.controller.get_state() if self.controller is not None else {}
+
+    def restore_hidden_state(self, state: dict[str, Any]) -> None:
+        if state and self.controller is not None:
+            self.controller.set_state(state)

@@ -51,16 +51,21 @@ class FmuSource:
         return f"{self.model_identifier}.fmu"
 
 
+SLAVE_BASES = ("AuvSlave", "ControllerSlave")
+"""The base classes of auvfmu that an FMU's slave class derives from."""
+
+
 def _slave_class(script: Path) -> str:
-    """The name of the class in ``script`` that derives from AuvSlave (read with ast, not imported)."""
+    """The name of the class in ``script`` that derives from an auvfmu base (read with ast, not imported)."""
     tree = ast.parse(script.read_text(), filename=str(script))
     names = [
         node.name
         for node in tree.body
-        if isinstance(node, ast.ClassDef) and any(isinstance(b, ast.Name) and b.id == "AuvSlave" for b in node.bases)
+        if isinstance(node, ast.ClassDef) and any(isinstance(b, ast.Name) and b.id in SLAVE_BASES for b in node.bases)
     ]
     if len(names) != 1:
-        raise BuildError(f"{script}: expected exactly one class deriving from AuvSlave, found {names or 'none'}")
+        bases = " or ".join(SLAVE_BASES)
+        raise BuildError(f"{script}: expected exactly one class deriving from {bases}, found {names or 'none'}")
     return names[0]
 
 

@@ -184,3 +184,41 @@ def test_build_all_lists_every_block(tmp_path):
     names = {s.model_identifier for s in discover()}
     assert EXPECTED | CONTROLLERS <= names
     assert {p.stem for p in build_all(tmp_path, log=None)} == names
+
+
+MANY_INSTANCES = textwrap.dedent(
+    """
+    import json, sys
+    from fmpy import read_model_description, extract
+    from fmpy.fmi2 import FMU2Slave
+    counts = {}
+    for path in sys.argv[1:]:
+        md = read_model_description(path)
+        d = extract(path)
+        module = None
+        seen = []
+        for k in range(40):
+            s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
+                          instanceName=f"i{k}")
+            s.instantiate(); s.setupExperiment(startTime=0.0); s.enterInitializationMode(); s.exitInitializationMode()
+            s.doStep(0.0, 0.01); s.terminate(); s.freeInstance()
+            module = module or next(m for n, m in sys.modules.items() if n.endswith("_fmu") and n not in counts)
+            seen.append(sys.getrefcount(vars(module)))
+        counts[module.__name__] = seen
+    print(json.dumps(counts))
+    """
+)
+
+
+def test_many_instances_of_each_fmu_in_one_process_keep_the_slave_module_alive(fmu_paths, tmp_path):
+    # pythonfmu 0.7 releases a reference it never took to the slave module's globals at every
+    # instantiation; auvfmu balances it. Without that, the module's dict is freed after a few instances.
+    script = tmp_path / "many.py"
+    script.write_text(MANY_INSTANCES)
+    paths = [str(p) for name, p in sorted(fmu_paths.items()) if name != "DisturbanceC"]
+    proc = subprocess.run([sys.executable, str(script), *paths], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    counts = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert len(counts) == len(paths)
+    for module, seen in counts.items():
+        assert min(seen) >= seen[0], (module, seen)  # never falls: nothing is released that was not taken
