@@ -187,17 +187,22 @@ def build_all(dest_dir: Path | str = DEFAULT_DEST, force: bool = False, log=prin
     return paths
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m fmus.build", description=__doc__.splitlines()[0])
+def command_line(prog: str, description: str, build, argv: list[str] | None = None) -> int:
+    """``python -m fmus.build`` and ``python -m fmus.build_c``: ``build(dest_dir, force)`` with --out, --force."""
+    parser = argparse.ArgumentParser(prog=prog, description=description)
     parser.add_argument("--out", default=str(DEFAULT_DEST), help="destination folder (default build/fmus)")
     parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
     args = parser.parse_args(argv)
     try:
-        build_all(args.out, args.force)
+        build(args.out, args.force)
     except BuildError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return command_line("python -m fmus.build", __doc__.splitlines()[0], build_all, argv)
 
 
 if __name__ == "__main__":

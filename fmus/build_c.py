@@ -15,7 +15,6 @@ this builder, the FMI headers, the compiler's identity and flags). That digest i
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import shutil
@@ -30,7 +29,15 @@ from pathlib import Path
 from xml.etree import ElementTree
 from xml.etree.ElementTree import Element, SubElement
 
-from .build import BUILD_INFO, DEFAULT_DEST, GUID_NAMESPACE, BuildError, stored_digest, write_deterministic_zip
+from .build import (
+    BUILD_INFO,
+    DEFAULT_DEST,
+    GUID_NAMESPACE,
+    BuildError,
+    command_line,
+    stored_digest,
+    write_deterministic_zip,
+)
 
 HERE = Path(__file__).resolve().parent
 SOURCE_DIR = HERE / "disturbance_c"
@@ -338,16 +345,7 @@ def build_c_fmus(
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m fmus.build_c", description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=str(DEFAULT_DEST), help="destination folder (default build/fmus)")
-    parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
-    args = parser.parse_args(argv)
-    try:
-        build_c_fmus(args.out, args.force)
-    except BuildError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    return 0
+    return command_line("python -m fmus.build_c", __doc__.splitlines()[0], build_c_fmus, argv)
 
 
 if __name__ == "__main__":

@@ -120,6 +120,37 @@ def limit_thrust(
     return out, tuple(o != t for o, t in zip(out, tau, strict=True)), t_f
 
 
+class SampledController:
+    """What the controller cores share: the sample that :meth:`output` computes and :meth:`commit` consumes.
+
+    ``output`` stores its intermediates in ``_sample`` (and changes no state); ``commit`` takes them with
+    :meth:`_take_sample` and advances the state. So an output can be computed any number of times at a
+    communication point, and the state moves exactly once per step.
+    """
+
+    _sample: tuple | None = None
+    _virtual_velocity_index: int | None = None  # where a dual-loop controller keeps nu_d in its sample
+
+    @property
+    def pending(self) -> bool:
+        """Whether a sample computed by :meth:`output` awaits :meth:`commit`."""
+        return self._sample is not None
+
+    @property
+    def virtual_velocity(self) -> list[float]:
+        """nu_d (clipped) of the last sample passed to :meth:`output` (dual-loop controllers)."""
+        if self._sample is None or self._virtual_velocity_index is None:
+            raise RuntimeError("no sample: call output() first")
+        return self._sample[self._virtual_velocity_index]
+
+    def _take_sample(self) -> tuple:
+        sample = self._sample
+        if sample is None:
+            raise RuntimeError("commit() without a sample: call output() at this communication point first")
+        self._sample = None
+        return sample
+
+
 class PidBank:
     """n discrete PID channels, u_n = Kp e_n + I_n - Kd y_n (MODEL.md 7.2, 7.3).
 
@@ -140,6 +171,14 @@ class PidBank:
         self.n = len(self.kp)
         self.angle = tuple(angle) if angle is not None else (False,) * self.n
         self.reset()
+
+    @classmethod
+    def from_parameters(
+        cls, p: Mapping[str, Any], channels: Sequence[str], angle: Sequence[bool] | None = None
+    ) -> PidBank:
+        """The bank of gains ``Kp_<c>``, ``Ki_<c>``, ``Kd_<c>`` of the channels c in a parameter set."""
+        return cls([p[f"Kp_{c}"] for c in channels], [p[f"Ki_{c}"] for c in channels],
+                   [p[f"Kd_{c}"] for c in channels], angle)  # fmt: skip
 
     def reset(self) -> None:
         n = self.n

@@ -30,6 +30,7 @@ from .common import (
     AXES,
     COORDINATES,
     VIRTUAL_VELOCITY_DEPENDENCIES,
+    SampledController,
     check_inputs,
     clip,
     filter_coefficient,
@@ -105,7 +106,7 @@ OUTPUT_DEPENDENCIES = _thrust_dependencies() | {
 """FMU output name -> the inputs it depends on at the same communication point (ModelStructure)."""
 
 
-class Dlismc:
+class Dlismc(SampledController):
     """The DLISMC of MODEL.md 7.1 as a sampled-data controller.
 
     Parameters
@@ -246,24 +247,11 @@ class Dlismc:
         self._sample = (e, hp, et, hv, nud, nud_dot, nu, nu_dot, frozen_pos, clipped)
         return out
 
-    @property
-    def virtual_velocity(self) -> list[float]:
-        """nu_d (clipped) of the last sample passed to :meth:`output`."""
-        if self._sample is None:
-            raise RuntimeError("no sample: call output() first")
-        return self._sample[4]
-
-    @property
-    def pending(self) -> bool:
-        """Whether a sample computed by :meth:`output` awaits :meth:`commit`."""
-        return self._sample is not None
+    _virtual_velocity_index = 4
 
     def commit(self, h: float) -> None:
         """Advance the state over the step h from the last sample (forward Euler; filters to that sample)."""
-        sample = self._sample
-        if sample is None:
-            raise RuntimeError("commit() without a sample: call output() at this communication point first")
-        e, hp, et, hv, nud, nud_dot, nu, nu_dot, frozen_pos, frozen_vel = sample
+        e, hp, et, hv, nud, nud_dot, nu, nu_dot, frozen_pos, frozen_vel = self._take_sample()
         a2, a2v = self._a2, self._a2v
         aw = self.anti_windup
         self.h_pos = [hp[k] if aw and frozen_pos[k] else hp[k] + h * a2[k] * e[k] for k in range(6)]
@@ -276,4 +264,3 @@ class Dlismc:
             self.h_prev = h
             self._coefficients()
         self.started = True
-        self._sample = None

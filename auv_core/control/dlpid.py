@@ -20,6 +20,7 @@ from .common import (
     COORDINATES,
     VIRTUAL_VELOCITY_DEPENDENCIES,
     PidBank,
+    SampledController,
     check_inputs,
     clip,
     filter_coefficient,
@@ -60,7 +61,7 @@ OUTPUT_DEPENDENCIES = _thrust_dependencies() | {
 """FMU output name -> the inputs it depends on at the same communication point (ModelStructure)."""
 
 
-class Dlpid:
+class Dlpid(SampledController):
     """The DLPID of MODEL.md 7.3 as a sampled-data controller (see :class:`Dlismc` for the API)."""
 
     kind = KIND
@@ -69,13 +70,8 @@ class Dlpid:
         p = validate_parameters(PARAMETERS, parameters, owner)
         self.parameters = p
         self.model = model_from_parameters(p, owner)
-        self.outer = PidBank(
-            [p[f"Kp_{c}"] for c in COORDINATES],
-            [p[f"Ki_{c}"] for c in COORDINATES],
-            [p[f"Kd_{c}"] for c in COORDINATES],
-            ANGLE,
-        )
-        self.inner = PidBank([p[f"Kp_{a}"] for a in AXES], [p[f"Ki_{a}"] for a in AXES], [p[f"Kd_{a}"] for a in AXES])
+        self.outer = PidBank.from_parameters(p, COORDINATES, ANGLE)
+        self.inner = PidBank.from_parameters(p, AXES)
         lin, ang = p["nu_d_max_linear"], p["nu_d_max_angular"]
         self._nud_limit = (lin, lin, lin, ang, ang, ang)
         self._t_d = p["derivative_filter_time"]
@@ -123,28 +119,14 @@ class Dlpid:
         self._sample = (e, eta, y_eta, e_nu, nu, y_nu, nud, frozen_outer, clipped)
         return out
 
-    @property
-    def virtual_velocity(self) -> list[float]:
-        """nu_d (clipped) of the last sample passed to :meth:`output`."""
-        if self._sample is None:
-            raise RuntimeError("no sample: call output() first")
-        return self._sample[6]
-
-    @property
-    def pending(self) -> bool:
-        """Whether a sample computed by :meth:`output` awaits :meth:`commit`."""
-        return self._sample is not None
+    _virtual_velocity_index = 6
 
     def commit(self, h: float) -> None:
         """Advance both loops' integrals (forward Euler) and derivative filters over the step h."""
-        sample = self._sample
-        if sample is None:
-            raise RuntimeError("commit() without a sample: call output() at this communication point first")
-        e, eta, y_eta, e_nu, nu, y_nu, _, frozen_outer, clipped = sample
+        e, eta, y_eta, e_nu, nu, y_nu, _, frozen_outer, clipped = self._take_sample()
         aw = self.anti_windup
         self.outer.commit(h, e, eta, y_eta, frozen_outer if aw else None)
         self.inner.commit(h, e_nu, nu, y_nu, clipped if aw else None)
         if h != self.h_prev:
             self.h_prev = h
             self._a = filter_coefficient(h, self._t_d)
-        self._sample = None

@@ -18,6 +18,7 @@ from .common import (
     AXES,
     COORDINATES,
     PidBank,
+    SampledController,
     check_inputs,
     filter_coefficient,
     gain,
@@ -72,7 +73,7 @@ OUTPUT_DEPENDENCIES = {f"tau_{a}": ordered_inputs(_DEPS[a]) for a in AXES}
 """FMU output name -> the inputs it depends on at the same communication point (ModelStructure)."""
 
 
-class Pid:
+class Pid(SampledController):
     """The single-loop PID of MODEL.md 7.2 as a sampled-data controller (see :class:`Dlismc` for the API)."""
 
     kind = KIND
@@ -81,12 +82,7 @@ class Pid:
         p = validate_parameters(PARAMETERS, parameters, owner)
         self.parameters = p
         self.model = model_from_parameters(p, owner)
-        self.bank = PidBank(
-            [p[f"Kp_{c}"] for c in COORDINATES],
-            [p[f"Ki_{c}"] for c in COORDINATES],
-            [p[f"Kd_{c}"] for c in COORDINATES],
-            ANGLE,
-        )
+        self.bank = PidBank.from_parameters(p, COORDINATES, ANGLE)
         self._t_d = p["derivative_filter_time"]
         self.anti_windup = p["anti_windup"]
         self.compensate = p["compensate_reaction_torque"]
@@ -131,19 +127,10 @@ class Pid:
         self._sample = (e, eta, y, clipped)
         return out
 
-    @property
-    def pending(self) -> bool:
-        """Whether a sample computed by :meth:`output` awaits :meth:`commit`."""
-        return self._sample is not None
-
     def commit(self, h: float) -> None:
         """Advance the integrals (forward Euler) and the derivative filters over the step h."""
-        sample = self._sample
-        if sample is None:
-            raise RuntimeError("commit() without a sample: call output() at this communication point first")
-        e, eta, y, clipped = sample
+        e, eta, y, clipped = self._take_sample()
         self.bank.commit(h, e, eta, y, clipped if self.anti_windup else None)
         if h != self.h_prev:
             self.h_prev = h
             self._a = filter_coefficient(h, self._t_d)
-        self._sample = None
