@@ -69,8 +69,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     execution = Execution(
         args.system,
         RunSettings(
-            args.start_time, args.stop_time, args.step, args.algorithm, tuple(args.record or ("*",)),
-            args.record_every, on_discard=args.on_discard, step_timeout=args.step_timeout,
+            args.start_time,
+            args.stop_time,
+            args.step,
+            args.algorithm,
+            tuple(args.record or ("*",)),
+            args.record_every,
+            on_discard=args.on_discard,
+            step_timeout=args.step_timeout,
         ),  # fmt: skip
         parameter_overrides(args.parameter_set or (), _assignments(args.set or [])),
         out_dir=out,
@@ -194,8 +200,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output folder (default: results/<system name>)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")
-    p.add_argument("--on-discard", choices=("retry", "stop"), default="retry",
-                   help="a step an FMU discards: roll back and retry in smaller steps (if every FMU can), or stop")
+    p.add_argument(
+        "--on-discard",
+        choices=("retry", "stop"),
+        default="retry",
+        help="a step an FMU discards: roll back and retry in smaller steps (if every FMU can), or stop",
+    )
     p.add_argument("--step-timeout", type=float, metavar="SECONDS",
                    help="wall-clock limit of one doStep (default: none)")  # fmt: skip
     p.add_argument("--inline-csv", action="store_true",

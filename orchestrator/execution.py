@@ -31,7 +31,7 @@ from .errors import CosimError, FmuCallError, ParameterError
 from .faults import Rollback, StepTimeoutInterrupt, Watchdog
 from .fmu import DISCARD, WARNING, FmuArchive, FmuInstance
 from .observers import CsvRecorder, Observer, ProgressBar
-from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv
+from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv, value_type
 from .wiring import Wiring, resolve
 
 DEFAULT_STEP = 0.01
@@ -74,11 +74,7 @@ def parameter_overrides(
     for path in parameter_sets:
         out.update(read_ssv(path))
     for name, value in (values or {}).items():
-        kind = (
-            "Boolean" if isinstance(value, bool) else "Integer" if isinstance(value, int)
-            else "Real" if isinstance(value, float) else "String"
-        )  # fmt: skip
-        out[name] = ParameterValue(name, kind, value, "<command line>", None)
+        out[name] = ParameterValue(name, value_type(value)[0], value, "<command line>", None)
     return out
 
 

@@ -326,20 +326,30 @@ def read_ssd(path: str | Path) -> SystemDescription:
     )
 
 
+def value_type(value: Any) -> tuple[str, str]:
+    """The SSV type of a Python value and its text: bool/int/float/str -> Boolean/Integer/Real/String."""
+    if isinstance(value, bool):
+        return "Boolean", "true" if value else "false"
+    if isinstance(value, int):
+        return "Integer", str(value)
+    if isinstance(value, float):
+        return "Real", repr(value)
+    return "String", str(value)
+
+
+def _parameters(V: ElementMaker, values: dict[str, Any]) -> list:
+    """``<ssv:Parameter>`` elements for a mapping of names to Python values."""
+    params = []
+    for key, value in values.items():
+        kind, text = value_type(value)
+        params.append(V.Parameter(getattr(V, kind)(value=text), name=key))
+    return params
+
+
 def write_ssv(path: str | Path, name: str, values: dict[str, Any], description: str = "") -> None:
     """Write a parameter set; Python bool/int/float/str map to Boolean/Integer/Real/String."""
     E = ElementMaker(namespace=NS["ssv"], nsmap={"ssv": NS["ssv"]})
-    params = []
-    for key, value in values.items():
-        if isinstance(value, bool):
-            typed = E.Boolean(value="true" if value else "false")
-        elif isinstance(value, int):
-            typed = E.Integer(value=str(value))
-        elif isinstance(value, float):
-            typed = E.Real(value=repr(value))
-        else:
-            typed = E.String(value=str(value))
-        params.append(E.Parameter(typed, name=key))
+    params = _parameters(E, values)
     attrs = {"version": "1.0", "name": name}
     if description:
         attrs["description"] = description
@@ -373,17 +383,7 @@ def write_ssd(
         items = [E.ParameterBinding(source=src) for src in parameter_sources.get(key, [])]
         values = parameters.get(key)
         if values:
-            params = []
-            for var, value in values.items():
-                if isinstance(value, bool):
-                    typed = V.Boolean(value="true" if value else "false")
-                elif isinstance(value, int):
-                    typed = V.Integer(value=str(value))
-                elif isinstance(value, float):
-                    typed = V.Real(value=repr(value))
-                else:
-                    typed = V.String(value=str(value))
-                params.append(V.Parameter(typed, name=var))
+            params = _parameters(V, values)
             items.append(
                 E.ParameterBinding(
                     E.ParameterValues(V.ParameterSet(V.Parameters(*params), version="1.0", name=key or name))
