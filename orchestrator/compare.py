@@ -214,7 +214,7 @@ def summary_markdown(rows: Sequence[dict]) -> str:
         ("conv_x", "t_conv x [s]", ".2f"), ("conv_y", "t_conv y [s]", ".2f"), ("conv_z", "t_conv z [s]", ".2f"),
         ("iae", "IAE of e_pos [m s]", ".3g"), ("rmse", "RMSE [m]", ".3g"), ("max_abs", "max e_pos [m]", ".3g"),
         ("final_rms", "final-20 s RMS [m]", ".3g"), ("roll_rms", "roll RMS [rad]", ".3g"),
-        ("sat", "max sat. fraction", ".2f"), ("effort", "effort sum |tau| dt", ".4g"),
+        ("sat", "max sat. fraction", ".2f"), ("effort", "effort: sum of integral abs(tau) dt", ".4g"),
         ("chatter", "chattering TV(tau)", ".4g"),
     ]  # fmt: skip
     text = (
