@@ -179,7 +179,8 @@ def wall_time(args: list[str]) -> float:
 
 def peak_memory(args: list[str]) -> tuple[float, float]:
     """(peak RSS of the process tree in MB, wall seconds) of a command, sampled every 50 ms."""
-    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    err = tempfile.TemporaryFile()
+    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=err)
     peak = 0
     t0 = time.perf_counter()
     done = threading.Event()
@@ -197,7 +198,9 @@ def peak_memory(args: list[str]) -> tuple[float, float]:
     done.set()
     watcher.join()
     if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(args)} failed with {proc.returncode}")
+        err.seek(0)
+        tail = err.read().decode(errors="replace")[-3000:]
+        raise RuntimeError(f"{' '.join(args)} failed with {proc.returncode}:\n{tail}")
     return peak / 2**20, wall
 
 
