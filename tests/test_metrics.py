@@ -53,8 +53,9 @@ def test_angle_wrapping_and_improvement():
 def test_the_markdown_metrics_table_has_as_many_cells_as_headers_in_every_row():
     from orchestrator.compare import summary_markdown
 
-    rows = [{"preset": "paper", "scene": 1, "controller": "PID", "status": "completed", "quantity": q,
-             "convergence_time": 1.0, "iae": 2.0, "rmse": 3.0, "max_abs": 4.0, "final_rms": 5.0, "effort": 6.0,
-             "saturated_fraction": 0.5, "chattering": 7.0} for q in ("x", "y", "z", "position", "phi", "tau_u")]  # fmt: skip
+    values = {"convergence_time": 1.0, "iae": 2.0, "rmse": 3.0, "max_abs": 4.0, "final_rms": 5.0, "effort": 6.0,
+              "saturated_fraction": 0.5, "chattering": 7.0}  # fmt: skip
+    run = {"preset": "paper", "scene": 1, "controller": "PID", "status": "completed"}
+    rows = [{**run, "quantity": q, **values} for q in ("x", "y", "z", "position", "phi", "tau_u")]
     table = [line for line in summary_markdown(rows).splitlines() if line.startswith("|")]
     assert len(table) == 3 and len({line.count("|") for line in table}) == 1
