@@ -131,6 +131,16 @@ class SampledController:
     _sample: tuple | None = None
     _virtual_velocity_index: int | None = None  # where a dual-loop controller keeps nu_d in its sample
 
+    def _configure(self, specs: Sequence[ParameterSpec], parameters: Mapping[str, Any], owner: str) -> dict:
+        """Validate a parameter set and keep what every core keeps: the set, the vehicle model and the
+        anti-windup and compensation options; return the validated set."""
+        p = validate_parameters(specs, parameters, owner)
+        self.parameters = p
+        self.model = model_from_parameters(p, owner)
+        self.anti_windup = p["anti_windup"]
+        self.compensate = p["compensate_reaction_torque"]
+        return p
+
     @property
     def pending(self) -> bool:
         """Whether a sample computed by :meth:`output` awaits :meth:`commit`."""

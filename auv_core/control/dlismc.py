@@ -36,12 +36,10 @@ from .common import (
     filter_coefficient,
     gain,
     limit_thrust,
-    model_from_parameters,
     model_specs,
     option,
     ordered_inputs,
     sat,
-    validate_parameters,
     wrap_angle,
 )
 
@@ -122,9 +120,8 @@ class Dlismc(SampledController):
     kind = KIND
 
     def __init__(self, parameters: Mapping[str, Any], owner: str = "") -> None:
-        p = validate_parameters(PARAMETERS, parameters, owner)
-        self.parameters = p
-        self.model = model = model_from_parameters(p, owner)
+        p = self._configure(PARAMETERS, parameters, owner)
+        model = self.model
         a1 = [p[f"alpha1_{c}"] for c in COORDINATES]
         a1v = [p[f"alpha1_{a}"] for a in AXES]
         self._a1 = tuple(a1)
@@ -139,8 +136,6 @@ class Dlismc(SampledController):
         self._nud_limit = (lin, lin, lin, ang, ang, ang)
         self._t_nu = p["nu_dot_filter_time"]
         self._t_nud = p["nu_d_dot_filter_time"]
-        self.anti_windup = p["anti_windup"]
-        self.compensate = p["compensate_reaction_torque"]
         self._diag, self._mzg = inertia_terms(model)
         self.reset()
 

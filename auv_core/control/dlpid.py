@@ -25,11 +25,9 @@ from .common import (
     clip,
     filter_coefficient,
     limit_thrust,
-    model_from_parameters,
     model_specs,
     option,
     ordered_inputs,
-    validate_parameters,
     wrap_angle,
 )
 from .pid import COMMON_OPTIONS, REACTION_MODEL, pid_gains
@@ -67,16 +65,12 @@ class Dlpid(SampledController):
     kind = KIND
 
     def __init__(self, parameters: Mapping[str, Any], owner: str = "") -> None:
-        p = validate_parameters(PARAMETERS, parameters, owner)
-        self.parameters = p
-        self.model = model_from_parameters(p, owner)
+        p = self._configure(PARAMETERS, parameters, owner)
         self.outer = PidBank.from_parameters(p, COORDINATES, ANGLE)
         self.inner = PidBank.from_parameters(p, AXES)
         lin, ang = p["nu_d_max_linear"], p["nu_d_max_angular"]
         self._nud_limit = (lin, lin, lin, ang, ang, ang)
         self._t_d = p["derivative_filter_time"]
-        self.anti_windup = p["anti_windup"]
-        self.compensate = p["compensate_reaction_torque"]
         self.reset()
 
     def reset(self) -> None:

@@ -23,11 +23,9 @@ from .common import (
     filter_coefficient,
     gain,
     limit_thrust,
-    model_from_parameters,
     model_specs,
     option,
     ordered_inputs,
-    validate_parameters,
     wrap_angle,
 )
 
@@ -79,13 +77,9 @@ class Pid(SampledController):
     kind = KIND
 
     def __init__(self, parameters: Mapping[str, Any], owner: str = "") -> None:
-        p = validate_parameters(PARAMETERS, parameters, owner)
-        self.parameters = p
-        self.model = model_from_parameters(p, owner)
+        p = self._configure(PARAMETERS, parameters, owner)
         self.bank = PidBank.from_parameters(p, COORDINATES, ANGLE)
         self._t_d = p["derivative_filter_time"]
-        self.anti_windup = p["anti_windup"]
-        self.compensate = p["compensate_reaction_torque"]
         self.reset()
 
     def reset(self) -> None:
