@@ -17,9 +17,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from .names import AXES
 from .params import ParameterError, load_toml
 
-AXES = ("u", "v", "w", "p", "q", "r")
 _MASK64 = (1 << 64) - 1
 
 

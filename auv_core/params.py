@@ -17,6 +17,29 @@ DATA_DIR = Path(__file__).resolve().parent / "data"
 
 REACTION_TORQUE_MODES = ("propeller", "paper", "off")
 
+PARAMETER_DOC = {
+    "m0": "mass incl. added mass [kg]",
+    "Ixx": "roll inertia [kg m2]",
+    "Iyy": "pitch inertia [kg m2]",
+    "Izz": "yaw inertia [kg m2]",
+    "zG": "centre of gravity below the origin [m]",
+    "dt1": "quadratic damping of u, v, w [kg/m]",
+    "dt2": "linear damping of u, v, w [kg/s]",
+    "d1": "quadratic damping of p, q, r [N m s2]",
+    "d2": "linear damping of p, q, r [N m s]",
+    "K_T": "propeller thrust coefficient [-]",
+    "K_Q": "propeller torque coefficient [-]",
+    "D_p": "propeller diameter [m]",
+    "sigma": "propeller handedness, +1 or -1 [-]",
+    "rho": "water density [kg/m3]",
+    "g": "gravity [m/s2]",
+    "tau_max": "thruster limit of every DOF [N or N m]",
+    "c_cor": "Coriolis factor: 1 physical, 2 the paper's literal factor [-]",
+    "reaction_torque_mode": "reaction torque model: propeller | paper | off (MODEL.md section 3)",
+}
+"""What each vehicle parameter is, with its unit: the description of the plant's FMU parameters and of the
+controllers' model parameters."""
+
 
 class ParameterError(ValueError):
     """A parameter value that is not physical or not allowed.

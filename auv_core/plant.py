@@ -16,7 +16,7 @@ from .params import STATE_NAMES, VehicleParams
 from .reaction_torque import reaction_torque
 
 
-class DivergenceError(ArithmeticError):
+class NonFiniteStateError(ArithmeticError):
     """A state of the plant became NaN or infinite."""
 
     def __init__(self, name: str, value: float, time: float) -> None:
@@ -99,7 +99,7 @@ class Plant:
 
 
 def check_finite(state: Sequence[float], time: float) -> None:
-    """Raise :class:`DivergenceError` naming the first NaN or infinite state."""
+    """Raise :class:`NonFiniteStateError` naming the first NaN or infinite state."""
     for name, value in zip(STATE_NAMES, state, strict=True):
         if not math.isfinite(value):
-            raise DivergenceError(name, value, time)
+            raise NonFiniteStateError(name, value, time)

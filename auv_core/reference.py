@@ -10,9 +10,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .names import COORDINATES
 from .params import ParameterError, load_toml
 
-COORDINATES = ("x", "y", "z", "phi", "theta", "psi")
 COEFFICIENTS = ("offset", "rate", "amplitude", "omega", "phase")
 
 

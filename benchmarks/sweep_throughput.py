@@ -28,6 +28,7 @@ sys.path.insert(0, str(ROOT))
 STUDY = """
 [study]
 name = "throughput"
+analysis = "auv_cosim.metrics:TRACKING"
 system = "{system}"
 preset = "tuned"
 samples = {samples}

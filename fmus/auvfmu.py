@@ -527,13 +527,6 @@ class AuvSlave(Fmi2Slave):
         return root
 
 
-_UNITS = {
-    "x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad",
-    "u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s",
-}  # fmt: skip
-_FORCES = {"u": "N", "v": "N", "w": "N", "p": "N m", "q": "N m", "r": "N m"}
-
-
 class ControllerSlave(AuvSlave):
     """Base of the controller FMUs: a sampled-data controller core of ``auv_core.control`` as a slave.
 
@@ -550,8 +543,9 @@ class ControllerSlave(AuvSlave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        from auv_core.control.common import AXES, MEASURED, REFERENCE
+        from auv_core.control.common import MEASURED, REFERENCE
         from auv_core.control.presets import CLASSES, CONTROLLERS, controller_preset
+        from auv_core.names import AXES, FORCE_UNITS, UNITS
 
         core = CONTROLLERS[self.kind]
         self._core_class = CLASSES[self.kind]
@@ -564,7 +558,7 @@ class ControllerSlave(AuvSlave):
 
         def doc(name: str) -> str:
             base = name.split("_d")[0]
-            unit = _UNITS[base]
+            unit = UNITS[base]
             unused = "" if name in used else " (not used by this controller)"
             if name in MEASURED:
                 return f"measured {name}{unused} [{unit}]"
@@ -577,12 +571,12 @@ class ControllerSlave(AuvSlave):
         self._in_measured = [self.input(n, 0.0, doc(n)) for n in MEASURED]
         self._in_reference = [self.input(n, 0.0, doc(n)) for n in REFERENCE]
         self._out_tau = [
-            self.output(f"tau_{a}", f"commanded generalised force, {a} axis, clipped to +-tau_max [{_FORCES[a]}]",
+            self.output(f"tau_{a}", f"commanded generalised force, {a} axis, clipped to +-tau_max [{FORCE_UNITS[a]}]",
                         depends_on=dependencies[f"tau_{a}"], discrete=True)
             for a in AXES
         ]  # fmt: skip
         self._out_nud = [
-            self.output(f"{a}_d", f"virtual velocity {a}_d of the position loop, clipped [{_UNITS[a]}]",
+            self.output(f"{a}_d", f"virtual velocity {a}_d of the position loop, clipped [{UNITS[a]}]",
                         depends_on=dependencies[f"{a}_d"], discrete=True)
             for a in AXES
             if f"{a}_d" in dependencies

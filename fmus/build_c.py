@@ -64,7 +64,6 @@ LDLIBS = ("-lm",)
 
 KEYS = ("amplitude", "omega", "phase", "bias", "noise_rms")
 """The per-axis coefficients in value-reference order (vr = len(KEYS) * axis + key), as in the Python FMU."""
-UNITS = {"u": "N", "v": "N", "w": "N", "p": "N m", "q": "N m", "r": "N m"}
 MAX_NOISE_COMPONENTS = 100_000
 """Upper bound on ``noise_components``: each step evaluates 6 N sines, and the tables take 56 N bytes."""
 
@@ -91,7 +90,9 @@ class Variable:
 
 def model_variables(preset: str = PRESET) -> list[Variable]:
     """The variable table, with start values from ``disturbance_preset(preset)``."""
-    from auv_core.disturbance import AXES, disturbance_preset
+    from auv_core.disturbance import disturbance_preset
+    from auv_core.names import AXES
+    from auv_core.names import FORCE_UNITS as UNITS
 
     params = disturbance_preset(preset)
     out: list[Variable] = []
@@ -122,7 +123,7 @@ def model_variables(preset: str = PRESET) -> list[Variable]:
 
 def _layout(variables: list[Variable]) -> dict[str, int]:
     """The value references the C code relies on, checked against the table."""
-    from auv_core.disturbance import AXES
+    from auv_core.names import AXES
 
     vr = {v.name: v.vr for v in variables}
     for j, axis in enumerate(AXES):

@@ -90,3 +90,7 @@ class DivergenceError(CosimError):
 
 class StepTimeoutError(CosimError):
     """An FMU's doStep did not return within the configured wall-clock limit."""
+
+
+class InterruptedRun(CosimError):
+    """The run was interrupted (Ctrl-C, a termination signal) before its stop time."""

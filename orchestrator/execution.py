@@ -14,7 +14,6 @@ extracted FMUs are removed; and ``run.json`` says how the run ended.
 from __future__ import annotations
 
 import datetime as _dt
-import fnmatch
 import json
 import math
 import os
@@ -27,10 +26,11 @@ from pathlib import Path
 from typing import Any
 
 from .algorithms import ALGORITHMS
-from .errors import CosimError, FmuCallError, ParameterError
+from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
 from .faults import Rollback, StepTimeoutInterrupt, Watchdog
 from .fmu import DISCARD, WARNING, FmuArchive, FmuInstance
 from .observers import CsvRecorder, Observer, ProgressBar
+from .recording import select_columns
 from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv, value_type
 from .wiring import Wiring, resolve
 
@@ -122,6 +122,7 @@ class Execution:
         self.retries: list[dict[str, Any]] = []  # discarded steps that were retried
         self._started: list[Observer] = []
         self._info: dict[str, Any] = {}
+        self.run_info: dict[str, Any] = {}  # run.json's content once the run has ended
         self._wall0 = 0.0
         exp = self.system.experiment
         s = self.settings
@@ -167,23 +168,15 @@ class Execution:
             self.instances[name] = FmuInstance(self.archives[name], name, log_sink=self._log)
 
     def _record_columns(self) -> list[tuple[str, str]]:
-        out = []
-        for name in self.system.components:
-            for var in self.archives[name].md.modelVariables:
-                if var.type != "Real" or var.causality not in ("output", "local"):
-                    continue
-                qualified = f"{name}.{var.name}"
-                if var.causality == "output" or any(p != "*" for p in self.settings.record):
-                    if any(fnmatch.fnmatchcase(qualified, p) for p in self.settings.record):
-                        out.append((name, var.name))
-        unmatched = [
-            p for p in self.settings.record
-            if p != "*" and not any(fnmatch.fnmatchcase(f"{c}.{v}", p) for c, v in out)
-        ]  # fmt: skip
+        variables = {name: self.archives[name].md.modelVariables for name in self.system.components}
+        chosen, unmatched = select_columns(variables, self.settings.record)
+        exact = set(self.settings.record)
+        unmatched += [f"{c}.{v.name} ({v.type})" for c, v in chosen if v.type != "Real" and f"{c}.{v.name}" in exact]
+        chosen = [(c, v) for c, v in chosen if v.type == "Real"]
         if unmatched:
-            raise CosimError(f"recorded variable pattern(s) match no Real output: {', '.join(unmatched)}",
+            raise CosimError(f"recorded variable pattern(s) match no Real variable: {', '.join(unmatched)}",
                              file=str(self.system.path))  # fmt: skip
-        return out
+        return [(c, v.name) for c, v in chosen]
 
     def apply_parameters(self) -> None:
         for name, values in self.wiring.parameters.items():
@@ -294,7 +287,7 @@ class Execution:
             )
         except KeyboardInterrupt:
             state = "interrupted"
-            error = CosimError("interrupted by the user", time=self.time_reached, file=str(self.system.path))
+            error = InterruptedRun("interrupted by the user", time=self.time_reached, file=str(self.system.path))
         except Exception as exc:  # a bug of ours or of an observer: record it, then let it propagate
             state, unexpected = "failed", exc
             error = CosimError(f"internal error: {type(exc).__name__}: {exc}", time=self.time_reached,
@@ -325,6 +318,7 @@ class Execution:
                 except Exception:
                     info = {"system": str(self.system.path)}
             self._write_run_json(info, status)
+            self.run_info = {**info, **status}
         summary = RunSummary(state, self.steps, self.time_reached, wall, self.columns, self.out_dir, error, info)
         if unexpected is not None:
             raise unexpected
@@ -437,6 +431,84 @@ class Execution:
         if self._log_file is not None:
             self._log_file.close()
             self._log_file = None
+
+
+@dataclass
+class RunOutcome:
+    """How one run ended (:func:`run_system`): never raised, always returned."""
+
+    status: str  # completed | failed | interrupted | terminated
+    steps: int
+    time: float | None
+    wall_time: float
+    error: CosimError | None
+    info: dict[str, Any]
+    results: Any = None  # the recorded values as a structured numpy array, when kept in memory
+    out_dir: Path | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("completed", "terminated")
+
+
+def run_system(
+    system: SystemDescription | str | Path,
+    *,
+    settings: RunSettings | None = None,
+    parameter_sets: Sequence[str | Path] = (),
+    parameters: Mapping[str, Any] | None = None,
+    overrides: Mapping[str, ParameterValue] | None = None,
+    out_dir: str | Path | None = None,
+    keep: bool = True,
+    observers: Sequence[Observer] = (),
+    archives: Mapping[Path, FmuArchive] | None = None,
+    progress: bool = False,
+    csv_process: bool = False,
+) -> RunOutcome:
+    """Run a system once and say how it went: the one "run one task" of every caller (a command, a worker
+    of ``compare``, a sweep sample, the verification).
+
+    Parameters come from ``parameter_sets`` (SSV files, later ones win), then ``parameters``
+    (``{"controller.alpha1_x": 1.0}``), then ``overrides`` (already typed values). ``keep``: the recorded
+    values in :attr:`RunOutcome.results`; ``out_dir``: results.csv, run.json and fmu.log there. A
+    :class:`CosimError` (a bad file, a rejected parameter, an FMU that fails, a run that diverges) is
+    returned in the outcome, with everything recorded up to it; anything else (a bug) propagates.
+    """
+    from .observers import MemoryRecorder
+
+    t0 = _time.perf_counter()
+    memory = MemoryRecorder() if keep else None
+    values = parameter_overrides(parameter_sets, parameters)
+    values.update(overrides or {})
+    try:
+        execution = Execution(
+            system,
+            settings,
+            values,
+            [*([memory] if memory else []), *observers],
+            out_dir,
+            progress,
+            parameter_sets,
+            archives=archives,
+            csv_process=csv_process,
+        )
+    except CosimError as exc:
+        return RunOutcome("failed", 0, None, _time.perf_counter() - t0, exc, {}, None, None)
+    try:
+        summary = execution.run()
+        status, error = summary.status, None
+    except CosimError as exc:
+        status, error = ("interrupted" if isinstance(exc, InterruptedRun) else "failed"), exc
+    return RunOutcome(
+        status,
+        execution.steps,
+        execution.time_reached,
+        _time.perf_counter() - t0,
+        error,
+        execution.run_info,
+        memory.result() if memory is not None and memory.columns else None,
+        execution.out_dir,
+    )
 
 
 def simulate(

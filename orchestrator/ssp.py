@@ -326,6 +326,13 @@ def read_ssd(path: str | Path) -> SystemDescription:
     )
 
 
+def preset_parameter_set(system: str | Path, preset: str) -> Path:
+    """The naming convention for a system's named parameter presets: ``<folder>/parameters/<stem>_<preset>.ssv``
+    beside the system file (``systems/dlismc.ssd`` + ``tuned`` -> ``systems/parameters/dlismc_tuned.ssv``)."""
+    system = Path(system)
+    return system.parent / "parameters" / f"{system.stem}_{preset}.ssv"
+
+
 def value_type(value: Any) -> tuple[str, str]:
     """The SSV type of a Python value and its text: bool/int/float/str -> Boolean/Integer/Real/String."""
     if isinstance(value, bool):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from auv_core.control.presets import controller_preset
-from verification.ablation import (
+from auv_cosim.verification.ablation import (
     EPS_FACTORS,
     MODEL_FACTORS,
     MODEL_GROUPS,

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.cli import main
-from orchestrator.compare import compare
+from auv_cosim.cli import main
+from auv_cosim.compare import compare
 from orchestrator.results import read_results, read_run_info
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -121,7 +121,7 @@ def test_validate_passes_every_fmu_and_system_and_flags_a_broken_one(tmp_path, f
 
 
 def test_run_matrix_returns_the_outcomes_in_the_order_of_the_tasks(tmp_path, fmu_paths):
-    from orchestrator.compare import make_tasks, run_matrix
+    from auv_cosim.compare import make_tasks, run_matrix
 
     tasks = make_tasks(tmp_path, scenes=(1, 2), controllers=("pid", "dlpid"), stop_time=0.5)
     outcomes = run_matrix(tasks, jobs=2, log=None)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from orchestrator.metrics import axis_metrics, convergence_time, improvement, thrust_metrics, wrap
+from auv_cosim.metrics import axis_metrics, convergence_time, improvement, thrust_metrics, wrap
 
 
 def test_convergence_time_is_the_first_time_after_which_the_error_stays_in_the_band():
@@ -51,7 +51,7 @@ def test_angle_wrapping_and_improvement():
 
 
 def test_the_markdown_metrics_table_has_as_many_cells_as_headers_in_every_row():
-    from orchestrator.compare import summary_markdown
+    from auv_cosim.compare import summary_markdown
 
     values = {"convergence_time": 1.0, "iae": 2.0, "rmse": 3.0, "max_abs": 4.0, "final_rms": 5.0, "effort": 6.0,
               "saturated_fraction": 0.5, "chattering": 7.0}  # fmt: skip

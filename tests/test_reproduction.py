@@ -22,14 +22,14 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.cli import main as cli_main
-from orchestrator.compare import CONTROLLERS, make_tasks, run_task
-from orchestrator.metrics import flatten, run_metrics
+from auv_cosim.cli import main as cli_main
+from auv_cosim.compare import CONTROLLERS, make_tasks, run_task
+from auv_cosim.metrics import flatten, run_metrics
+from auv_cosim.scenarios import Scenario
+from auv_cosim.verification import claims as claims_mod
+from auv_cosim.verification import report
+from auv_cosim.verification.ablation import AblationRun, ablation_runs, run_ablation
 from orchestrator.results import read_results
-from verification import claims as claims_mod
-from verification import report
-from verification.ablation import AblationRun, ablation_runs, run_ablation
-from verification.agreement import Case
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
@@ -90,7 +90,7 @@ def check_improvements_come_from_metrics_csv(claims: dict, metrics_csv: Path, ma
 
 def ablation_run_of(entry: dict) -> AblationRun:
     """The ablation run a claims.json entry describes (its case with the exact overrides, its factors)."""
-    case = Case(entry["scene"], entry["controller"], entry["preset"], tuple(entry["parameters"].items()))
+    case = Scenario(entry["scene"], entry["controller"], entry["preset"], tuple(entry["parameters"].items()))
     return AblationRun(entry["study"], case, tuple(entry["factors"].items()))
 
 
@@ -105,7 +105,7 @@ def check_links_exist(markdown: str, docs: Path) -> int:
 @pytest.fixture(scope="module")
 def committed():
     if not COMMITTED.is_file():
-        pytest.fail(f"{COMMITTED} is missing: run `python -m verification.report --out results/report`")
+        pytest.fail(f"{COMMITTED} is missing: run `python -m auv_cosim.verification.report --out results/report`")
     return load(COMMITTED)
 
 
@@ -192,7 +192,8 @@ def test_the_generator_writes_the_report_from_its_claims_with_provenance(fresh):
     assert markdown == report.render(claims)
     g = claims["generated"]
     assert g["command"] == (
-        f"python -m verification.report --out {out} --stop-time {FRESH_STOP:g} --step 0.01 --docs {docs} --no-build"
+        f"python -m auv_cosim.verification.report --out {out} --stop-time {FRESH_STOP:g} --step 0.01 "
+        f"--docs {docs} --no-build"
     )
     assert abs(dt.datetime.fromisoformat(g["date"]) - dt.datetime.now(dt.UTC)) < dt.timedelta(hours=1)
     assert g["git"]["commit"] and g["stop_time"] == FRESH_STOP

@@ -261,7 +261,7 @@ def test_arbitrary_bytes_as_a_system_file_fail_only_with_our_error(tmp_path_fact
 
 
 def test_validate_accepts_a_foreign_c_fmu_and_flags_hostile_archives(tmp_path, hostile, blocks, capsys):
-    from orchestrator.cli import main
+    from auv_cosim.cli import main
 
     assert main(["validate", str(hostile)]) == 0
     assert f"ok: {hostile}" in capsys.readouterr().out

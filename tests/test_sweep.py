@@ -17,9 +17,9 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
-from orchestrator.cli import main  # noqa: E402
+from auv_cosim.cli import main  # noqa: E402
+from auv_cosim.metrics import flatten, run_metrics  # noqa: E402
 from orchestrator.execution import simulate  # noqa: E402
-from orchestrator.metrics import flatten, run_metrics  # noqa: E402
 from orchestrator.sweeps import load_study, local_cluster, read_rows, run_sweep  # noqa: E402
 from orchestrator.sweeps.worker import cache_stats  # noqa: E402
 
@@ -34,6 +34,7 @@ def study_file(tmp_path: Path, systems: Path, samples: int, stop_time: float = 1
         textwrap.dedent(f"""
         [study]
         name = "{name}"
+        analysis = "auv_cosim.metrics:TRACKING"
         system = "{systems / "dlismc.ssd"}"
         preset = "tuned"
         samples = {samples}
@@ -181,7 +182,7 @@ def test_resume_after_the_sweep_process_is_killed(tmp_path, systems, client):
     spec = study_file(tmp_path, systems, samples=24, stop_time=3.0)
     out = tmp_path / "r.csv"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "orchestrator.cli", "sweep", str(spec), "--out", str(out), "--workers", "2",
+        [sys.executable, "-m", "auv_cosim.cli", "sweep", str(spec), "--out", str(out), "--workers", "2",
          "--no-build", "--no-progress"],
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
     )  # fmt: skip

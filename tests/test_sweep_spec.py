@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from auv_cosim.metrics import flatten, run_metrics
 from orchestrator.errors import CosimError
 from orchestrator.execution import simulate
-from orchestrator.metrics import flatten, run_metrics
 from orchestrator.sweeps import StudyError, load_study, read_rows
 from orchestrator.sweeps.store import ResultsFile
 from orchestrator.sweeps.worker import process_cache, run_sample
@@ -22,6 +22,7 @@ SYSTEMS = ROOT / "systems"
 BASE = """
 [study]
 name = "t"
+analysis = "auv_cosim.metrics:TRACKING"
 system = "@SYSTEMS@/dlismc.ssd"
 preset = "tuned"
 samples = 4
@@ -243,7 +244,7 @@ def test_a_sample_rejected_by_the_fmu_is_a_failed_row_and_a_good_one_matches_a_d
 
 
 def test_study_error_is_a_cosim_error_the_cli_reports(tmp_path, write, capsys):
-    from orchestrator.cli import main
+    from auv_cosim.cli import main
 
     path = write(tmp_path, BASE.replace('"phi.rmse"', '"phi.rmsd"'))
     assert issubclass(StudyError, CosimError)

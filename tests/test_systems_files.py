@@ -2,8 +2,8 @@
 
 from pathlib import Path
 
+from auv_cosim.systems import paper_connections, write_parameter_sets
 from orchestrator.ssp import read_ssd, read_ssv
-from orchestrator.systems import paper_connections, write_parameter_sets
 
 SYSTEMS = Path(__file__).resolve().parent.parent / "systems"
 

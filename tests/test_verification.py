@@ -17,13 +17,13 @@ import sys
 
 import pytest
 
-from verification.agreement import (
+from auv_cosim.scenarios import Scenario
+from auv_cosim.verification.agreement import (
     ORDER_NOMINAL,
     ORDER_SMOOTH,
     ORDER_SUBSTEPS,
     RELAY_HORIZON,
     TOLERANCE,
-    Case,
     agreement,
     relay_cases,
     relay_study,
@@ -31,7 +31,7 @@ from verification.agreement import (
     run_parallel,
     smooth_cases,
 )
-from verification.monolithic import closed_loop, reference_run
+from auv_cosim.verification.monolithic import closed_loop, reference_run
 
 SMOOTH = smooth_cases()
 RELAY = relay_cases()
@@ -39,7 +39,7 @@ ALL = SMOOTH + RELAY
 SUBSTEPS = ORDER_SUBSTEPS
 
 
-def _ids(case: Case) -> str:
+def _ids(case: Scenario) -> str:
     return case.name
 
 

@@ -15,7 +15,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ..params import ParameterError, VehicleParams, vehicle_preset
+from ..names import AXES, COORDINATES
+from ..params import PARAMETER_DOC, ParameterError, VehicleParams, vehicle_preset
 from ..plant import clip
 from ..reaction_torque import reaction_torque
 
@@ -33,10 +34,6 @@ __all__ = [
     "wrap_angle",
 ]
 
-COORDINATES = ("x", "y", "z", "phi", "theta", "psi")
-"""eta: inertial position and Euler angles (m, rad)."""
-AXES = ("u", "v", "w", "p", "q", "r")
-"""nu: body-frame velocities (m/s, rad/s); also the names of the six thrust axes tau_u ... tau_r."""
 MEASURED = COORDINATES + AXES
 """The 12 measured inputs, in the order of the ``measured`` argument of every controller."""
 REFERENCE = (
@@ -265,24 +262,10 @@ def option(name: str, kind: type, rule: str, description: str, tunable: bool = F
 
 
 MODEL_DOC = {
-    "m0": "controller's model: mass incl. added mass [kg]",
-    "Ixx": "controller's model: roll inertia [kg m2]",
-    "Iyy": "controller's model: pitch inertia [kg m2]",
-    "Izz": "controller's model: yaw inertia [kg m2]",
-    "zG": "controller's model: centre of gravity below the origin [m]",
-    "dt1": "controller's model: quadratic damping of u, v, w [kg/m]",
-    "dt2": "controller's model: linear damping of u, v, w [kg/s]",
-    "d1": "controller's model: quadratic damping of p, q, r [N m s2]",
-    "d2": "controller's model: linear damping of p, q, r [N m s]",
-    "K_T": "controller's model: propeller thrust coefficient [-]",
-    "K_Q": "controller's model: propeller torque coefficient [-]",
-    "D_p": "controller's model: propeller diameter [m]",
-    "sigma": "controller's model: propeller handedness, +1 or -1 [-]",
-    "rho": "controller's model: water density [kg/m3]",
-    "g": "controller's model: gravity [m/s2]",
-    "tau_max": "thruster limit every output is clipped to [N or N m]",
-    "c_cor": "controller's model: Coriolis factor, 1 physical or 2 the paper's literal factor [-]",
-    "reaction_torque_mode": "controller's model of the reaction torque: propeller | paper | off (MODEL.md 3)",
+    name: (
+        "thruster limit every output is clipped to [N or N m]" if name == "tau_max" else f"controller's model: {doc}"
+    )
+    for name, doc in PARAMETER_DOC.items()
 }
 MODEL_TYPES = {"c_cor": int, "reaction_torque_mode": str}
 

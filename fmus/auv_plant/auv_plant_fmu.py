@@ -11,31 +11,10 @@ import math
 from auvfmu import AuvSlave
 
 from auv_core.kinematics import SingularAttitudeError, check_pitch
-from auv_core.params import STATE_NAMES, ParameterError, VehicleParams, initial_state, vehicle_preset
+from auv_core.names import AXES
+from auv_core.params import PARAMETER_DOC, STATE_NAMES, ParameterError, VehicleParams, initial_state, vehicle_preset
 from auv_core.plant import Plant
 
-AXES = ("u", "v", "w", "p", "q", "r")
-
-PARAMETER_DOC = {
-    "m0": "mass incl. added mass [kg]",
-    "Ixx": "roll inertia [kg m2]",
-    "Iyy": "pitch inertia [kg m2]",
-    "Izz": "yaw inertia [kg m2]",
-    "zG": "centre of gravity below the origin [m]",
-    "dt1": "quadratic damping of u, v, w [kg/m]",
-    "dt2": "linear damping of u, v, w [kg/s]",
-    "d1": "quadratic damping of p, q, r [N m s2]",
-    "d2": "linear damping of p, q, r [N m s]",
-    "K_T": "propeller thrust coefficient [-]",
-    "K_Q": "propeller torque coefficient [-]",
-    "D_p": "propeller diameter [m]",
-    "sigma": "propeller handedness, +1 or -1 [-]",
-    "rho": "water density [kg/m3]",
-    "g": "gravity [m/s2]",
-    "tau_max": "thruster limit of every DOF [N or N m]",
-    "c_cor": "Coriolis factor: 1 physical, 2 the paper's literal factor [-]",
-    "reaction_torque_mode": "propeller | paper | off (MODEL.md section 3)",
-}
 STATE_DOC = {
     "x": "north position [m]", "y": "east position [m]", "z": "depth [m]",
     "phi": "roll [rad]", "theta": "pitch [rad]", "psi": "yaw [rad]",

@@ -8,8 +8,7 @@ at that time.
 from auvfmu import AuvSlave
 
 from auv_core import disturbance as core
-
-UNITS = {"u": "N", "v": "N", "w": "N", "p": "N m", "q": "N m", "r": "N m"}
+from auv_core.names import FORCE_UNITS as UNITS
 
 
 class Disturbance(AuvSlave):

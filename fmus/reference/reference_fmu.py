@@ -11,9 +11,8 @@ silently ignored.
 from auvfmu import AuvSlave
 
 from auv_core import reference as core
+from auv_core.names import COORDINATE_UNITS as UNITS
 from auv_core.params import ParameterError
-
-UNITS = {"x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad"}
 
 
 class Reference(AuvSlave):

@@ -5,9 +5,10 @@ per-process FMU cache (:mod:`.worker`), the results file (:mod:`.store`), the Da
 (:mod:`.runner`) and the box plots of the results (:mod:`.plots`).
 """
 
+from .analysis import COLUMN_STATISTICS, Analysis, ColumnStatistics
 from .runner import SweepSummary, connect, default_out, local_cluster, run_sweep
-from .spec import Sample, Study, StudyError, known_metrics, load_study
+from .spec import Sample, Study, StudyError, load_study
 from .store import read_rows
 
-__all__ = ["Sample", "Study", "StudyError", "SweepSummary", "connect", "default_out", "known_metrics",
-           "load_study", "local_cluster", "read_rows", "run_sweep"]  # fmt: skip
+__all__ = ["COLUMN_STATISTICS", "Analysis", "ColumnStatistics", "Sample", "Study", "StudyError", "SweepSummary",
+           "connect", "default_out", "load_study", "local_cluster", "read_rows", "run_sweep"]  # fmt: skip

@@ -23,12 +23,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from auv_core.disturbance import splitmix64_uniforms
-
 from ..errors import CosimError
 from ..execution import Execution, RunSettings, parameter_overrides
 from ..fmu import sha256_file
-from ..ssp import ParameterValue, SystemDescription, read_ssd
+from ..recording import select_columns
+from ..ssp import ParameterValue, SystemDescription, preset_parameter_set, read_ssd
+from .analysis import COLUMN_STATISTICS, Analysis, resolve_analysis
 
 DISTRIBUTIONS = {
     # kind -> (required keys, optional keys)
@@ -38,35 +38,15 @@ DISTRIBUTIONS = {
     "choice": ({"values"}, set()),
 }
 TABLES = {"study", "fixed", "cases", "grid", "random", "plot"}
-STUDY_KEYS = {"name", "description", "system", "preset", "parameter_sets", "values", "samples", "seed",
+STUDY_KEYS = {"name", "description", "system", "preset", "parameter_sets", "values", "samples", "seed", "analysis",
               "stop_time", "step", "algorithm", "metrics"}  # fmt: skip
 CASE_KEYS = {"name", "system", "preset", "parameter_sets", "values"}
 FIXED_KEYS = {"parameter_sets", "values"}
 PLOT_KEYS = {"metrics", "title"}
 # The columns that describe a sample in a results file; inputs and metrics follow.
 ROW_COLUMNS = ("sample", "case", "draw", "point", "key", "status", "error", "wall_time_s", "worker")
-# What run_metrics needs from a run (INTERFACES.md component names), so the rest is not recorded.
-RECORD = ("plant.x", "plant.y", "plant.z", "plant.phi", "plant.theta", "plant.psi", "plant.u", "plant.v", "plant.w",
-          "plant.p", "plant.q", "plant.r", "plant.reaction_torque", "reference.*_d", "reference.*_d_dot",
-          "controller.tau_*")  # fmt: skip
-
-
 class StudyError(CosimError):
     """A study file that is malformed or names something that does not exist."""
-
-
-def known_metrics() -> list[str]:
-    """Every flattened metric name of :func:`orchestrator.metrics.run_metrics` (``position.iae`` ...)."""
-    import numpy as np
-
-    from ..metrics import AXES, COORDS, flatten, run_metrics
-
-    names = [*(f"plant.{c}" for c in (*COORDS, *AXES, "reaction_torque")), "time"]
-    names += [f"reference.{c}_d{s}" for c in COORDS for s in ("", "_dot")]
-    names += [f"controller.tau_{a}" for a in AXES]
-    probe = np.zeros(3, dtype=[(n, float) for n in names])
-    probe["time"] = [0.0, 1.0, 2.0]
-    return list(flatten(run_metrics(probe)))
 
 
 def _scalar_type(value: Any) -> str | None:
@@ -137,11 +117,11 @@ class Distribution:
 
 
 def uniforms(seed: int, draw: int, name: str) -> tuple[float, float]:
-    """The two uniform numbers of parameter ``name`` in draw ``draw``: SplitMix64 (as the disturbance's noise)
-    started at the first 8 bytes of sha256("seed:draw:name")."""
-    start = int.from_bytes(hashlib.sha256(f"{seed}:{draw}:{name}".encode()).digest()[:8], "little")
-    u0, u1 = splitmix64_uniforms(start, 2)
-    return u0, u1
+    """The two uniform numbers in [0, 1) of parameter ``name`` in draw ``draw``: the top 53 bits of the
+    first two 8-byte words of sha256("seed:draw:name"), each the exact float k / 2**53."""
+    digest = hashlib.sha256(f"{seed}:{draw}:{name}".encode()).digest()
+    u0, u1 = (int.from_bytes(digest[k : k + 8], "little") >> 11 for k in (0, 8))
+    return u0 * 2.0**-53, u1 * 2.0**-53
 
 
 @dataclass
@@ -156,7 +136,6 @@ class Case:
     overrides: dict[str, ParameterValue]
     fmus: dict[str, str]  # resolved FMU path -> sha256
     nominal: dict[str, Any]  # parameter -> its value in this case before any variation
-    tau_max: float
     stop_time: float
     step: float
     algorithm: str
@@ -186,7 +165,7 @@ class SampleTask:
     step: float
     algorithm: str
     metrics: tuple[str, ...]
-    tau_max: float
+    analysis: Analysis
 
 
 @dataclass
@@ -203,6 +182,7 @@ class Study:
     plot_metrics: list[str]
     plot_title: str
     input_types: dict[str, str] = field(default_factory=dict)
+    analysis: Analysis = COLUMN_STATISTICS
 
     # ---------------------------------------------------------------------------------- samples
     @property
@@ -248,7 +228,7 @@ class Study:
             kind = overrides[name].type
             overrides[name] = ParameterValue(name, kind, value, f"{self.path} (sample {sample.index})", None)
         return SampleTask(sample.index, sample.key, case.system, case.fmus, overrides, case.stop_time, case.step,
-                          case.algorithm, tuple(self.metrics), case.tau_max)  # fmt: skip
+                          case.algorithm, tuple(self.metrics), self.analysis)  # fmt: skip
 
     # ---------------------------------------------------------------------------------- results
     def columns(self) -> dict[str, str]:
@@ -283,6 +263,7 @@ class Study:
             ],  # fmt: skip
             "grid": self.grid,
             "random": {name: d.describe() for name, d in self.random.items()},
+            "analysis": self.analysis.name,
             "metrics": self.metrics,
             "plot": {"metrics": self.plot_metrics, "title": self.plot_title},
         }
@@ -431,8 +412,8 @@ def _start_value(var) -> Any:
 
 def _preset_file(reader: _Reader, system_path: Path, preset: str, where: str) -> Path:
     """``<system folder>/parameters/<system stem>_<preset>.ssv`` (systems/dlismc.ssd + tuned -> dlismc_tuned)."""
-    folder = system_path.parent / "parameters"
-    path = folder / f"{system_path.stem}_{preset}.ssv"
+    path = preset_parameter_set(system_path, preset)
+    folder = path.parent
     if not path.is_file():
         have = sorted(p.stem[len(system_path.stem) + 1 :] for p in folder.glob(f"{system_path.stem}_*.ssv"))
         raise reader.fail(f"{where}.preset", preset, f"no parameter set {path} (presets of {system_path.name}: "
@@ -440,8 +421,9 @@ def _preset_file(reader: _Reader, system_path: Path, preset: str, where: str) ->
     return path
 
 
-def load_study(path: str | Path, samples: int | None = None) -> Study:
-    """Read and check a study file; ``samples`` overrides its ``study.samples``."""
+def load_study(path: str | Path, samples: int | None = None, analysis: Analysis | None = None) -> Study:
+    """Read and check a study file; ``samples`` overrides its ``study.samples``; ``analysis`` is the one used
+    when the file names none (default: :data:`~orchestrator.sweeps.analysis.COLUMN_STATISTICS`)."""
     path = Path(path)
     if not path.is_file():
         raise StudyError("study file not found", file=path)
@@ -449,10 +431,12 @@ def load_study(path: str | Path, samples: int | None = None) -> Study:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise StudyError(f"not valid TOML: {exc}", file=path) from None
-    return parse_study(data, path, samples)
+    return parse_study(data, path, samples, analysis)
 
 
-def parse_study(data: Mapping[str, Any], path: Path, samples: int | None = None) -> Study:
+def parse_study(
+    data: Mapping[str, Any], path: Path, samples: int | None = None, default_analysis: Analysis | None = None
+) -> Study:
     r = _Reader(path)
     unknown = sorted(set(data) - TABLES)
     if unknown:
@@ -471,21 +455,21 @@ def parse_study(data: Mapping[str, Any], path: Path, samples: int | None = None)
     step = r.number(study, "step", "study", positive=True, default=None)
     algorithm = r.string(study, "algorithm", "study", default=None)
 
-    # Metrics
-    known = known_metrics()
+    # The analysis and its metrics (checked against what each case records, below)
+    reference = r.string(study, "analysis", "study", default=None)
+    if reference is not None:
+        try:
+            analysis = resolve_analysis(reference)
+        except ValueError as exc:
+            raise r.fail("study.analysis", reference, str(exc)) from None
+    else:
+        analysis = default_analysis or COLUMN_STATISTICS
     metrics = study.get("metrics", ["*"])
     if not isinstance(metrics, list) or not metrics or not all(isinstance(m, str) for m in metrics):
         raise r.fail("study.metrics", metrics, 'must be a non-empty list of metric names (or ["*"] for all)')
-    if metrics == ["*"]:
-        metrics = known
-    for m in metrics:
-        if m not in known:
-            groups = sorted({k.split(".")[0] for k in known})
-            raise r.fail("study.metrics", m, f"unknown metric (names are <group>.<metric> with group in "
-                                             f"{', '.join(groups)}, e.g. position.iae, phi.rmse, "
-                                             f"tau_u.saturated_fraction)")  # fmt: skip
     if len(set(metrics)) != len(metrics):
         raise r.fail("study.metrics", metrics, "lists a metric twice")
+    requested = list(metrics)
 
     # Grid and random draws
     grid_table = data.get("grid", {})
@@ -648,16 +632,21 @@ def parse_study(data: Mapping[str, Any], path: Path, samples: int | None = None)
         }
         for c in system.components.values():
             r.model_description(c.source, f"{where}.system")  # every FMU is there and readable
-        plant_tau = system.component_parameters("plant").get("tau_max") if "plant" in system.components else None
-        tau_max = 200.0
-        if "plant" in system.components:
-            md = r.model_description(system.components["plant"].source, f"{where}.system")
-            var = next((v for v in md.modelVariables if v.name == "tau_max"), None)
-            tau_max = float(var.start) if var is not None and var.start is not None else 200.0
-        if plant_tau is not None:
-            tau_max = float(plant_tau.value)
-        if "plant.tau_max" in overrides:
-            tau_max = float(overrides["plant.tau_max"].value)
+        variables = {c.name: r.model_description(c.source, f"{where}.system").modelVariables
+                     for c in system.components.values()}  # fmt: skip
+        chosen, unmatched = select_columns(variables, analysis.record)
+        if unmatched:
+            what = f"the analysis {analysis.name!r} records {', '.join(unmatched)}, which match nothing here"
+            raise r.fail(f"{where}.system", table["system"], what)
+        known = analysis.metric_names([f"{c}.{v.name}" for c, v in chosen])
+        if requested == ["*"]:
+            metrics = known if not cases else [m for m in metrics if m in known]
+        for m in metrics:
+            if m not in known:
+                groups = sorted({k.split(".")[0] for k in known})
+                raise r.fail("study.metrics", m, f"unknown metric of the analysis {analysis.name!r} for "
+                                                 f"{system_path.name} (names are <group>.<metric> with group in "
+                                                 f"{', '.join(groups)})")  # fmt: skip
         effective = {
             comp: {n: [v.type, v.value] for n, v in sorted(system.component_parameters(comp).items())}
             for comp in system.components
@@ -673,9 +662,10 @@ def parse_study(data: Mapping[str, Any], path: Path, samples: int | None = None)
             "step": check.step_size,
             "start_time": check.start_time,
             "algorithm": check.algorithm_name,
-            "metrics": metrics,
+            "analysis": analysis.name,
+            "metrics": requested,
         })  # fmt: skip
-        cases.append(Case(case_name, system_path, system, preset, sets, overrides, fmus, nominal, tau_max,
+        cases.append(Case(case_name, system_path, system, preset, sets, overrides, fmus, nominal,
                           check.stop_time, check.step_size, check.algorithm_name, fingerprint))  # fmt: skip
 
     reserved = set(ROW_COLUMNS) | set(metrics)
@@ -689,4 +679,4 @@ def parse_study(data: Mapping[str, Any], path: Path, samples: int | None = None)
         raise r.fail("plot.metrics", plot_metrics, "must be a list of metrics the study collects (study.metrics)")
     plot_title = r.string(plot, "title", "plot", default=name) or name
     return Study(path, name, description, seed, n_draws, list(metrics), cases, grid, random, list(plot_metrics),
-                 plot_title, input_types)  # fmt: skip
+                 plot_title, input_types, analysis)  # fmt: skip

@@ -24,9 +24,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from ..errors import CosimError, FmuLoadError
+from ..errors import FmuLoadError
 from ..fmu import FmuArchive
-from .spec import RECORD, SampleTask
+from .spec import SampleTask
 
 PLUGIN_NAME = "auv-cosim-fmu-cache"
 
@@ -140,31 +140,30 @@ def _worker_name() -> str:
 
 def run_sample(task: SampleTask) -> dict[str, Any]:
     """Run one sample and return its row's outcome: status, error, wall time, worker and metrics."""
-    from ..execution import Execution, RunSettings
-    from ..metrics import flatten, run_metrics
-    from ..observers import MemoryRecorder
+    from ..execution import RunSettings, run_system
 
     t0 = time.perf_counter()
     outcome: dict[str, Any] = {"sample": task.index, "key": task.key, "worker": _worker_name(), "error": None}
     outcome.update(dict.fromkeys(task.metrics))
     _CACHE.tasks += 1
     try:
-        memory = MemoryRecorder()
-        execution = Execution(
+        run = run_system(
             task.system,
-            RunSettings(stop_time=task.stop_time, step_size=task.step, algorithm=task.algorithm, record=RECORD),
-            task.overrides,
-            [memory],
+            settings=RunSettings(stop_time=task.stop_time, step_size=task.step, algorithm=task.algorithm,
+                                 record=task.analysis.record),  # fmt: skip
+            overrides=task.overrides,
             archives=_CACHE.archives(task.fmus),
         )
-        execution.run()
-        metrics = flatten(run_metrics(memory.result(), tau_max=task.tau_max))
-        outcome.update({m: metrics.get(m) for m in task.metrics})
-        outcome["status"] = "completed"
-    except FmuChangedError as exc:  # not the sample's fault: status "error", so --resume runs it again
+        if isinstance(run.error, FmuChangedError):  # not the sample's fault: status "error", rerun on --resume
+            outcome.update(status="error", error=str(run.error))
+        elif run.error is not None:
+            outcome.update(status="failed", error=str(run.error))
+        else:
+            metrics = task.analysis.metrics(run.results)
+            outcome.update({m: metrics.get(m) for m in task.metrics})
+            outcome["status"] = "completed"
+    except FmuChangedError as exc:
         outcome.update(status="error", error=str(exc))
-    except CosimError as exc:
-        outcome.update(status="failed", error=str(exc))
     except Exception as exc:  # a bug, not a property of the sample: recorded, rerun on --resume
         outcome.update(status="error", error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=6)}")
     outcome["wall_time_s"] = time.perf_counter() - t0

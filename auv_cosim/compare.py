@@ -22,11 +22,9 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from .metrics import markdown_table, run_metrics
+from .project import SYSTEMS_DIR
+from .scenarios import CONTROLLERS, Scenario
 
-PROJECT_ROOT = Path(__file__).resolve().parent.parent
-SYSTEMS_DIR = PROJECT_ROOT / "systems"
-CONTROLLERS = {"dlismc": "DLISMC", "pid": "PID", "dlpid": "DLPID"}
-PRESETS = ("paper", "tuned")
 METRIC_COLUMNS = ("convergence_time", "iae", "rmse", "max_abs", "final_rms", "effort", "saturated_fraction",
                   "chattering")  # fmt: skip
 
@@ -53,14 +51,6 @@ class Outcome:
     metrics: dict | None = None  # run_metrics of what was recorded, computed in the worker
 
 
-def preset_file(controller: str, preset: str, systems_dir: Path = SYSTEMS_DIR) -> tuple[Path, str]:
-    """The controller's parameter set for ``preset``; a controller without that preset uses ``paper``."""
-    path = systems_dir / "parameters" / f"{controller}_{preset}.ssv"
-    if path.is_file():
-        return path, preset
-    return systems_dir / "parameters" / f"{controller}_paper.ssv", "paper"
-
-
 def make_tasks(
     out: Path,
     scenes: Sequence[int] = (1, 2),
@@ -74,12 +64,12 @@ def make_tasks(
     for preset in presets:
         for scene in scenes:
             for controller in controllers:
-                gains, _ = preset_file(controller, preset, systems_dir)
+                scenario = Scenario(scene, controller, preset)
                 tasks.append(
                     Task(
                         preset, scene, controller,
-                        str(systems_dir / f"{controller}.ssd"),
-                        [str(systems_dir / "parameters" / f"scene{scene}.ssv"), str(gains)],
+                        str(scenario.system(systems_dir)),
+                        [str(p) for p in scenario.parameter_sets(systems_dir, strict=False)],
                         str(out / preset / f"scene{scene}" / controller),
                         stop_time, step_size,
                     )
@@ -88,42 +78,26 @@ def make_tasks(
 
 
 def run_task(task: Task) -> Outcome:
-    """One co-simulation (in a worker process); never raises: failures are reported in the outcome."""
-    from .errors import CosimError
-    from .execution import Execution, RunSettings, parameter_overrides
+    """One co-simulation (in a worker process); never raises for a failing run: it is reported in the outcome."""
+    from orchestrator.execution import RunSettings, run_system
 
-    t0 = time.perf_counter()
-    try:
-        execution = Execution(
-            task.system,
-            RunSettings(stop_time=task.stop_time, step_size=task.step_size),
-            parameter_overrides(task.parameter_sets),
-            out_dir=task.out_dir,
-            parameter_sets=task.parameter_sets,
-        )
-        summary = execution.run()
-        outcome = Outcome(task, summary.status, summary.wall_time, summary.steps, None)
-    except CosimError as exc:
-        outcome = Outcome(task, "failed", time.perf_counter() - t0, getattr(exc, "steps", 0), str(exc))
-    outcome.metrics = _saved_metrics(task)  # here, in the worker: the parent's share stays small
+    run = run_system(
+        task.system,
+        settings=RunSettings(stop_time=task.stop_time, step_size=task.step_size),
+        parameter_sets=task.parameter_sets,
+        out_dir=task.out_dir,
+    )
+    outcome = Outcome(task, run.status, run.wall_time, run.steps, str(run.error) if run.error else None)
+    if run.results is not None and len(run.results) >= 2:  # here, in the worker: the parent's share stays small
+        outcome.metrics = run_metrics(run.results)
     return outcome
-
-
-def _saved_metrics(task: Task) -> dict | None:
-    from .results import read_results
-
-    path = Path(task.out_dir) / "results.csv"
-    if not path.is_file():
-        return None
-    results = read_results(path)
-    return run_metrics(results) if len(results) >= 2 else None
 
 
 def _pool_context():
     """fork where it is safe (POSIX, no FMU ever loaded in this process): it starts workers in
     milliseconds; spawn otherwise, since a forked child of a process that holds FMU libraries (and,
     for pythonfmu, their Python objects) inherits them half-alive."""
-    from . import fmu
+    from orchestrator import fmu
 
     if os.name == "posix" and sys.platform != "darwin" and fmu.instances_created == 0:
         return multiprocessing.get_context("fork")
@@ -131,7 +105,7 @@ def _pool_context():
 
 
 def run_matrix(tasks: Sequence[Task], jobs: int | None = None, log=print) -> list[Outcome]:
-    """Run the tasks in ``jobs`` worker processes (default: one per core), in order of completion."""
+    """Run the tasks in ``jobs`` worker processes (default: one per core); the outcomes in the order of the tasks."""
     jobs = jobs or os.cpu_count() or 1
     outcomes: list[Outcome] = []
     if jobs == 1:
@@ -166,7 +140,7 @@ def metric_rows(outcomes: Sequence[Outcome]) -> list[dict]:
     rows = []
     for outcome in outcomes:
         t = outcome.task
-        metrics = outcome.metrics if outcome.metrics is not None else _saved_metrics(t)
+        metrics = outcome.metrics
         if metrics is None:
             continue
         for quantity, values in metrics.items():
@@ -229,8 +203,9 @@ def summary_markdown(rows: Sequence[dict]) -> str:
 
 def figures(outcomes: Sequence[Outcome], out: Path) -> list[Path]:
     """The figure set of every (preset, scene) from the saved results."""
+    from orchestrator.results import read_results
+
     from .plots import scene_figures
-    from .results import read_results
 
     groups: dict[tuple[str, int], dict[str, object]] = {}
     for outcome in outcomes:

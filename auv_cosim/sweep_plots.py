@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from .spec import StudyError
-from .store import read_rows
+from orchestrator.sweeps.spec import StudyError
+from orchestrator.sweeps.store import read_rows
 
 LABELS = {
     "position.iae": "IAE of the position error [m s]",

@@ -2,7 +2,7 @@
 
 Each check runs the co-simulation the way a user does (the orchestrator's :func:`~orchestrator.execution.simulate`
 on ``systems/<controller>.ssd`` with the scene's and the preset's ``.ssv`` parameter sets, FMUs in
-``build/fmus``) and the monolithic reference of :mod:`verification.monolithic` on the same case, and
+``build/fmus``) and the monolithic reference of :mod:`auv_cosim.verification.monolithic` on the same case, and
 compares the recorded plant states sample by sample.
 
 * :func:`agreement`: the largest position (m) and attitude (rad) difference over the run, and the first
@@ -29,15 +29,14 @@ import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from auv_core.control.common import REFERENCE
 from auv_core.params import STATE_NAMES
-from orchestrator.compare import SYSTEMS_DIR, preset_file
-from orchestrator.metrics import flatten, run_metrics
+from auv_cosim.metrics import flatten, run_metrics
+from auv_cosim.scenarios import SCENES, Scenario
 
 from .monolithic import ATOL, PLANT_IGNORED, RTOL, closed_loop, flow, held_force, simulate_reference
 
@@ -52,78 +51,30 @@ least 4 solver steps per communication step. Where the solution is smooth DOP853
 alike with one step per 10 ms interval, and two runs that take the same steps agree bit for bit, which says
 nothing about their error; bounding the step makes the tight run a different, more accurate computation."""
 
-SCENES = (1, 2)
 SMOOTH_PRESETS = (("dlismc", "tuned"), ("pid", "paper"), ("dlpid", "tuned"))
 """Controller presets whose closed loop depends smoothly on its state: 1e-6 over 100 s must hold."""
 ORDER_SUBSTEPS = (1, 2, 4)
 
 
-@dataclass(frozen=True)
-class Case:
-    """One closed loop: a paper scene, a controller, a gain preset and ``component.variable`` overrides."""
-
-    scene: int
-    controller: str
-    preset: str = "paper"
-    parameters: tuple[tuple[str, Any], ...] = ()
-
-    @property
-    def name(self) -> str:
-        extra = "".join(f",{k}={v}" for k, v in self.parameters)
-        return f"scene{self.scene}-{self.controller}-{self.preset}{extra}"
-
-    def overrides(self, **more: Any) -> dict[str, Any]:
-        return {**dict(self.parameters), **more}
-
-    def with_parameters(self, **values: Any) -> Case:
-        return Case(self.scene, self.controller, self.preset, tuple({**dict(self.parameters), **values}.items()))
-
-    def parameter_sets(self, systems_dir: Path = SYSTEMS_DIR) -> list[Path]:
-        gains, used = preset_file(self.controller, self.preset, systems_dir)
-        if used != self.preset:
-            raise KeyError(f"{self.controller} has no {self.preset!r} parameter set ({gains.parent})")
-        return [systems_dir / "parameters" / f"scene{self.scene}.ssv", gains]
-
-    def system(self, systems_dir: Path = SYSTEMS_DIR) -> Path:
-        return systems_dir / f"{self.controller}.ssd"
-
-
-class _RunInfo:
-    """An observer that keeps the run information the execution hands to its observers."""
-
-    def __init__(self) -> None:
-        self.info: dict[str, Any] = {}
-
-    def start(self, columns: Sequence[str], info: dict[str, Any]) -> None:
-        self.info = dict(info)
-
-    def sample(self, n: int, t: float, row: Sequence[float]) -> None:
-        pass
-
-    def finish(self, status: dict[str, Any]) -> None:
-        pass
-
-
 def cosimulate(
-    case: Case, stop_time: float = 100.0, step_size: float = 0.01, **parameters: Any
+    case: Scenario, stop_time: float = 100.0, step_size: float = 0.01, **parameters: Any
 ) -> tuple[np.ndarray, dict[str, Any]]:
     """The co-simulation of ``case`` (extra ``parameters`` as ``{"plant.substeps": 2}``): results and run info."""
-    from orchestrator.execution import simulate
+    from orchestrator.execution import RunSettings, run_system
 
-    observer = _RunInfo()
-    results = simulate(
+    run = run_system(
         case.system(),
-        stop_time=stop_time,
-        step_size=step_size,
+        settings=RunSettings(stop_time=stop_time, step_size=step_size),
         parameter_sets=case.parameter_sets(),
         parameters=case.overrides(**parameters),
-        observers=[observer],
     )
-    return results, observer.info
+    if run.error is not None:
+        raise run.error
+    return run.results, run.info
 
 
 def reference(
-    case: Case, stop_time: float = 100.0, step_size: float = 0.01, rtol: float = RTOL, atol: float = ATOL, **kw: Any
+    case: Scenario, stop_time: float = 100.0, step_size: float = 0.01, rtol: float = RTOL, atol: float = ATOL, **kw: Any
 ) -> np.ndarray:
     """The monolithic reference of ``case`` (keyword arguments: ``parameters`` and those of simulate_reference)."""
     parameters = case.overrides(**kw.pop("parameters", {}))
@@ -131,12 +82,12 @@ def reference(
     return simulate_reference(loop, stop_time=stop_time, step_size=step_size, rtol=rtol, atol=atol, **kw)
 
 
-def tight_reference(case: Case, stop_time: float = 100.0, step_size: float = 0.01) -> np.ndarray:
+def tight_reference(case: Scenario, stop_time: float = 100.0, step_size: float = 0.01) -> np.ndarray:
     """The reference of ``case`` at the tighter settings of :data:`TIGHT_RTOL`."""
     return reference(case, stop_time, step_size, rtol=TIGHT_RTOL, atol=TIGHT_ATOL, max_step=step_size / TIGHT_STEPS)
 
 
-def configuration_mismatches(case: Case, info: Mapping[str, Any]) -> list[str]:
+def configuration_mismatches(case: Scenario, info: Mapping[str, Any]) -> list[str]:
     """Parameters the co-simulation applied (``run.json``'s ``parameters``) that the reference does not share.
 
     The two read their configuration independently (SSP parameter sets vs ``auv_core``'s presets); this
@@ -182,7 +133,7 @@ def first_exceedance(time: np.ndarray, diff: np.ndarray, threshold: float) -> fl
 class Agreement:
     """How far the co-simulation of a case is from its reference (m for position, rad for attitude)."""
 
-    case: Case
+    case: Scenario
     stop_time: float
     step_size: float
     max_position: float
@@ -204,7 +155,9 @@ class Agreement:
 SERIES = ("time", *(f"plant.{n}" for n in STATE_NAMES), *(f"controller.tau_{a}" for a in "uvwpqr"))
 
 
-def agreement(case: Case, stop_time: float = 100.0, step_size: float = 0.01, keep_series: bool = False) -> Agreement:
+def agreement(
+    case: Scenario, stop_time: float = 100.0, step_size: float = 0.01, keep_series: bool = False
+) -> Agreement:
     """Co-simulation and reference of ``case``, compared (optionally keeping both runs' states and thrust)."""
     t0 = time.perf_counter()
     cosim, info = cosimulate(case, stop_time, step_size)
@@ -215,7 +168,7 @@ def agreement(case: Case, stop_time: float = 100.0, step_size: float = 0.01, kee
 
 
 def compare_runs(
-    case: Case,
+    case: Scenario,
     cosim: np.ndarray,
     info: Mapping[str, Any],
     ref: np.ndarray,
@@ -241,7 +194,7 @@ def compare_runs(
 
 # ---------------------------------------------------------------------------- replay and local errors
 def replay_controller(
-    case: Case, results: np.ndarray, step_size: float, checkpoints: Iterable[int] = ()
+    case: Scenario, results: np.ndarray, step_size: float, checkpoints: Iterable[int] = ()
 ) -> tuple[np.ndarray, dict[int, dict[str, Any]]]:
     """The controller core run on the inputs a co-simulation delivered to its controller FMU.
 
@@ -280,8 +233,8 @@ class LocalErrors:
     applied: float
 
 
-def local_errors(case: Case, results: np.ndarray, step_size: float) -> LocalErrors:
-    """The co-simulation's plant, step by step, against :func:`verification.monolithic.flow`."""
+def local_errors(case: Scenario, results: np.ndarray, step_size: float) -> LocalErrors:
+    """The co-simulation's plant, step by step, against :func:`auv_cosim.verification.monolithic.flow`."""
     vehicle = closed_loop(case.controller, case.preset, case.scene, case.overrides()).vehicle
     states = np.column_stack([results[f"plant.{n}"] for n in STATE_NAMES])
     tau = np.column_stack([results[f"controller.tau_{a}"] for a in "uvwpqr"])
@@ -304,7 +257,7 @@ def local_errors(case: Case, results: np.ndarray, step_size: float) -> LocalErro
 class Order:
     """Co-simulation errors against the reference for several RK4 substep counts."""
 
-    case: Case
+    case: Scenario
     substeps: list[int]
     errors: list[float]  # max over the run and over position and attitude
     successive: list[float]  # max |cosim(s) - cosim(2s)|
@@ -321,7 +274,7 @@ class Order:
 
 
 def rk4_order(
-    case: Case, substeps: Sequence[int] = (1, 2, 4), stop_time: float = 100.0, step_size: float = 0.01
+    case: Scenario, substeps: Sequence[int] = (1, 2, 4), stop_time: float = 100.0, step_size: float = 0.01
 ) -> Order:
     """Errors of the co-simulation with ``substeps`` RK4 steps per communication step (each a halving)."""
     names = POSITION + ATTITUDE
@@ -348,15 +301,15 @@ leave a margin below that; past them the tests check what still holds (see tests
 """
 
 
-def smooth_cases(scenes: Sequence[int] = SCENES) -> list[Case]:
-    return [Case(s, c, p) for s in scenes for c, p in SMOOTH_PRESETS]
+def smooth_cases(scenes: Sequence[int] = SCENES) -> list[Scenario]:
+    return [Scenario(s, c, p) for s in scenes for c, p in SMOOTH_PRESETS]
 
 
-def relay_cases(scenes: Sequence[int] = SCENES) -> list[Case]:
-    return [Case(s, c, p) for s in scenes for c, p in RELAY_HORIZON]
+def relay_cases(scenes: Sequence[int] = SCENES) -> list[Scenario]:
+    return [Scenario(s, c, p) for s in scenes for c, p in RELAY_HORIZON]
 
 
-ORDER_SMOOTH = Case(2, "pid", "paper", (("plant.dt1", 0.0), ("plant.d1", 0.0)))
+ORDER_SMOOTH = Scenario(2, "pid", "paper", (("plant.dt1", 0.0), ("plant.d1", 0.0)))
 """The RK4 order check with a smooth right-hand side.
 
 The quadratic damping terms (dt1|u|u, d1|p|p) have a second derivative that jumps where a velocity crosses
@@ -364,7 +317,7 @@ zero; at such a step RK4's local error is O(h^3), not O(h^5). Without them the r
 and RK4's asymptotic h^4 must show. PID paper has the largest RK4 error of the smooth presets (~1e-6 at
 one substep), far above the reference's own.
 """
-ORDER_NOMINAL = Case(1, "pid", "paper")
+ORDER_NOMINAL = Scenario(1, "pid", "paper")
 """The same check on the nominal plant, quadratic damping included."""
 
 
@@ -379,7 +332,9 @@ class RelayStudy:
     local: LocalErrors
 
 
-def relay_study(case: Case, stop_time: float = 100.0, step_size: float = 0.01, refined_substeps: int = 4) -> RelayStudy:
+def relay_study(
+    case: Scenario, stop_time: float = 100.0, step_size: float = 0.01, refined_substeps: int = 4
+) -> RelayStudy:
     """Agreement, how the agreement horizon grows with RK4 substeps, the references' own drift, local errors."""
     t0 = time.perf_counter()
     base, info = cosimulate(case, stop_time, step_size)

@@ -1,12 +1,12 @@
 """The reproduction report: run everything afresh, evaluate the paper's claims, write and render them.
 
-``python -m verification.report --out DIR`` (or ``auv-cosim report --out DIR``):
+``python -m auv_cosim.verification.report --out DIR`` (or ``auv-cosim report --out DIR``):
 
-1. runs the comparison matrix (:func:`orchestrator.compare.compare`: both scenes x DLISMC, PID, DLPID with
+1. runs the comparison matrix (:func:`auv_cosim.compare.compare`: both scenes x DLISMC, PID, DLPID with
    the ``paper`` and the ``tuned`` presets) into ``DIR/matrix``, with its figures and ``metrics.csv``;
-2. runs the ablation (:mod:`verification.ablation`) and the verification against the monolithic reference
-   (:mod:`verification.agreement`) in worker processes;
-3. evaluates the paper's claims (:mod:`verification.claims`) from ``metrics.csv``, the runs' ``results.csv``
+2. runs the ablation (:mod:`auv_cosim.verification.ablation`) and the verification against the monolithic reference
+   (:mod:`auv_cosim.verification.agreement`) in worker processes;
+3. evaluates the paper's claims (:mod:`auv_cosim.verification.claims`) from ``metrics.csv``, the runs' ``results.csv``
    and the ablation's metrics, and writes ``DOCS/reproduction/claims.json`` (every number of the report,
    with the command, date, machine and git commit), ``metrics.csv``, ``ablation.csv`` and the figures;
 4. renders ``DOCS/REPRODUCTION.md`` from ``claims.json`` alone (:func:`render`), so the committed report
@@ -35,7 +35,10 @@ from typing import Any
 
 import numpy as np
 
-from orchestrator.compare import CONTROLLERS, PROJECT_ROOT, compare, preset_file
+from auv_core.names import AXES
+from auv_cosim.compare import compare
+from auv_cosim.project import PROJECT_ROOT
+from auv_cosim.scenarios import CONTROLLERS, PRESETS, SCENES, preset_file
 
 from . import ablation as ablation_mod
 from . import agreement as agree
@@ -43,8 +46,6 @@ from . import claims as claims_mod
 from . import paper_claims
 from .options import DEFAULT_DOCS, add_arguments, command_line
 
-PRESETS = ("paper", "tuned")
-SCENES = (1, 2)
 REPORT_NAME = "REPRODUCTION.md"
 DATA_DIR = "reproduction"
 SCHEMA = 1
@@ -98,7 +99,7 @@ def jsonable(value: Any) -> Any:
 
 # ------------------------------------------------------------------------------------------------ runs
 def run_matrix(out: Path, stop_time: float, step_size: float, jobs: int | None, log) -> list[dict[str, Any]]:
-    """The comparison matrix through ``orchestrator.compare``; one entry per run, metrics from ``metrics.csv``."""
+    """The comparison matrix through ``auv_cosim.compare``; one entry per run, metrics from ``metrics.csv``."""
     from orchestrator.results import read_results
 
     outcomes = compare(out, SCENES, tuple(CONTROLLERS), PRESETS, stop_time, step_size, jobs, log=log)
@@ -508,7 +509,7 @@ def render(claims: Mapping[str, Any]) -> str:
         f"Every number below was computed by that run and formatted by code; the data are in "
         f"[`reproduction/claims.json`](reproduction/claims.json) (all of it), "
         f"[`reproduction/metrics.csv`](reproduction/metrics.csv) (the comparison matrix, as "
-        f"`orchestrator.compare` saved it) and [`reproduction/ablation.csv`](reproduction/ablation.csv)."
+        f"`auv_cosim.compare` saved it) and [`reproduction/ablation.csv`](reproduction/ablation.csv)."
     )
     add("")
     add(
@@ -978,8 +979,8 @@ def _per_run_section(claims) -> list[str]:
                 except KeyError:
                     continue
                 mm = r["metrics"]
-                sat = max(mm.get(f"tau_{a}.saturated_fraction", math.nan) or 0.0 for a in claims_mod.AXES)
-                chatter = sum(mm.get(f"tau_{a}.chattering", 0.0) or 0.0 for a in claims_mod.AXES)
+                sat = max(mm.get(f"tau_{a}.saturated_fraction", math.nan) or 0.0 for a in AXES)
+                chatter = sum(mm.get(f"tau_{a}.chattering", 0.0) or 0.0 for a in AXES)
                 rows.append(
                     [
                         controller,
@@ -1137,13 +1138,13 @@ def _not_reproduced_section(claims) -> list[str]:
 
 
 # ------------------------------------------------------------------------------------------------- CLI
-def make_parser(prog: str = "python -m verification.report") -> argparse.ArgumentParser:
+def make_parser(prog: str = "python -m auv_cosim.verification.report") -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
     add_arguments(parser)
     return parser
 
 
-def run_from_args(args: argparse.Namespace, prog: str = "python -m verification.report") -> int:
+def run_from_args(args: argparse.Namespace, prog: str = "python -m auv_cosim.verification.report") -> int:
     """Build the FMUs (unless ``--no-build``), generate the report; 1 if a run of the matrix failed."""
     if not args.no_build:
         from fmus.build import DEFAULT_DEST, build_all

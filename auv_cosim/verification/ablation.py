@@ -27,12 +27,12 @@ from typing import Any
 
 import numpy as np
 
-from auv_core.control.common import AXES, COORDINATES
 from auv_core.control.presets import controller_preset
+from auv_core.names import AXES, COORDINATES
 
-from .agreement import Case, cosimulate
+from ..scenarios import SCENES, Scenario
+from .agreement import cosimulate
 
-SCENES = (1, 2)
 REACTION_TORQUE_MODES = ("propeller", "paper", "off")
 REACTION_TORQUE_CONTROLLERS = (("dlismc", "paper"), ("dlismc", "tuned"), ("pid", "paper"), ("dlpid", "paper"),
                                ("dlpid", "tuned"))  # fmt: skip
@@ -58,7 +58,7 @@ class AblationRun:
     """One co-simulation of a study: the case (overrides included) and the factor levels it stands for."""
 
     study: str
-    case: Case
+    case: Scenario
     factors: tuple[tuple[str, Any], ...]
 
     @property
@@ -75,7 +75,7 @@ def reaction_torque_runs(scenes: Sequence[int] = SCENES) -> list[AblationRun]:
                 for compensate in (False, True):
                     params = (("plant.reaction_torque_mode", mode), ("controller.reaction_torque_mode", mode),
                               ("controller.compensate_reaction_torque", compensate))  # fmt: skip
-                    runs.append(AblationRun("reaction_torque", Case(scene, controller, preset, params),
+                    runs.append(AblationRun("reaction_torque", Scenario(scene, controller, preset, params),
                                             (("mode", mode), ("compensation", compensate))))  # fmt: skip
     return runs
 
@@ -86,12 +86,14 @@ def model_uncertainty_runs(scenes: Sequence[int] = SCENES) -> list[AblationRun]:
         for preset in MODEL_PRESETS:
             nominal = controller_preset("dlismc", preset)
             runs.append(
-                AblationRun("model_uncertainty", Case(scene, "dlismc", preset), (("group", "none"), ("factor", 1.0)))
+                AblationRun(
+                    "model_uncertainty", Scenario(scene, "dlismc", preset), (("group", "none"), ("factor", 1.0))
+                )
             )
             for group, names in MODEL_GROUPS.items():
                 for factor in MODEL_FACTORS:
                     params = tuple((f"controller.{n}", nominal[n] * factor) for n in names)
-                    runs.append(AblationRun("model_uncertainty", Case(scene, "dlismc", preset, params),
+                    runs.append(AblationRun("model_uncertainty", Scenario(scene, "dlismc", preset, params),
                                             (("group", group), ("factor", factor))))  # fmt: skip
     return runs
 
@@ -103,7 +105,7 @@ def eps_runs(scenes: Sequence[int] = SCENES) -> list[AblationRun]:
     for scene in scenes:
         for factor in EPS_FACTORS:
             params = tuple((f"controller.{n}", nominal[n] * factor) for n in names) if factor != 1.0 else ()
-            runs.append(AblationRun("eps", Case(scene, "dlismc", "paper", params), (("factor", factor),)))
+            runs.append(AblationRun("eps", Scenario(scene, "dlismc", "paper", params), (("factor", factor),)))
     return runs
 
 
@@ -114,7 +116,7 @@ def ablation_runs(scenes: Sequence[int] = SCENES) -> list[AblationRun]:
 
 def run_ablation(run: AblationRun, stop_time: float = 100.0, step_size: float = 0.01) -> dict[str, Any]:
     """One run: its :data:`METRICS` and the decimated roll error (in a worker process)."""
-    from orchestrator.metrics import run_metrics, tracking_errors
+    from auv_cosim.metrics import run_metrics, tracking_errors
 
     results, info = cosimulate(run.case, stop_time, step_size)
     metrics = run_metrics(results)

@@ -11,14 +11,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .metrics import AXES, COORDS, tracking_errors  # noqa: E402
+from auv_core.names import AXES, COORDINATES, FORCE_UNITS, UNITS  # noqa: E402
+
+from .metrics import tracking_errors  # noqa: E402
 
 FIRST_FIGURE = {1: 7, 2: 14}
 FIGURES = ("trajectory", "position_error", "attitude_error", "linear_velocity_error", "angular_velocity_error",
            "control_input", "reaction_torque")  # fmt: skip
 STYLE = {"DLISMC": "tab:red", "PID": "tab:blue", "DLPID": "tab:green"}
-UNIT = {"x": "m", "y": "m", "z": "m", "phi": "rad", "theta": "rad", "psi": "rad",
-        "u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s"}  # fmt: skip
 GREEK = {"phi": r"\phi", "theta": r"\theta", "psi": r"\psi"}
 
 
@@ -35,7 +35,7 @@ def _panels(t_series, names, ylabel, title, path):
     for ax, name in zip(np.atleast_1d(axes), names, strict=True):
         for label, (t, series) in t_series.items():
             ax.plot(t, series[name], label=label, color=_color(label), lw=1.0)
-        ax.set_ylabel(f"{ylabel(name)} [{UNIT.get(name, 'N')}]")
+        ax.set_ylabel(f"{ylabel(name)} [{UNITS.get(name, FORCE_UNITS.get(name, ''))}]")
         ax.grid(alpha=0.3)
     np.atleast_1d(axes)[0].set_title(title)
     np.atleast_1d(axes)[0].legend(loc="upper right", fontsize=8)
@@ -76,9 +76,15 @@ def scene_figures(
 
     series = {label: (e.time, e.eta) for label, e in errors.items()}
     _panels(
-        series, COORDS[:3], lambda n: f"$e_{n}$", f"Fig. {first + 1}: position error (inertial frame){suffix}", paths[1]
+        series,
+        COORDINATES[:3],
+        lambda n: f"$e_{n}$",
+        f"Fig. {first + 1}: position error (inertial frame){suffix}",
+        paths[1],
     )
-    _panels(series, COORDS[3:], lambda n: f"$e_{{{GREEK[n]}}}$", f"Fig. {first + 2}: attitude error{suffix}", paths[2])
+    _panels(
+        series, COORDINATES[3:], lambda n: f"$e_{{{GREEK[n]}}}$", f"Fig. {first + 2}: attitude error{suffix}", paths[2]
+    )
     series = {label: (e.time, e.nu) for label, e in errors.items()}
     _panels(
         series,

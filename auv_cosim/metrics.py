@@ -17,10 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from auv_core.kinematics import body_velocity
+from auv_core.names import ANGLES, AXES, COORDINATES
 
-COORDS = ("x", "y", "z", "phi", "theta", "psi")
-AXES = ("u", "v", "w", "p", "q", "r")
-ANGLES = {"phi", "theta", "psi"}
 DEFAULT_BANDS = {"x": 0.1, "y": 0.1, "z": 0.1, "phi": 0.02, "theta": 0.02, "psi": 0.02}
 FINAL_WINDOW = 20.0
 
@@ -44,12 +42,12 @@ def tracking_errors(results: Mapping[str, np.ndarray] | np.ndarray, plant: str =
     """Errors of a run from its recorded columns (``plant.x``, ``reference.x_d``, ``controller.tau_u`` ...)."""
     col = results.__getitem__
     t = np.asarray(col("time"))
-    eta = np.column_stack([col(f"{plant}.{c}") for c in COORDS])
-    eta_d = np.column_stack([col(f"{reference}.{c}_d") for c in COORDS])
-    eta_d_dot = np.column_stack([col(f"{reference}.{c}_d_dot") for c in COORDS])
+    eta = np.column_stack([col(f"{plant}.{c}") for c in COORDINATES])
+    eta_d = np.column_stack([col(f"{reference}.{c}_d") for c in COORDINATES])
+    eta_d_dot = np.column_stack([col(f"{reference}.{c}_d_dot") for c in COORDINATES])
     nu = np.column_stack([col(f"{plant}.{a}") for a in AXES])
     e = eta - eta_d
-    for k, c in enumerate(COORDS):
+    for k, c in enumerate(COORDINATES):
         if c in ANGLES:
             e[:, k] = wrap(e[:, k])
     nu_ref = np.array([body_velocity(eta[i], eta_d_dot[i]) for i in range(len(t))])
@@ -57,7 +55,9 @@ def tracking_errors(results: Mapping[str, np.ndarray] | np.ndarray, plant: str =
     tau = {a: np.asarray(col(f"{controller}.tau_{a}")) for a in AXES}
     names = results.dtype.names if hasattr(results, "dtype") else tuple(results)
     rt = np.asarray(col(f"{plant}.reaction_torque")) if f"{plant}.reaction_torque" in names else None
-    return Errors(t, {c: e[:, k] for k, c in enumerate(COORDS)}, {a: e_nu[:, k] for k, a in enumerate(AXES)}, tau, rt)
+    return Errors(
+        t, {c: e[:, k] for k, c in enumerate(COORDINATES)}, {a: e_nu[:, k] for k, a in enumerate(AXES)}, tau, rt
+    )
 
 
 def convergence_time(t: np.ndarray, error: np.ndarray, band: float) -> float:
@@ -109,7 +109,7 @@ def run_metrics(
     err = tracking_errors(results)
     t = err.time
     out: dict[str, dict[str, float]] = {}
-    for c in COORDS:
+    for c in COORDINATES:
         out[c] = axis_metrics(t, err.eta[c], bands[c], final_window)
     for a in AXES:
         out[f"tau_{a}"] = thrust_metrics(t, err.tau[a], tau_max)
@@ -144,3 +144,30 @@ def markdown_table(rows: Sequence[Mapping[str, object]], columns: Sequence[tuple
                 cells.append(str(value))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
+class TrackingAnalysis:
+    """The sweeps' analysis of a closed loop (:mod:`orchestrator.sweeps.analysis`): records what
+    :func:`run_metrics` needs and gives its metrics flattened (``position.iae``, ``phi.rmse``, ...), with
+    the thrust limit read from the run's own ``plant.tau_max``."""
+
+    name: str = "auv-cosim tracking metrics"
+    record: tuple[str, ...] = (
+        *(f"plant.{n}" for n in (*COORDINATES, *AXES, "reaction_torque", "tau_max")),
+        "reference.*_d", "reference.*_d_dot", "controller.tau_*",
+    )  # fmt: skip
+
+    def metric_names(self, columns: Sequence[str] = ()) -> list[str]:
+        names = [*(f"plant.{c}" for c in (*COORDINATES, *AXES, "reaction_torque")), "time"]
+        names += [f"reference.{c}_d{s}" for c in COORDINATES for s in ("", "_dot")]
+        names += [f"controller.tau_{a}" for a in AXES]
+        probe = np.zeros(3, dtype=[(n, float) for n in names])
+        probe["time"] = [0.0, 1.0, 2.0]
+        return list(flatten(run_metrics(probe)))
+
+    def metrics(self, results) -> dict[str, float]:
+        return flatten(run_metrics(results, tau_max=float(results["plant.tau_max"][0])))
+
+
+TRACKING = TrackingAnalysis()

@@ -38,10 +38,9 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from auv_core.control.common import AXES, COORDINATES
 from auv_core.control.presets import controller_preset, make_controller
-from auv_core.disturbance import AXES as DISTURBANCE_AXES
 from auv_core.disturbance import Disturbance, disturbance_preset
+from auv_core.names import AXES, COORDINATES
 from auv_core.params import STATE_NAMES, VehicleParams, initial_state, vehicle_preset
 from auv_core.plant import clip, state_derivative
 from auv_core.reaction_torque import reaction_torque
@@ -142,8 +141,8 @@ def closed_loop(
     dist = disturbance_preset("paper")
     for key, value in by_component["disturbance"].items():
         head, _, axis = key.rpartition("_")
-        if head in DISTURBANCE_COEFFICIENTS and axis in DISTURBANCE_AXES:
-            getattr(dist, head)[DISTURBANCE_AXES.index(axis)] = float(value)
+        if head in DISTURBANCE_COEFFICIENTS and axis in AXES:
+            getattr(dist, head)[AXES.index(axis)] = float(value)
         elif key in ("noise_bandwidth",):
             dist.noise_bandwidth = float(value)
         elif key in ("noise_components", "seed"):

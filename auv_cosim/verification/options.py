@@ -6,12 +6,14 @@ import argparse
 import shlex
 from pathlib import Path
 
+from ..project import DOCS_DIR
+
 DEFAULT_OUT = "results/report"
-DEFAULT_DOCS = Path(__file__).resolve().parent.parent / "docs"
+DEFAULT_DOCS = DOCS_DIR
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The generator's options on ``parser`` (``python -m verification.report`` and ``auv-cosim report``)."""
+    """The generator's options on ``parser`` (``python -m auv_cosim.verification.report`` and ``auv-cosim report``)."""
     parser.add_argument("--out", default=DEFAULT_OUT, help=f"folder for the runs (default: {DEFAULT_OUT})")
     parser.add_argument(
         "--docs", default=str(DEFAULT_DOCS), help="where REPRODUCTION.md and reproduction/ go (default: docs/)"

@@ -6,9 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import CosimError
+from orchestrator.errors import CosimError
 
-PROJECT_ROOT = Path(__file__).resolve().parent.parent
+from .project import FMU_BUILD_DIR, SYSTEMS_DIR
 
 
 def _value(text: str):
@@ -34,16 +34,25 @@ def _assignments(items: list[str]) -> dict:
 
 
 def _build(out: Path | None = None, force: bool = False, quiet: bool = False) -> list[Path]:
-    from fmus.build import DEFAULT_DEST, build_all
+    from fmus.build import build_all
     from fmus.build_c import build_c_fmu
 
-    dest = Path(out) if out else DEFAULT_DEST
+    dest = Path(out) if out else FMU_BUILD_DIR
     log = None if quiet else print
     paths = build_all(dest, force=force, log=log)
     path, rebuilt = build_c_fmu(dest, force=force)
     if log:
         log(f"{'built' if rebuilt else 'up to date'}: {path}")
     return [*paths, path]
+
+
+def _uses_project_fmus(system: str | Path) -> bool:
+    """Whether a system file names FMUs this project builds (``build/fmus``): only then are they built
+    before a run; a foreign system runs as it is."""
+    from orchestrator.ssp import read_ssd
+
+    root = FMU_BUILD_DIR.resolve()
+    return any(root in c.source.resolve().parents for c in read_ssd(system).components.values())
 
 
 def cmd_build(args: argparse.Namespace) -> int:
@@ -61,9 +70,9 @@ def cmd_systems(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .execution import Execution, RunSettings, parameter_overrides
+    from orchestrator.execution import Execution, RunSettings, parameter_overrides
 
-    if not args.no_build:
+    if not args.no_build and _uses_project_fmus(args.system):
         _build(quiet=True)
     out = Path(args.out) if args.out else Path("results") / Path(args.system).stem
     execution = Execution(
@@ -91,7 +100,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from .compare import SYSTEMS_DIR, compare
+    from .compare import compare
 
     if not args.no_build:
         _build(quiet=True)
@@ -110,9 +119,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from .compare import CONTROLLERS
+    from orchestrator.results import read_results, read_run_info
+
     from .plots import scene_figures
-    from .results import read_results, read_run_info
+    from .scenarios import CONTROLLERS
 
     root = Path(args.results)
     runs = sorted(p.parent for p in root.rglob("results.csv"))
@@ -131,11 +141,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from .validate import validate_paths
+    from orchestrator.validate import validate_paths
 
     paths = [Path(p) for p in args.paths] or [
-        *sorted((PROJECT_ROOT / "build" / "fmus").glob("*.fmu")),
-        *sorted((PROJECT_ROOT / "systems").glob("*.ssd")),
+        *sorted(FMU_BUILD_DIR.glob("*.fmu")),
+        *sorted(SYSTEMS_DIR.glob("*.ssd")),
     ]
     problems = validate_paths(paths, log=print)
     print(f"{len(paths)} file(s) checked, {problems} with problems")
@@ -143,12 +153,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweeps import load_study, run_sweep
-    from .sweeps.plots import box_plots
+    from auv_cosim.sweep_plots import box_plots
+    from orchestrator.sweeps import load_study, run_sweep
 
     if not args.no_build:
         _build(quiet=True)
-    study = load_study(args.spec, samples=args.samples)
+    from .metrics import TRACKING
+
+    study = load_study(args.spec, samples=args.samples, analysis=TRACKING)
     try:
         summary = run_sweep(study, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
                             force=args.force, progress=not args.no_progress, quiet=not args.verbose)  # fmt: skip
@@ -162,14 +174,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep_plot(args: argparse.Namespace) -> int:
-    from .sweeps.plots import box_plots
+    from auv_cosim.sweep_plots import box_plots
 
     box_plots(args.results, args.out, args.metrics)
     return 0
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from verification.report import run_from_args
+    from .verification.report import run_from_args
 
     return run_from_args(args, "auv-cosim report")
 
@@ -236,7 +248,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("systems", help="rewrite systems/*.ssd and the parameter sets from the data files")
-    p.add_argument("--dir", default=str(PROJECT_ROOT / "systems"))
+    p.add_argument("--dir", default=str(SYSTEMS_DIR))
     p.add_argument("--parameters-only", action="store_true", help="only systems/parameters/*.ssv")
     p.set_defaults(func=cmd_systems)
 
@@ -262,7 +274,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_sweep_plot)
 
     p = sub.add_parser("report", help="the reproduction report: docs/REPRODUCTION.md from a fresh run")
-    from verification.options import add_arguments as add_report_arguments
+    from .verification.options import add_arguments as add_report_arguments
 
     add_report_arguments(p)
     p.set_defaults(func=cmd_report)

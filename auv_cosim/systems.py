@@ -10,10 +10,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .ssp import write_ssd, write_ssv
+from auv_core.names import AXES, COORDINATES
+from orchestrator.ssp import write_ssd, write_ssv
 
-COORDS = ("x", "y", "z", "phi", "theta", "psi")
-AXES = ("u", "v", "w", "p", "q", "r")
 CONTROLLER_FMUS = {"dlismc": "DlismcController.fmu", "pid": "PidController.fmu", "dlpid": "DlpidController.fmu"}
 FMU_DIR = "../build/fmus"
 
@@ -22,9 +21,9 @@ def paper_connections() -> list[tuple[str, str, str, str]]:
     """Figure 6 of the paper: reference and plant feed the controller, controller and disturbance the plant."""
     links = [("disturbance", f"tau_d_{a}", "plant", f"tau_d_{a}") for a in AXES]
     links += [("controller", f"tau_{a}", "plant", f"tau_{a}") for a in AXES]
-    links += [("plant", n, "controller", n) for n in (*COORDS, *AXES)]
+    links += [("plant", n, "controller", n) for n in (*COORDINATES, *AXES)]
     for suffix in ("", "_dot", "_ddot"):
-        links += [("reference", f"{c}_d{suffix}", "controller", f"{c}_d{suffix}") for c in COORDS]
+        links += [("reference", f"{c}_d{suffix}", "controller", f"{c}_d{suffix}") for c in COORDINATES]
     return links
 
 

@@ -1,7 +1,7 @@
-"""The paper's claims (MODEL.md section 9, :mod:`verification.paper_claims`) evaluated against our runs.
+"""The paper's claims (MODEL.md section 9, :mod:`auv_cosim.verification.paper_claims`) evaluated against our runs.
 
 Everything here is a pure function of numbers that a run produced: the metrics of the comparison matrix
-as ``orchestrator.compare`` saved them in ``metrics.csv``, a few thrust and roll figures computed from
+as ``auv_cosim.compare`` saved them in ``metrics.csv``, a few thrust and roll figures computed from
 each run's ``results.csv`` (:func:`run_extras`), and the ablation's metrics. The verdicts follow stated
 criteria (:data:`CRITERIA`); where a number cannot be had (a controller that never converges) the entry
 says so, and gives the bound the run does support.
@@ -17,11 +17,11 @@ from typing import Any
 
 import numpy as np
 
-from orchestrator.metrics import improvement, wrap
+from auv_core.names import AXES
+from auv_cosim.metrics import improvement, wrap
 
 from . import paper_claims
 
-AXES = ("u", "v", "w", "p", "q", "r")
 BASELINES = ("DLPID", "PID")
 TRANSIENT_FRACTION = 0.2
 """Thrust and roll "after the transient": from t = T/5 (20 s of a 100 s run) to the end."""
@@ -51,7 +51,7 @@ def finite_or_none(value: float | None) -> float | None:
 
 
 def read_metrics_csv(path: str | Path) -> dict[tuple[str, int, str], dict[str, float]]:
-    """``metrics.csv`` of :func:`orchestrator.compare.compare` as (preset, scene, controller) -> ``quantity.metric``."""
+    """``metrics.csv`` of :func:`auv_cosim.compare.compare` as (preset, scene, controller) -> ``quantity.metric``."""
     out: dict[tuple[str, int, str], dict[str, float]] = {}
     with open(path, newline="") as f:
         for row in csv.DictReader(f):

@@ -1,0 +1,77 @@
+"""The paper's scenarios as files: which system and which parameter sets a (scene, controller, preset) runs.
+
+One place maps a scenario to ``systems/<controller>.ssd`` with ``systems/parameters/scene<k>.ssv`` and the
+controller's gain preset ``systems/parameters/<controller>_<preset>.ssv`` (the engine's naming convention
+for presets, :func:`orchestrator.ssp.preset_parameter_set`). ``compare``, the verification, the report and
+the sweeps' study files all go through it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from orchestrator.ssp import preset_parameter_set
+
+from .project import SYSTEMS_DIR
+
+CONTROLLERS = {"dlismc": "DLISMC", "pid": "PID", "dlpid": "DLPID"}
+"""Controller kinds (system file stems) and their labels in tables and figures."""
+SCENES = (1, 2)
+PRESETS = ("paper", "tuned")
+"""Gain presets of ``auv_core/data/controllers.toml`` that the comparison runs."""
+
+
+def system_file(controller: str, systems_dir: Path = SYSTEMS_DIR) -> Path:
+    """The closed loop of Figure 6 with this controller: ``systems/<controller>.ssd``."""
+    return systems_dir / f"{controller}.ssd"
+
+
+def scene_file(scene: int, systems_dir: Path = SYSTEMS_DIR) -> Path:
+    return systems_dir / "parameters" / f"scene{scene}.ssv"
+
+
+def preset_file(controller: str, preset: str, systems_dir: Path = SYSTEMS_DIR) -> tuple[Path, str]:
+    """The controller's parameter set for ``preset`` and the preset it holds: a controller without that
+    preset (PID has no ``tuned`` one) runs its ``paper`` gains, and says so."""
+    path = preset_parameter_set(system_file(controller, systems_dir), preset)
+    if path.is_file():
+        return path, preset
+    return preset_parameter_set(system_file(controller, systems_dir), "paper"), "paper"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One closed loop: a paper scene, a controller, a gain preset and ``component.variable`` overrides."""
+
+    scene: int
+    controller: str
+    preset: str = "paper"
+    parameters: tuple[tuple[str, Any], ...] = ()
+
+    @property
+    def name(self) -> str:
+        extra = "".join(f",{k}={v}" for k, v in self.parameters)
+        return f"scene{self.scene}-{self.controller}-{self.preset}{extra}"
+
+    @property
+    def label(self) -> str:
+        return CONTROLLERS.get(self.controller, self.controller)
+
+    def overrides(self, **more: Any) -> dict[str, Any]:
+        return {**dict(self.parameters), **more}
+
+    def system(self, systems_dir: Path = SYSTEMS_DIR) -> Path:
+        return system_file(self.controller, systems_dir)
+
+    def gains(self, systems_dir: Path = SYSTEMS_DIR) -> tuple[Path, str]:
+        """The gain preset's parameter set and the preset it holds (see :func:`preset_file`)."""
+        return preset_file(self.controller, self.preset, systems_dir)
+
+    def parameter_sets(self, systems_dir: Path = SYSTEMS_DIR, strict: bool = True) -> list[Path]:
+        """Scene, then gains; ``strict``: refuse a preset the controller does not have."""
+        gains, used = self.gains(systems_dir)
+        if strict and used != self.preset:
+            raise KeyError(f"{self.controller} has no {self.preset!r} parameter set ({gains.parent})")
+        return [scene_file(self.scene, systems_dir), gains]
