@@ -71,30 +71,37 @@ def cmd_systems(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from orchestrator.execution import Execution, RunSettings, parameter_overrides
+    from orchestrator.observers import ProgressBar, output_observers
 
     if not args.no_build and _uses_project_fmus(args.system):
         _build(quiet=True)
     out = Path(args.out) if args.out else Path("results") / Path(args.system).stem
+    settings = RunSettings(
+        args.start_time,
+        args.stop_time,
+        args.step,
+        args.algorithm,
+        tuple(args.record or ("*",)),
+        args.record_every,
+        on_discard=args.on_discard,
+        step_timeout=args.step_timeout,
+        strict=args.strict,
+    )
     execution = Execution(
         args.system,
-        RunSettings(
-            args.start_time,
-            args.stop_time,
-            args.step,
-            args.algorithm,
-            tuple(args.record or ("*",)),
-            args.record_every,
-            on_discard=args.on_discard,
-            step_timeout=args.step_timeout,
-        ),  # fmt: skip
+        settings,
         parameter_overrides(args.parameter_set or (), _assignments(args.set or [])),
-        out_dir=out,
-        progress=not args.no_progress,
         parameter_sets=args.parameter_set or (),
-        csv_process=not args.inline_csv,
     )
-    summary = execution.run()
-    print(f"{summary.status}: {summary.steps} steps to t = {summary.time:g} s in {summary.wall_time:.2f} s "
+    execution.observers = output_observers(out, csv_process=not args.inline_csv)
+    if not args.no_progress:
+        execution.observers.append(ProgressBar(execution.n_steps, label=execution.system.name))
+    summary = execution.run()  # warnings (e.g. an input left at its start value) go to the "orchestrator" logger
+    ended = summary.status
+    if execution.terminated:
+        who = execution.terminated
+        ended += f" by {who['component']} at t = {who['time']:g} s"
+    print(f"{ended}: {summary.steps} steps to t = {summary.time:g} s in {summary.wall_time:.2f} s "
           f"({summary.steps / max(summary.wall_time, 1e-9):.0f} steps/s); results in {out}")  # fmt: skip
     return 0
 
@@ -220,6 +227,9 @@ def make_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--step-timeout", type=float, metavar="SECONDS",
                    help="wall-clock limit of one doStep (default: none)")  # fmt: skip
+    p.add_argument("--strict", action="store_true",
+                   help="refuse an input that is neither connected nor given a value (default: it keeps its start "
+                        "value, with a warning)")  # fmt: skip
     p.add_argument("--inline-csv", action="store_true",
                    help="format results.csv in this process (default: a writer process on a spare core)")  # fmt: skip
     p.set_defaults(func=cmd_run)

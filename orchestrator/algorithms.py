@@ -1,7 +1,24 @@
-"""Stepping algorithms: in which order values cross the connections at a communication point.
+"""Stepping algorithms: each owns a whole communication step (in the spirit of libcosim's ``algorithm``).
 
-Both algorithms exchange values at t_n = t0 + n h and then step every FMU from t_n to t_n+1; they
-differ in what an input sees at t_n.
+The protocol (:class:`Algorithm`) is three calls the execution makes:
+
+``setup(wiring, instances, record, file)``
+    Compile the exchange plan (:mod:`orchestrator.exchange`) for this system, once.
+``initialize(t0)``
+    Exchange the initial values at t0 inside initialization mode, so every FMU initializes with its
+    inputs set from its sources.
+``start(t0)``
+    Exchange the values at t0 once more, after initialization mode: every input at t0 then sees its
+    source's initialized output (a feedthrough block's output computed from inputs that arrived in the
+    first exchange), and :attr:`row` holds the recorded values at t0.
+``do_step(t, h, t_next)``
+    ``fmi2DoStep(t, h)`` on every FMU, then exchange the values at ``t_next`` (= t0 + (n+1) h, computed by
+    the caller, never a running sum). Returns ``None`` when every FMU completed the step, or a
+    :class:`StepRefused` naming the FMU that returned Discard (and whether it asked to end the run); raises
+    :class:`~orchestrator.errors.FmuCallError` on Error, Fatal or a status outside the enumeration.
+    After it returns, :attr:`row` holds the recorded values at ``t_next``.
+
+The two algorithms differ only in what an input sees at t_n:
 
 ``gauss-seidel`` (default)
     Values are propagated in the dependency order of the FMUs' direct feedthrough (``ModelStructure``):
@@ -14,183 +31,91 @@ differ in what an input sees at t_n.
     new input arrives, so each one adds exactly one communication step of delay; in exchange the order
     does not matter and loops need no special care.
 
-:class:`ExchangePlan` compiles one of them, once, into preallocated buffers and index routes, so an
-exchange allocates nothing.
+Retrying a discarded step is a wrapper around an algorithm (:class:`orchestrator.faults.RetryOnDiscard`).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
+from typing import Any, NamedTuple, Protocol
 
-from .errors import CosimError, DivergenceError
-from .fmu import WARNING, FmuInstance
-from .wiring import Link, Wiring
-
-
-def _runs(pairs: list[tuple[int, int]]) -> list[tuple[int, int, int]]:
-    """Group (source position, destination position) pairs into runs (src start, dst start, length) where
-    both advance by one: a run is copied with one slice assignment instead of one item at a time."""
-    runs: list[list[int]] = []
-    for src, dst in sorted(pairs, key=lambda p: p[1]):
-        if runs and src == runs[-1][0] + runs[-1][2] and dst == runs[-1][1] + runs[-1][2]:
-            runs[-1][2] += 1
-        else:
-            runs.append([src, dst, 1])
-    return [tuple(r) for r in runs]
+from .exchange import ExchangePlan
+from .fmu import DISCARD, NOT_OK, FmuInstance
+from .wiring import Wiring
 
 
-class ExchangePlan:
-    """Buffers and routes of one algorithm for one wired system.
+class StepRefused(NamedTuple):
+    """A doStep that returned Discard: the FMU, the communication point, and whether it asked to stop."""
 
-    Parameters
-    ----------
-    wiring : Wiring
-    instances : mapping component -> FmuInstance
-    order : components in the order their outputs are read
-    early : (component, input) pairs set right before that component's outputs are read; all other
-        connected inputs are set after every output was read
-    record : (component, variable) Real variables whose values :attr:`row` carries after an exchange
-
-    The exchange calls the FMUs' fmi2GetReal/fmi2SetReal directly on preallocated ctypes arrays, copies
-    values between them by slices, and allocates nothing but one list per component read.
-    """
-
-    def __init__(
-        self,
-        wiring: Wiring,
-        instances: Mapping[str, FmuInstance],
-        order: Sequence[str],
-        early: set[tuple[str, str]],
-        record: Sequence[tuple[str, str]],
-    ) -> None:
-        self.order = list(order)
-        self.instances = instances
-        real = [link for link in wiring.links if link.type == "Real"]
-        self.other_links: list[Link] = [link for link in wiring.links if link.type != "Real"]
-        self.early = early
-        self.record = list(record)
-
-        fetch: dict[str, list[str]] = {c: [] for c in self.order}
-        for link in real:
-            if link.src_var not in fetch[link.src]:
-                fetch[link.src].append(link.src_var)
-        for comp, var in self.record:
-            if var not in fetch[comp]:
-                fetch[comp].append(var)
-        inputs: dict[tuple[str, bool], list[str]] = {(c, e): [] for c in self.order for e in (True, False)}
-        for link in real:
-            inputs[link.dst, (link.dst, link.dst_var) in early].append(link.dst_var)
-        buffers = {key: instances[key[0]].real_buffer(names) for key, names in inputs.items() if names}
-
-        self.row = [0.0] * len(self.record)
-        row_index = {cv: k for k, cv in enumerate(self.record)}
-        self._fetch_names: dict[str, list[str]] = fetch
-        # Per component in order: (instance, early set buffer or None, fetch buffer or None, copies, row runs)
-        # where copies = [(destination ctypes array, [(src, dst, n) runs])].
-        self._steps = []
-        for comp in self.order:
-            inst = instances[comp]
-            names = fetch[comp]
-            copies: dict[int, tuple] = {}
-            for link in real:
-                if link.src != comp:
-                    continue
-                key = (link.dst, (link.dst, link.dst_var) in early)
-                buf = buffers[key]
-                entry = copies.setdefault(id(buf), (buf[1], []))
-                entry[1].append((names.index(link.src_var), inputs[key].index(link.dst_var)))
-            copy_runs = [(array, _runs(pairs)) for array, pairs in copies.values()]
-            row_runs = _runs([(names.index(v), row_index[c, v]) for c, v in self.record if c == comp])
-            early_buf = buffers.get((comp, True))
-            fetch_buf = inst.real_buffer(names) if names else None
-            self._steps.append(
-                (
-                    inst,
-                    inst.handle,
-                    inst.raw_set_real,
-                    early_buf,
-                    inst.raw_get_real,
-                    fetch_buf,
-                    copy_runs,
-                    row_runs,
-                )
-            )
-        self._late = [
-            (instances[c], instances[c].handle, instances[c].raw_set_real, buffers[c, False])
-            for c in self.order
-            if (c, False) in buffers
-        ]
-
-    def exchange(self, time: float) -> None:
-        """Move every connected value at communication point ``time`` and fill :attr:`row`."""
-        row = self.row
-        late: list = []
-        try:
-            # The FMI calls are made on the raw ctypes functions: this loop runs 10,000 times per simulated
-            # 100 s and a Python method frame per call is a measurable part of it.
-            for inst, handle, set_real, early, get_real, fetch, copies, row_runs in self._steps:
-                if early is not None:
-                    status = set_real(handle, early[0], early[2], early[1])
-                    if status > WARNING:
-                        raise inst.fail("fmi2SetReal", status)
-                if fetch is None:
-                    continue
-                status = get_real(handle, fetch[0], fetch[2], fetch[1])
-                if status > WARNING:
-                    raise inst.fail("fmi2GetReal", status)
-                values = fetch[1][:]
-                total = sum(values)
-                if total - total != 0.0:  # NaN or infinite somewhere (inf - inf is NaN)
-                    self._diverged(inst, values, time)
-                for array, runs in copies:
-                    for src, dst, n in runs:
-                        array[dst : dst + n] = values[src : src + n]
-                for src, dst, n in row_runs:
-                    row[dst : dst + n] = values[src : src + n]
-                if self.other_links:
-                    self._exchange_other(inst.name, late)
-            for inst, handle, set_real, buf in self._late:
-                status = set_real(handle, buf[0], buf[2], buf[1])
-                if status > WARNING:
-                    raise inst.fail("fmi2SetReal", status)
-            for link, value in late:
-                self.instances[link.dst].set_value(link.dst_var, value)
-        except CosimError as exc:
-            exc.time = time  # every call of an exchange happens at this communication point
-            exc.args = (exc.describe(),)
-            raise
-
-    def _exchange_other(self, source: str, late: list) -> None:
-        """Non-Real connections (rare): through fmpy's typed get/set, early or late like the Real ones."""
-        for link in self.other_links:
-            if link.src == source:
-                value = self.instances[link.src].get_values([link.src_var])[0]
-                if (link.dst, link.dst_var) in self.early:
-                    self.instances[link.dst].set_value(link.dst_var, value)
-                else:
-                    late.append((link, value))
-
-    def _diverged(self, inst: FmuInstance, values: Sequence[float], time: float) -> None:
-        for name, value in zip(self._fetch_names[inst.name], values, strict=True):
-            if not math.isfinite(value):
-                raise DivergenceError(
-                    f"output is {value!r}: the run diverged",
-                    file=inst.archive.path,
-                    component=inst.name,
-                    variable=name,
-                    time=time,
-                )
+    instance: FmuInstance
+    time: float
+    terminated: bool
+    last_successful_time: float | None
 
 
-class GaussSeidel:
+class Algorithm(Protocol):
+    name: str
+    row: list[Any]
+
+    def setup(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record: Sequence[tuple[str, str]],
+              file: str | None = None) -> None: ...  # fmt: skip
+
+    def initialize(self, t0: float) -> None: ...
+
+    def start(self, t0: float) -> None: ...
+
+    def do_step(self, t: float, h: float, t_next: float) -> StepRefused | None: ...
+
+
+class FixedStep:
+    """Every FMU steps from t to t + h in the system's component order, then values are exchanged at
+    t + h in the order the subclass chooses."""
+
+    name = ""
+
+    def __init__(self) -> None:
+        self.plan: ExchangePlan | None = None
+        self.row: list[Any] = []
+        self.watchdog = None  # set by the execution: a faults.Watchdog that watches each doStep
+
+    def exchange_plan(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file) -> ExchangePlan:
+        raise NotImplementedError
+
+    def setup(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record: Sequence[tuple[str, str]],
+              file: str | None = None) -> None:  # fmt: skip
+        self.plan = self.exchange_plan(wiring, instances, record, file)
+        self.row = self.plan.row
+        self._steppers = [(instances[c], instances[c].handle, instances[c].lib.DoStep) for c in wiring.components]
+
+    def initialize(self, t0: float) -> None:
+        self.plan.exchange(t0)
+
+    def start(self, t0: float) -> None:
+        self.plan.exchange(t0)
+
+    def do_step(self, t: float, h: float, t_next: float) -> StepRefused | None:
+        watchdog = self.watchdog
+        for inst, handle, step in self._steppers:
+            if watchdog is not None:
+                watchdog.arm(inst, t, "fmi2DoStep")
+            status = step(handle, t, h, 1)
+            if watchdog is not None:
+                watchdog.disarm()
+            if status & NOT_OK:
+                inst.time = t
+                if status != DISCARD:
+                    raise inst.fail("fmi2DoStep", status)
+                return StepRefused(inst, t, inst.terminated(), inst.last_successful_time())
+        self.plan.exchange(t_next)
+        return None
+
+
+class GaussSeidel(FixedStep):
     """Exchange in direct-feedthrough dependency order; no delay through feedthrough blocks."""
 
     name = "gauss-seidel"
 
-    def plan(
-        self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file: str | None = None
-    ) -> ExchangePlan:
+    def exchange_plan(self, wiring, instances, record, file) -> ExchangePlan:
         order = wiring.dependency_order(file)
         rank = {c: i for i, c in enumerate(order)}
         # Every input whose source comes earlier is set before the component's outputs are read: required
@@ -199,15 +124,14 @@ class GaussSeidel:
         return ExchangePlan(wiring, instances, order, early, record)
 
 
-class Jacobi:
+class Jacobi(FixedStep):
     """Read every output, then set every input: one step of delay per feedthrough block."""
 
     name = "jacobi"
 
-    def plan(
-        self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file: str | None = None
-    ) -> ExchangePlan:
+    def exchange_plan(self, wiring, instances, record, file) -> ExchangePlan:
         return ExchangePlan(wiring, instances, wiring.components, set(), record)
 
 
-ALGORITHMS = {GaussSeidel.name: GaussSeidel, Jacobi.name: Jacobi}
+ALGORITHMS: dict[str, type[FixedStep]] = {GaussSeidel.name: GaussSeidel, Jacobi.name: Jacobi}
+"""The algorithms by name: the one list the system files, the command line and the execution use."""

@@ -1,20 +1,23 @@
 """The execution: owns the FMU instances and the clock, and runs one co-simulation to its end.
 
-An :class:`Execution` reads nothing and plots nothing: it takes a :class:`~orchestrator.ssp.SystemDescription`
-(what is connected to what), an algorithm (how values cross the connections, :mod:`orchestrator.algorithms`)
-and observers (who records, :mod:`orchestrator.observers`). It loads each FMU file once, instantiates a
-component per use, applies parameters, initializes (propagating outputs to inputs inside initialization
-mode), then steps at t_n = t0 + n h (never a sum of steps) to the stop time.
+An :class:`Execution` takes a :class:`~orchestrator.ssp.SystemDescription` (what is connected to what),
+settings (which algorithm, :mod:`orchestrator.algorithms`, steps it) and observers (who records and
+reports, :mod:`orchestrator.observers`); it knows no observer by name. It loads each FMU file once,
+instantiates a component per use, and initializes in the order FMI 2.0 prescribes and other masters
+(fmpy, libcosim) follow: ``fmi2SetupExperiment``, then the parameters and start values, then
+``fmi2EnterInitializationMode``, the initial exchange, ``fmi2ExitInitializationMode``; then it reads back
+every value it set, so an FMU that ignored one is an error, not a silently different run. It steps at
+t_n = t0 + n h (never a sum of steps) to the stop time, or until an FMU asks to end the run.
 
-Whatever ends the run (the stop time, an error, Ctrl-C), observers are finished, so recorded results stay
-on disk; instances are terminated and freed (except after fmi2Fatal, which allows no further call);
-extracted FMUs are removed; and ``run.json`` says how the run ended.
+Whatever ends the run (the stop time, an FMU that terminates, an error, Ctrl-C), observers are finished,
+so recorded results stay on disk; instances are terminated and freed (except after fmi2Fatal, which
+allows no further call); extracted FMUs are removed; and the run record says how the run ended.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
-import json
+import logging
 import math
 import os
 import platform
@@ -25,17 +28,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .algorithms import ALGORITHMS
+from .algorithms import ALGORITHMS, StepRefused
 from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
-from .faults import Rollback, StepTimeoutInterrupt, Watchdog
-from .fmu import DISCARD, WARNING, FmuArchive, FmuInstance
-from .observers import CsvRecorder, Observer, ProgressBar
+from .faults import RetryOnDiscard, StepTimeoutInterrupt, Watchdog
+from .fmu import DISCARD, FmuArchive, FmuInstance
+from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
 from .recording import select_columns
 from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv, value_type
 from .wiring import Wiring, resolve
 
 DEFAULT_STEP = 0.01
 EXIT_STUCK = 3  # exit status of a process ended by the watchdog
+log = logging.getLogger("orchestrator")
 
 
 @dataclass
@@ -52,16 +56,16 @@ class RunSettings:
     checkpoint_every: int = 100  # communication points between saved states, for a retry
     max_halvings: int = 4  # a discarded step is retried in 2, 4, ... 2**max_halvings sub-steps
     step_timeout: float | None = None  # wall-clock limit (s) of one doStep; None: no limit
+    strict: bool = False  # an input neither connected nor given a value is an error, not a warning
 
 
 @dataclass
 class RunSummary:
-    status: str
+    status: str  # completed | terminated
     steps: int
     time: float
     wall_time: float
     columns: list[str]
-    out_dir: Path | None
     error: CosimError | None = None
     info: dict[str, Any] = field(default_factory=dict)
 
@@ -78,12 +82,10 @@ def parameter_overrides(
     return out
 
 
-def _settle(value: ParameterValue, var_type: str) -> Any:
-    if var_type == "Real":
-        return float(value.value)
-    if var_type in ("Integer", "Enumeration"):
-        return int(value.value)
-    return value.value
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
 
 
 class Execution:
@@ -95,34 +97,29 @@ class Execution:
         settings: RunSettings | None = None,
         overrides: Mapping[str, ParameterValue] | None = None,
         observers: Sequence[Observer] = (),
-        out_dir: str | Path | None = None,
-        progress: bool = False,
         parameter_sets: Sequence[str | Path] = (),
         archives: Mapping[Path, FmuArchive] | None = None,
-        csv_process: bool = False,
     ) -> None:
         self.system = system if isinstance(system, SystemDescription) else read_ssd(system)
         # Pre-loaded FMU archives by resolved path (e.g. a worker's cache): used as they are, not closed here.
         self._shared_archives = dict(archives or {})
-        self.csv_process = csv_process  # format results.csv in a writer process (a spare core)
         self.settings = settings or RunSettings()
         self.overrides = dict(overrides or {})
         self.parameter_sets = [str(p) for p in parameter_sets]
         self.observers: list[Observer] = list(observers)
-        self.out_dir = Path(out_dir) if out_dir is not None else None
-        self.progress = progress
         self.archives: dict[str, FmuArchive] = {}
         self.instances: dict[str, FmuInstance] = {}
         self.wiring: Wiring | None = None
         self.columns: list[str] = []
+        self.column_types: list[str] = []
         self.steps = 0
         self.time_reached: float | None = None
-        self._initialized: set[str] = set()
-        self._log_file = None
+        self.terminated: dict[str, Any] | None = None  # who ended the run early, and when
+        self.warnings: list[str] = []
         self.retries: list[dict[str, Any]] = []  # discarded steps that were retried
-        self._started: list[Observer] = []
+        self.run_info: dict[str, Any] = {}  # the run record's content once the run has ended
+        self._initialized: set[str] = set()
         self._info: dict[str, Any] = {}
-        self.run_info: dict[str, Any] = {}  # run.json's content once the run has ended
         self._wall0 = 0.0
         exp = self.system.experiment
         s = self.settings
@@ -138,6 +135,9 @@ class Execution:
         if not (self.step_size > 0 and math.isfinite(self.step_size)):
             raise CosimError(f"step size {self.step_size!r} must be a positive number", file=file)
         span = self.stop_time - self.start_time
+        if not math.isfinite(span):
+            raise CosimError(f"start time {self.start_time!r} and stop time {self.stop_time!r} must be finite",
+                             file=file)  # fmt: skip
         if span < 0:
             raise CosimError(f"stop time {self.stop_time} is before start time {self.start_time}", file=file)
         self.n_steps = round(span / self.step_size)
@@ -151,39 +151,46 @@ class Execution:
             raise CosimError(f"record_every = {self.settings.record_every} must be >= 1", file=file)
 
     # ------------------------------------------------------------------------------------ set-up
-    def _log(self, component: str, status: int, text: str) -> None:
-        if self._log_file is not None:
-            self._log_file.write(f"[{component}] status {status}: {text}\n")
+    def _log(self, component: str, status: int, category: str, text: str) -> None:
+        for obs in self.observers:
+            obs.log(component, status, category, text)
 
     def load(self) -> None:
-        """Check and extract each FMU file once; instantiate one instance per component."""
+        """Check and extract each FMU file once; resolve the wiring; instantiate one instance per component."""
         by_path: dict[Path, FmuArchive] = dict(self._shared_archives)
         for name, component in self.system.components.items():
             key = component.source.resolve()
             if key not in by_path:
                 by_path[key] = FmuArchive(component.source, component=name)
             self.archives[name] = by_path[key]
-        self.wiring = resolve(self.system, self.archives, self.overrides)
+        self.wiring = resolve(self.system, self.archives, self.overrides, strict=self.settings.strict)
+        for component, variable in self.wiring.open_inputs:
+            start = self.archives[component].variables[variable].start
+            self._warn(f"input {component}.{variable} is neither connected nor given a value: it keeps its start "
+                       f"value {start!r}")  # fmt: skip
         for name in self.system.components:
             self.instances[name] = FmuInstance(self.archives[name], name, log_sink=self._log)
+
+    def _warn(self, text: str) -> None:
+        self.warnings.append(text)
+        log.warning("%s: %s", self.system.path, text)
 
     def _record_columns(self) -> list[tuple[str, str]]:
         variables = {name: self.archives[name].md.modelVariables for name in self.system.components}
         chosen, unmatched = select_columns(variables, self.settings.record)
-        exact = set(self.settings.record)
-        unmatched += [f"{c}.{v.name} ({v.type})" for c, v in chosen if v.type != "Real" and f"{c}.{v.name}" in exact]
-        chosen = [(c, v) for c, v in chosen if v.type == "Real"]
         if unmatched:
-            raise CosimError(f"recorded variable pattern(s) match no Real variable: {', '.join(unmatched)}",
+            raise CosimError(f"recorded variable pattern(s) match no variable: {', '.join(unmatched)}",
                              file=str(self.system.path))  # fmt: skip
+        self.column_types = [v.type for _, v in chosen]
         return [(c, v.name) for c, v in chosen]
 
     def apply_parameters(self) -> None:
+        """Set every parameter and start value (after fmi2SetupExperiment, before initialization mode)."""
         for name, values in self.wiring.parameters.items():
             inst = self.instances[name]
             for var_name, value in values.items():
                 try:
-                    inst.set_value(var_name, _settle(value, inst.variable(var_name).type))
+                    inst.set_value(var_name, value.value)
                 except FmuCallError as exc:
                     raise ParameterError(
                         f"the FMU rejected {var_name} = {value.value!r}: {exc.message}",
@@ -193,16 +200,39 @@ class Execution:
                         variable=var_name,
                     ) from None
 
-    def initialize(self, plan) -> None:
+    def check_parameters_held(self) -> None:
+        """Read back every value set before initialization: an FMU that dropped one (as one that resets its
+        parameters in fmi2SetupExperiment does with a master that sets them earlier) is an error."""
+        connected = {(link.dst, link.dst_var) for link in self.wiring.links}
+        for name, values in self.wiring.parameters.items():
+            names = [v for v in values if (name, v) not in connected]
+            if not names:
+                continue
+            held = self.instances[name].get_values(names)
+            for var_name, now in zip(names, held, strict=True):
+                value = values[var_name]
+                if not _same(now, value.value):
+                    raise ParameterError(
+                        f"{var_name} was set to {value.value!r} but the FMU holds {now!r} after initialization: "
+                        "it ignored or changed the value",
+                        file=value.file,
+                        line=value.line,
+                        component=name,
+                        variable=var_name,
+                    )
+
+    def initialize(self, algorithm) -> None:
         for inst in self.instances.values():
             inst.time = self.start_time
-            inst.call("setupExperiment", None, self.start_time, self.stop_time)
+            inst.setup_experiment(self.start_time, self.stop_time)
+        self.apply_parameters()
         for inst in self.instances.values():
-            inst.call("enterInitializationMode")
+            inst.enter_initialization_mode()
             self._initialized.add(inst.name)
-        plan.exchange(self.start_time)  # initial values reach the inputs inside initialization mode
+        algorithm.initialize(self.start_time)  # initial values reach the inputs inside initialization mode
         for inst in self.instances.values():
-            inst.call("exitInitializationMode")
+            inst.exit_initialization_mode()
+        self.check_parameters_held()
 
     # --------------------------------------------------------------------------------------- run
     def info(self) -> dict[str, Any]:
@@ -232,58 +262,56 @@ class Execution:
                 name: {k: v.value for k, v in values.items()}
                 for name, values in (self.wiring.parameters if self.wiring else {}).items()
             },
+            "columns": self.columns,
+            "column_types": self.column_types,
             "versions": {
-                "auv_cosim": __version__,
+                "orchestrator": __version__,
                 "python": platform.python_version(),
                 "fmpy": __import__("fmpy").__version__,
             },
         }
 
-    def _write_run_json(self, info: dict[str, Any], status: dict[str, Any]) -> None:
-        if self.out_dir is None:
-            return
-        self.out_dir.mkdir(parents=True, exist_ok=True)
-        tmp = self.out_dir / "run.json.part"
-        tmp.write_text(json.dumps({**info, **status}, indent=2, default=str) + "\n")
-        tmp.replace(self.out_dir / "run.json")
+    def _status(self, state: str, error: CosimError | None) -> dict[str, Any]:
+        return {
+            "system": str(self.system.path),
+            "status": state,
+            "steps": self.steps,
+            "time_reached": self.time_reached,
+            "wall_time_s": _time.perf_counter() - self._wall0,
+            "error": error.as_dict() if error else None,
+            "terminated": self.terminated,
+            "retries": self.retries,
+            "warnings": self.warnings,
+        }
 
     def run(self) -> RunSummary:
-        """Run to the stop time; on failure raise the CosimError after saving everything."""
-        wall0 = self._wall0 = _time.perf_counter()
-        observers = list(self.observers)
+        """Run to the stop time (or until an FMU ends the run); on failure raise the CosimError after saving
+        everything."""
+        self._wall0 = _time.perf_counter()
         error: CosimError | None = None
         unexpected: Exception | None = None
         state = "running"
         info: dict[str, Any] = {}
-        started: list[Observer] = self._started
+        algorithm = None
         try:
-            if self.out_dir is not None:
-                self.out_dir.mkdir(parents=True, exist_ok=True)
-                self._log_file = open(self.out_dir / "fmu.log", "w", buffering=1)
-                observers.insert(0, CsvRecorder(self.out_dir / "results.csv", process=self.csv_process))
-            if self.progress:
-                observers.append(ProgressBar(self.n_steps, label=self.system.name))
             self.load()
             record = self._record_columns()
             self.columns = [f"{c}.{v}" for c, v in record]
-            plan = ALGORITHMS[self.algorithm_name]().plan(self.wiring, self.instances, record, str(self.system.path))
+            algorithm = ALGORITHMS[self.algorithm_name]()
+            algorithm.setup(self.wiring, self.instances, record, str(self.system.path))
             info = self._info = self.info()
-            info["columns"] = self.columns
             info["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-            self._write_run_json(info, {"status": state})
-            for obs in observers:
+            for obs in self.observers:
                 obs.start(self.columns, info)
-                started.append(obs)
-            self.apply_parameters()
-            self.initialize(plan)
-            self._loop(plan, observers)
-            state = "completed"
+            self.initialize(algorithm)
+            self._loop(algorithm)
+            state = "terminated" if self.terminated else "completed"
         except CosimError as exc:
             error, state = exc, "failed"
         except StepTimeoutInterrupt:  # the watchdog's interrupt landed outside the stepping loop
             state = "failed"
             error = CosimError(
-                "a doStep exceeded the wall-clock limit", time=self.time_reached, file=str(self.system.path)
+                "an FMI call exceeded the wall-clock limit", time=self.time_reached, file=str(self.system.path)
             )
         except KeyboardInterrupt:
             state = "interrupted"
@@ -293,16 +321,8 @@ class Execution:
             error = CosimError(f"internal error: {type(exc).__name__}: {exc}", time=self.time_reached,
                                file=str(self.system.path))  # fmt: skip
         finally:
-            wall = _time.perf_counter() - wall0
-            status = {
-                "status": state,
-                "steps": self.steps,
-                "time_reached": self.time_reached,
-                "wall_time_s": wall,
-                "error": error.as_dict() if error else None,
-                "retries": self.retries,
-            }
-            for obs in started:
+            status = self._status(state, error)
+            for obs in self.observers:
                 try:
                     obs.finish(status)
                 except Exception as exc:  # a failing recorder must not hide the run's own error
@@ -311,71 +331,53 @@ class Execution:
                         state = status["status"] = "failed"
                         error = CosimError(f"recording failed: {exc}", file=str(self.system.path))
                         status["error"] = error.as_dict()
+            if isinstance(algorithm, RetryOnDiscard):
+                algorithm.close()
             self.close()
-            if not info:
-                try:
-                    info = self.info()
-                except Exception:
-                    info = {"system": str(self.system.path)}
-            self._write_run_json(info, status)
-            self.run_info = {**info, **status}
-        summary = RunSummary(state, self.steps, self.time_reached, wall, self.columns, self.out_dir, error, info)
+            self.run_info = {**(info or {"system": str(self.system.path)}), **status}
+        summary = RunSummary(state, self.steps, self.time_reached, status["wall_time_s"], self.columns, error,
+                             self.run_info)  # fmt: skip
         if unexpected is not None:
             raise unexpected
         if error is not None:
             raise error
         return summary
 
-    def _loop(self, plan, observers: Sequence[Observer]) -> None:
+    def _loop(self, algorithm) -> None:
         t0, h, n_steps = self.start_time, self.step_size, self.n_steps
         s = self.settings
         every = s.record_every
         instances = [self.instances[c] for c in self.wiring.components]
-        steppers = [(inst, inst.handle, inst.raw_do_step) for inst in instances]
-        row = plan.row
-        exchange = plan.exchange
         watchdog = None
         if s.step_timeout is not None:
             watchdog = Watchdog(s.step_timeout, self._abandon)
+            algorithm.watchdog = watchdog
             watchdog.start()
-        rollback, no_rollback = None, "retrying is off (on_discard = 'stop')"
+        step, no_retry = algorithm, "retrying is off (on_discard = 'stop')"
         if s.on_discard == "retry":
-            no_rollback = Rollback.possible(instances)
-            if no_rollback is None:
-                rollback = Rollback(instances, s.checkpoint_every, s.max_halvings, watchdog)
+            no_retry = RetryOnDiscard.possible(instances)
+            if no_retry is None:
+                step = RetryOnDiscard(algorithm, instances, s.checkpoint_every, s.max_halvings)
+                self.retries = step.retries
+        do_step = step.do_step
+        row = algorithm.row
+        samplers = [obs.sample for obs in self.observers]
+        step.start(t0)
+        self.time_reached = t0
+        for sample in samplers:
+            sample(0, t0, row)
         try:
-            for n in range(n_steps + 1):
-                t = t0 + n * h
-                exchange(t)
-                self.time_reached = t
-                if n % every == 0 or n == n_steps:
-                    for obs in observers:
-                        obs.sample(n, t, row)
-                if n == n_steps:
-                    break
-                if rollback is not None:
-                    rollback.maybe_checkpoint(n)
-                for inst, handle, do_step in steppers:
-                    if watchdog is not None:
-                        watchdog.arm(inst, t)
-                    status = do_step(handle, t, h, 1)
-                    if watchdog is not None:
-                        watchdog.disarm()
-                    if status > WARNING:
-                        inst.time = t
-                        if status != DISCARD:
-                            raise inst.fail("fmi2DoStep", status)
-                        if rollback is None:
-                            raise FmuCallError(
-                                "fmi2DoStep returned Discard (the FMU could not complete the step) and the step "
-                                f"cannot be retried: {no_rollback}" + inst._last_messages(),
-                                status=DISCARD, function="fmi2DoStep", file=inst.archive.path, component=inst.name,
-                                time=t,
-                            )  # fmt: skip
-                        sub_steps = 2 ** rollback.retry(n, t0, h, exchange, inst)
-                        self.retries.append({"time": t, "component": inst.name, "sub_steps": sub_steps})
-                        break
+            for n in range(n_steps):
+                t_next = t0 + (n + 1) * h
+                refused = do_step(t0 + n * h, h, t_next)
+                if refused is not None:
+                    self._refused(refused, no_retry)
+                    return
                 self.steps = n + 1
+                self.time_reached = t_next
+                if (n + 1) % every == 0 or n + 1 == n_steps:
+                    for sample in samplers:
+                        sample(n + 1, t_next, row)
         except StepTimeoutInterrupt:
             raise watchdog.fired from None
         except FmuCallError as exc:
@@ -385,59 +387,65 @@ class Execution:
         finally:
             if watchdog is not None:
                 watchdog.stop()
-            if rollback is not None:
-                rollback.close()
+            if step is not algorithm:
+                step.close()
+
+    def _refused(self, refused: StepRefused, no_retry: str) -> None:
+        inst = refused.instance
+        if refused.terminated:
+            # The FMU asks to end the run (FMI 2.0 fmi2Terminated): a clean end at the last completed point.
+            self.terminated = {
+                "component": inst.name,
+                "time": refused.time,
+                "last_successful_time": refused.last_successful_time,
+                "message": inst.recent_messages().removeprefix(": ") or None,
+            }
+            return
+        raise FmuCallError(
+            "fmi2DoStep returned Discard (the FMU could not complete the step) and the step cannot be retried: "
+            f"{no_retry}" + inst.recent_messages(),
+            status=DISCARD, function="fmi2DoStep", file=inst.archive.path, component=inst.name, time=refused.time,
+        )  # fmt: skip
 
     def _abandon(self, error: CosimError) -> None:
         """From the watchdog: an FMU is stuck in native code. Save what was recorded, say so, end the process."""
         error.message += "; the FMU was stuck in native code, so the process ended without freeing it"
         error.args = (error.describe(),)
-        status = {
-            "status": "failed",
-            "steps": self.steps,
-            "time_reached": self.time_reached,
-            "wall_time_s": _time.perf_counter() - self._wall0,
-            "error": error.as_dict(),
-            "retries": self.retries,
-        }
-        for obs in self._started:
+        status = self._status("failed", error)
+        for obs in self.observers:
             try:
                 obs.finish(status)
             except Exception as exc:
                 print(f"warning: observer {type(obs).__name__} failed to finish: {exc}", file=sys.stderr)
-        self._write_run_json(self._info, status)
         shared = {id(a) for a in self._shared_archives.values()}
         for archive in set(self.archives.values()):
             if id(archive) not in shared:
                 archive.close()
-        print(f"auv-cosim: error: {error}", file=sys.stderr, flush=True)
+        print(f"error: {error}", file=sys.stderr, flush=True)
         os._exit(EXIT_STUCK)
 
     def close(self) -> None:
-        """Terminate and free every instance, remove extracted FMUs. Safe to call twice."""
+        """Terminate every initialized instance, free every instance, remove extracted FMUs. Safe to call twice."""
         for name, inst in self.instances.items():
             if inst.freed:
                 continue
             if name in self._initialized and not inst.fatal:
                 try:
-                    inst.slave.fmi2Terminate(inst.slave.component)
-                except Exception:
-                    pass
+                    inst.terminate()
+                except CosimError:
+                    pass  # the run's own outcome is already decided; freeing comes next either way
             inst.free()
         shared = {id(a) for a in self._shared_archives.values()}
         for archive in set(self.archives.values()):
             if id(archive) not in shared:
                 archive.close()
-        if self._log_file is not None:
-            self._log_file.close()
-            self._log_file = None
 
 
 @dataclass
 class RunOutcome:
     """How one run ended (:func:`run_system`): never raised, always returned."""
 
-    status: str  # completed | failed | interrupted | terminated
+    status: str  # completed | terminated | failed | interrupted
     steps: int
     time: float | None
     wall_time: float
@@ -470,30 +478,24 @@ def run_system(
 
     Parameters come from ``parameter_sets`` (SSV files, later ones win), then ``parameters``
     (``{"controller.alpha1_x": 1.0}``), then ``overrides`` (already typed values). ``keep``: the recorded
-    values in :attr:`RunOutcome.results`; ``out_dir``: results.csv, run.json and fmu.log there. A
-    :class:`CosimError` (a bad file, a rejected parameter, an FMU that fails, a run that diverges) is
-    returned in the outcome, with everything recorded up to it; anything else (a bug) propagates.
+    values in :attr:`RunOutcome.results`; ``out_dir``: results.csv, run.json and fmu.log there
+    (:func:`~orchestrator.observers.output_observers`). A :class:`CosimError` (a bad file, a rejected
+    parameter, an FMU that fails, a run that diverges) is returned in the outcome, with everything recorded
+    up to it; anything else (a bug) propagates.
     """
-    from .observers import MemoryRecorder
-
     t0 = _time.perf_counter()
     memory = MemoryRecorder() if keep else None
-    values = parameter_overrides(parameter_sets, parameters)
-    values.update(overrides or {})
+    out = Path(out_dir) if out_dir is not None else None
     try:
-        execution = Execution(
-            system,
-            settings,
-            values,
-            [*([memory] if memory else []), *observers],
-            out_dir,
-            progress,
-            parameter_sets,
-            archives=archives,
-            csv_process=csv_process,
-        )
+        values = parameter_overrides(parameter_sets, parameters)
+        values.update(overrides or {})
+        execution = Execution(system, settings, values, (), parameter_sets, archives=archives)
     except CosimError as exc:
         return RunOutcome("failed", 0, None, _time.perf_counter() - t0, exc, {}, None, None)
+    composed: list[Observer] = [*([memory] if memory else []), *(output_observers(out, csv_process) if out else [])]
+    if progress:
+        composed.append(ProgressBar(execution.n_steps, label=execution.system.name))
+    execution.observers = [*composed, *observers]
     try:
         summary = execution.run()
         status, error = summary.status, None
@@ -506,8 +508,8 @@ def run_system(
         _time.perf_counter() - t0,
         error,
         execution.run_info,
-        memory.result() if memory is not None and memory.columns else None,
-        execution.out_dir,
+        memory.result() if memory is not None else None,
+        out,
     )
 
 
@@ -525,20 +527,14 @@ def simulate(
     out_dir: str | Path | None = None,
     observers: Sequence[Observer] = (),
     progress: bool = False,
+    strict: bool = False,
 ):
     """Run a system and return its recorded results as a structured numpy array (and write them to
-    ``out_dir`` when given). Parameters: SSV files, then ``parameters`` (``{"controller.alpha1_x": 1.0}``)."""
-    from .observers import MemoryRecorder
-
-    memory = MemoryRecorder()
-    execution = Execution(
-        system,
-        RunSettings(start_time, stop_time, step_size, algorithm, tuple(record), record_every),
-        parameter_overrides(parameter_sets, parameters),
-        [memory, *observers],
-        out_dir,
-        progress,
-        parameter_sets,
-    )
-    execution.run()
-    return memory.result()
+    ``out_dir`` when given); raise the run's :class:`CosimError` if it failed. Parameters: SSV files, then
+    ``parameters`` (``{"controller.alpha1_x": 1.0}``)."""
+    settings = RunSettings(start_time, stop_time, step_size, algorithm, tuple(record), record_every, strict=strict)
+    run = run_system(system, settings=settings, parameter_sets=parameter_sets, parameters=parameters,
+                     out_dir=out_dir, observers=observers, progress=progress)  # fmt: skip
+    if run.error is not None:
+        raise run.error
+    return run.results

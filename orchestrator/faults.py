@@ -1,7 +1,7 @@
 """What the execution does when a step goes wrong: roll back and retry a discarded step, and watch for a
 doStep that never returns.
 
-Rollback (``fmi2Discard``: "I could not complete this step")
+Retry (``fmi2Discard``: "I could not complete this step"), a wrapper around an algorithm
     When every FMU can get and set its state (``canGetAndSetFMUstate``) and handle a variable step, the
     execution saves all states every ``checkpoint_every`` communication points. A discarded step at
     t_n is then retried: every FMU goes back to the last checkpoint, the steps up to t_n are replayed
@@ -26,7 +26,7 @@ import time
 from collections.abc import Callable, Sequence
 
 from .errors import FmuCallError, StepTimeoutError
-from .fmu import DISCARD, WARNING, FmuInstance
+from .fmu import DISCARD, FmuInstance
 
 
 class StepTimeoutInterrupt(BaseException):
@@ -43,14 +43,15 @@ class Watchdog(threading.Thread):
         self.grace = grace if grace is not None else max(1.0, limit)
         self.on_stuck = on_stuck
         self.target = threading.get_ident()
-        self.current: tuple[FmuInstance, float] | None = None
+        self.current: tuple[FmuInstance, float, str] | None = None
         self.deadline = 0.0
         self.fired: StepTimeoutError | None = None
         self._halt = threading.Event()
 
-    def arm(self, inst: FmuInstance, t: float) -> None:
-        self.current = (inst, t)
+    def arm(self, inst: FmuInstance, t: float, function: str = "fmi2DoStep") -> None:
+        # The deadline first: a poll between the two writes must not see a new call with an old deadline.
         self.deadline = time.monotonic() + self.limit
+        self.current = (inst, t, function)
 
     def disarm(self) -> None:
         self.current = None
@@ -64,9 +65,9 @@ class Watchdog(threading.Thread):
             current = self.current
             if current is None or time.monotonic() < self.deadline:
                 continue
-            inst, t = current
+            inst, t, function = current
             self.fired = StepTimeoutError(
-                f"fmi2DoStep did not return within the wall-clock limit of {self.limit:g} s",
+                f"{function} did not return within the wall-clock limit of {self.limit:g} s",
                 file=inst.archive.path,
                 component=inst.name,
                 time=t,
@@ -83,18 +84,20 @@ class Watchdog(threading.Thread):
             return
 
 
-class Rollback:
-    """Checkpoints of every FMU's state and the retry of a discarded step (module docstring)."""
+class RetryOnDiscard:
+    """An algorithm that retries a discarded step from a rolled-back state (module docstring): a wrapper
+    with the algorithm protocol of :mod:`orchestrator.algorithms` around another algorithm."""
 
-    def __init__(
-        self, instances: Sequence[FmuInstance], every: int, max_halvings: int, watchdog: Watchdog | None = None
-    ) -> None:
+    def __init__(self, inner, instances: Sequence[FmuInstance], every: int, max_halvings: int) -> None:
+        self.inner = inner
+        self.name = inner.name
         self.instances = list(instances)
-        self.watchdog = watchdog
         self.every = max(1, every)
         self.max_halvings = max_halvings
-        self.checkpoint: tuple[int, list] | None = None
-        self.force = False
+        self.checkpoint: list | None = None
+        self.since: list[tuple[float, float, float]] = []  # the steps done since the checkpoint
+        self.force = True  # a checkpoint at the first step
+        self.retries: list[dict] = []
 
     @staticmethod
     def possible(instances: Sequence[FmuInstance]) -> str | None:
@@ -107,59 +110,76 @@ class Rollback:
                 return f"{inst.name} cannot handle a variable communication step"
         return None
 
+    @property
+    def row(self):
+        return self.inner.row
+
+    def setup(self, *args, **kwargs) -> None:
+        self.inner.setup(*args, **kwargs)
+
+    def initialize(self, t0: float) -> None:
+        self.inner.initialize(t0)
+
+    def start(self, t0: float) -> None:
+        self.inner.start(t0)
+
     def _save(self) -> list:
-        return [inst.call("getFMUstate") for inst in self.instances]
+        return [inst.get_state() for inst in self.instances]
 
     def _restore(self, states: list) -> None:
         for inst, state in zip(self.instances, states, strict=True):
-            inst.call("setFMUstate", state)
+            inst.set_state(state)
 
     def _free(self, states: list) -> None:
         for inst, state in zip(self.instances, states, strict=True):
             if not inst.fatal:
-                inst.call("freeFMUstate", state)
-
-    def maybe_checkpoint(self, n: int) -> None:
-        """Save every state at communication point n when it is a checkpoint (or right after a retry, so
-        that a replay never passes through a step that needed sub-steps)."""
-        if n % self.every == 0 or self.force:
-            self.force = False
-            states = self._save()
-            if self.checkpoint is not None:
-                self._free(self.checkpoint[1])
-            self.checkpoint = (n, states)
+                inst.free_state(state)
 
     def close(self) -> None:
         if self.checkpoint is not None:
-            self._free(self.checkpoint[1])
+            self._free(self.checkpoint)
             self.checkpoint = None
 
-    def retry(self, n: int, t0: float, h: float, exchange: Callable[[float], None], discarding: FmuInstance) -> int:
-        """Bring every FMU from t_n to t_n+1 after ``discarding`` refused the step; return the halvings used."""
-        c, states = self.checkpoint
-        self._restore(states)
-        for m in range(c, n):  # replay to t_n, exactly as it went the first time
-            t = t0 + m * h
-            exchange(t)
-            failed = step_all(self.instances, t, h, self.watchdog)
-            if failed is not None:
+    def do_step(self, t: float, h: float, t_next: float):
+        # A checkpoint every `every` steps, and right after a retry, so that a replay never passes through
+        # a step that needed sub-steps.
+        if self.force or len(self.since) >= self.every:
+            self.force = False
+            states = self._save()
+            self.close()
+            self.checkpoint, self.since = states, []
+        refused = self.inner.do_step(t, h, t_next)
+        if refused is None:
+            self.since.append((t, h, t_next))
+            return None
+        if refused.terminated:
+            return refused  # the FMU asks to end the run: nothing to retry
+        halvings = self._retry(t, h, t_next, refused.instance)
+        self.retries.append({"time": t, "component": refused.instance.name, "sub_steps": 2**halvings})
+        return None
+
+    def _retry(self, t_n: float, h: float, t_next: float, discarding: FmuInstance) -> int:
+        """Bring every FMU from t_n to t_n + h after ``discarding`` refused the step; return the halvings used."""
+        self._restore(self.checkpoint)
+        for t, step, t_next in self.since:  # replay to t_n, exactly as it went the first time
+            refused = self.inner.do_step(t, step, t_next)
+            if refused is not None:
                 raise FmuCallError(
                     "fmi2DoStep returned Discard while replaying steps it had completed before: the FMU is "
                     "not deterministic, so the step cannot be retried",
-                    status=DISCARD, function="fmi2DoStep", file=failed.archive.path, component=failed.name, time=t,
+                    status=DISCARD, function="fmi2DoStep", file=refused.instance.archive.path,
+                    component=refused.instance.name, time=t,
                 )  # fmt: skip
         at_n = self._save()
-        t_n = t0 + n * h
         try:
             for k in range(1, self.max_halvings + 1):
                 parts = 2**k
                 sub = h / parts
                 for j in range(parts):
                     ts = t_n + j * sub
-                    exchange(ts)
-                    failed = step_all(self.instances, ts, sub, self.watchdog)
-                    if failed is not None:
-                        discarding = failed
+                    refused = self.inner.do_step(ts, sub, t_n + (j + 1) * sub if j + 1 < parts else t_next)
+                    if refused is not None:
+                        discarding = refused.instance
                         break
                 else:
                     self.force = True
@@ -169,24 +189,6 @@ class Rollback:
             self._free(at_n)
         raise FmuCallError(
             f"fmi2DoStep returned Discard for the step from t = {t_n:.9g} s even in {2**self.max_halvings} "
-            f"sub-steps of {h / 2**self.max_halvings:.3g} s" + discarding._last_messages(),
+            f"sub-steps of {h / 2**self.max_halvings:.3g} s" + discarding.recent_messages(),
             status=DISCARD, function="fmi2DoStep", file=discarding.archive.path, component=discarding.name, time=t_n,
         )  # fmt: skip
-
-
-def step_all(
-    instances: Sequence[FmuInstance], t: float, h: float, watchdog: Watchdog | None = None
-) -> FmuInstance | None:
-    """doStep every instance; return the first that discarded (the rest were not stepped), raise on Error."""
-    for inst in instances:
-        if watchdog is not None:
-            watchdog.arm(inst, t)
-        status = inst.raw_do_step(inst.handle, t, h, 1)
-        if watchdog is not None:
-            watchdog.disarm()
-        if status > WARNING:
-            inst.time = t
-            if status == DISCARD:
-                return inst
-            raise inst.fail("fmi2DoStep", status)
-    return None

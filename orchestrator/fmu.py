@@ -1,19 +1,21 @@
-"""FMU archives and instances on fmpy's FMI 2.0 API, with no assumption about who wrote the FMU.
+"""FMU archives and instances, with no assumption about who wrote the FMU.
 
 :class:`FmuArchive` treats an ``.fmu`` as untrusted input: it is checked before anything is extracted
 (a zip, no entry escaping the extraction folder, no links, a sane uncompressed size, a
-``modelDescription.xml`` that validates, co-simulation support, a binary for this platform), extracted
-once into a private folder and removed by :meth:`FmuArchive.close`. :class:`FmuInstance` is one
-instance (a component) of an archive: fmpy's ``FMU2Slave`` with the FMU's log captured, variables by
-name, and every FMI status above Warning turned into :class:`~orchestrator.errors.FmuCallError` naming
-the component, the function and the time, with the FMU's own last messages.
+``modelDescription.xml`` that validates (fmpy's reader and schemas), co-simulation support, a plain model
+identifier and a binary for this platform inside the archive), extracted once into a private folder and
+removed by :meth:`FmuArchive.close`. :class:`FmuInstance` is one instance (a component) of an archive on
+the raw FMI functions of :mod:`orchestrator.fmi2`: variables by name and type, typed buffers for the
+master's hot path, the FMU's log captured, and every status other than OK and Warning (also one outside
+the FMI enumeration) turned into :class:`~orchestrator.errors.FmuCallError` naming the component, the
+function, the variable and the time, with the FMU's own last messages.
 """
 
 from __future__ import annotations
 
 import ctypes
 import hashlib
-import os
+import math
 import shutil
 import stat
 import tempfile
@@ -21,18 +23,20 @@ import zipfile
 from collections import deque
 from collections.abc import Iterable, Sequence
 from pathlib import Path, PurePosixPath
-from typing import Any
+from typing import Any, NamedTuple
 
 import fmpy
 from fmpy import read_model_description
-from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.model_description import ModelDescription, ScalarVariable
 
+from . import fmi2
 from .errors import FmuCallError, FmuLoadError
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
-OK, WARNING, DISCARD, ERROR, FATAL = range(5)
+OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
+NOT_OK = -2
+"""``status & NOT_OK`` is nonzero for every status but OK (0) and Warning (1), negative ones included:
+the one test the hot path makes."""
 MAX_UNCOMPRESSED = 1 << 30  # 1 GiB: far above any real FMU, far below a zip bomb's claim
 MAX_RATIO = 1000  # uncompressed / compressed per entry
 MAX_ENTRIES = 100_000
@@ -106,8 +110,14 @@ class FmuArchive:
             if self.md.coSimulation is None:
                 raise FmuLoadError("the FMU does not support co-simulation", file=self.path, component=component)
             self.model_identifier = self.md.coSimulation.modelIdentifier
-            binary = self.unzip_dir / "binaries" / fmpy.platform / (self.model_identifier + fmpy.sharedLibraryExtension)
-            if not binary.is_file():
+            if not _plain_name(self.model_identifier):
+                raise FmuLoadError(
+                    f"modelIdentifier {self.model_identifier!r} is not a plain file name (FMI 2.0 section 2.2.1)",
+                    file=self.path,
+                    component=component,
+                )
+            binary = fmi2.library_path(self.unzip_dir, self.model_identifier)
+            if not binary.is_file() or self.unzip_dir.resolve() not in binary.resolve().parents:
                 raise FmuLoadError(
                     f"no binary for this platform ({fmpy.platform}): binaries/{fmpy.platform}/"
                     f"{self.model_identifier}{fmpy.sharedLibraryExtension} is missing",
@@ -117,6 +127,7 @@ class FmuArchive:
         except BaseException:
             self.close()
             raise
+        self.binary = binary
         self.variables: dict[str, ScalarVariable] = {v.name: v for v in self.md.modelVariables}
         # Direct feedthrough: output vr -> set of input vrs; no dependencies attribute means "all inputs".
         inputs = [v for v in self.md.modelVariables if v.causality == "input"]
@@ -125,7 +136,6 @@ class FmuArchive:
             deps = unknown.dependencies
             names = {v.name for v in inputs} if deps is None else {d.name for d in deps if d.causality == "input"}
             self.feedthrough[unknown.variable.name] = names
-        self.users = 0
 
     def _extract(self, zf: zipfile.ZipFile, infos: Iterable[zipfile.ZipInfo]) -> None:
         root = self.unzip_dir.resolve()
@@ -140,19 +150,76 @@ class FmuArchive:
             with zf.open(info) as src, open(target, "wb") as dst:
                 shutil.copyfileobj(src, dst, 1 << 20)
 
-    @property
-    def can_get_set_state(self) -> bool:
-        return bool(self.md.coSimulation.canGetAndSetFMUstate)
+    def enumeration_value(self, variable: str, item: str | int) -> int:
+        """The integer of an Enumeration variable's item, given by name (as SSP writes it) or number."""
+        var = self.variables[variable]
+        items = {i.name: int(i.value) for i in (var.declaredType.items if var.declaredType is not None else [])}
+        if isinstance(item, int) and not isinstance(item, bool):
+            if items and item not in items.values():
+                raise ValueError(f"{item} is not a value of {var.declaredType.name} ({_listing(items)})")
+            return item
+        if item in items:
+            return items[item]
+        try:
+            number = int(item)
+        except (TypeError, ValueError):
+            kind = var.declaredType.name if var.declaredType else "the enumeration"
+            raise ValueError(f"{item!r} is not an item of {kind} ({_listing(items)})") from None
+        return self.enumeration_value(variable, number)
 
     def close(self) -> None:
         """Remove the extraction folder."""
         shutil.rmtree(self.unzip_dir, ignore_errors=True)
 
 
-class FmuInstance:
-    """One instance of an FMU archive, named after its component.
 
-    ``time`` is kept by the caller for error messages (:attr:`time`).
+class TypedBuffer(NamedTuple):
+    """Preallocated value references and values for repeated get/set of variables of one FMI type."""
+
+    kind: str  # Real, Integer, Boolean, String (Enumeration travels as Integer)
+    names: tuple[str, ...]
+    vrs: ctypes.Array
+    values: ctypes.Array
+    n: int
+
+
+_CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int, "String": ctypes.c_char_p}
+KIND = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
+"""The FMI 2.0 function family that carries each variable type."""
+
+
+def from_c(kind: str, raw: Any) -> Any:
+    """A value read from a ctypes buffer as the Python value the master hands on (bool, str, int, float)."""
+    if kind == "Boolean":
+        return bool(raw)
+    if kind == "String":
+        return raw.decode("utf-8", "replace") if raw is not None else ""
+    return raw
+
+
+def to_c(kind: str, value: Any) -> Any:
+    """A Python value as a ctypes buffer element of ``kind``; ValueError if it does not fit without loss."""
+    if kind == "Real":
+        return float(value)
+    if kind == "Boolean":
+        return 1 if value else 0
+    if kind == "String":
+        return str(value).encode("utf-8")
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{value!r} is not an integer")
+    if not INT32_MIN <= value <= INT32_MAX:
+        raise ValueError(f"{value} is outside the 32-bit range of an FMI 2.0 Integer ({INT32_MIN} to {INT32_MAX})")
+    return value
+
+
+INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
+
+
+class FmuInstance:
+    """One instance of an FMU archive, named after its component, on the raw FMI functions.
+
+    ``time`` is kept by the caller for error messages. The hot path uses :attr:`lib` (the bound raw
+    functions, :class:`orchestrator.fmi2.Fmi2Library`), :attr:`handle` and :meth:`buffer`.
     """
 
     def __init__(self, archive: FmuArchive, name: str, log_sink=None, logging_on: bool = True) -> None:
@@ -165,62 +232,43 @@ class FmuInstance:
         self.time: float | None = None
         self.fatal = False
         self.freed = False
-        self._logger = fmi2CallbackLoggerTYPE(self._log)
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = self._logger
-        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
-        self._callbacks.freeMemory = defaultCallbacks.freeMemory
+        self.handle = None
         global instances_created
         instances_created += 1  # from here on the FMU's library may be loaded in this process
         try:
-            self.slave = FMU2Slave(
-                guid=self.md.guid,
-                unzipDirectory=str(archive.unzip_dir),
-                modelIdentifier=archive.model_identifier,
-                instanceName=name,
-            )
-        except Exception as exc:
+            self.lib = fmi2.Fmi2Library(archive.binary)
+        except fmi2.LibraryError as exc:
             raise FmuLoadError(f"cannot load the FMU's binary: {exc}", file=archive.path, component=name) from None
-        try:
-            self.slave.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
-        except Exception:
-            self.fatal = True  # no instance to free
-            raise FmuLoadError(
-                "fmi2Instantiate failed" + self._last_messages(), file=archive.path, component=name
-            ) from None
-        archive.users += 1
-        # The raw ctypes functions and the component handle, for the master's hot loop (status returned,
-        # not raised; see get_reals/set_reals/do_step for the checked forms).
-        f = self.slave._functions
-        self.handle = self._component = self.slave.component
-        self.raw_do_step = self._do_step = f["fmi2DoStep"]
-        self.raw_get_real = self._get_real = f["fmi2GetReal"]
-        self.raw_set_real = self._set_real = f["fmi2SetReal"]
+        self._callbacks, self._log_key = fmi2.callbacks(self._log)
+        resources = (archive.unzip_dir / "resources").as_uri()
+        self.handle = fmi2.instantiate(self.lib, name, self.md.guid, resources, self._callbacks, logging_on)
+        if not self.handle:
+            self.freed = True  # no instance to free
+            self.lib.unload()
+            fmi2.release_callbacks(self._log_key)
+            raise FmuLoadError("fmi2Instantiate failed" + self.recent_messages(), file=archive.path, component=name)
 
     # ------------------------------------------------------------------------------------ logging
-    def _log(self, env, instance, status, category, message) -> None:
-        text = message.decode("utf-8", "replace") if message else ""
+    def _log(self, status: int, category: str, text: str) -> None:
         self.messages.append((status, text))
         if self._log_sink is not None:
-            self._log_sink(self.name, status, text)
+            self._log_sink(self.name, status, category, text)
 
-    def _last_messages(self, n: int = 3) -> str:
+    def recent_messages(self, n: int = 3) -> str:
+        """The FMU's last ``n`` messages (those of Warning or worse, if any), as ``": a | b"``, or ``""``."""
         relevant = [m for s, m in self.messages if s >= WARNING] or [m for _, m in self.messages]
         return (": " + " | ".join(relevant[-n:])) if relevant else ""
 
-    # ----------------------------------------------------------------------------------- variables
-    def variable(self, name: str) -> ScalarVariable:
-        return self.variables[name]
-
-    def vr(self, name: str) -> int:
-        return self.variables[name].valueReference
-
+    # ----------------------------------------------------------------------------------- statuses
     def fail(self, function: str, status: int, variable: str | None = None) -> FmuCallError:
-        """The error for a call that returned ``status``; marks the instance after Fatal."""
-        if status == FATAL:
+        """The error for a call that returned ``status``; marks the instance after Fatal (or after a status
+        outside the enumeration, after which nothing the FMU says can be trusted)."""
+        known = 0 <= status < len(STATUS)
+        if status == FATAL or not known:
             self.fatal = True
+        what = STATUS[status] if known else f"{status}, which is not an FMI 2.0 status"
         return FmuCallError(
-            f"{function} returned {STATUS[status] if 0 <= status < len(STATUS) else status}{self._last_messages()}",
+            f"{function} returned {what}{self.recent_messages()}",
             status=status,
             function=function,
             file=self.archive.path,
@@ -229,70 +277,126 @@ class FmuInstance:
             time=self.time,
         )
 
-    def call(self, function: str, *args: Any, variable: str | None = None) -> Any:
-        """Call an fmpy FMU2Slave method; turn a failing status into FmuCallError."""
-        try:
-            return getattr(self.slave, function)(*args)
-        except FMICallException as exc:
-            raise self.fail(exc.function, exc.status, variable) from None
-
-    def set_value(self, name: str, value: Any) -> None:
-        v = self.variables[name]
-        vr = [v.valueReference]
-        setter = {"Real": "setReal", "Integer": "setInteger", "Enumeration": "setInteger",
-                  "Boolean": "setBoolean", "String": "setString"}[v.type]  # fmt: skip
-        self.call(setter, vr, [value], variable=name)
-
-    def get_values(self, names: Sequence[str]) -> list[Any]:
-        out = []
-        for name in names:
-            v = self.variables[name]
-            getter = {"Real": "getReal", "Integer": "getInteger", "Enumeration": "getInteger",
-                      "Boolean": "getBoolean", "String": "getString"}[v.type]  # fmt: skip
-            out.append(self.call(getter, [v.valueReference], variable=name)[0])
-        return out
-
-    # ------------------------------------------------------------------------------ the hot path
-    def real_buffer(self, names: Sequence[str]) -> tuple[ctypes.Array, ctypes.Array, int]:
-        """Preallocated (value references, values, count) for repeated get/set of these Real variables."""
-        n = len(names)
-        vrs = (ctypes.c_uint * n)(*(self.vr(name) for name in names))
-        return vrs, (ctypes.c_double * n)(), n
-
-    def get_reals(self, buffer: tuple[ctypes.Array, ctypes.Array, int]) -> ctypes.Array:
-        status = self._get_real(self._component, buffer[0], buffer[2], buffer[1])
-        if status > WARNING:
-            raise self.fail("fmi2GetReal", status)
-        return buffer[1]
-
-    def set_reals(self, buffer: tuple[ctypes.Array, ctypes.Array, int]) -> None:
-        status = self._set_real(self._component, buffer[0], buffer[2], buffer[1])
-        if status > WARNING:
-            raise self.fail("fmi2SetReal", status)
-
-    def do_step(self, t: float, h: float) -> int:
-        """fmi2DoStep; returns OK/Warning/Discard, raises on Error/Fatal."""
-        self.time = t
-        status = self._do_step(self._component, t, h, 1)
-        if status > DISCARD:
-            raise self.fail("fmi2DoStep", status)
+    def check(self, function: str, status: int, variable: str | None = None) -> int:
+        """``status`` if it is OK or Warning, else raise :meth:`fail`."""
+        if status & NOT_OK:
+            raise self.fail(function, status, variable)
         return status
 
-    # --------------------------------------------------------------------------------- lifecycle
+    # ------------------------------------------------------------------------------------ lifecycle
+    def setup_experiment(self, start: float, stop: float | None = None, tolerance: float | None = None) -> None:
+        status = self.lib.SetupExperiment(self.handle, tolerance is not None, tolerance or 0.0, start,
+                                          stop is not None, stop if stop is not None else 0.0)  # fmt: skip
+        self.check("fmi2SetupExperiment", status)
+
+    def enter_initialization_mode(self) -> None:
+        self.check("fmi2EnterInitializationMode", self.lib.EnterInitializationMode(self.handle))
+
+    def exit_initialization_mode(self) -> None:
+        self.check("fmi2ExitInitializationMode", self.lib.ExitInitializationMode(self.handle))
+
+    def terminate(self) -> None:
+        self.check("fmi2Terminate", self.lib.Terminate(self.handle))
+
+    def do_step(self, t: float, h: float) -> int:
+        """fmi2DoStep; returns OK, Warning or Discard, raises on anything else."""
+        self.time = t
+        status = self.lib.DoStep(self.handle, t, h, 1)
+        if status == DISCARD:
+            return status
+        return self.check("fmi2DoStep", status)
+
+    def terminated(self) -> bool:
+        """Whether the FMU asks to end the simulation (fmi2GetBooleanStatus(fmi2Terminated)); False if it
+        cannot say."""
+        if self.lib.GetBooleanStatus is None:
+            return False
+        value = ctypes.c_int(0)
+        status = self.lib.GetBooleanStatus(self.handle, fmi2.STATUS_KINDS["terminated"], ctypes.byref(value))
+        return status in (OK, WARNING) and bool(value.value)
+
+    def last_successful_time(self) -> float | None:
+        """fmi2GetRealStatus(fmi2LastSuccessfulTime), or None if the FMU cannot say."""
+        if self.lib.GetRealStatus is None:
+            return None
+        value = ctypes.c_double(math.nan)
+        status = self.lib.GetRealStatus(self.handle, fmi2.STATUS_KINDS["lastSuccessfulTime"], ctypes.byref(value))
+        return value.value if status in (OK, WARNING) and math.isfinite(value.value) else None
+
+    def get_state(self) -> ctypes.c_void_p:
+        state = ctypes.c_void_p()
+        if self.lib.GetFMUstate is None:
+            raise FmuCallError("the FMU does not export fmi2GetFMUstate", file=self.archive.path, component=self.name)
+        self.check("fmi2GetFMUstate", self.lib.GetFMUstate(self.handle, ctypes.byref(state)))
+        return state
+
+    def set_state(self, state: ctypes.c_void_p) -> None:
+        self.check("fmi2SetFMUstate", self.lib.SetFMUstate(self.handle, state))
+
+    def free_state(self, state: ctypes.c_void_p) -> None:
+        self.check("fmi2FreeFMUstate", self.lib.FreeFMUstate(self.handle, ctypes.byref(state)))
+
     def free(self) -> None:
-        """Terminate and free the instance; after Fatal, call nothing (FMI 2.0 section 2.1.3)."""
+        """Free the instance and drop the library; after Fatal call nothing (FMI 2.0 section 2.1.3), not
+        even fmi2FreeInstance. Safe to call twice."""
         if self.freed:
             return
         self.freed = True
-        self.archive.users -= 1
-        if self.fatal:
-            return
-        try:
-            self.slave.fmi2FreeInstance(self.slave.component)
-        except Exception:
-            pass
-        if os.name != "nt":
-            try:
-                self.slave.freeLibrary()
-            except Exception:
-                pass
+        if not self.fatal:
+            self.lib.FreeInstance(self.handle)
+            self.lib.unload()
+        fmi2.release_callbacks(self._log_key)
+
+    # ----------------------------------------------------------------------------------- variables
+    def variable(self, name: str) -> ScalarVariable:
+        return self.variables[name]
+
+    def buffer(self, names: Sequence[str], kind: str | None = None) -> TypedBuffer:
+        """A preallocated buffer for these variables, all of one FMI type family (``kind``, or the first's)."""
+        kind = kind or KIND[self.variables[names[0]].type]
+        n = len(names)
+        vrs = (ctypes.c_uint * n)(*(self.variables[name].valueReference for name in names))
+        return TypedBuffer(kind, tuple(names), vrs, (_CTYPE[kind] * n)(), n)
+
+    def getter(self, kind: str):
+        return {"Real": self.lib.GetReal, "Integer": self.lib.GetInteger, "Boolean": self.lib.GetBoolean,
+                "String": self.lib.GetString}[kind]  # fmt: skip
+
+    def setter(self, kind: str):
+        return {"Real": self.lib.SetReal, "Integer": self.lib.SetInteger, "Boolean": self.lib.SetBoolean,
+                "String": self.lib.SetString}[kind]  # fmt: skip
+
+    def read(self, buffer: TypedBuffer) -> list[Any]:
+        """The buffer's variables read from the FMU, as Python values."""
+        status = self.getter(buffer.kind)(self.handle, buffer.vrs, buffer.n, buffer.values)
+        self.check(f"fmi2Get{buffer.kind}", status, buffer.names[0] if buffer.n == 1 else None)
+        return [from_c(buffer.kind, v) for v in buffer.values[: buffer.n]]
+
+    def write(self, buffer: TypedBuffer) -> None:
+        """Set the buffer's current values in the FMU."""
+        status = self.setter(buffer.kind)(self.handle, buffer.vrs, buffer.n, buffer.values)
+        self.check(f"fmi2Set{buffer.kind}", status, buffer.names[0] if buffer.n == 1 else None)
+
+    def get_values(self, names: Sequence[str]) -> list[Any]:
+        """The values of any variables, one call per type family."""
+        by_kind: dict[str, list[str]] = {}
+        for name in names:
+            by_kind.setdefault(KIND[self.variables[name].type], []).append(name)
+        values: dict[str, Any] = {}
+        for kind, group in by_kind.items():
+            values.update(zip(group, self.read(self.buffer(group, kind)), strict=True))
+        return [values[name] for name in names]
+
+    def set_value(self, name: str, value: Any) -> None:
+        kind = KIND[self.variables[name].type]
+        buffer = self.buffer([name], kind)
+        buffer.values[0] = to_c(kind, value)
+        self.write(buffer)
+
+
+def _plain_name(name: str) -> bool:
+    return bool(name) and name not in (".", "..") and not any(c in name for c in "/\\:\0")
+
+
+def _listing(items: dict[str, int]) -> str:
+    return ", ".join(f"{k} = {v}" for k, v in items.items()) or "no items declared"

@@ -1,12 +1,22 @@
-"""Observers: what watches a run without taking part in it (recorders, progress).
+"""Observers: what watches a run without taking part in it (recorders, run records, logs, progress).
 
-An observer gets ``start(columns, info)`` once, ``sample(n, t, row)`` at every recorded communication
-point (``row`` is reused by the caller: copy what you keep) and ``finish(status)`` once, also when the
-run fails, so that whatever was recorded is on disk.
+The execution knows no observer by name: the caller composes them (:func:`output_observers` gives the
+usual set for an output folder). An observer hears
+
+- ``start(columns, info)`` once the FMUs are loaded and the recorded columns are known (``info`` is what
+  run.json describes: the system, FMUs, parameters, experiment, ``column_types``);
+- ``sample(n, t, row)`` at every recorded communication point (``row`` is reused by the caller: copy what
+  you keep; its values are floats, ints, bools and strs as the columns' FMI types say);
+- ``log(component, status, category, message)`` for every message an FMU logs;
+- ``finish(status)`` once, however the run ends, also when it failed before ``start`` (then ``columns`` are
+  unknown), so that whatever was recorded is on disk.
 """
 
 from __future__ import annotations
 
+import csv
+import io
+import json
 import math
 import subprocess
 import sys
@@ -23,24 +33,49 @@ class Observer:
     def start(self, columns: Sequence[str], info: dict[str, Any]) -> None:
         pass
 
-    def sample(self, n: int, t: float, row: Sequence[float]) -> None:
+    def sample(self, n: int, t: float, row: Sequence[Any]) -> None:
+        pass
+
+    def log(self, component: str, status: int, category: str, message: str) -> None:
         pass
 
     def finish(self, status: dict[str, Any]) -> None:
         pass
 
 
-class CsvRecorder(Observer):
-    """Streams ``time`` and the recorded columns to a CSV file as the run goes.
+NUMERIC = {"Real": "r", "Integer": "i", "Enumeration": "i", "Boolean": "b"}
+"""Column kinds a row of float64 carries exactly (32-bit integers, booleans as 0/1) and their codes."""
 
-    Floats are written with ``repr``, so they read back bit for bit. Rows reach the file in blocks, at
-    least every ``flush_seconds`` of wall time, so a run that fails (or a process that is killed) leaves
+
+def csv_line(cells: Sequence[str]) -> str:
+    """One RFC 4180 record: a field with a comma, a quote or a line break is quoted, its quotes doubled.
+    Records end in a line feed (RFC 4180 says CRLF; every CSV reader takes LF, and the files stay diffable)."""
+    buffer = io.StringIO()
+    csv.writer(buffer, lineterminator="\n").writerow(cells)
+    return buffer.getvalue()
+
+
+def format_value(value: Any) -> str:
+    """A recorded value as results.csv writes it: repr for floats (read back bit for bit), 0/1 for booleans."""
+    if isinstance(value, bool):
+        return "1" if value else "0"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+class CsvRecorder(Observer):
+    """Streams ``time`` and the recorded columns to a CSV file (RFC 4180) as the run goes.
+
+    Floats are written with ``repr``, so they read back bit for bit; Integer columns as integers, Boolean
+    ones as 0/1, String ones quoted where RFC 4180 requires it. Rows reach the file in blocks, at least
+    every ``flush_seconds`` of wall time, so a run that fails (or a process that is killed) leaves
     everything up to the last block on disk.
 
-    With ``process=True`` the rows go as raw float64 bytes through a pipe to a writer process
-    (:mod:`orchestrator.csv_writer`) that formats them on another core: formatting costs about as much
-    as a co-simulation step. Use it for a single run on a machine with a spare core; a set of runs in
-    parallel workers (``compare``) formats in-process, where the cores are busy already.
+    With ``process=True`` (and only numeric columns) the rows go as raw float64 bytes through a pipe to
+    a writer process (:mod:`orchestrator.csv_writer`) that formats them on another core: formatting costs
+    about as much as a co-simulation step. Use it for a single run on a machine with a spare core; a set
+    of runs in parallel workers formats in-process, where the cores are busy already.
     """
 
     def __init__(self, path: str | Path, flush_seconds: float = 0.5, block: int = 200, process: bool = False) -> None:
@@ -54,29 +89,33 @@ class CsvRecorder(Observer):
         self._buffer = array("d")
         self._rows = 0
         self._last_flush = 0.0
+        self._text = False  # a String column: rows go through the csv module
 
     def start(self, columns: Sequence[str], info: dict[str, Any]) -> None:
+        kinds = info.get("column_types") or ["Real"] * len(columns)
+        self._text = any(k not in NUMERIC for k in kinds)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.path, "w", newline="") as f:
-            f.write(",".join(["time", *columns]) + "\n")
+            f.write(csv_line(["time", *columns]))
         self._last_flush = _time.monotonic()
-        if self.process:
+        if self.process and not self._text:
             writer = Path(__file__).with_name("csv_writer.py")
+            codes = "r" + "".join(NUMERIC[k] for k in kinds)
             self._proc = subprocess.Popen(
-                [sys.executable, "-I", "-S", str(writer), str(self.path), str(len(columns) + 1)],
-                stdin=subprocess.PIPE,
-                bufsize=0,
+                [sys.executable, "-I", "-S", str(writer), str(self.path), codes], stdin=subprocess.PIPE, bufsize=0
             )
         else:
             self._file = open(self.path, "a", newline="", buffering=1 << 16)
 
-    def sample(self, n: int, t: float, row: Sequence[float]) -> None:
+    def sample(self, n: int, t: float, row: Sequence[Any]) -> None:
         if self._proc is not None:
             buffer = self._buffer
             buffer.append(t)
             buffer.extend(row)
+        elif self._text:
+            self._lines.append(csv_line([repr(t), *map(format_value, row)]))
         else:
-            self._lines.append(repr(t) + "," + ",".join(map(repr, row)) + "\n")
+            self._lines.append(repr(t) + "," + ",".join(map(format_value, row)) + "\n")
         self._rows += 1
         if self._rows >= self.block:
             now = _time.monotonic()
@@ -117,30 +156,94 @@ class CsvRecorder(Observer):
             self._file = None
 
 
+class RunRecord(Observer):
+    """``run.json``: what ran and how it ended, written when the run starts (status ``running``) and again,
+    atomically, when it ends."""
+
+    def __init__(self, path: str | Path, base: dict[str, Any] | None = None) -> None:
+        self.path = Path(path)
+        self.info: dict[str, Any] = dict(base or {})
+
+    def _write(self, data: dict[str, Any]) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_name(self.path.name + ".part")
+        tmp.write_text(json.dumps(data, indent=2, default=str) + "\n")
+        tmp.replace(self.path)
+
+    def start(self, columns: Sequence[str], info: dict[str, Any]) -> None:
+        self.info.update(info)
+        self._write({**self.info, "status": "running"})
+
+    def finish(self, status: dict[str, Any]) -> None:
+        self._write({**self.info, **status})
+
+
+class FmuLog(Observer):
+    """``fmu.log``: every message the FMUs log, one line each, as ``[component] status N (category): text``."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file: TextIO | None = open(self.path, "w", buffering=1)
+
+    def log(self, component: str, status: int, category: str, message: str) -> None:
+        if self._file is not None:
+            self._file.write(f"[{component}] status {status} ({category}): {message}\n")
+
+    def finish(self, status: dict[str, Any]) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+def output_observers(out_dir: str | Path, csv_process: bool = False) -> list[Observer]:
+    """The observers of a run that writes an output folder: ``run.json``, ``fmu.log`` and ``results.csv``."""
+    out = Path(out_dir)
+    return [RunRecord(out / "run.json"), FmuLog(out / "fmu.log"), CsvRecorder(out / "results.csv", process=csv_process)]
+
+
+DTYPES = {"Real": np.float64, "Integer": np.int64, "Enumeration": np.int64, "Boolean": np.bool_, "String": object}
+"""The numpy type of a column of each FMI type in a structured result array."""
+
+
+def structured(columns: Sequence[str], kinds: Sequence[str], times: Sequence[float], rows: Sequence[Sequence]):
+    """A structured numpy array with a ``time`` field and one field per column, typed by its FMI type."""
+    fields = [(c, DTYPES[k]) for c, k in zip(columns, kinds, strict=True)]
+    out = np.empty(len(times), dtype=[("time", np.float64), *fields])
+    out["time"] = times
+    if rows:
+        for k, c in enumerate(columns):
+            out[c] = [row[k] for row in rows] if kinds[k] == "String" else np.array([row[k] for row in rows])
+    return out
+
+
 class MemoryRecorder(Observer):
     """Keeps the recorded rows in memory; :meth:`result` gives a structured numpy array (like fmpy's)."""
 
     def __init__(self) -> None:
         self.columns: list[str] = []
+        self.kinds: list[str] = []
         self.times: list[float] = []
-        self.rows: list[list[float]] = []
+        self.rows: list[list[Any]] = []
 
     def start(self, columns: Sequence[str], info: dict[str, Any]) -> None:
         self.columns = list(columns)
+        self.kinds = list(info.get("column_types") or ["Real"] * len(columns))
 
-    def sample(self, n: int, t: float, row: Sequence[float]) -> None:
+    def sample(self, n: int, t: float, row: Sequence[Any]) -> None:
         self.times.append(t)
         self.rows.append(list(row))
 
     def result(self) -> np.ndarray:
-        dtype = [("time", float)] + [(c, float) for c in self.columns]
-        out = np.empty(len(self.times), dtype=dtype)
-        out["time"] = self.times
-        if self.rows:
-            data = np.array(self.rows, dtype=float)
-            for k, c in enumerate(self.columns):
-                out[c] = data[:, k]
-        return out
+        if all(k == "Real" for k in self.kinds):  # the common case, in one conversion
+            out = np.empty(len(self.times), dtype=[("time", float)] + [(c, float) for c in self.columns])
+            out["time"] = self.times
+            if self.rows:
+                data = np.array(self.rows, dtype=float)
+                for k, c in enumerate(self.columns):
+                    out[c] = data[:, k]
+            return out
+        return structured(self.columns, self.kinds, self.times, self.rows)
 
 
 class ProgressBar(Observer):

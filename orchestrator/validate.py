@@ -30,15 +30,15 @@ def check_fmu(path: Path, step: float | None = None) -> list[str]:
         h = step or (archive.md.defaultExperiment.stepSize if archive.md.defaultExperiment else None) or 1e-3
         instance = FmuInstance(archive, "validate")
         try:
-            instance.call("setupExperiment", None, 0.0, None)
-            instance.call("enterInitializationMode")
-            instance.call("exitInitializationMode")
+            instance.setup_experiment(0.0)
+            instance.enter_initialization_mode()
+            instance.exit_initialization_mode()
             instance.time = 0.0
             instance.do_step(0.0, float(h))
-            outputs = [v.name for v in archive.md.modelVariables if v.causality == "output" and v.type == "Real"]
+            outputs = [v.name for v in archive.md.modelVariables if v.causality == "output"]
             if outputs:
                 instance.get_values(outputs)
-            instance.call("terminate")
+            instance.terminate()
         except CosimError as exc:
             problems.append(f"does not instantiate and step once: {exc.message}")
         finally:

@@ -1,18 +1,20 @@
 """Connections resolved against the FMUs' model descriptions, and their direct-feedthrough graph.
 
 Checks every connection (both ends exist, output to input, same type), every parameter binding (the
-variable exists and may be set), that every input is connected or given a value, and derives from the
-FMUs' ``ModelStructure`` which inputs feed outputs through at the same instant. Nothing here steps
-anything.
+variable exists, may be set, and the value fits its type), notes every input that is neither connected nor
+given a value (it keeps its start value, as FMI 2.0 and SSP allow; ``strict`` refuses it), and derives
+from the FMUs' ``ModelStructure`` which inputs feed outputs through at the same instant. Nothing here
+steps anything.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 from .errors import ParameterError, SystemFileError
-from .fmu import FmuArchive
+from .fmu import FmuArchive, to_c
 from .ssp import Connection, ParameterValue, SystemDescription
 
 COMPATIBLE = {
@@ -20,7 +22,7 @@ COMPATIBLE = {
     "Real": {"Real"},
     "Integer": {"Integer", "Real", "Enumeration"},
     "Boolean": {"Boolean"},
-    "String": {"String"},
+    "String": {"String", "Enumeration"},  # an Enumeration item by name
     "Enumeration": {"Enumeration", "Integer"},
 }
 
@@ -39,12 +41,14 @@ class Link:
 
 @dataclass
 class Wiring:
-    """The resolved system: components in declaration order, links, parameter values, feedthrough."""
+    """The resolved system: components in declaration order, links, parameter values, feedthrough, and
+    the inputs left at their start values."""
 
     components: list[str]
     links: list[Link]
     parameters: dict[str, dict[str, ParameterValue]]
     feedthrough_inputs: dict[str, set[str]]  # component -> inputs some output depends on directly
+    open_inputs: list[tuple[str, str]] = field(default_factory=list)  # (component, input) at its start value
 
     def feedthrough_link(self, link: Link) -> bool:
         return link.dst_var in self.feedthrough_inputs[link.dst]
@@ -56,9 +60,10 @@ class Wiring:
             if self.feedthrough_link(link) and link.src != link.dst:
                 before[link.dst].add(link.src)
         order: list[str] = []
+        placed: set[str] = set()
         remaining = list(self.components)
         while remaining:
-            ready = [c for c in remaining if before[c] <= set(order)]
+            ready = [c for c in remaining if before[c] <= placed]
             if not ready:
                 raise SystemFileError(
                     "algebraic loop: the components " + ", ".join(remaining) + " feed each other through at the same "
@@ -66,6 +71,7 @@ class Wiring:
                     file=file,
                 )
             order.append(ready[0])
+            placed.add(ready[0])
             remaining.remove(ready[0])
         for link in self.links:
             if link.src == link.dst and self.feedthrough_link(link):
@@ -87,8 +93,10 @@ def resolve(
     system: SystemDescription,
     archives: Mapping[str, FmuArchive],
     overrides: Mapping[str, ParameterValue] | None = None,
+    strict: bool = False,
 ) -> Wiring:
-    """Check the system against its FMUs; ``overrides`` are ``component.variable`` values applied last."""
+    """Check the system against its FMUs; ``overrides`` are ``component.variable`` values applied last.
+    ``strict``: an input that is neither connected nor given a value is an error instead of a warning."""
     file = str(system.path)
     links: list[Link] = []
     for c in system.connections:
@@ -188,21 +196,51 @@ def resolve(
                     component=name,
                     variable=var_name,
                 )
+            try:
+                values[var_name] = replace(value, value=settle(archives[name], var, value))
+            except ValueError as exc:
+                raise ParameterError(
+                    f"{var_name} = {value.value!r}: {exc}",
+                    file=value.file,
+                    line=value.line,
+                    component=name,
+                    variable=var_name,
+                ) from None
         parameters[name] = values
 
     connected = {(link.dst, link.dst_var) for link in links}
+    open_inputs = []
     for name in system.components:
         for var in archives[name].md.modelVariables:
             if var.causality == "input" and (name, var.name) not in connected and var.name not in parameters[name]:
-                raise SystemFileError(
-                    f"input {name}.{var.name} is neither connected nor given a value",
-                    file=file,
-                    component=name,
-                    variable=var.name,
-                )
+                if strict:
+                    raise SystemFileError(
+                        f"input {name}.{var.name} is neither connected nor given a value (strict mode)",
+                        file=file,
+                        component=name,
+                        variable=var.name,
+                    )
+                open_inputs.append((name, var.name))
 
     feedthrough = {
         name: set().union(*archives[name].feedthrough.values()) if archives[name].feedthrough else set()
         for name in system.components
     }
-    return Wiring(list(system.components), links, parameters, feedthrough)
+    return Wiring(list(system.components), links, parameters, feedthrough, open_inputs)
+
+
+def settle(archive: FmuArchive, var, value: ParameterValue) -> Any:
+    """A parameter value as the FMU variable's type takes it: float for Real, a 32-bit int for Integer, the
+    item's integer for Enumeration (given by name, as SSP writes it, or number), bool, str; ValueError if
+    it does not fit without loss."""
+    raw = value.value
+    if var.type == "Real":
+        try:
+            return float(raw)
+        except OverflowError:
+            raise ValueError("is too large for a 64-bit float") from None
+    if var.type == "Enumeration":
+        return archive.enumeration_value(var.name, raw)
+    if var.type == "Integer":
+        return to_c("Integer", raw)
+    return raw

@@ -50,4 +50,7 @@ def blocks(tmp_path_factory) -> dict[str, Path]:
         ("mastertest_gain_fmu.py", "MasterTestGain"),
     ):
         out[name], _ = build_fmu(FmuSource(TESTS / "test_fmus" / script, name), dest)
+    from hostile import build_c_integrator_fmu
+
+    out["CIntegrator"] = build_c_integrator_fmu(dest)
     return out

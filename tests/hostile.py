@@ -40,19 +40,55 @@ HOSTILE_MD = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 
-def build_hostile_c_fmu(dest: Path) -> Path:
-    """Hostile.fmu from tests/test_fmus/hostile.c (see its header for the modes)."""
+INTEGRATOR_MD = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="CIntegrator" guid="{5b0f3c1e-77a4-4f0e-9d51-7f2c1a9e0b02}"
+    generationTool="auv-cosim tests" variableNamingConvention="flat">
+  <CoSimulation modelIdentifier="CIntegrator" canHandleVariableCommunicationStepSize="true"
+      canGetAndSetFMUstate="true" canSerializeFMUstate="false"/>
+  <ModelVariables>
+    <ScalarVariable name="x0" valueReference="0" causality="parameter" variability="fixed"><Real start="1.0"/>
+    </ScalarVariable>
+    <ScalarVariable name="discard_at" valueReference="1" causality="parameter" variability="fixed">
+      <Real start="INF"/>
+    </ScalarVariable>
+    <ScalarVariable name="max_step" valueReference="2" causality="parameter" variability="fixed">
+      <Real start="0.0"/>
+    </ScalarVariable>
+    <ScalarVariable name="u" valueReference="3" causality="input"><Real start="0.0"/></ScalarVariable>
+    <ScalarVariable name="x" valueReference="4" causality="output" initial="calculated"><Real/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs><Unknown index="5" dependencies=""/></Outputs>
+    <InitialUnknowns><Unknown index="5" dependencies="1"/></InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def build_c_fmu(dest: Path, source: str, model_identifier: str, model_description: str) -> Path:
+    """``<model_identifier>.fmu`` from ``tests/test_fmus/<source>`` and a model description, with gcc."""
     headers = Path(fmpy.__file__).resolve().parent / "c-code"
     with tempfile.TemporaryDirectory() as tmp:
-        so = Path(tmp) / "Hostile.so"
+        so = Path(tmp) / f"{model_identifier}.so"
         cmd = ["gcc", "-std=c99", "-D_DEFAULT_SOURCE", "-O1", "-fPIC", "-shared", "-Wall", "-Werror",
-               f"-I{headers}", str(TEST_FMUS / "hostile.c"), "-o", str(so), "-lm"]  # fmt: skip
+               f"-I{headers}", str(TEST_FMUS / source), "-o", str(so), "-lm"]  # fmt: skip
         subprocess.run(cmd, check=True, capture_output=True, text=True)
-        fmu = dest / "Hostile.fmu"
+        fmu = dest / f"{model_identifier}.fmu"
         with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zf:
-            zf.writestr("modelDescription.xml", HOSTILE_MD)
-            zf.write(so, f"binaries/{fmpy.platform}/Hostile.so")
+            zf.writestr("modelDescription.xml", model_description)
+            zf.write(so, f"binaries/{fmpy.platform}/{model_identifier}.so")
     return fmu
+
+
+def build_hostile_c_fmu(dest: Path) -> Path:
+    """Hostile.fmu from tests/test_fmus/hostile.c (see its header for the modes)."""
+    return build_c_fmu(dest, "hostile.c", "Hostile", HOSTILE_MD)
+
+
+def build_c_integrator_fmu(dest: Path) -> Path:
+    """CIntegrator.fmu from tests/test_fmus/integrator.c: x' = u, with state rollback and a Discard that
+    does not ask to terminate."""
+    return build_c_fmu(dest, "integrator.c", "CIntegrator", INTEGRATOR_MD)
 
 
 def rewrite(source: Path, dest: Path, *, drop: str | None = None, replace: dict[str, bytes] | None = None,

@@ -7,9 +7,10 @@ from pathlib import Path
 from orchestrator.ssp import write_ssd
 
 
-def loop_system(path: Path, blocks, gains=(-0.5,), stop=10.0, step=0.1, algorithm=None, integrator=None) -> Path:
+def loop_system(path: Path, blocks, gains=(-0.5,), stop=10.0, step=0.1, algorithm=None, integrator=None,
+                integrator_fmu: str = "MasterTestIntegrator") -> Path:  # fmt: skip
     """integrator.x -> gain1 -> ... -> gainN -> integrator.u (and an Integer chain count_in -> count_out)."""
-    components = {"integrator": str(blocks["MasterTestIntegrator"])}
+    components = {"integrator": str(blocks[integrator_fmu])}
     connections = []
     source = ("integrator", "x")
     for i, _ in enumerate(gains, start=1):

@@ -20,7 +20,7 @@ from orchestrator.errors import (
     SystemFileError,
 )
 from orchestrator.execution import Execution, RunSettings, parameter_overrides, simulate
-from orchestrator.observers import MemoryRecorder
+from orchestrator.observers import MemoryRecorder, output_observers
 from orchestrator.ssp import write_ssd
 
 
@@ -138,7 +138,7 @@ def test_schema_invalid_system_names_the_file_and_line(tmp_path):
 
 def run_failing(path, **kw):
     out = path.parent / "out"
-    execution = Execution(path, RunSettings(**kw) if kw else None, out_dir=out)
+    execution = Execution(path, RunSettings(**kw) if kw else None, observers=output_observers(out))
     with pytest.raises(CosimError) as info:
         execution.run()
     return info.value, out
@@ -175,10 +175,15 @@ def test_a_connection_between_incompatible_types_is_refused(tmp_path, blocks):
     assert "incompatible types Real -> Integer" in str(error) and error.component == "gain2"
 
 
-def test_an_unconnected_input_is_refused(tmp_path, blocks):
+def test_an_unconnected_input_keeps_its_start_value_with_a_warning_and_strict_mode_refuses_it(tmp_path, blocks):
     path = tmp_path / "open.ssd"
     write_ssd(path, "open", {"integrator": str(blocks["MasterTestIntegrator"])}, [], stop_time=1.0)
-    error, _ = run_failing(path)
+    out = tmp_path / "run"
+    result = simulate(path, out_dir=out, record=["integrator.x"])
+    assert list(result["integrator.x"]) == [1.0] * 101  # u keeps its start value 0: x stays at x0 (h = 0.01)
+    warnings = json.loads((out / "run.json").read_text())["warnings"]
+    assert len(warnings) == 1 and "integrator.u is neither connected nor given a value" in warnings[0]
+    error, _ = run_failing(path, strict=True)
     assert "neither connected nor given a value" in str(error) and error.variable == "u"
 
 
@@ -257,7 +262,7 @@ def test_results_csv_is_the_same_from_either_writer(tmp_path, blocks, process):
     out = tmp_path / "run"
     path = loop_system(tmp_path / "loop.ssd", blocks, stop=60.0, step=0.1)
     memory = MemoryRecorder()
-    Execution(path, observers=[memory], out_dir=out, csv_process=process).run()
+    Execution(path, observers=[memory, *output_observers(out, csv_process=process)]).run()
     expected = memory.result()
     with open(out / "results.csv") as f:
         rows = list(csv.reader(f))

@@ -20,6 +20,7 @@ from systems_for_tests import loop_system
 
 from orchestrator.errors import CosimError, FmuCallError, FmuLoadError, StepTimeoutError, SystemFileError
 from orchestrator.execution import EXIT_STUCK, Execution, RunSettings, simulate
+from orchestrator.observers import output_observers
 from orchestrator.ssp import read_ssd, write_ssd
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -102,7 +103,7 @@ def test_a_hostile_archive_is_refused_before_extraction_and_nothing_is_left(tmp_
     monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     out = tmp_path / "out"
     with pytest.raises(FmuLoadError) as info:
-        Execution(system, out_dir=out).run()
+        Execution(system, observers=output_observers(out)).run()
     assert message in str(info.value) and str(bad) in str(info.value) and info.value.component == "gain1"
     assert json.loads((out / "run.json").read_text())["status"] == "failed"
     assert list(scratch.iterdir()) == []  # every extraction folder removed, the refused one never filled
@@ -123,8 +124,9 @@ def test_extraction_folders_are_removed_when_a_run_fails(tmp_path, blocks, monke
 def test_a_discarded_step_is_retried_in_smaller_steps_from_a_rolled_back_state(tmp_path, blocks):
     a, h = 0.5, 0.1
     path = loop_system(tmp_path / "loop.ssd", blocks, gains=(-a,), stop=3.0, step=h,
-                       integrator={"discard_at": 1.45, "max_step": 0.03})  # fmt: skip
-    execution = Execution(path, RunSettings(checkpoint_every=7, record=("integrator.x",)), out_dir=tmp_path / "out")
+                       integrator={"discard_at": 1.45, "max_step": 0.03}, integrator_fmu="CIntegrator")  # fmt: skip
+    settings = RunSettings(checkpoint_every=7, record=("integrator.x",))
+    execution = Execution(path, settings, observers=output_observers(tmp_path / "out"))
     execution.run()
     # Every step ending after 1.45 s is refused at h: each is rolled back and done in 4 sub-steps.
     assert [r["sub_steps"] for r in execution.retries] == [4] * 16
@@ -146,17 +148,18 @@ def test_a_discarded_step_is_retried_in_smaller_steps_from_a_rolled_back_state(t
 
 
 def test_a_discard_that_persists_stops_cleanly_after_the_halvings(tmp_path, blocks):
-    path = loop_system(tmp_path / "loop.ssd", blocks, integrator={"discard_at": 0.45, "max_step": 0.0})
+    path = loop_system(tmp_path / "loop.ssd", blocks, integrator={"discard_at": 0.45, "max_step": 0.0},
+                       integrator_fmu="CIntegrator")
     out = tmp_path / "out"
     with pytest.raises(FmuCallError) as info:
-        Execution(path, RunSettings(max_halvings=2), out_dir=out).run()
+        Execution(path, RunSettings(max_halvings=2), observers=output_observers(out)).run()
     assert "even in 4 sub-steps" in str(info.value) and info.value.component == "integrator"
     assert recorded_times(out) == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4])
 
 
 def test_a_discard_from_an_fmu_that_cannot_roll_back_stops_cleanly(tmp_path, hostile):
     out = tmp_path / "out"
-    execution = Execution(hostile_system(tmp_path / "h.ssd", hostile, mode=3), out_dir=out)
+    execution = Execution(hostile_system(tmp_path / "h.ssd", hostile, mode=3), observers=output_observers(out))
     with pytest.raises(FmuCallError) as info:
         execution.run()
     assert "cannot be retried: h cannot get and set its FMU state" in str(info.value)
@@ -168,7 +171,8 @@ def test_a_discard_from_an_fmu_that_cannot_roll_back_stops_cleanly(tmp_path, hos
 @pytest.mark.parametrize("mode,status,freed", [(1, 3, True), (2, 4, False)], ids=["error", "fatal"])
 def test_error_and_fatal_stop_the_run_and_free_what_may_be_freed(tmp_path, hostile, mode, status, freed):
     out = tmp_path / "out"
-    execution = Execution(hostile_system(tmp_path / "h.ssd", hostile, mode=mode), out_dir=out)
+    system = hostile_system(tmp_path / "h.ssd", hostile, mode=mode)
+    execution = Execution(system, observers=output_observers(out))
     with pytest.raises(FmuCallError) as info:
         execution.run()
     assert info.value.status == status and info.value.component == "h" and info.value.time == pytest.approx(0.2)
@@ -183,7 +187,7 @@ def test_error_and_fatal_stop_the_run_and_free_what_may_be_freed(tmp_path, hosti
 def test_a_doStep_busy_in_python_past_the_limit_is_interrupted(tmp_path, blocks):
     path = loop_system(tmp_path / "loop.ssd", blocks, integrator={"hang_at": 0.45})
     out = tmp_path / "out"
-    execution = Execution(path, RunSettings(step_timeout=0.5), out_dir=out)
+    execution = Execution(path, RunSettings(step_timeout=0.5), observers=output_observers(out))
     with pytest.raises(StepTimeoutError) as info:
         execution.run()
     assert info.value.component == "integrator" and info.value.time == pytest.approx(0.4)
@@ -210,7 +214,7 @@ def test_a_doStep_stuck_in_native_code_ends_the_process_with_results_saved(tmp_p
 def test_a_nan_output_of_a_c_fmu_stops_the_run(tmp_path, hostile):
     out = tmp_path / "out"
     with pytest.raises(CosimError) as info:
-        Execution(hostile_system(tmp_path / "h.ssd", hostile, mode=5), out_dir=out).run()
+        Execution(hostile_system(tmp_path / "h.ssd", hostile, mode=5), observers=output_observers(out)).run()
     assert (info.value.component, info.value.variable) == ("h", "y") and info.value.time == pytest.approx(0.3)
 
 
