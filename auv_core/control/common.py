@@ -125,8 +125,7 @@ class SampledController:
     communication point, and the state moves exactly once per step.
     """
 
-    _sample: tuple | None = None
-    _virtual_velocity_index: int | None = None  # where a dual-loop controller keeps nu_d in its sample
+    _sample: tuple | None = None  # a named record of the core's own (DlismcSample, ...)
 
     def _configure(self, specs: Sequence[ParameterSpec], parameters: Mapping[str, Any], owner: str) -> dict:
         """Validate a parameter set and keep what every core keeps: the set, the vehicle model and the
@@ -146,9 +145,10 @@ class SampledController:
     @property
     def virtual_velocity(self) -> list[float]:
         """nu_d (clipped) of the last sample passed to :meth:`output` (dual-loop controllers)."""
-        if self._sample is None or self._virtual_velocity_index is None:
-            raise RuntimeError("no sample: call output() first")
-        return self._sample[self._virtual_velocity_index]
+        nu_d = getattr(self._sample, "nu_d", None)
+        if nu_d is None:
+            raise RuntimeError("no sample with a virtual velocity: call output() of a dual-loop controller first")
+        return nu_d
 
     def _take_sample(self) -> tuple:
         sample = self._sample

@@ -21,7 +21,7 @@ output is clipped to +-tau_max.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..dynamics import inertia_terms, nonlinear_terms
 from ..kinematics import body_velocity
@@ -104,6 +104,21 @@ OUTPUT_DEPENDENCIES = _thrust_dependencies() | {
 """FMU output name -> the inputs it depends on at the same communication point (ModelStructure)."""
 
 
+class DlismcSample(NamedTuple):
+    """What :meth:`Dlismc.output` computed at a sample and :meth:`Dlismc.commit` advances the state from."""
+
+    e: list[float]  # position/attitude error eta - eta_d (angles wrapped)
+    h_pos: list[float]  # position-loop integrals h at the sample (Eq. 11)
+    e_vel: list[float]  # velocity error nu - nu_d
+    h_vel: list[float]  # velocity-loop integrals h_nu at the sample (Eq. 20)
+    nu_d: list[float]  # virtual velocity, clipped
+    nu_d_dot: list[float]  # its filtered derivative
+    nu: list[float]  # measured velocity
+    nu_dot: list[float]  # filtered measured acceleration
+    frozen_pos: tuple[bool, ...]  # which nu_d components the clip limited (anti-windup)
+    frozen_vel: tuple[bool, ...]  # which thrust components the limit clipped (anti-windup)
+
+
 class Dlismc(SampledController):
     """The DLISMC of MODEL.md 7.1 as a sampled-data controller.
 
@@ -151,7 +166,7 @@ class Dlismc(SampledController):
         self.nu_d_dot = [0.0] * 6
         self.h_prev = 0.0  # size of the last committed step
         self._coefficients()
-        self._sample: tuple | None = None
+        self._sample: DlismcSample | None = None
 
     def _coefficients(self) -> None:
         h = self.h_prev
@@ -239,10 +254,8 @@ class Dlismc(SampledController):
         ]
         out, clipped, _ = limit_thrust(tau, self.model, self.compensate)
         frozen_pos = tuple(raw[k] != nud[k] for k in range(6))
-        self._sample = (e, hp, et, hv, nud, nud_dot, nu, nu_dot, frozen_pos, clipped)
+        self._sample = DlismcSample(e, hp, et, hv, nud, nud_dot, nu, nu_dot, frozen_pos, clipped)
         return out
-
-    _virtual_velocity_index = 4
 
     def commit(self, h: float) -> None:
         """Advance the state over the step h from the last sample (forward Euler; filters to that sample)."""

@@ -11,7 +11,7 @@ measured nu_j) gives tau_j. Optional reaction-torque compensation on tau_p; ever
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..kinematics import body_velocity
 from .common import (
@@ -59,6 +59,20 @@ OUTPUT_DEPENDENCIES = _thrust_dependencies() | {
 """FMU output name -> the inputs it depends on at the same communication point (ModelStructure)."""
 
 
+class DlpidSample(NamedTuple):
+    """What :meth:`Dlpid.output` computed at a sample and :meth:`Dlpid.commit` advances both loops from."""
+
+    e: list[float]  # outer-loop error eta_d - eta (angles wrapped)
+    eta: list[float]  # measured eta (the outer loop's derivative acts on it)
+    y_eta: list[float]  # outer-loop filtered derivative of eta
+    e_nu: list[float]  # inner-loop error nu_d - nu
+    nu: list[float]  # measured nu
+    y_nu: list[float]  # inner-loop filtered derivative of nu
+    nu_d: list[float]  # virtual velocity, clipped
+    frozen_outer: tuple[bool, ...]  # which nu_d components the clip limited (anti-windup)
+    clipped: tuple[bool, ...]  # which thrust components the limit clipped (anti-windup)
+
+
 class Dlpid(SampledController):
     """The DLPID of MODEL.md 7.3 as a sampled-data controller (see :class:`Dlismc` for the API)."""
 
@@ -78,7 +92,7 @@ class Dlpid(SampledController):
         self.inner.reset()
         self.h_prev = 0.0
         self._a = 0.0
-        self._sample: tuple | None = None
+        self._sample: DlpidSample | None = None
 
     def get_state(self) -> dict[str, Any]:
         return {"outer": self.outer.get_state(), "inner": self.inner.get_state(), "h_prev": self.h_prev}
@@ -110,10 +124,8 @@ class Dlpid(SampledController):
         y_nu = inner.derivative_estimate(nu, h_prev, a)
         out, clipped, _ = limit_thrust(inner.evaluate(e_nu, y_nu), self.model, self.compensate)
         frozen_outer = tuple(raw[k] != nud[k] for k in range(6))
-        self._sample = (e, eta, y_eta, e_nu, nu, y_nu, nud, frozen_outer, clipped)
+        self._sample = DlpidSample(e, eta, y_eta, e_nu, nu, y_nu, nud, frozen_outer, clipped)
         return out
-
-    _virtual_velocity_index = 6
 
     def commit(self, h: float) -> None:
         """Advance both loops' integrals (forward Euler) and derivative filters over the step h."""

@@ -10,7 +10,7 @@ compensation on tau_p; every output is clipped to +-tau_max.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..kinematics import rotation_matrix
 from .common import (
@@ -71,6 +71,15 @@ OUTPUT_DEPENDENCIES = {f"tau_{a}": ordered_inputs(_DEPS[a]) for a in AXES}
 """FMU output name -> the inputs it depends on at the same communication point (ModelStructure)."""
 
 
+
+class PidSample(NamedTuple):
+    """What :meth:`Pid.output` computed at a sample and :meth:`Pid.commit` advances the state from."""
+
+    e: list[float]  # error eta_d - eta (angles wrapped)
+    eta: list[float]  # measured eta (the derivative acts on it)
+    y: list[float]  # filtered derivative of eta
+    clipped: tuple[bool, ...]  # which thrust components the limit clipped (anti-windup)
+
 class Pid(SampledController):
     """The single-loop PID of MODEL.md 7.2 as a sampled-data controller (see :class:`Dlismc` for the API)."""
 
@@ -86,7 +95,7 @@ class Pid(SampledController):
         self.bank.reset()
         self.h_prev = 0.0
         self._a = 0.0
-        self._sample: tuple | None = None
+        self._sample: PidSample | None = None
 
     def get_state(self) -> dict[str, Any]:
         return {"bank": self.bank.get_state(), "h_prev": self.h_prev}
@@ -118,7 +127,7 @@ class Pid(SampledController):
             f[5],
         ]
         out, clipped, _ = limit_thrust(tau, self.model, self.compensate)
-        self._sample = (e, eta, y, clipped)
+        self._sample = PidSample(e, eta, y, clipped)
         return out
 
     def commit(self, h: float) -> None:

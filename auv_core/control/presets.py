@@ -67,11 +67,6 @@ def controller_preset(kind: str, name: str, vehicle: str = "standin") -> dict[st
     return validate_parameters(specs, entries, owner)
 
 
-def preset_description(kind: str, name: str) -> str:
-    """The ``description`` of a preset (empty if none)."""
-    return str(load_toml(DATA_FILE).get(kind, {}).get(name, {}).get("description", ""))
-
-
 def make_controller(kind: str, parameters: Mapping[str, Any], owner: str = "") -> Any:
     """A controller core object of ``kind`` built from a complete parameter set."""
     parameter_specs(kind)

@@ -124,7 +124,7 @@ def run_matrix(out: Path, stop_time: float, step_size: float, jobs: int | None, 
         if (results_dir / "results.csv").is_file():
             entry["extras"] = claims_mod.run_extras(read_results(results_dir))
         runs.append(entry)
-    # In a fixed order (compare returns its outcomes in the order they completed).
+    # In the report's order: presets, then scenes, then controllers.
     kinds = list(CONTROLLERS)
     return sorted(runs, key=lambda r: (PRESETS.index(r["preset"]), r["scene"], kinds.index(r["kind"])))
 
