@@ -33,36 +33,35 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from orchestrator.execution import Execution, RunSettings, parameter_overrides  # noqa: E402
+from orchestrator.observers import Observer, output_observers  # noqa: E402
 
 SYSTEM = ROOT / "systems" / "dlismc.ssd"
 SCENE1 = [ROOT / "systems" / "parameters" / "scene1.ssv", ROOT / "systems" / "parameters" / "dlismc_paper.ssv"]
 
 
-class LoopTimer:
-    """Wraps Execution._loop to time only the stepping (not FMU extraction or set-up)."""
+class LoopTimer(Observer):
+    """Times only the stepping (not FMU extraction or set-up): from the first sample (t0, after
+    initialization) to the end of the run."""
 
-    def __init__(self, execution: Execution) -> None:
+    def __init__(self) -> None:
         self.seconds = 0.0
-        original = execution._loop
+        self._t0 = None
 
-        def timed(plan, observers):
-            t0 = time.perf_counter()
-            try:
-                original(plan, observers)
-            finally:
-                self.seconds = time.perf_counter() - t0
+    def sample(self, n, t, row) -> None:
+        if n == 0:
+            self._t0 = time.perf_counter()
 
-        execution._loop = timed
+    def finish(self, status) -> None:
+        if self._t0 is not None:
+            self.seconds = time.perf_counter() - self._t0
 
 
 def cosim(stop: float, mode: str, out: Path) -> tuple[float, float]:
     """(loop seconds, whole-run seconds) of one co-simulation; mode: writer, inline, none."""
     settings = RunSettings(stop_time=stop, record=() if mode == "none" else ("*",))
-    execution = Execution(
-        SYSTEM, settings, parameter_overrides(SCENE1),
-        out_dir=None if mode == "none" else out, csv_process=mode == "writer",
-    )  # fmt: skip
-    timer = LoopTimer(execution)
+    timer = LoopTimer()
+    observers = [timer] if mode == "none" else [timer, *output_observers(out, csv_process=mode == "writer")]
+    execution = Execution(SYSTEM, settings, parameter_overrides(SCENE1), observers)
     t0 = time.perf_counter()
     summary = execution.run()
     assert summary.steps == round(stop / 0.01)
@@ -96,8 +95,10 @@ def core_loop(stop: float) -> float:
 
 
 def split_times(stop: float) -> dict[str, float]:
-    """Seconds per step inside fmi2DoStep (per FMU) and fmi2Get/SetReal, from an instrumented run."""
-    execution = Execution(SYSTEM, RunSettings(stop_time=stop, record=()), parameter_overrides(SCENE1))
+    """Seconds per step inside fmi2DoStep (per FMU) and fmi2Get/SetReal, from an instrumented run: every
+    raw FMI function of each instance's library (orchestrator.fmi2) wrapped in a timer."""
+    timer = LoopTimer()
+    execution = Execution(SYSTEM, RunSettings(stop_time=stop, record=()), parameter_overrides(SCENE1), [timer])
     spent: dict[str, float] = {}
     clock = time.perf_counter
     original_load = execution.load
@@ -105,9 +106,8 @@ def split_times(stop: float) -> dict[str, float]:
     def load():
         original_load()
         for inst in execution.instances.values():
-            for attr, label in (("raw_do_step", f"doStep {inst.name}"), ("raw_get_real", "getReal"),
-                                ("raw_set_real", "setReal")):  # fmt: skip
-                fn = getattr(inst, attr)
+            for attr, label in (("DoStep", f"doStep {inst.name}"), ("GetReal", "getReal"), ("SetReal", "setReal")):
+                fn = getattr(inst.lib, attr)
 
                 def timed(*args, _fn=fn, _label=label):
                     t0 = clock()
@@ -115,10 +115,9 @@ def split_times(stop: float) -> dict[str, float]:
                     spent[_label] = spent.get(_label, 0.0) + clock() - t0
                     return status
 
-                setattr(inst, attr, timed)
+                setattr(inst.lib, attr, timed)
 
     execution.load = load
-    timer = LoopTimer(execution)
     execution.run()
     n = round(stop / 0.01)
     out = {k: v / n for k, v in sorted(spent.items())}

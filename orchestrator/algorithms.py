@@ -95,19 +95,28 @@ class FixedStep:
 
     def do_step(self, t: float, h: float, t_next: float) -> StepRefused | None:
         watchdog = self.watchdog
+        if watchdog is None:
+            for inst, handle, step in self._steppers:
+                status = step(handle, t, h, 1)
+                if status & NOT_OK:
+                    return self._refused(inst, t, status)
+            self.plan.exchange(t_next)
+            return None
         for inst, handle, step in self._steppers:
-            if watchdog is not None:
-                watchdog.arm(inst, t, "fmi2DoStep")
+            watchdog.arm(inst, t, "fmi2DoStep")
             status = step(handle, t, h, 1)
-            if watchdog is not None:
-                watchdog.disarm()
+            watchdog.disarm()
             if status & NOT_OK:
-                inst.time = t
-                if status != DISCARD:
-                    raise inst.fail("fmi2DoStep", status)
-                return StepRefused(inst, t, inst.terminated(), inst.last_successful_time())
+                return self._refused(inst, t, status)
         self.plan.exchange(t_next)
         return None
+
+    @staticmethod
+    def _refused(inst: FmuInstance, t: float, status: int) -> StepRefused:
+        inst.time = t
+        if status != DISCARD:
+            raise inst.fail("fmi2DoStep", status)
+        return StepRefused(inst, t, inst.terminated(), inst.last_successful_time())
 
 
 class GaussSeidel(FixedStep):

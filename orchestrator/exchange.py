@@ -45,14 +45,18 @@ class Copy(NamedTuple):
 
 
 class Fetch(NamedTuple):
-    """One get call: the outputs of one type of one component, where they go, and which are recorded."""
+    """One get call: the outputs of one type of one component, where they go, and which are recorded.
+    The buffer's fields are spread out so that the hot loop unpacks them without attribute lookups."""
 
     get: Any  # raw fmi2Get<kind>
-    buffer: TypedBuffer
+    vrs: Any
+    n: int
+    values: Any
     copies: list[Copy]
     row_runs: list[tuple[int, int, int]]
     convert: bool  # Boolean and String values are converted to bool and str for the row
     finite: bool  # Real values: check that none is NaN or infinite
+    buffer: TypedBuffer
 
 
 class Put(NamedTuple):
@@ -60,7 +64,14 @@ class Put(NamedTuple):
 
     inst: FmuInstance
     set: Any  # raw fmi2Set<kind>
+    vrs: Any
+    n: int
+    values: Any
     buffer: TypedBuffer
+
+
+def _put(inst: FmuInstance, buffer: TypedBuffer) -> Put:
+    return Put(inst, inst.setter(buffer.kind), buffer.vrs, buffer.n, buffer.values, buffer)
 
 
 class Visit(NamedTuple):
@@ -122,8 +133,7 @@ class ExchangePlan:
         self._visits: list[Visit] = []
         for comp in self.order:
             inst = instances[comp]
-            early_puts = [Put(inst, inst.setter(kind), buffers[comp, kind, True])
-                          for kind in KINDS if (comp, kind, True) in buffers]  # fmt: skip
+            early_puts = [_put(inst, buffers[comp, kind, True]) for kind in KINDS if (comp, kind, True) in buffers]
             fetches = []
             for kind in KINDS:
                 names = fetch.get((comp, kind))
@@ -140,10 +150,11 @@ class ExchangePlan:
                 copies = [Copy(values, _runs(p)) for values, p in pairs.values()]
                 row_runs = _runs([(names[v], row_index[c, v]) for c, v in self.record
                                   if c == comp and kind_of(c, v) == kind])  # fmt: skip
-                fetches.append(Fetch(inst.getter(kind), inst.buffer(list(names), kind), copies, row_runs,
-                                     kind in ("Boolean", "String"), kind == "Real"))  # fmt: skip
+                buf = inst.buffer(list(names), kind)
+                fetches.append(Fetch(inst.getter(kind), buf.vrs, buf.n, buf.values, copies, row_runs,
+                                     kind in ("Boolean", "String"), kind == "Real", buf))  # fmt: skip
             self._visits.append(Visit(inst, inst.handle, early_puts, fetches))
-        self._late = [Put(instances[c], instances[c].setter(kind), buffers[c, kind, False])
+        self._late = [_put(instances[c], buffers[c, kind, False])
                       for c in self.order for kind in KINDS if (c, kind, False) in buffers]  # fmt: skip
 
     def exchange(self, time: float) -> None:
@@ -153,29 +164,29 @@ class ExchangePlan:
             # The FMI calls go to the raw ctypes functions: this loop runs at every communication point, and
             # a Python method frame per call would be a measurable part of it.
             for inst, handle, early, fetches in self._visits:
-                for _, set_values, buf in early:
-                    status = set_values(handle, buf.vrs, buf.n, buf.values)
+                for _, set_values, vrs, n, array, buf in early:
+                    status = set_values(handle, vrs, n, array)
                     if status & NOT_OK:
                         raise inst.fail(f"fmi2Set{buf.kind}", status)
-                for get, buf, copies, row_runs, convert, finite in fetches:
-                    status = get(handle, buf.vrs, buf.n, buf.values)
+                for get, vrs, n, array, copies, row_runs, convert, finite, buf in fetches:
+                    status = get(handle, vrs, n, array)
                     if status & NOT_OK:
                         raise inst.fail(f"fmi2Get{buf.kind}", status)
-                    values = buf.values[:]
+                    values = array[:]
                     if finite:
                         total = sum(values)
                         if total - total != 0.0:  # NaN or infinite somewhere (inf - inf is NaN)
                             self._diverged(inst, buf.names, values, time)
-                    for array, runs in copies:
-                        for src, dst, n in runs:
-                            array[dst : dst + n] = values[src : src + n]
+                    for target, runs in copies:
+                        for src, dst, k in runs:
+                            target[dst : dst + k] = values[src : src + k]
                     if row_runs:
                         if convert:
                             values = [from_c(buf.kind, v) for v in values]
-                        for src, dst, n in row_runs:
-                            row[dst : dst + n] = values[src : src + n]
-            for inst, set_values, buf in self._late:
-                status = set_values(inst.handle, buf.vrs, buf.n, buf.values)
+                        for src, dst, k in row_runs:
+                            row[dst : dst + k] = values[src : src + k]
+            for inst, set_values, vrs, n, array, buf in self._late:
+                status = set_values(inst.handle, vrs, n, array)
                 if status & NOT_OK:
                     raise inst.fail(f"fmi2Set{buf.kind}", status)
         except CosimError as exc:

@@ -90,10 +90,13 @@ class CsvRecorder(Observer):
         self._rows = 0
         self._last_flush = 0.0
         self._text = False  # a String column: rows go through the csv module
+        self._format = repr
 
     def start(self, columns: Sequence[str], info: dict[str, Any]) -> None:
         kinds = info.get("column_types") or ["Real"] * len(columns)
         self._text = any(k not in NUMERIC for k in kinds)
+        # repr is right for floats and ints and costs no Python frame per value; booleans need 0/1.
+        self._format = format_value if "Boolean" in kinds else repr
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.path, "w", newline="") as f:
             f.write(csv_line(["time", *columns]))
@@ -115,7 +118,7 @@ class CsvRecorder(Observer):
         elif self._text:
             self._lines.append(csv_line([repr(t), *map(format_value, row)]))
         else:
-            self._lines.append(repr(t) + "," + ",".join(map(format_value, row)) + "\n")
+            self._lines.append(repr(t) + "," + ",".join(map(self._format, row)) + "\n")
         self._rows += 1
         if self._rows >= self.block:
             now = _time.monotonic()
