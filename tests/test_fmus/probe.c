@@ -310,46 +310,41 @@ GETTER(fmi2GetInteger, fmi2Integer, INTEGER, i)
 GETTER(fmi2GetBoolean, fmi2Boolean, BOOLEAN, b)
 GETTER(fmi2GetString, fmi2String, STRING, s)
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
-    Instance *m = c;
-    for (size_t k = 0; k < n; k++) {
-        if (!settable(m, REAL, vr[k], "fmi2SetReal")) return fmi2Error;
-        if (IGNORES_SET_OF_P && vr[k] == VR_P) continue;  /* the variant that drops p silently */
-        store_real(m, vr[k], v[k]);
-    }
+/* One value of fmi2Set<Type>, its variable checked by settable(). */
+static fmi2Status set_real(Instance *m, fmi2ValueReference vr, fmi2Real v) {
+    if (!(IGNORES_SET_OF_P && vr == VR_P)) store_real(m, vr, v);  /* the variant drops p silently */
     return fmi2OK;
 }
 
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {
-    Instance *m = c;
-    for (size_t k = 0; k < n; k++) {
-        if (!settable(m, INTEGER, vr[k], "fmi2SetInteger")) return fmi2Error;
-        if (vr[k] == VR_MODE && (v[k] < 1 || v[k] > 3)) {
-            ERROR(m, "fmi2SetInteger: mode = %d is not an item of Mode (1, 2, 3) (t = %g)", (int)v[k], NOW(m));
-            return fmi2Error;
-        }
-        store_integer(m, vr[k], v[k]);
+static fmi2Status set_integer(Instance *m, fmi2ValueReference vr, fmi2Integer v) {
+    if (vr == VR_MODE && (v < 1 || v > 3)) {
+        ERROR(m, "fmi2SetInteger: mode = %d is not an item of Mode (1, 2, 3) (t = %g)", (int)v, NOW(m));
+        return fmi2Error;
     }
+    store_integer(m, vr, v);
     return fmi2OK;
 }
 
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) {
-    Instance *m = c;
-    for (size_t k = 0; k < n; k++) {
-        if (!settable(m, BOOLEAN, vr[k], "fmi2SetBoolean")) return fmi2Error;
-        store_boolean(m, vr[k], v[k]);
-    }
+static fmi2Status set_boolean(Instance *m, fmi2ValueReference vr, fmi2Boolean v) {
+    store_boolean(m, vr, v);
     return fmi2OK;
 }
 
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
-    Instance *m = c;
-    for (size_t k = 0; k < n; k++) {
-        if (!settable(m, STRING, vr[k], "fmi2SetString")) return fmi2Error;
-        if (!store_string(m, vr[k], v[k])) return out_of_memory(m, "fmi2SetString");
-    }
-    return fmi2OK;
+static fmi2Status set_string(Instance *m, fmi2ValueReference vr, fmi2String v) {
+    return store_string(m, vr, v) ? fmi2OK : out_of_memory(m, "fmi2SetString");
 }
+
+#define SETTER(Function, Type, TYPE, set)                                                                  \
+    fmi2Status Function(fmi2Component c, const fmi2ValueReference vr[], size_t n, const Type v[]) {        \
+        Instance *m = c;                                                                                   \
+        for (size_t k = 0; k < n; k++)                                                                     \
+            if (!settable(m, TYPE, vr[k], #Function) || set(m, vr[k], v[k]) != fmi2OK) return fmi2Error;   \
+        return fmi2OK;                                                                                     \
+    }
+SETTER(fmi2SetReal, fmi2Real, REAL, set_real)
+SETTER(fmi2SetInteger, fmi2Integer, INTEGER, set_integer)
+SETTER(fmi2SetBoolean, fmi2Boolean, BOOLEAN, set_boolean)
+SETTER(fmi2SetString, fmi2String, STRING, set_string)
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_set_prior) {
     (void)no_set_prior;
