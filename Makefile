@@ -26,6 +26,7 @@ build: $(STAMP)
 
 ## benchmark: speed and memory of the master and of sweeps (prints figures; asserts nothing)
 benchmark: $(STAMP)
+	$(BIN)/python benchmarks/startup_benchmark.py
 	$(BIN)/python benchmarks/master_benchmark.py
 	$(BIN)/python benchmarks/sweep_throughput.py
 

@@ -18,6 +18,13 @@ The protocol (:class:`Algorithm`) is three calls the execution makes:
     :class:`~orchestrator.errors.FmuCallError` on Error, Fatal or a status outside the enumeration.
     After it returns, :attr:`row` holds the recorded values at ``t_next``.
 
+An FMU that asks to end the run (fmi2Discard with fmi2Terminated true, as the Reference FMU ``Stair``
+does) is honoured: the other FMUs complete the step, and if the stopping FMU's fmi2LastSuccessfulTime is
+the step's end, the values there are exchanged once more (setting nothing in the stopped FMU, which FMI
+2.0 allows only to be read in that state) so the run keeps a last row at that time, as fmpy's
+``simulate_fmu`` does for one FMU. Otherwise the run ends at the last communication point every FMU
+completed, with the stopping FMU's last successful time in the run record.
+
 The two algorithms differ only in what an input sees at t_n:
 
 ``gauss-seidel`` (default)
@@ -37,6 +44,7 @@ Retrying a discarded step is a wrapper around an algorithm (:class:`orchestrator
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from typing import Any, NamedTuple, Protocol
 
 from .exchange import ExchangePlan
@@ -45,12 +53,14 @@ from .wiring import Wiring
 
 
 class StepRefused(NamedTuple):
-    """A doStep that returned Discard: the FMU, the communication point, and whether it asked to stop."""
+    """A doStep that returned Discard: the FMU, the communication point, whether it asked to end the run,
+    the last time it reached, and whether the values at the step's end were exchanged for a last row."""
 
     instance: FmuInstance
     time: float
     terminated: bool
     last_successful_time: float | None
+    completed: bool = False
 
 
 class Algorithm(Protocol):
@@ -78,13 +88,15 @@ class FixedStep:
         self.row: list[Any] = []
         self.watchdog = None  # set by the execution: a faults.Watchdog that watches each doStep
 
-    def exchange_plan(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file) -> ExchangePlan:
+    def exchange_plan(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file,
+                      row: list | None = None) -> ExchangePlan:  # fmt: skip
         raise NotImplementedError
 
     def setup(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record: Sequence[tuple[str, str]],
               file: str | None = None) -> None:  # fmt: skip
         self.plan = self.exchange_plan(wiring, instances, record, file)
         self.row = self.plan.row
+        self._setup = (wiring, instances, record, file)
         self._steppers = [(instances[c], instances[c].handle, instances[c].lib.DoStep) for c in wiring.components]
 
     def initialize(self, t0: float) -> None:
@@ -99,7 +111,7 @@ class FixedStep:
             for inst, handle, step in self._steppers:
                 status = step(handle, t, h, 1)
                 if status & NOT_OK:
-                    return self._refused(inst, t, status)
+                    return self._refused(inst, t, h, t_next, status)
             self.plan.exchange(t_next)
             return None
         for inst, handle, step in self._steppers:
@@ -107,16 +119,32 @@ class FixedStep:
             status = step(handle, t, h, 1)
             watchdog.disarm()
             if status & NOT_OK:
-                return self._refused(inst, t, status)
+                return self._refused(inst, t, h, t_next, status)
         self.plan.exchange(t_next)
         return None
 
-    @staticmethod
-    def _refused(inst: FmuInstance, t: float, status: int) -> StepRefused:
+    def _refused(self, inst: FmuInstance, t: float, h: float, t_next: float, status: int) -> StepRefused:
         inst.time = t
         if status != DISCARD:
             raise inst.fail("fmi2DoStep", status)
-        return StepRefused(inst, t, inst.terminated(), inst.last_successful_time())
+        if not inst.terminated():
+            return StepRefused(inst, t, False, None)
+        last = inst.last_successful_time()
+        position = next(k for k, (other, _, _) in enumerate(self._steppers) if other is inst)
+        for other, handle, step in self._steppers[position + 1 :]:  # the others finish this step
+            status = step(handle, t, h, 1)
+            if status & NOT_OK:
+                other.time = t
+                if status == DISCARD and other.terminated():
+                    return StepRefused(inst, t, True, last)
+                raise other.fail("fmi2DoStep", status)
+        if last is None or abs(last - t_next) > 1e-9 * max(1.0, abs(t_next)):
+            return StepRefused(inst, t, True, last)
+        wiring, instances, record, file = self._setup
+        into_stopped = [link for link in wiring.links if link.dst == inst.name]
+        final = replace(wiring, links=[link for link in wiring.links if link not in into_stopped])
+        self.exchange_plan(final, instances, record, file, row=self.row).exchange(t_next)
+        return StepRefused(inst, t, True, last, completed=True)
 
 
 class GaussSeidel(FixedStep):
@@ -124,13 +152,13 @@ class GaussSeidel(FixedStep):
 
     name = "gauss-seidel"
 
-    def exchange_plan(self, wiring, instances, record, file) -> ExchangePlan:
+    def exchange_plan(self, wiring, instances, record, file, row=None) -> ExchangePlan:
         order = wiring.dependency_order(file)
         rank = {c: i for i, c in enumerate(order)}
         # Every input whose source comes earlier is set before the component's outputs are read: required
         # for the feedthrough ones, and for the rest it saves a second call (and a needless recomputation).
         early = {(link.dst, link.dst_var) for link in wiring.links if rank[link.src] < rank[link.dst]}
-        return ExchangePlan(wiring, instances, order, early, record)
+        return ExchangePlan(wiring, instances, order, early, record, row)
 
 
 class Jacobi(FixedStep):
@@ -138,8 +166,8 @@ class Jacobi(FixedStep):
 
     name = "jacobi"
 
-    def exchange_plan(self, wiring, instances, record, file) -> ExchangePlan:
-        return ExchangePlan(wiring, instances, wiring.components, set(), record)
+    def exchange_plan(self, wiring, instances, record, file, row=None) -> ExchangePlan:
+        return ExchangePlan(wiring, instances, wiring.components, set(), record, row)
 
 
 ALGORITHMS: dict[str, type[FixedStep]] = {GaussSeidel.name: GaussSeidel, Jacobi.name: Jacobi}

@@ -94,6 +94,7 @@ class ExchangePlan:
     early : (component, input) pairs set right before that component's outputs are read; every other
         connected input is set after every output was read
     record : (component, variable) pairs whose values :attr:`row` carries after an exchange
+    row : the list to fill (another plan's, to continue its record); a new one by default
     """
 
     def __init__(
@@ -103,14 +104,21 @@ class ExchangePlan:
         order: Sequence[str],
         early: set[tuple[str, str]],
         record: Sequence[tuple[str, str]],
+        row: list | None = None,
     ) -> None:
         self.order = list(order)
         self.instances = instances
         self.record = list(record)
-        self.row: list[Any] = [None] * len(self.record)
+        self.row: list[Any] = row if row is not None else [None] * len(self.record)
+
+        kinds: dict[tuple[str, str], str] = {}
 
         def kind_of(component: str, variable: str) -> str:
-            return KIND[instances[component].variables[variable].type]
+            key = (component, variable)
+            kind = kinds.get(key)
+            if kind is None:
+                kind = kinds[key] = KIND[instances[component].variables[variable].type]
+            return kind
 
         # What each component's fetches read, per type, in first-use order (dicts: O(1) position lookups).
         fetch: dict[tuple[str, str], dict[str, int]] = {}
@@ -129,6 +137,9 @@ class ExchangePlan:
             names[link.dst_var] = len(names)
         buffers = {key: instances[key[0]].buffer(list(names), key[1]) for key, names in puts.items()}
         row_index = {cv: k for k, cv in enumerate(self.record)}
+        recorded: dict[tuple[str, str], list[str]] = {}
+        for comp, var in self.record:
+            recorded.setdefault((comp, kind_of(comp, var)), []).append(var)
 
         self._visits: list[Visit] = []
         for comp in self.order:
@@ -148,8 +159,7 @@ class ExchangePlan:
                     entry = pairs.setdefault(id(buf), (buf.values, []))
                     entry[1].append((names[link.src_var], puts[key][link.dst_var]))
                 copies = [Copy(values, _runs(p)) for values, p in pairs.values()]
-                row_runs = _runs([(names[v], row_index[c, v]) for c, v in self.record
-                                  if c == comp and kind_of(c, v) == kind])  # fmt: skip
+                row_runs = _runs([(names[v], row_index[comp, v]) for v in recorded.get((comp, kind), ())])
                 buf = inst.buffer(list(names), kind)
                 fetches.append(Fetch(inst.getter(kind), buf.vrs, buf.n, buf.values, copies, row_runs,
                                      kind in ("Boolean", "String"), kind == "Real", buf))  # fmt: skip

@@ -372,6 +372,11 @@ class Execution:
                 refused = do_step(t0 + n * h, h, t_next)
                 if refused is not None:
                     self._refused(refused, no_retry)
+                    if refused.completed:  # the stopping FMU reached t_next: a last row there
+                        self.steps = n + 1
+                        self.time_reached = t_next
+                        for sample in samplers:
+                            sample(n + 1, t_next, row)
                     return
                 self.steps = n + 1
                 self.time_reached = t_next
