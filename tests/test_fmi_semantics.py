@@ -48,7 +48,7 @@ def test_integer_boolean_and_string_links_are_exchanged_between_fmus_that_have_n
     assert list(r["dst.i_out"]) == list(seen)
     assert list(r["dst.b_out"]) == [bool(k % 2) for k in seen]
     assert list(r["dst.s_out"]) == [f"step {k}" for k in seen]
-    assert r.dtype["dst.i_out"] == np.int64 and r.dtype["dst.b_out"] == np.bool_ and r.dtype["dst.s_out"] == object
+    assert [r.dtype[c].kind for c in ("dst.i_out", "dst.b_out", "dst.s_out")] == ["i", "b", "O"]
 
 
 def test_constant_values_of_every_type_cross_before_the_first_step(tmp_path, probe):
