@@ -166,3 +166,14 @@ def test_a_status_outside_the_fmi_enumeration_is_an_error_not_ok(tmp_path, probe
     assert run.status == "failed" and isinstance(run.error, FmuCallError)
     assert run.error.component == "p" and run.error.time == 0.0 and run.error.function == "fmi2DoStep"
     assert f"returned {status}, which is not an FMI 2.0 status" in run.error.message
+
+
+@pytest.mark.parametrize(("name", "value", "says"), [
+    ("p.i_start", 4_294_967_297, "outside the 32-bit range"), ("p.i_start", -(2**31) - 1, "outside the 32-bit range"),
+    ("p.p", 10**400, "too large for a 64-bit float"),
+])  # fmt: skip
+def test_values_that_do_not_fit_the_fmi_type_are_refused_not_wrapped(tmp_path, probe, name, value, says):
+    write_ssd(tmp_path / "s.ssd", "s", {"p": str(probe)}, [], stop_time=0.1, step_size=0.1)
+    with pytest.raises(ParameterError) as info:
+        simulate(tmp_path / "s.ssd", parameters={name: value})
+    assert says in info.value.message and info.value.variable == name.split(".")[1]
