@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from orchestrator.algorithms import ALGORITHMS
 from orchestrator.errors import CosimError
 
 from .project import FMU_BUILD_DIR, SYSTEMS_DIR
@@ -209,7 +210,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--stop-time", type=float, help="stop time [s] (default: the system's DefaultExperiment)")
     p.add_argument("--start-time", type=float, help="start time [s]")
     p.add_argument("--step", type=float, help="communication step [s] (default: the system's, else 0.01)")
-    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="stepping algorithm")
+    p.add_argument("--algorithm", choices=tuple(ALGORITHMS), help="stepping algorithm")
     p.add_argument("--parameter-set", "-p", action="append", metavar="FILE.ssv",
                    help="system-level parameter set (component.variable); repeatable, later ones win")  # fmt: skip
     p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="one parameter; repeatable")

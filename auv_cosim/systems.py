@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from auv_core.names import AXES, COORDINATES
+from orchestrator.algorithms import DEFAULT_ALGORITHM
 from orchestrator.ssp import write_ssd, write_ssv
 
 CONTROLLER_FMUS = {"dlismc": "DlismcController.fmu", "pid": "PidController.fmu", "dlpid": "DlpidController.fmu"}
@@ -44,7 +45,7 @@ def write_paper_system(
         parameter_sources={"": ["parameters/scene1.ssv", f"parameters/{controller}_paper.ssv"]},
         stop_time=100.0,
         step_size=0.01,
-        algorithm="gauss-seidel",
+        algorithm=DEFAULT_ALGORITHM,
     )
 
 

@@ -172,3 +172,4 @@ class Jacobi(FixedStep):
 
 ALGORITHMS: dict[str, type[FixedStep]] = {GaussSeidel.name: GaussSeidel, Jacobi.name: Jacobi}
 """The algorithms by name: the one list the system files, the command line and the execution use."""
+DEFAULT_ALGORITHM = GaussSeidel.name

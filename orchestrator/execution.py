@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .algorithms import ALGORITHMS, StepRefused
+from .algorithms import ALGORITHMS, DEFAULT_ALGORITHM, StepRefused
 from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
 from .faults import RetryOnDiscard, StepTimeoutInterrupt, Watchdog
 from .fmu import DISCARD, FmuArchive, FmuInstance
@@ -126,7 +126,7 @@ class Execution:
         self.start_time = s.start_time if s.start_time is not None else exp.start_time
         self.stop_time = s.stop_time if s.stop_time is not None else exp.stop_time
         self.step_size = s.step_size if s.step_size is not None else (exp.step_size or DEFAULT_STEP)
-        self.algorithm_name = s.algorithm or exp.algorithm or "gauss-seidel"
+        self.algorithm_name = s.algorithm or exp.algorithm or DEFAULT_ALGORITHM
         file = str(self.system.path)
         if self.algorithm_name not in ALGORITHMS:
             raise CosimError(f"unknown algorithm {self.algorithm_name!r} ({', '.join(ALGORITHMS)})", file=file)

@@ -33,7 +33,6 @@ NS = {
 }
 MASTER_ANNOTATION = "org.auv-cosim.master"
 VALUE_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
-ALGORITHMS = ("gauss-seidel", "jacobi")
 
 
 @dataclass(frozen=True)
@@ -240,6 +239,8 @@ def _experiment(root: etree._Element, file: Path) -> Experiment:
                     f"stepSize {master.get('stepSize')!r} is not a number", file=file, line=master.sourceline
                 ) from None
         if master.get("algorithm") is not None:
+            from .algorithms import ALGORITHMS  # the one list of algorithm names
+
             exp.algorithm = master.get("algorithm")
             if exp.algorithm not in ALGORITHMS:
                 raise SystemFileError(
