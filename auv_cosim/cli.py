@@ -35,15 +35,12 @@ def _assignments(items: list[str]) -> dict:
 
 def _build(out: Path | None = None, force: bool = False, quiet: bool = False) -> list[Path]:
     from fmus.build import build_all
-    from fmus.build_c import build_c_fmu
+    from fmus.build_c import build_c_fmus
 
     dest = Path(out) if out else FMU_BUILD_DIR
     log = None if quiet else print
     paths = build_all(dest, force=force, log=log)
-    path, rebuilt = build_c_fmu(dest, force=force)
-    if log:
-        log(f"{'built' if rebuilt else 'up to date'}: {path}")
-    return [*paths, path]
+    return [*paths, *build_c_fmus(dest, force=force, log=log)]
 
 
 def _uses_project_fmus(system: str | Path) -> bool:

@@ -1,22 +1,29 @@
-"""Build the C FMU ``DisturbanceC.fmu`` (``fmus/disturbance_c/``) with the machine's gcc, reproducibly.
+"""Build the C twins of the FMUs (``DisturbanceC.fmu``, ``ReferenceC.fmu``, ...) with the machine's gcc, reproducibly.
 
-The FMU is a drop-in replacement for the pythonfmu ``Disturbance.fmu``: same variables, value
-references, causalities, variabilities and start values, and the same function of time. What the C code
-needs from the data (the variable table, the start values of ``auv_core/data/disturbances.toml``
-``[paper]`` and the GUID) is generated here at build time into ``disturbance_model.h``, next to the
-``modelDescription.xml`` generated from the same table, so nothing is typed twice.
+A C twin is its Python twin's block in C with no Python inside: the same variables, value references,
+causalities, variabilities, start values, units and ModelStructure, and the same function of its inputs.
+It is three parts: the generic FMI 2.0 co-simulation layer (``fmus/c_fmu/fmi2_layer.c``), the block's glue
+(``fmus/<block>_c/*.c``, over the numerical cores of ``fmus/c_core/`` where the block has one) and a
+variable table that this builder generates from the Python twin, the one source of the interface: it
+builds the Python FMU (``fmus.build``, skipped when current), reads its ``modelDescription.xml`` and writes
+both the C twin's ``modelDescription.xml`` (its ModelVariables, ModelStructure, UnitDefinitions and
+TypeDefinitions copied element for element) and ``fmu_table.h``/``fmu_table.c`` (layout, names, start values,
+and the block's data tables such as the paper's scenes) that the C code compiles with. Nothing of the
+interface is typed twice.
 
 gcc compiles against the FMI 2.0 headers that fmpy ships (``fmpy/c-code/``, found in the installed
 package). The archive is written like ``fmus/build.py`` writes its own: sorted entries, fixed
-timestamps, a GUID derived from the digest of everything that goes in (C source, generated table,
-this builder, the FMI headers, the compiler's identity and flags). That digest is stored in
+timestamps, a GUID derived from the digest of everything that goes in (C sources, generated table, this
+builder, the FMI headers, the compiler's identity and flags). That digest is stored in
 ``resources/auvcosim_build.json``; an FMU whose stored digest matches is not rebuilt.
 """
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
+import math
 import shutil
 import struct
 import subprocess
@@ -24,7 +31,7 @@ import sys
 import tempfile
 import uuid
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree
 from xml.etree.ElementTree import Element, SubElement
@@ -34,17 +41,17 @@ from .build import (
     DEFAULT_DEST,
     GUID_NAMESPACE,
     BuildError,
+    build_fmu,
     command_line,
+    discover,
     stored_digest,
     write_deterministic_zip,
 )
 
 HERE = Path(__file__).resolve().parent
-SOURCE_DIR = HERE / "disturbance_c"
-C_SOURCE = SOURCE_DIR / "disturbance.c"
-GENERATED_HEADER = "disturbance_model.h"
-MODEL_IDENTIFIER = "DisturbanceC"
-PRESET = "paper"
+LAYER = ("c_fmu/fmi2_layer.c", "c_fmu/fmi2_layer.h")
+"""The generic FMI 2.0 layer every C twin is compiled with (paths relative to ``fmus/``)."""
+TABLE_HEADER, TABLE_SOURCE = "fmu_table.h", "fmu_table.c"
 PLATFORM = "linux64"
 
 # -ffp-contract=off: no fused multiply-add, so every operation rounds as in the Python model.
@@ -62,21 +69,24 @@ CFLAGS = (
 )
 LDLIBS = ("-lm",)
 
-KEYS = ("amplitude", "omega", "phase", "bias", "noise_rms")
-"""The per-axis coefficients in value-reference order (vr = len(KEYS) * axis + key), as in the Python FMU."""
-MAX_NOISE_COMPONENTS = 100_000
-"""Upper bound on ``noise_components``: each step evaluates 6 N sines, and the tables take 56 N bytes."""
-
 LOG_CATEGORIES = (
     ("logStatusWarning", "Status queries the FMU cannot answer (fmi2Discard)"),
     ("logStatusError", "Errors: always passed to the logger, naming the instance, the function and the time"),
     ("logCalls", "Lifecycle calls: instantiate, initialization, terminate, reset, FMU state, free"),
 )
+COPIED_ELEMENTS = ("UnitDefinitions", "TypeDefinitions", "DefaultExperiment", "ModelVariables", "ModelStructure")
+"""What the C twin's modelDescription takes from its Python twin unchanged (in the schema's order, with the
+C twin's own CoSimulation before and LogCategories after the type definitions)."""
+
+CAUSALITIES = {"parameter": "FMU_PARAMETER", "input": "FMU_INPUT", "output": "FMU_OUTPUT"}
+VARIABILITIES = {"fixed": "FMU_FIXED", "tunable": "FMU_TUNABLE", "discrete": "FMU_DISCRETE",
+                 "continuous": "FMU_CONTINUOUS"}  # fmt: skip
+TYPES = {"Real": "FMU_REAL", "Integer": "FMU_INTEGER", "Boolean": "FMU_BOOLEAN", "String": "FMU_STRING"}
 
 
 @dataclass(frozen=True)
 class Variable:
-    """One scalar variable of the FMU; ``vr`` is its value reference (and its index - 1)."""
+    """One scalar variable as the Python twin declares it; ``start`` is the XML text (None if absent)."""
 
     name: str
     vr: int
@@ -84,117 +94,274 @@ class Variable:
     causality: str
     variability: str
     description: str
-    start: float | int | None = None
+    start: str | None = None
     initial: str | None = None
 
 
-def model_variables(preset: str = PRESET) -> list[Variable]:
-    """The variable table, with start values from ``disturbance_preset(preset)``."""
-    from auv_core.disturbance import disturbance_preset
-    from auv_core.names import AXES
-    from auv_core.names import FORCE_UNITS as UNITS
+@dataclass(frozen=True)
+class CTwin:
+    """One C twin: its model identifier, its Python twin and what it is compiled from.
 
-    params = disturbance_preset(preset)
-    out: list[Variable] = []
+    ``sources`` are C files (and headers) relative to ``fmus/``, compiled with the layer and the table;
+    ``blocks`` are runs of variables the glue addresses as ``VR_<first> + k`` (checked consecutive here);
+    ``clock`` is the communication-point tolerance (relative, and the time below which it is absolute);
+    ``data`` returns more generated C: (declarations for fmu_table.h, definitions for fmu_table.c).
+    """
 
-    def add(name, kind, causality, variability, description, start=None, initial=None):
-        out.append(Variable(name, len(out), kind, causality, variability, description, start, initial))
+    model_identifier: str
+    python_twin: str
+    sources: tuple[str, ...]
+    blocks: tuple[tuple[str, ...], ...] = ()
+    clock: tuple[str, str] = ("1e-12", "1.0")
+    data: Callable[[], tuple[str, str]] | None = field(default=None, compare=False)
 
-    for j, axis in enumerate(AXES):
-        unit = UNITS[axis]
-        for key, unit_of in zip(KEYS, (unit, "rad/s", "rad", unit, unit), strict=True):
-            description = f"{key.replace('_', ' ')} of tau_d_{axis} [{unit_of}]"
-            add(f"{key}_{axis}", "Real", "parameter", "fixed", description, float(getattr(params, key)[j]))
-    add("noise_bandwidth", "Real", "parameter", "fixed", "highest noise frequency [rad/s]", params.noise_bandwidth)
-    add("noise_components", "Integer", "parameter", "fixed", "sinusoids in the noise sum [-]", params.noise_components)
-    add("seed", "Integer", "parameter", "fixed", "seed of the noise phases [-]", params.seed)
-    for axis in AXES:
-        add(
-            f"tau_d_{axis}",
-            "Real",
-            "output",
-            "continuous",
-            f"disturbance, {axis} axis [{UNITS[axis]}]",
-            None,
-            "calculated",
+    @property
+    def filename(self) -> str:
+        return f"{self.model_identifier}.fmu"
+
+    @property
+    def c_files(self) -> list[str]:
+        """The translation units, in compile order: the layer, the table, the block's sources."""
+        return [LAYER[0], TABLE_SOURCE, *(s for s in self.sources if s.endswith(".c"))]
+
+
+# ---------------------------------------------------------------------------------------- the twins
+def _disturbance_data() -> tuple[str, str]:
+    return (
+        "/* Upper bound on noise_components: each step evaluates 6 N sines, and the tables take 56 N bytes. */\n"
+        f"#define MAX_NOISE_COMPONENTS {MAX_NOISE_COMPONENTS}\n",
+        "",
+    )
+
+
+MAX_NOISE_COMPONENTS = 100_000
+
+
+def _scene_data() -> tuple[str, str]:
+    """The paper's scenes of ``auv_core/data/scenes.toml`` as C tables."""
+    from auv_core.reference import COEFFICIENTS, available_scenes, scene
+
+    numbers = available_scenes()
+    rows = []
+    for number in numbers:
+        coordinates = scene(number).coordinates
+        rows.append(
+            "    {"
+            + ", ".join("{" + ", ".join(_c_double(float(getattr(c, k))) for k in COEFFICIENTS) + "}" for c in coordinates)
+            + f"}}, /* scene {number} */"
         )
+    header = (
+        f"#define FMU_N_SCENES {len(numbers)}\n"
+        f'#define FMU_SCENE_LIST "{numbers!r}"\n'
+        "extern const int fmu_scene_numbers[FMU_N_SCENES];\n"
+        f"extern const double fmu_scenes[FMU_N_SCENES][6][{len(COEFFICIENTS)}];\n"
+    )
+    source = (
+        f"const int fmu_scene_numbers[FMU_N_SCENES] = {{{', '.join(map(str, numbers))}}};\n"
+        f"/* scenes.toml: per coordinate x ... psi, ({', '.join(COEFFICIENTS)}) */\n"
+        f"const double fmu_scenes[FMU_N_SCENES][6][{len(COEFFICIENTS)}] = {{\n" + "\n".join(rows) + "\n};\n"
+    )
+    return header, source
+
+
+def _names(pattern: str, keys) -> tuple[str, ...]:
+    return tuple(pattern.format(k) for k in keys)
+
+
+def c_twins() -> dict[str, CTwin]:
+    """Every C twin of the project, by model identifier."""
+    from auv_core.names import AXES, COORDINATES
+    from auv_core.reference import COEFFICIENTS
+
+    disturbance_keys = ("amplitude", "omega", "phase", "bias", "noise_rms")
+    twins = (
+        CTwin(
+            "DisturbanceC",
+            "Disturbance",
+            ("disturbance_c/disturbance.c",),
+            blocks=(
+                tuple(f"{key}_{a}" for a in AXES for key in disturbance_keys),
+                _names("tau_d_{}", AXES),
+            ),
+            clock=("(4.0 * DBL_EPSILON)", "0.0"),  # as DisturbanceC always had: a few ulps
+            data=_disturbance_data,
+        ),
+        CTwin(
+            "ReferenceC",
+            "Reference",
+            ("reference_c/reference.c",),
+            blocks=(
+                tuple(f"{c}_d_{key}" for c in COORDINATES for key in COEFFICIENTS),
+                _names("{}_d", COORDINATES) + _names("{}_d_dot", COORDINATES) + _names("{}_d_ddot", COORDINATES),
+            ),
+            data=_scene_data,
+        ),
+    )
+    return {t.model_identifier: t for t in twins}
+
+
+# ------------------------------------------------------------------------ the Python twin's interface
+def python_model_description(twin: CTwin, dest_dir: Path) -> Element:
+    """The Python twin's modelDescription, building (or finding current) its FMU in ``dest_dir``."""
+    import zipfile
+
+    sources = {s.model_identifier: s for s in discover()}
+    if twin.python_twin not in sources:
+        raise BuildError(f"{twin.model_identifier}: no Python FMU {twin.python_twin!r} under {HERE}")
+    path, _ = build_fmu(sources[twin.python_twin], dest_dir)
+    with zipfile.ZipFile(path) as zf:
+        return ElementTree.fromstring(zf.read("modelDescription.xml"))
+
+
+def model_variables(root: Element, where: str) -> list[Variable]:
+    """The ScalarVariables of a modelDescription, checked to be what the C layer supports."""
+    out = []
+    for k, sv in enumerate(root.iter("ScalarVariable")):
+        typed = [child for child in sv if child.tag in TYPES]
+        if len(typed) != 1:
+            raise BuildError(f"{where}: variable {sv.get('name')!r} has no single Real/Integer/Boolean/String element")
+        v = Variable(
+            name=sv.get("name"),
+            vr=int(sv.get("valueReference")),
+            type=typed[0].tag,
+            causality=sv.get("causality", "local"),
+            variability=sv.get("variability", "continuous"),
+            description=sv.get("description", ""),
+            start=typed[0].get("start"),
+            initial=sv.get("initial"),
+        )
+        if v.vr != k:
+            raise BuildError(f"{where}: variable {v.name} has value reference {v.vr}, expected {k} (listed in order)")
+        if v.causality not in CAUSALITIES or v.variability not in VARIABILITIES:
+            raise BuildError(
+                f"{where}: variable {v.name} is {v.causality}/{v.variability}; the C layer supports "
+                f"causality {'/'.join(CAUSALITIES)} and variability {'/'.join(VARIABILITIES)}"
+            )
+        if not v.name.replace("_", "a").isalnum() or not v.name[0].isalpha():
+            raise BuildError(f"{where}: variable name {v.name!r} is not a C identifier (needed for VR_{v.name})")
+        out.append(v)
     return out
 
 
-def _layout(variables: list[Variable]) -> dict[str, int]:
-    """The value references the C code relies on, checked against the table."""
-    from auv_core.names import AXES
+def feedthrough(root: Element) -> bool:
+    """Whether any output depends on an input at the same instant (ModelStructure/Outputs)."""
+    outputs = root.find("ModelStructure/Outputs")
+    return outputs is not None and any((u.get("dependencies") or "").strip() for u in outputs)
 
+
+# ----------------------------------------------------------------------------------- generated C
+def _c_double(x: float) -> str:
+    if math.isnan(x):
+        return "NAN"
+    if math.isinf(x):
+        return "INFINITY" if x > 0 else "-INFINITY"
+    return repr(x)
+
+
+def _c_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+
+
+def _start_real(v: Variable) -> str:
+    return _c_double(float(v.start)) if v.type == "Real" and v.start is not None else "0.0"
+
+
+def _start_integer(v: Variable) -> str:
+    if v.start is None or v.type not in ("Integer", "Boolean"):
+        return "0"
+    if v.type == "Boolean":
+        return "1" if v.start in ("true", "1") else "0"
+    return str(int(v.start))
+
+
+def _check_blocks(twin: CTwin, variables: list[Variable]) -> None:
     vr = {v.name: v.vr for v in variables}
-    for j, axis in enumerate(AXES):
-        for k, key in enumerate(KEYS):
-            assert vr[f"{key}_{axis}"] == len(KEYS) * j + k
-    reals = [v.vr for v in variables if v.causality == "parameter" and v.type == "Real"]
-    assert reals == list(range(len(reals))) and vr["noise_bandwidth"] == len(reals) - 1
-    outputs = [vr[f"tau_d_{axis}"] for axis in AXES]
-    assert outputs == list(range(outputs[0], outputs[0] + len(AXES))) and outputs[-1] == len(variables) - 1
-    return {
-        "DC_N_AXES": len(AXES),
-        "DC_N_KEYS": len(KEYS),
-        "DC_N_REAL_PARAMETERS": len(reals),
-        "DC_VR_NOISE_BANDWIDTH": vr["noise_bandwidth"],
-        "DC_VR_NOISE_COMPONENTS": vr["noise_components"],
-        "DC_VR_SEED": vr["seed"],
-        "DC_VR_OUTPUT0": outputs[0],
-        "DC_N_VARIABLES": len(variables),
-        "DC_MAX_NOISE_COMPONENTS": MAX_NOISE_COMPONENTS,
-    }
+    for block in twin.blocks:
+        missing = [n for n in block if n not in vr]
+        if missing:
+            raise BuildError(f"{twin.model_identifier}: the Python twin has no variable(s) {missing}")
+        refs = [vr[n] for n in block]
+        if refs != list(range(refs[0], refs[0] + len(refs))):
+            raise BuildError(
+                f"{twin.model_identifier}: variables {block[0]} ... {block[-1]} must have consecutive value "
+                f"references (the C glue addresses them as VR_{block[0]} + k), found {refs}"
+            )
 
 
-def generated_header(variables: list[Variable], guid: str) -> str:
-    """``disturbance_model.h``: GUID, layout, names and start values for disturbance.c."""
-    layout = _layout(variables)
-    by_name = {v.name: v for v in variables}
-    lines = [
-        f"/* Generated by fmus/build_c.py from auv_core/data/disturbances.toml [{PRESET}]: do not edit. */",
-        "#ifndef DISTURBANCE_MODEL_H",
-        "#define DISTURBANCE_MODEL_H",
+def generated_table(twin: CTwin, variables: list[Variable], has_feedthrough: bool, guid: str) -> tuple[str, str]:
+    """``fmu_table.h`` and ``fmu_table.c``: GUID, layout, names and start values for the layer and the glue."""
+    _check_blocks(twin, variables)
+    strings = [v for v in variables if v.type == "String"]
+    slot = {v.name: k for k, v in enumerate(strings)}
+    data_h, data_c = twin.data() if twin.data is not None else ("", "")
+    origin = f"Generated by fmus/build_c.py from {twin.python_twin}.fmu: do not edit."
+    header = [
+        f"/* {origin} */",
+        "#ifndef FMU_TABLE_H",
+        "#define FMU_TABLE_H",
         "",
-        f'#define DC_GUID "{guid}"',
-        *(f"#define {name} {value}" for name, value in layout.items()),
+        f'#define FMU_MODEL_NAME "{twin.model_identifier}"',
+        f'#define FMU_GUID "{guid}"',
+        f"#define FMU_N_VARIABLES {len(variables)}",
+        f"#define FMU_N_STRING_SLOTS {len(strings)}",
+        f"#define FMU_FEEDTHROUGH {int(has_feedthrough)}",
+        f"#define FMU_CLOCK_TOLERANCE {twin.clock[0]}",
+        f"#define FMU_CLOCK_FLOOR {twin.clock[1]}",
         "",
-        "/* Coefficient keys: value reference = DC_N_KEYS * axis + key. */",
-        "enum { " + ", ".join(f"DC_{key.upper()} = {k}" for k, key in enumerate(KEYS)) + " };",
+        "/* Value references by variable name. */",
+        *(f"#define VR_{v.name} {v.vr}" for v in variables),
         "",
-        "static const char *const dc_names[DC_N_VARIABLES] = {",
-        *(f'    "{v.name}",' for v in variables),
-        "};",
-        "",
-        "static const double dc_real_start[DC_N_REAL_PARAMETERS] = {",
-        *(f"    {v.start!r}, /* {v.name} */" for v in variables[: layout["DC_N_REAL_PARAMETERS"]]),
-        "};",
-        f"static const int dc_noise_components_start = {by_name['noise_components'].start};",
-        f"static const int dc_seed_start = {by_name['seed'].start};",
+        data_h.rstrip(),
         "",
         "#endif",
         "",
     ]
-    return "\n".join(lines)
+    source = [
+        f"/* {origin} */",
+        "#include <math.h>",
+        "",
+        '#include "fmi2_layer.h"',
+        "",
+        "const FmuVariable fmu_variables[FMU_N_VARIABLES] = {",
+        *(
+            f'    {{"{v.name}", {TYPES[v.type]}, {CAUSALITIES[v.causality]}, {VARIABILITIES[v.variability]}, '
+            f"{slot.get(v.name, -1)}}},"
+            for v in variables
+        ),
+        "};",
+        "",
+        "const fmi2Real fmu_real_start[FMU_N_VARIABLES] = {",
+        *(f"    {_start_real(v)}, /* {v.name} */" for v in variables),
+        "};",
+        "",
+        "const fmi2Integer fmu_integer_start[FMU_N_VARIABLES] = {",
+        *(f"    {_start_integer(v)}, /* {v.name} */" for v in variables),
+        "};",
+        "",
+        "const char *const fmu_string_start[FMU_N_STRING_SLOTS > 0 ? FMU_N_STRING_SLOTS : 1] = {",
+        *(f"    {_c_string(v.start or '')}, /* {v.name} */" for v in strings),
+        *(['    ""'] if not strings else []),
+        "};",
+        "",
+        data_c.rstrip(),
+        "",
+    ]
+    return "\n".join(header), "\n".join(source)
 
 
-def model_description(variables: list[Variable], guid: str) -> bytes:
-    """``modelDescription.xml`` (FMI 2.0 co-simulation) for the variable table."""
-    root = Element(
-        "fmiModelDescription",
-        fmiVersion="2.0",
-        modelName=MODEL_IDENTIFIER,
-        guid=guid,
-        description="Ocean disturbance of Ju et al., JMSE 2024, Section 4.1, with optional seeded noise (in C)",
-        author="auv-cosim",
-        license="MIT",
-        generationTool="auv-cosim fmus/build_c.py",
-        variableNamingConvention="structured",
-        numberOfEventIndicators="0",
-    )
+# ------------------------------------------------------------------------------- modelDescription
+def model_description(twin: CTwin, python_root: Element, guid: str) -> bytes:
+    """The C twin's ``modelDescription.xml``: the Python twin's interface, this FMU's capabilities."""
+    root = Element("fmiModelDescription", dict(python_root.attrib))
+    root.attrib.pop("generationDateAndTime", None)
+    root.set("modelName", twin.model_identifier)
+    root.set("guid", guid)
+    root.set("generationTool", "auv-cosim fmus/build_c.py")
+    root.set("description", f"{python_root.get('description', twin.python_twin)} (in C)")
     cs = SubElement(
         root,
         "CoSimulation",
-        modelIdentifier=MODEL_IDENTIFIER,
+        modelIdentifier=twin.model_identifier,
         needsExecutionTool="false",
         canHandleVariableCommunicationStepSize="true",
         canInterpolateInputs="false",
@@ -206,38 +373,22 @@ def model_description(variables: list[Variable], guid: str) -> bytes:
         canSerializeFMUstate="true",
         providesDirectionalDerivative="false",
     )
-    SubElement(SubElement(cs, "SourceFiles"), "File", name=C_SOURCE.name)
-    categories = SubElement(root, "LogCategories")
-    for name, description in LOG_CATEGORIES:
-        SubElement(categories, "Category", name=name, description=description)
-    model_variables_node = SubElement(root, "ModelVariables")
-    for v in variables:
-        attributes = {
-            "name": v.name,
-            "valueReference": str(v.vr),
-            "description": v.description,
-            "causality": v.causality,
-            "variability": v.variability,
-        }
-        if v.initial is not None:
-            attributes["initial"] = v.initial
-        sv = SubElement(model_variables_node, "ScalarVariable", attributes)
-        typed = SubElement(sv, v.type)
-        if v.start is not None:
-            typed.set("start", repr(float(v.start)) if v.type == "Real" else str(int(v.start)))
-    structure = SubElement(root, "ModelStructure")
-    outputs = [v for v in variables if v.causality == "output"]
-    parameters = " ".join(str(v.vr + 1) for v in variables if v.causality == "parameter")
-    node = SubElement(structure, "Outputs")
-    for v in outputs:
-        SubElement(node, "Unknown", index=str(v.vr + 1), dependencies="")  # a function of time only
-    node = SubElement(structure, "InitialUnknowns")
-    for v in outputs:
-        SubElement(node, "Unknown", index=str(v.vr + 1), dependencies=parameters)
+    files = SubElement(cs, "SourceFiles")
+    for name in twin.c_files:
+        SubElement(files, "File", name=Path(name).name)
+    for tag in COPIED_ELEMENTS:
+        if tag == "DefaultExperiment":
+            categories = SubElement(root, "LogCategories")
+            for name, description in LOG_CATEGORIES:
+                SubElement(categories, "Category", name=name, description=description)
+        node = python_root.find(tag)
+        if node is not None:
+            root.append(copy.deepcopy(node))
     ElementTree.indent(root, space="  ")
     return ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
+# ------------------------------------------------------------------------------------- compiling
 def fmi_headers_dir() -> Path:
     """The FMI 2.0 headers shipped with the installed fmpy (``fmpy/c-code``)."""
     import fmpy
@@ -251,13 +402,13 @@ def fmi_headers_dir() -> Path:
     return headers
 
 
-def compiler_identity(compiler: str = "gcc") -> str:
+def compiler_identity(compiler: str = "gcc", what: str = "the C twins") -> str:
     """``<first line of --version> / <target triple>`` of the compiler; BuildError if it is missing."""
     path = shutil.which(compiler)
     if path is None:
         raise BuildError(
-            f"C compiler {compiler!r} not found on PATH: {MODEL_IDENTIFIER}.fmu ({C_SOURCE}) is compiled with the "
-            "machine's gcc; install it (e.g. `apt-get install gcc`) or skip the C FMU"
+            f"C compiler {compiler!r} not found on PATH: {what} (fmus/*_c/) are compiled with the machine's gcc; "
+            "install it (e.g. `apt-get install gcc`) or skip the C FMUs"
         )
     try:
         version = subprocess.run([path, "--version"], capture_output=True, text=True, check=True).stdout
@@ -266,65 +417,111 @@ def compiler_identity(compiler: str = "gcc") -> str:
         raise BuildError(f"C compiler {path} does not run: {exc}") from exc
     target = target.strip()
     if "linux" not in target or struct.calcsize("P") != 8:
-        raise BuildError(f"{MODEL_IDENTIFIER}.fmu is built for {PLATFORM} only; compiler {path} targets {target!r}")
+        raise BuildError(f"{what} are built for {PLATFORM} only; compiler {path} targets {target!r}")
     return f"{version.splitlines()[0].strip()} / {target}"
 
 
-def source_digest(variables: list[Variable], compiler_id: str, headers: Path) -> str:
-    """Digest of everything that determines the FMU's bytes."""
+def source_files(twin: CTwin) -> dict[str, bytes]:
+    """The hand-written C files of a twin (layer and block), by their flat name in ``sources/``."""
+    out: dict[str, bytes] = {}
+    for rel in (*LAYER, *twin.sources):
+        path = HERE / rel
+        if not path.is_file():
+            raise BuildError(f"{twin.model_identifier}: source file {path} is missing")
+        if path.name in out or path.name in (TABLE_HEADER, TABLE_SOURCE):
+            raise BuildError(f"{twin.model_identifier}: two source files are named {path.name}")
+        out[path.name] = path.read_bytes()
+    return out
+
+
+def source_digest(twin: CTwin, files: dict[str, bytes], table: tuple[str, str], xml: bytes, compiler_id: str,
+                  headers: Path) -> str:  # fmt: skip
+    """Digest of everything that determines the FMU's bytes (the table and XML with a placeholder GUID)."""
     h = hashlib.sha256()
-    h.update(f"{MODEL_IDENTIFIER} {PLATFORM}\n{compiler_id}\n{json.dumps([*CFLAGS, *LDLIBS])}\n".encode())
-    for path in (C_SOURCE, Path(__file__).resolve(), HERE / "build.py"):
+    h.update(f"{twin.model_identifier} {PLATFORM}\n{compiler_id}\n{json.dumps([*CFLAGS, *LDLIBS])}\n".encode())
+    for name, content in sorted(files.items()):
+        h.update(name.encode() + b"\0" + hashlib.sha256(content).digest())
+    for path in (Path(__file__).resolve(), HERE / "build.py", *sorted(headers.glob("fmi2*.h"))):
         h.update(path.name.encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
-    for path in sorted(headers.glob("fmi2*.h")):
-        h.update(path.name.encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
-    h.update(json.dumps([asdict(v) for v in variables]).encode())
+    for part in (*table, xml.decode()):
+        h.update(hashlib.sha256(part.encode()).digest())
     return h.hexdigest()
 
 
-def _compile(work: Path, headers: Path, compiler: str) -> bytes:
-    """Compile disturbance.c in ``work`` (relative paths, so no build folder leaks into the binary)."""
-    library = f"{MODEL_IDENTIFIER}.so"
-    cmd = [compiler, *CFLAGS, "-I.", f"-I{headers}", C_SOURCE.name, "-o", library, *LDLIBS]
+def compile_command(twin: CTwin, headers: Path | str, compiler: str = "gcc") -> list[str]:
+    """The gcc command that builds the twin's library in a folder holding its flat sources."""
+    names = [Path(f).name for f in twin.c_files]
+    return [compiler, *CFLAGS, "-I.", f"-I{headers}", *names, "-o", f"{twin.model_identifier}.so", *LDLIBS]
+
+
+def _compile(work: Path, headers: Path, compiler: str, twin: CTwin) -> bytes:
+    """Compile a twin in ``work`` (relative paths, so no build folder leaks into the binary)."""
+    cmd = compile_command(twin, headers, compiler)
     proc = subprocess.run(cmd, cwd=work, capture_output=True, text=True)
     if proc.returncode != 0:
-        raise BuildError(f"{compiler} failed to compile {C_SOURCE} ({' '.join(cmd)}):\n{proc.stdout}{proc.stderr}")
-    return (work / library).read_bytes()
+        raise BuildError(
+            f"{compiler} failed to compile {twin.model_identifier} ({' '.join(cmd)}):\n{proc.stdout}{proc.stderr}"
+        )
+    return (work / f"{twin.model_identifier}.so").read_bytes()
 
 
-def build_c_fmu(dest_dir: Path | str = DEFAULT_DEST, force: bool = False, compiler: str = "gcc") -> tuple[Path, bool]:
-    """Build ``DisturbanceC.fmu`` into ``dest_dir``; return its path and whether it was (re)built."""
+# ------------------------------------------------------------------------------------------ build
+GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
+
+
+def build_c_fmu(
+    twin: CTwin | str, dest_dir: Path | str = DEFAULT_DEST, force: bool = False, compiler: str = "gcc"
+) -> tuple[Path, bool]:
+    """Build one C twin (a :class:`CTwin` or its model identifier) into ``dest_dir``; return its path and
+    whether it was (re)built. Its Python twin is built (or found current) in ``dest_dir`` first."""
     import fmpy
 
+    if isinstance(twin, str):
+        twins = c_twins()
+        if twin not in twins:
+            raise BuildError(f"no C twin {twin!r} (have: {', '.join(twins)})")
+        twin = twins[twin]
     dest_dir = Path(dest_dir)
-    dest = dest_dir / f"{MODEL_IDENTIFIER}.fmu"
-    compiler_id = compiler_identity(compiler)
+    dest = dest_dir / twin.filename
+    compiler_id = compiler_identity(compiler, twin.filename)
     headers = fmi_headers_dir()
-    variables = model_variables()
-    digest = source_digest(variables, compiler_id, headers)
+    python_root = python_model_description(twin, dest_dir)
+    where = f"{twin.python_twin}.fmu (Python twin of {twin.model_identifier})"
+    variables = model_variables(python_root, where)
+    has_feedthrough = feedthrough(python_root)
+    files = source_files(twin)
+    digest = source_digest(
+        twin,
+        files,
+        generated_table(twin, variables, has_feedthrough, GUID_PLACEHOLDER),
+        model_description(twin, python_root, GUID_PLACEHOLDER),
+        compiler_id,
+        headers,
+    )
     if not force and dest.exists() and stored_digest(dest) == digest:
         return dest, False
     guid = "{" + str(uuid.uuid5(GUID_NAMESPACE, digest)) + "}"
-    header = generated_header(variables, guid).encode()
-    source = C_SOURCE.read_bytes()
+    table_h, table_c = generated_table(twin, variables, has_feedthrough, guid)
+    sources = {**files, TABLE_HEADER: table_h.encode(), TABLE_SOURCE: table_c.encode()}
     with tempfile.TemporaryDirectory(prefix="auvcosim_build_c_") as tmp:
         work = Path(tmp)
-        (work / C_SOURCE.name).write_bytes(source)
-        (work / GENERATED_HEADER).write_bytes(header)
-        library = _compile(work, headers, compiler)
+        for name, content in sources.items():
+            (work / name).write_bytes(content)
+        library = _compile(work, headers, compiler, twin)
     info = {
-        "model_identifier": MODEL_IDENTIFIER,
+        "model_identifier": twin.model_identifier,
+        "python_twin": twin.python_twin,
         "source_digest": digest,
         "compiler": compiler_id,
         "flags": [*CFLAGS, *LDLIBS],
+        "compile": " ".join(compile_command(twin, "<fmpy>/c-code")),
         "fmi_headers": f"fmpy {fmpy.__version__} c-code",
-        "start_values_from": f"auv_core/data/disturbances.toml [{PRESET}]",
+        "interface_from": f"{twin.python_twin}.fmu modelDescription.xml",
     }
     entries = {
-        "modelDescription.xml": model_description(variables, guid),
-        f"binaries/{PLATFORM}/{MODEL_IDENTIFIER}.so": library,
-        f"sources/{C_SOURCE.name}": source,
-        f"sources/{GENERATED_HEADER}": header,
+        "modelDescription.xml": model_description(twin, python_root, guid),
+        f"binaries/{PLATFORM}/{twin.model_identifier}.so": library,
+        **{f"sources/{name}": content for name, content in sources.items()},
         BUILD_INFO: (json.dumps(info, indent=2, sort_keys=True) + "\n").encode(),
     }
     dest_dir.mkdir(parents=True, exist_ok=True)
@@ -338,11 +535,15 @@ def build_c_fmus(
     log: Callable[[str], object] | None = print,
     compiler: str = "gcc",
 ) -> list[Path]:
-    """Build every C FMU of the project (today ``DisturbanceC.fmu``) into ``dest_dir``; return their paths."""
-    path, rebuilt = build_c_fmu(dest_dir, force, compiler)
-    if log is not None:
-        log(f"{'built' if rebuilt else 'up to date'}: {path}")
-    return [path]
+    """Build every C twin of the project into ``dest_dir`` (their Python twins too, when not current);
+    return their paths."""
+    paths = []
+    for twin in c_twins().values():
+        path, rebuilt = build_c_fmu(twin, dest_dir, force, compiler)
+        if log is not None:
+            log(f"{'built' if rebuilt else 'up to date'}: {path}")
+        paths.append(path)
+    return paths
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -24,9 +24,12 @@ from fmu_harness import StandaloneFmu
 
 from auv_core.disturbance import AXES, Disturbance, disturbance_preset
 from fmus.build import BUILD_INFO, ZIP_DATE, BuildError
-from fmus.build_c import C_SOURCE, SOURCE_DIR, _compile, build_c_fmu, build_c_fmus, fmi_headers_dir
+from fmus.build_c import HERE, _compile, build_c_fmu, build_c_fmus, c_twins, fmi_headers_dir
 
 ROOT = Path(__file__).resolve().parents[1]
+SOURCE_DIR = HERE / "disturbance_c"
+C_SOURCE = SOURCE_DIR / "disturbance.c"
+TWIN = c_twins()["DisturbanceC"]
 OUTPUTS = [f"tau_d_{a}" for a in AXES]
 H = 0.01
 FMI2_ERROR = 3
@@ -36,7 +39,7 @@ NOISY = {"noise_rms_u": 2.0, "noise_rms_r": 0.5, "noise_bandwidth": 2.0, "noise_
 
 @pytest.fixture(scope="session")
 def c_fmu_path() -> Path:
-    (path,) = build_c_fmus(ROOT / "build" / "fmus", log=None)
+    path, _ = build_c_fmu(TWIN, ROOT / "build" / "fmus")
     return path
 
 
@@ -312,17 +315,17 @@ def test_two_instances_in_one_process_are_independent(c_fmu_path, tmp_path):
 
 # ------------------------------------------------------------------------------------- build
 def test_build_is_byte_reproducible_and_skips_when_current(tmp_path, c_fmu_path):
-    first, rebuilt = build_c_fmu(tmp_path / "a", force=True)
-    second, _ = build_c_fmu(tmp_path / "b", force=True)
+    first, rebuilt = build_c_fmu(TWIN, tmp_path / "a", force=True)
+    second, _ = build_c_fmu(TWIN, tmp_path / "b", force=True)
     assert rebuilt
     assert sha256(first) == sha256(second) == sha256(c_fmu_path)
     mtime = first.stat().st_mtime_ns
-    again, rebuilt = build_c_fmu(tmp_path / "a")
+    again, rebuilt = build_c_fmu(TWIN, tmp_path / "a")
     assert not rebuilt and again.stat().st_mtime_ns == mtime
     second.write_bytes(b"not an FMU")  # a stale or broken archive is rebuilt
     logged = []
-    assert build_c_fmus(tmp_path / "b", log=logged.append) == [second]
-    assert logged == [f"built: {second}"] and sha256(second) == sha256(c_fmu_path)
+    assert second in build_c_fmus(tmp_path / "b", log=logged.append)
+    assert f"built: {second}" in logged and sha256(second) == sha256(c_fmu_path)
 
 
 def test_archive_is_deterministic_and_its_sources_rebuild_the_binary(c_fmu_path, tmp_path):
@@ -334,20 +337,23 @@ def test_archive_is_deterministic_and_its_sources_rebuild_the_binary(c_fmu_path,
             "modelDescription.xml",
             BUILD_INFO,
             "sources/disturbance.c",
-            "sources/disturbance_model.h",
+            "sources/fmi2_layer.c",
+            "sources/fmi2_layer.h",
+            "sources/fmu_table.c",
+            "sources/fmu_table.h",
         }
         assert all(i.date_time == ZIP_DATE for i in infos)
         assert zf.read("sources/disturbance.c") == C_SOURCE.read_bytes()
         zf.extractall(tmp_path)
         guid = read_model_description(str(c_fmu_path)).guid
-        assert f'#define DC_GUID "{guid}"' in zf.read("sources/disturbance_model.h").decode()
-    rebuilt = _compile(tmp_path / "sources", fmi_headers_dir(), "gcc")
+        assert f'#define FMU_GUID "{guid}"' in zf.read("sources/fmu_table.h").decode()
+    rebuilt = _compile(tmp_path / "sources", fmi_headers_dir(), "gcc", TWIN)
     assert rebuilt == (tmp_path / "binaries" / "linux64" / "DisturbanceC.so").read_bytes()
 
 
 def test_a_missing_compiler_is_a_clear_build_error(tmp_path):
     with pytest.raises(BuildError, match=r"C compiler 'no-such-gcc' not found on PATH.*DisturbanceC"):
-        build_c_fmu(tmp_path, compiler="no-such-gcc")
+        build_c_fmu(TWIN, tmp_path, compiler="no-such-gcc")
     assert not (tmp_path / "DisturbanceC.fmu").exists()
 
 

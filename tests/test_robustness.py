@@ -45,7 +45,7 @@ def recorded_times(out: Path) -> list[float]:
 def test_the_c_disturbance_swapped_in_by_its_source_gives_the_same_trajectory(tmp_path, fmu_paths):
     from fmus.build_c import build_c_fmu
 
-    build_c_fmu(ROOT / "build" / "fmus")
+    build_c_fmu("DisturbanceC", ROOT / "build" / "fmus")
     python_ssd = SYSTEMS / "dlismc.ssd"
     c_ssd = SYSTEMS / "_swap_test_dlismc_c.ssd"  # beside the original, so its relative paths still resolve
     text = python_ssd.read_text()
