@@ -145,11 +145,8 @@ def _scene_data() -> tuple[str, str]:
     rows = []
     for number in numbers:
         coordinates = scene(number).coordinates
-        rows.append(
-            "    {"
-            + ", ".join("{" + ", ".join(_c_double(float(getattr(c, k))) for k in COEFFICIENTS) + "}" for c in coordinates)
-            + f"}}, /* scene {number} */"
-        )
+        cells = ("{" + ", ".join(_c_double(float(getattr(c, k))) for k in COEFFICIENTS) + "}" for c in coordinates)
+        rows.append("    {" + ", ".join(cells) + f"}}, /* scene {number} */")
     header = (
         f"#define FMU_N_SCENES {len(numbers)}\n"
         f'#define FMU_SCENE_LIST "{numbers!r}"\n'
