@@ -4,6 +4,11 @@ The ``.ssd`` files are data that users edit (swap a block by changing a componen
 module wrote them once and rewrites them on request (``auv-cosim systems``). The controller presets'
 ``.ssv`` files are generated from ``auv_core/data/controllers.toml``, their one source, and a test checks
 that the committed files are current.
+
+``systems/c/`` holds the same closed loops on the C twins of the FMUs (docs/C_FMU.md): ``<controller>.ssd``
+all in C, ``<controller>_c_plant.ssd`` a C plant under the Python controller and ``<controller>_c_controller.ssd``
+the C controller on the Python plant, with a copy of the parameter sets in ``systems/c/parameters/`` so that
+the folder works wherever ``systems/`` does (``compare --systems systems/c``, the presets' naming convention).
 """
 
 from __future__ import annotations
@@ -15,6 +20,12 @@ from orchestrator.ssp import write_ssd, write_ssv
 
 CONTROLLER_FMUS = {"dlismc": "DlismcController.fmu", "pid": "PidController.fmu", "dlpid": "DlpidController.fmu"}
 FMU_DIR = "../build/fmus"
+COMPONENT_FMUS = {"plant": "AuvPlant", "disturbance": "Disturbance", "reference": "Reference"}
+"""The FMU (model identifier) of each component but the controller; a C twin's identifier adds ``C``."""
+C_SYSTEMS = "c"
+"""The folder of ``systems/`` with the closed loops on the C twins."""
+MIXED_C_SYSTEMS = {"c_plant": ("plant",), "c_controller": ("controller",)}
+"""The mixed closed loops of systems/c/: file suffix -> the components that are C twins."""
 
 
 def paper_connections() -> list[tuple[str, str, str, str]]:
@@ -28,17 +39,14 @@ def paper_connections() -> list[tuple[str, str, str, str]]:
 
 
 def write_paper_system(
-    path: Path, controller: str, fmu_dir: str = FMU_DIR, disturbance_fmu: str = "Disturbance.fmu"
+    path: Path, controller: str, fmu_dir: str = FMU_DIR, in_c: tuple[str, ...] = (), name: str | None = None
 ) -> None:
-    components = {
-        "plant": f"{fmu_dir}/AuvPlant.fmu",
-        "disturbance": f"{fmu_dir}/{disturbance_fmu}",
-        "reference": f"{fmu_dir}/Reference.fmu",
-        "controller": f"{fmu_dir}/{CONTROLLER_FMUS[controller]}",
-    }
+    """The closed loop of Figure 6 with ``controller``; the components named in ``in_c`` are C twins."""
+    identifiers = {**COMPONENT_FMUS, "controller": CONTROLLER_FMUS[controller].removesuffix(".fmu")}
+    components = {comp: f"{fmu_dir}/{fmu}{'C' if comp in in_c else ''}.fmu" for comp, fmu in identifiers.items()}
     write_ssd(
         path,
-        f"auv_{controller}",
+        name or f"auv_{controller}",
         components,
         paper_connections(),
         parameter_sources={"": ["parameters/scene1.ssv", f"parameters/{controller}_paper.ssv"]},
@@ -73,6 +81,22 @@ def write_parameter_sets(directory: Path) -> list[Path]:
     return paths
 
 
+def write_c_systems(directory: Path) -> list[Path]:
+    """``systems/c/``: every closed loop all in C, the mixed ones, and the parameter sets beside them."""
+    directory.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for controller in CONTROLLER_FMUS:
+        path = directory / f"{controller}.ssd"
+        write_paper_system(path, controller, f"../{FMU_DIR}", tuple(COMPONENT_FMUS) + ("controller",),
+                           f"auv_{controller}_c")  # fmt: skip
+        paths.append(path)
+        for suffix, in_c in MIXED_C_SYSTEMS.items():
+            path = directory / f"{controller}_{suffix}.ssd"
+            write_paper_system(path, controller, f"../{FMU_DIR}", in_c, f"auv_{controller}_{suffix}")
+            paths.append(path)
+    return paths + write_parameter_sets(directory / "parameters")
+
+
 def write_all(systems_dir: Path) -> list[Path]:
     systems_dir.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -80,4 +104,4 @@ def write_all(systems_dir: Path) -> list[Path]:
         path = systems_dir / f"{controller}.ssd"
         write_paper_system(path, controller)
         paths.append(path)
-    return paths + write_parameter_sets(systems_dir / "parameters")
+    return paths + write_parameter_sets(systems_dir / "parameters") + write_c_systems(systems_dir / C_SYSTEMS)

@@ -186,7 +186,7 @@ def c_twins() -> dict[str, CTwin]:
         CTwin(
             "ReferenceC",
             "Reference",
-            ("reference_c/reference.c",),
+            ("reference_c/reference_fmu.c",),
             blocks=(
                 tuple(f"{c}_d_{key}" for c in COORDINATES for key in COEFFICIENTS),
                 _names("{}_d", COORDINATES) + _names("{}_d_dot", COORDINATES) + _names("{}_d_ddot", COORDINATES),
