@@ -138,25 +138,20 @@ MAX_NOISE_COMPONENTS = 100_000
 
 
 def _scene_data() -> tuple[str, str]:
-    """The paper's scenes of ``auv_core/data/scenes.toml`` as C tables."""
+    """The paper's scenes of ``auv_core/data/scenes.toml`` as the C core's AuvSceneTable (fmus/c_core/reference.h)."""
+    from auv_core.names import COORDINATES
     from auv_core.reference import COEFFICIENTS, available_scenes, scene
 
-    numbers = available_scenes()
-    rows = []
-    for number in numbers:
-        coordinates = scene(number).coordinates
-        cells = ("{" + ", ".join(_c_double(float(getattr(c, k))) for k in COEFFICIENTS) + "}" for c in coordinates)
-        rows.append("    {" + ", ".join(cells) + f"}}, /* scene {number} */")
-    header = (
-        f"#define FMU_N_SCENES {len(numbers)}\n"
-        f'#define FMU_SCENE_LIST "{numbers!r}"\n'
-        "extern const int fmu_scene_numbers[FMU_N_SCENES];\n"
-        f"extern const double fmu_scenes[FMU_N_SCENES][6][{len(COEFFICIENTS)}];\n"
-    )
+    entries = []
+    for number in available_scenes():
+        fields = [f".scene = {number}"]
+        for name, coordinate in zip(COORDINATES, scene(number).coordinates, strict=True):
+            fields += [f".{name}_d_{key} = {_c_double(float(getattr(coordinate, key)))}" for key in COEFFICIENTS]
+        entries.append("    {" + ", ".join(fields) + "},")
+    header = '#include "reference.h"\n\nextern const AuvSceneTable fmu_scene_table; /* scenes.toml */\n'
     source = (
-        f"const int fmu_scene_numbers[FMU_N_SCENES] = {{{', '.join(map(str, numbers))}}};\n"
-        f"/* scenes.toml: per coordinate x ... psi, ({', '.join(COEFFICIENTS)}) */\n"
-        f"const double fmu_scenes[FMU_N_SCENES][6][{len(COEFFICIENTS)}] = {{\n" + "\n".join(rows) + "\n};\n"
+        f"static const AuvReferenceParams scenes[{len(entries)}] = {{\n" + "\n".join(entries) + "\n};\n"
+        f"const AuvSceneTable fmu_scene_table = {{{len(entries)}, scenes}};\n"
     )
     return header, source
 
@@ -165,9 +160,19 @@ def _names(pattern: str, keys) -> tuple[str, ...]:
     return tuple(pattern.format(k) for k in keys)
 
 
+def _core(glue: str) -> tuple[str, ...]:
+    """A block's glue over the C cores: the glue, the parameter helper and every file of fmus/c_core/."""
+    core = sorted(p.relative_to(HERE).as_posix() for p in (HERE / "c_core").glob("*.[ch]"))
+    if not any(c.endswith(".c") for c in core):
+        raise BuildError(f"the C cores are missing: no .c file in {HERE / 'c_core'}")
+    return (glue, "c_fmu/core_glue.c", "c_fmu/core_glue.h", *core)
+
+
 def c_twins() -> dict[str, CTwin]:
     """Every C twin of the project, by model identifier."""
+    from auv_core.control.common import MEASURED, REFERENCE
     from auv_core.names import AXES, COORDINATES
+    from auv_core.params import STATE_NAMES
     from auv_core.reference import COEFFICIENTS
 
     disturbance_keys = ("amplitude", "omega", "phase", "bias", "noise_rms")
@@ -186,12 +191,27 @@ def c_twins() -> dict[str, CTwin]:
         CTwin(
             "ReferenceC",
             "Reference",
-            ("reference_c/reference_fmu.c",),
+            _core("reference_c/reference_fmu.c"),
             blocks=(
                 tuple(f"{c}_d_{key}" for c in COORDINATES for key in COEFFICIENTS),
                 _names("{}_d", COORDINATES) + _names("{}_d_dot", COORDINATES) + _names("{}_d_ddot", COORDINATES),
             ),
             data=_scene_data,
+        ),
+        CTwin(
+            "AuvPlantC",
+            "AuvPlant",
+            _core("auv_plant_c/plant_fmu.c"),
+            blocks=(_names("tau_{}", AXES), _names("tau_d_{}", AXES), STATE_NAMES, _names("tau_applied_{}", AXES)),
+        ),
+        *(
+            CTwin(
+                f"{kind}ControllerC",
+                f"{kind}Controller",
+                _core(f"controllers_c/{kind.lower()}_fmu.c") + ("controllers_c/controller_glue.h",),
+                blocks=(MEASURED, REFERENCE, _names("tau_{}", AXES), *([_names("{}_d", AXES)] if nu_d else [])),
+            )
+            for kind, nu_d in (("Dlismc", True), ("Pid", False), ("Dlpid", True))
         ),
     )
     return {t.model_identifier: t for t in twins}

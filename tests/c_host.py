@@ -53,9 +53,12 @@ class Unzipped:
     def set_line(self, component: str, name: str, value) -> str:
         var = self.variables[name]
         kind = var.type.lower()
-        text = {"boolean": str(int(bool(value))), "real": repr(float(value)), "integer": str(int(value))}.get(
-            kind, str(value)
-        )
+        if kind == "real":
+            text = repr(float(value))
+        elif kind in ("integer", "boolean"):
+            text = str(int(value))
+        else:
+            text = str(value)
         return f"set {component} {kind} {var.valueReference} {text}"
 
 
@@ -89,7 +92,9 @@ def plan_for_system(
     lines.append(f"init {ssd.experiment.start_time!r}")
     lines.append(f"run {step!r} {round(stop_time / step)} {algorithm}")
     if checks:
-        lines += [f"check-state {name} {step!r} 50" for name in fmus]
+        for name, u in fmus.items():
+            outputs = " ".join(str(v.valueReference) for v in u.variables.values() if v.causality == "output")
+            lines.append(f"check-state {name} {step!r} 50 {outputs}")
     lines.append("free")
     return "\n".join(lines) + "\n", list(record), fmus
 

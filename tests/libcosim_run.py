@@ -21,7 +21,7 @@ from orchestrator.ssp import read_ssd
 def run_in_libcosim(
     system: Path, parameter_sets: Sequence[Path], stop_time: float, step: float, record: Sequence[str]
 ) -> dict[str, np.ndarray]:
-    """Columns ``time`` and each of ``record`` (``component.variable``) at t = 0, h, ..., stop_time."""
+    """Columns ``time`` and each of ``record`` (``component.variable``) at t = h, 2 h, ..., stop_time."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
@@ -57,9 +57,8 @@ def run_in_libcosim(
     columns = {c: [] for c in ("time", *record)}
     refs = [(c.partition(".")[0], variables[c.partition(".")[0]][c.partition(".")[2]].valueReference) for c in record]
     steps = round(stop_time / step)
-    for n in range(steps + 1):
-        if n > 0:
-            assert execution.step(), f"libcosim failed at step {n}"
+    for n in range(1, steps + 1):  # the observer has values once the execution has stepped
+        assert execution.step(), f"libcosim failed at step {n}"
         columns["time"].append(execution.status().current_time * 1e-9)
         for column, (component, vr) in zip(record, refs, strict=True):
             columns[column].append(observer.last_real_values(index[component], [vr])[0])

@@ -250,7 +250,7 @@ def test_the_c_twins_fmu_state_takes_a_run_over_bit_for_bit(c_fmus, twin):
 BAD = {
     "ReferenceC": [{"scene": 3}, {"scene": 0, "y_d_omega": math.nan}, {"z_d_rate": 1.0}],
     "DisturbanceC": [{"noise_components": 0}, {"bias_q": math.inf}],
-    "AuvPlantC": [{"m0": -1.0}, {"theta0": 1.5707}, {"substeps": 0}, {"reaction_torque_mode": "foo"}, {"Ixx": 1.0}],
+    "AuvPlantC": [{"m0": -1.0}, {"theta0": 1.5707}, {"substeps": 0}, {"reaction_torque_mode": "foo"}, {"Ixx": 0.5}],
     "DlismcControllerC": [{"alpha1_x": 0.0}, {"eps_r": -1.0}, {"nu_dot_filter_time": -0.1}, {"c_cor": 3}],
     "PidControllerC": [{"derivative_filter_time": -1.0}, {"tau_max": 0.0}, {"sigma": 0.5}],
     "DlpidControllerC": [{"nu_d_max_linear": 0.0}, {"Kd_r": math.nan}, {"reaction_torque_mode": ""}],
@@ -351,7 +351,7 @@ def test_every_c_fmu_is_valgrind_clean_in_the_plain_c_host(c_fmus, host, tmp_pat
                                     checks=True)  # fmt: skip
     for u in fmus.values():
         name, value = VALGRIND_ERRORS[u.model_identifier]
-        line = u.set_line("x", name, value).split(maxsplit=3)[3]  # "<type> <vr> <value>"
+        line = u.set_line("x", name, value).split(maxsplit=2)[2]  # "<type> <vr> <value>"
         plan += f"check-errors {u.folder} {u.model_identifier} {u.guid} {line}\n"
     stdout, stderr = run_host(host, plan, tmp_path, valgrind=True)
     assert "ERROR SUMMARY: 0 errors" in stderr and "definitely lost" not in stderr, stderr[-3000:]
@@ -366,10 +366,10 @@ def test_libcosim_runs_the_c_twins_as_our_master_does_with_jacobi(c_fmus):
     case = Scenario(scene, controller, preset)
     ours = c_run(scene, controller, preset, stop_time=20.0, algorithm="jacobi")
     theirs = run_in_libcosim(C_DIR / f"{controller}.ssd", case.parameter_sets(SYSTEMS), 20.0, H, POSE)
-    n = min(len(ours), len(theirs["time"]))
-    assert n >= 2000
-    np.testing.assert_allclose(theirs["time"][:n], ours["time"][:n], rtol=0, atol=1e-12)
-    difference = max(float(np.max(np.abs(theirs[c][:n] - ours[c][:n]))) for c in POSE)
+    ours = ours[1:]  # libcosim's observer reports from the first step on
+    assert len(theirs["time"]) == len(ours) == 2000
+    np.testing.assert_allclose(theirs["time"], ours["time"], rtol=0, atol=1e-12)
+    difference = max(float(np.max(np.abs(theirs[c] - ours[c]))) for c in POSE)
     assert difference <= SMOOTH_TOLERANCE, f"libcosim against our Jacobi master: {difference:.3g}"
 
 

@@ -11,6 +11,7 @@
  * each consecutive.
  */
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 

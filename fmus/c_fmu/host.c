@@ -15,8 +15,8 @@
  *     record NAME VR                        a column of the printed rows
  *     order NAME...                         the Gauss-Seidel order (default: the order of loading)
  *     run H N gauss-seidel|jacobi           N steps of H: at t_k = T0 + k H exchange, print a row, step
- *     check-state NAME H N                  save, serialize and restore NAME's state: N more steps of H
- *                                           after each restore must give the same recorded values
+ *     check-state NAME H N VR...            save, serialize and restore NAME's state: N more steps of H
+ *                                           after each restore must give the same Reals VR...
  *     check-errors DIR MODEL_IDENTIFIER GUID real|integer|boolean|string VR BAD_VALUE
  *                                           a fresh instance: the bad value fails initialization, then
  *                                           reset, a skipped step, a model-exchange call and a wrong GUID
@@ -257,24 +257,18 @@ static void run(double h, long n, int jacobi) {
     }
 }
 
-/* The recorded values of one instance after n steps of h from its current state. */
-static void advance_and_read(Instance *inst, double h, long n, fmi2Real *out, int *count) {
+/* The Reals vr[0..count) of one instance after n steps of h from its current state. */
+static void advance_and_read(Instance *inst, double h, long n, const fmi2ValueReference *vr, int count,
+                             fmi2Real *out) {
     for (long k = 0; k < n; k++) step(inst, h);
-    int j = 0;
-    for (int k = 0; k < n_record; k++) {
-        if (&instances[record_instance[k]] != inst) continue;
-        CHECK(inst->api.get_real(inst->c, &record_vr[k], 1, &out[j]) == fmi2OK);
-        j++;
-    }
-    *count = j;
+    CHECK(inst->api.get_real(inst->c, vr, (size_t)count, out) == fmi2OK);
 }
 
-static void check_state(Instance *inst, double h, long n) {
+static void check_state(Instance *inst, double h, long n, const fmi2ValueReference *vr, int count) {
     const Api *api = &inst->api;
     long steps = inst->steps;
     fmi2FMUstate saved = NULL, copy = NULL;
     fmi2Real first[MAX_RECORD], again[MAX_RECORD], third[MAX_RECORD];
-    int n1 = 0, n2 = 0, n3 = 0;
     CHECK(api->get_state(inst->c, &saved) == fmi2OK);
     size_t size = 0;
     CHECK(api->serialized_size(inst->c, saved, &size) == fmi2OK && size > 0);
@@ -282,20 +276,19 @@ static void check_state(Instance *inst, double h, long n) {
     CHECK(bytes != NULL && api->serialize(inst->c, saved, bytes, size) == fmi2OK);
     CHECK(api->deserialize(inst->c, bytes, size, &copy) == fmi2OK);
     free(bytes);
-    advance_and_read(inst, h, n, first, &n1);
+    advance_and_read(inst, h, n, vr, count, first);
     CHECK(api->set_state(inst->c, saved) == fmi2OK);
     inst->steps = steps;
-    advance_and_read(inst, h, n, again, &n2);
+    advance_and_read(inst, h, n, vr, count, again);
     CHECK(api->set_state(inst->c, copy) == fmi2OK);
     inst->steps = steps;
-    advance_and_read(inst, h, n, third, &n3);
-    CHECK(n1 > 0 && n1 == n2 && n1 == n3);
-    CHECK(memcmp(first, again, (size_t)n1 * sizeof *first) == 0);
-    CHECK(memcmp(first, third, (size_t)n1 * sizeof *first) == 0);
+    advance_and_read(inst, h, n, vr, count, third);
+    CHECK(memcmp(first, again, (size_t)count * sizeof *first) == 0);
+    CHECK(memcmp(first, third, (size_t)count * sizeof *first) == 0);
     CHECK(api->get_state(inst->c, &saved) == fmi2OK); /* an existing state updated in place */
     CHECK(api->free_state(inst->c, &saved) == fmi2OK && saved == NULL);
     CHECK(api->free_state(inst->c, &copy) == fmi2OK && copy == NULL);
-    printf("state %s %d values equal after restore and after deserialize\n", inst->name, n1);
+    printf("state %s %d values equal after restore and after deserialize\n", inst->name, count);
 }
 
 static void check_errors(const char *dir, const char *model_identifier, const char *guid, const char *type,
@@ -408,7 +401,13 @@ int main(int argc, char **argv) {
         } else if (strcmp(command, "check-state") == 0) {
             Instance *inst = &instances[find(need(&cursor, "name"))];
             double h = strtod(need(&cursor, "step size"), NULL);
-            check_state(inst, h, strtol(need(&cursor, "number of steps"), NULL, 10));
+            long n = strtol(need(&cursor, "number of steps"), NULL, 10);
+            fmi2ValueReference vr[MAX_RECORD];
+            int count = 0;
+            for (char *w = word(&cursor); w != NULL && count < MAX_RECORD; w = word(&cursor))
+                vr[count++] = (fmi2ValueReference)strtoul(w, NULL, 10);
+            if (count == 0) die("check-state needs the value references to compare");
+            check_state(inst, h, n, vr, count);
         } else if (strcmp(command, "check-errors") == 0) {
             char *dir = need(&cursor, "folder"), *model_identifier = need(&cursor, "model identifier");
             char *guid = need(&cursor, "GUID"), *type = need(&cursor, "type");

@@ -18,6 +18,7 @@
  * and u_d ... r_d, each consecutive.
  */
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
