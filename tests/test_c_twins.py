@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import math
 import re
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -374,12 +375,16 @@ def test_libcosim_runs_the_c_twins_as_our_master_does_with_jacobi(c_fmus):
 
 
 # ------------------------------------------------------------------------------------- build
-def test_the_c_twins_build_byte_for_byte_reproducibly(c_fmus, tmp_path):
+def test_the_c_twins_build_byte_for_byte_reproducibly(fmu_paths, c_fmus, tmp_path):
+    """A fresh build of every C twin is the one in build/fmus byte for byte (built by the session, or
+    found current from an earlier one), and a current FMU is not rebuilt."""
+
     def digest(path):
         return hashlib.sha256(path.read_bytes()).hexdigest()
 
+    for path in fmu_paths.values():  # the current Python twins beside them: only the C twins are built here
+        shutil.copy(path, tmp_path / path.name)
     for twin in TWINS:
-        first, rebuilt = build_c_fmu(twin, tmp_path / "a", force=True)
-        second, _ = build_c_fmu(twin, tmp_path / "b", force=True)
-        assert rebuilt and digest(first) == digest(second) == digest(c_fmus[twin]), twin
-        assert build_c_fmu(twin, tmp_path / "a") == (first, False)  # current: not rebuilt
+        fresh, rebuilt = build_c_fmu(twin, tmp_path, force=True)
+        assert rebuilt and digest(fresh) == digest(c_fmus[twin]), twin
+        assert build_c_fmu(twin, tmp_path) == (fresh, False)

@@ -1,7 +1,7 @@
 """DisturbanceC.fmu (C, fmus/disturbance_c) standalone: a drop-in for the pythonfmu Disturbance.fmu.
 
 Same interface and the same numbers as the Python FMU through fmpy; FMU state, errors, instance
-independence and a reproducible build; and a plain C host (under valgrind where available).
+independence and a reproducible build; and the project's plain C host (under valgrind where available).
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from c_host import Unzipped, compile_host, have_valgrind, rows, run_host
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
@@ -24,11 +25,10 @@ from fmu_harness import StandaloneFmu
 
 from auv_core.disturbance import AXES, Disturbance, disturbance_preset
 from fmus.build import BUILD_INFO, ZIP_DATE, BuildError
-from fmus.build_c import HERE, _compile, build_c_fmu, build_c_fmus, c_twins, fmi_headers_dir
+from fmus.build_c import HERE, _compile, build_c_fmu, c_twins, fmi_headers_dir
 
 ROOT = Path(__file__).resolve().parents[1]
-SOURCE_DIR = HERE / "disturbance_c"
-C_SOURCE = SOURCE_DIR / "disturbance.c"
+C_SOURCE = HERE / "disturbance_c" / "disturbance.c"
 TWIN = c_twins()["DisturbanceC"]
 OUTPUTS = [f"tau_d_{a}" for a in AXES]
 H = 0.01
@@ -314,7 +314,10 @@ def test_two_instances_in_one_process_are_independent(c_fmu_path, tmp_path):
 
 
 # ------------------------------------------------------------------------------------- build
-def test_build_is_byte_reproducible_and_skips_when_current(tmp_path, c_fmu_path):
+def test_build_is_byte_reproducible_and_skips_when_current(tmp_path, c_fmu_path, fmu_paths):
+    for folder in ("a", "b"):  # the current Python twin beside it: only the C twin is built here
+        (tmp_path / folder).mkdir()
+        shutil.copy(fmu_paths["Disturbance"], tmp_path / folder)
     first, rebuilt = build_c_fmu(TWIN, tmp_path / "a", force=True)
     second, _ = build_c_fmu(TWIN, tmp_path / "b", force=True)
     assert rebuilt
@@ -323,9 +326,7 @@ def test_build_is_byte_reproducible_and_skips_when_current(tmp_path, c_fmu_path)
     again, rebuilt = build_c_fmu(TWIN, tmp_path / "a")
     assert not rebuilt and again.stat().st_mtime_ns == mtime
     second.write_bytes(b"not an FMU")  # a stale or broken archive is rebuilt
-    logged = []
-    assert second in build_c_fmus(tmp_path / "b", log=logged.append)
-    assert f"built: {second}" in logged and sha256(second) == sha256(c_fmu_path)
+    assert build_c_fmu(TWIN, tmp_path / "b") == (second, True) and sha256(second) == sha256(c_fmu_path)
 
 
 def test_archive_is_deterministic_and_its_sources_rebuild_the_binary(c_fmu_path, tmp_path):
@@ -359,26 +360,26 @@ def test_a_missing_compiler_is_a_clear_build_error(tmp_path):
 
 # ------------------------------------------------------------------------------------- plain C host
 def test_a_plain_c_host_runs_the_fmu_cleanly_and_under_valgrind(c_fmu_path, tmp_path):
-    host = tmp_path / "host_check"
-    subprocess.run(
-        ["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi_headers_dir()}",
-         str(SOURCE_DIR / "host_check.c"), "-o", str(host), "-ldl"],
-        check=True, capture_output=True, text=True,
-    )  # fmt: skip
-    unzip = extract(str(c_fmu_path), unzipdir=str(tmp_path / "fmu"))
-    guid = read_model_description(str(c_fmu_path)).guid
-    command = [str(host), unzip, guid]
-    if shutil.which("valgrind"):
-        command = ["valgrind", "--leak-check=full", "--errors-for-leak-kinds=definite,indirect",
-                   "--error-exitcode=99", *command]  # fmt: skip
-    proc = subprocess.run(command, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr
-    if shutil.which("valgrind"):
-        assert "ERROR SUMMARY: 0 errors" in proc.stderr and "definitely lost" not in proc.stderr
-    # The host's numbers are the Python model's: instance a has the defaults, b the noise of host_check.c.
-    lines = [line.split() for line in proc.stdout.splitlines() if line.startswith("tau_d ")]
-    assert [(name, float(t)) for _, name, t, *_ in lines] == [("a", 10.0), ("b", 10.0), ("b", 10.01)]
+    """The project's C host (fmus/c_fmu/host.c): a default and a noisy instance side by side for 1000 steps,
+    FMU state saved, serialized and restored, the error paths; the numbers are the Python model's."""
+    host = compile_host(tmp_path)
+    fmu = Unzipped.of(c_fmu_path, tmp_path)
+    outputs = [str(fmu.variables[name].valueReference) for name in OUTPUTS]
+    plan = [f"load {name} {fmu.folder} {fmu.model_identifier} {fmu.guid}" for name in ("a", "b")]
+    plan += [fmu.set_line("b", name, value) for name, value in HOST_CHECK_NOISE.items()]
+    plan += [f"record {name} {vr}" for name in ("a", "b") for vr in outputs]
+    plan += ["init 0.0", f"run {H!r} 1000 jacobi", f"check-state b {H!r} 20 {' '.join(outputs)}"]
+    bad = fmu.set_line("x", "noise_components", 0).split(maxsplit=2)[2]
+    plan += [f"check-errors {fmu.folder} {fmu.model_identifier} {fmu.guid} {bad}", "free"]
+    stdout, stderr = run_host(host, "\n".join(plan) + "\n", tmp_path, valgrind=have_valgrind())
+    if have_valgrind():
+        assert "ERROR SUMMARY: 0 errors" in stderr and "definitely lost" not in stderr
+    assert "state b 6 values equal" in stdout and "errors DisturbanceC 5 logged" in stdout
+    table = rows(stdout)
+    assert table.shape == (1001, 13)
     models = {"a": core_model({}), "b": core_model(HOST_CHECK_NOISE)}
-    for _, name, _, *values in lines[:2]:
-        assert [float(v) for v in values] == pytest.approx(models[name](999 * H + H), abs=1e-12)
-    assert [float(v) for v in lines[2][3:]] == pytest.approx(models["b"](1000 * H + H), abs=1e-12)
+    for k, t in enumerate(table[:, 0]):
+        own = 0.0 if k == 0 else (k - 1) * H + H  # the FMU's clock: the master's t_{k-1} plus h
+        assert t == k * H
+        assert table[k, 1:7].tolist() == pytest.approx(models["a"](own), abs=1e-12)
+        assert table[k, 7:].tolist() == pytest.approx(models["b"](own), abs=1e-12)

@@ -11,8 +11,6 @@
  * each consecutive.
  */
 
-#include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "core_glue.h"
@@ -28,17 +26,13 @@ static void publish(Fmu *fmu) {
     fmu->v.real[VR_reaction_torque] = plant->state.reaction_torque;
 }
 
-void model_free(Fmu *fmu) {
-    free(fmu->model);
-    fmu->model = NULL;
-}
+void model_free(Fmu *fmu) { fmu_free_model(fmu); }
 
 int model_build(Fmu *fmu, char *why, size_t size) {
     AuvPlantParams p;
     if (fmu_core_parameters(fmu, &auv_plant_parameter_table, &p, why, size)) return 1;
-    if (fmu->model == NULL) fmu->model = calloc(1, sizeof(AuvPlant));
-    if (fmu->model == NULL) return snprintf(why, size, "out of memory"), 1;
-    AuvPlant *plant = fmu->model;
+    AuvPlant *plant = fmu_model(fmu, sizeof(AuvPlant), why, size);
+    if (plant == NULL) return 1;
     if (auv_plant_init(plant, &p, why, size) != AUV_OK) return 1;
     memcpy(fmu->model_state, &plant->state, sizeof plant->state);
     publish(fmu);

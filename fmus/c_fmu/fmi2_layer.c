@@ -124,6 +124,17 @@ void fmu_trace(const Fmu *fmu, const char *format, ...) {
     send(fmu->logger, fmu->environment, fmu->name, fmi2OK, CATEGORY_NAMES[CATEGORY_CALLS], text);
 }
 
+void *fmu_model(Fmu *fmu, size_t size, char *why, size_t why_size) {
+    if (fmu->model == NULL) fmu->model = calloc(1, size);
+    if (fmu->model == NULL) snprintf(why, why_size, "out of memory");
+    return fmu->model;
+}
+
+void fmu_free_model(Fmu *fmu) {
+    free(fmu->model);
+    fmu->model = NULL;
+}
+
 static const char *mode_name(int mode) {
     switch (mode) {
         case MODE_INSTANTIATED: return "instantiated";

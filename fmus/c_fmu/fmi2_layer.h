@@ -96,7 +96,26 @@ int model_step(Fmu *fmu, double t, double h, char *why, size_t size);
 /* Release fmu->model (and set it to NULL); called on reset, free and before a rebuild. */
 void model_free(Fmu *fmu);
 
+/* A block whose outputs are a function of time and its parameters only (no inputs, no dynamic state)
+ * defines its three stateless hooks with this: model_build writes the outputs at the restored time. */
+#define FMU_STATELESS_HOOKS                                                               \
+    const size_t model_state_size = 0;                                                    \
+    int model_restored(Fmu *fmu, char *why, size_t size) {                                \
+        (void)fmu, (void)why, (void)size;                                                 \
+        return 0;                                                                         \
+    }                                                                                     \
+    int model_outputs(Fmu *fmu, char *why, size_t size) {                                 \
+        (void)fmu, (void)why, (void)size;                                                 \
+        return 0;                                                                         \
+    }
+
 /* ------------------------------------------------------------------------------- for the glue */
+
+/* fmu->model, allocated zeroed on first use (size bytes); NULL with why = "out of memory" if that fails. */
+void *fmu_model(Fmu *fmu, size_t size, char *why, size_t why_size);
+
+/* free(fmu->model) and forget it: the model_free of a block whose model is one allocation. */
+void fmu_free_model(Fmu *fmu);
 
 /* Shortest decimal text that reads back as x, spelled like Python's repr (1.0, not 1; inf, nan). */
 void fmu_format_double(char *buf, size_t size, double x);

@@ -18,8 +18,6 @@
  * and u_d ... r_d, each consecutive.
  */
 
-#include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "core_glue.h"
@@ -27,10 +25,7 @@
 
 const size_t model_state_size = sizeof(CONTROLLER_STATE);
 
-void model_free(Fmu *fmu) {
-    free(fmu->model);
-    fmu->model = NULL;
-}
+void model_free(Fmu *fmu) { fmu_free_model(fmu); }
 
 /* The core's state into the FMU's (the layer copies that one for FMU states). */
 static void keep_state(Fmu *fmu) {
@@ -42,9 +37,8 @@ static void keep_state(Fmu *fmu) {
 int model_build(Fmu *fmu, char *why, size_t size) {
     CONTROLLER_PARAMS p;
     if (fmu_core_parameters(fmu, &CONTROLLER_TABLE, &p, why, size)) return 1;
-    CONTROLLER *c = fmu->model != NULL ? fmu->model : calloc(1, sizeof(CONTROLLER));
-    if (c == NULL) return snprintf(why, size, "out of memory"), 1;
-    fmu->model = c;
+    CONTROLLER *c = fmu_model(fmu, sizeof(CONTROLLER), why, size);
+    if (c == NULL) return 1;
     if (CONTROLLER_INIT(c, &p, why, size) != AUV_OK) return 1;
     keep_state(fmu);
     return 0;

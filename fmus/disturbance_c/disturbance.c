@@ -38,7 +38,7 @@ typedef struct {
     double *noise_phase; /* N_AXES * n, axis-major */
 } Noise;
 
-const size_t model_state_size = 0;
+FMU_STATELESS_HOOKS
 
 static double coefficient(const Fmu *fmu, int axis, int key) {
     return fmu->v.real[VR_amplitude_u + N_KEYS * axis + key];
@@ -151,16 +151,6 @@ int model_build(Fmu *fmu, char *why, size_t size) {
     evaluate(fmu, fmu->time);
     fmu_trace(fmu, "model built with %d noise components", n);
     return 0;
-}
-
-int model_restored(Fmu *fmu, char *why, size_t size) {
-    (void)fmu, (void)why, (void)size;
-    return 0; /* no dynamic state: model_build wrote the outputs at the restored time */
-}
-
-int model_outputs(Fmu *fmu, char *why, size_t size) {
-    (void)fmu, (void)why, (void)size;
-    return 0; /* no inputs */
 }
 
 int model_step(Fmu *fmu, double t, double h, char *why, size_t size) {

@@ -10,42 +10,25 @@
  * eta_d_ddot), consecutive. eta_d is a function of time: the model has no dynamic state.
  */
 
-#include <stdio.h>
-#include <stdlib.h>
-
 #include "core_glue.h"
 #include "fmi2_layer.h"
 #include "reference.h"
 
-const size_t model_state_size = 0;
+FMU_STATELESS_HOOKS
 
 static int publish(Fmu *fmu, double t, char *why, size_t size) {
     double *eta_d = &fmu->v.real[VR_x_d];
     return auv_reference_evaluate(fmu->model, t, eta_d, eta_d + 6, eta_d + 12, why, size) != AUV_OK;
 }
 
-void model_free(Fmu *fmu) {
-    free(fmu->model);
-    fmu->model = NULL;
-}
+void model_free(Fmu *fmu) { fmu_free_model(fmu); }
 
 int model_build(Fmu *fmu, char *why, size_t size) {
     AuvReferenceParams p;
     if (fmu_core_parameters(fmu, &auv_reference_parameter_table, &p, why, size)) return 1;
-    if (fmu->model == NULL) fmu->model = calloc(1, sizeof(AuvReference));
-    if (fmu->model == NULL) return snprintf(why, size, "out of memory"), 1;
+    if (fmu_model(fmu, sizeof(AuvReference), why, size) == NULL) return 1;
     if (auv_reference_init(fmu->model, &p, &fmu_scene_table, why, size) != AUV_OK) return 1;
     return publish(fmu, fmu->time, why, size);
-}
-
-int model_restored(Fmu *fmu, char *why, size_t size) {
-    (void)fmu, (void)why, (void)size;
-    return 0; /* no dynamic state: model_build wrote the outputs at the restored time */
-}
-
-int model_outputs(Fmu *fmu, char *why, size_t size) {
-    (void)fmu, (void)why, (void)size;
-    return 0; /* no inputs */
 }
 
 int model_step(Fmu *fmu, double t, double h, char *why, size_t size) {
