@@ -14,28 +14,46 @@
 
 /* ---------------------------------------------------------------------------------- messages */
 
+/*
+ * The shortest decimal digits that read back as x, and where the point goes (x = 0.digits * 10^decpt):
+ * what Python's repr chooses (David Gay's shortest mode). At each precision the correctly rounded
+ * decimal is the nearest candidate; when it does not read back, its neighbour on the other side of x
+ * may (at a power of two the interval that reads back is lopsided), and no other can.
+ */
+static int shortest_digits(double x, char digits[24], int *decpt) {
+    char text[48];
+    for (int precision = 1; precision <= 17; precision++) {
+        snprintf(text, sizeof text, "%.*e", precision - 1, fabs(x));
+        unsigned long long mantissa = 0;
+        const char *c = text;
+        for (; *c != 'e'; c++) {
+            if (*c != '.') mantissa = 10 * mantissa + (unsigned long long)(*c - '0');
+        }
+        const int exponent = atoi(c + 1) - (precision - 1); /* |x| ~ mantissa * 10^exponent */
+        const unsigned long long candidates[3] = {mantissa, mantissa + 1, mantissa - 1};
+        for (int i = 0; i < 3; i++) {
+            snprintf(text, sizeof text, "%llue%d", candidates[i], exponent);
+            if (strtod(text, NULL) == fabs(x)) {
+                int n = snprintf(digits, 24, "%llu", candidates[i]);
+                *decpt = n + exponent;
+                while (n > 1 && digits[n - 1] == '0') digits[--n] = '\0';
+                return n;
+            }
+        }
+    }
+    return snprintf(digits, 24, "0"); /* not reached: 17 digits always read back */
+}
+
 void auv_format_repr(double x, char *buf, size_t size) {
     if (size == 0) return;
     if (isnan(x) || isinf(x)) {
         snprintf(buf, size, "%s", isnan(x) ? "nan" : x > 0 ? "inf" : "-inf");
         return;
     }
-    /* The shortest correctly rounded decimal that reads back as x: the digits Python's repr chooses. */
-    char sci[40];
-    for (int precision = 1; precision <= 17; precision++) {
-        snprintf(sci, sizeof sci, "%.*e", precision - 1, x);
-        if (strtod(sci, NULL) == x) break;
-    }
-    const char *c = sci;
-    int negative = *c == '-';
-    if (negative) c++;
     char digits[24];
-    int n = 0;
-    for (; *c != '\0' && *c != 'e'; c++) {
-        if (*c != '.') digits[n++] = *c;
-    }
-    while (n > 1 && digits[n - 1] == '0') n--;
-    int decpt = atoi(c + 1) + 1; /* x = 0.digits * 10^decpt */
+    int decpt = 1;
+    const int n = x == 0.0 ? snprintf(digits, sizeof digits, "0") : shortest_digits(x, digits, &decpt);
+    const int negative = signbit(x) != 0;
 
     /* Python's float_repr_style 'short': positional for -4 < decpt <= 16, else exponent notation. */
     char out[48];
