@@ -62,6 +62,20 @@ int auv_check_inputs(double time, const double measured[12], int n_measured, con
     return AUV_OK;
 }
 
+static const void *field(const AuvParameterTable *table, const void *params, const char *name) {
+    return (const char *)params + auv_parameter_find(table, name)->offset;
+}
+
+int auv_configure_reaction_model(const AuvParameterTable *table, const void *params, AuvThruster *model,
+                                 char *message, size_t size) {
+    int status = auv_check_parameter_rules(table, params, message, size);
+    if (status) return status;
+#define REAL(name) (*(const double *)field(table, params, #name))
+    const char *mode = *(const char *const *)field(table, params, "reaction_torque_mode");
+    return auv_thruster_init(model, REAL(tau_max), REAL(K_T), REAL(K_Q), REAL(D_p), REAL(sigma), mode, message, size);
+#undef REAL
+}
+
 int auv_pid_bank_derivative(const AuvPidBank *bank, const AuvPidBankState *s, const double measurement[6],
                             double h_prev, AuvFilter filter, double y[6]) {
     if (h_prev <= 0.0) {

@@ -52,6 +52,15 @@ void auv_limit_thrust(double tau[6], const AuvThruster *model, int compensate, d
 int auv_check_inputs(double time, const double measured[12], int n_measured, const double reference[18],
                      int n_reference, char *message, size_t size);
 
+/*
+ * SampledController._configure of the PID controllers: validate_parameters over `table` (the Reals in
+ * order, finite and by rule), then the reaction model they carry (pid.REACTION_MODEL: the fields tau_max,
+ * K_T, K_Q, D_p, sigma, reaction_torque_mode of `params`) as VehicleParams.validate checks it; `model`
+ * is written only when everything is valid.
+ */
+int auv_configure_reaction_model(const AuvParameterTable *table, const void *params, AuvThruster *model,
+                                 char *message, size_t size);
+
 /* ----------------------------------------------------------------------------------- PID bank */
 
 /*

@@ -12,17 +12,14 @@
 #include "kinematics.h"
 #include "plant.h"
 
-#define DLISMC_ENTRY(kind, name, rule) {#name, AUV_##kind, AUV_RULE_##rule, offsetof(AuvDlismcParams, name)},
-static const AuvParameter DLISMC_PARAMETERS[] = {AUV_DLISMC_PARAMETERS(DLISMC_ENTRY)};
-const AuvParameterTable auv_dlismc_parameter_table = {
-    "dlismc", sizeof(AuvDlismcParams), sizeof DLISMC_PARAMETERS / sizeof DLISMC_PARAMETERS[0], DLISMC_PARAMETERS};
+#define AUV_TABLE_TYPE AuvDlismcParams
+AUV_PARAMETER_TABLE(dlismc, AUV_DLISMC_PARAMETERS)
 
-static AuvVehicleParams model_params(const AuvDlismcParams *p) {
-    AuvVehicleParams v;
-#define COPY(kind, name, rule) v.name = p->name;
-    AUV_VEHICLE_PARAMETERS(COPY)
-#undef COPY
-    return v;
+/* The controller's vehicle model: the plant's parameters under the same names (MODEL.md 7.1). */
+static AuvVehicleParams model_params(const AuvDlismcParams *params) {
+    AuvVehicleParams vehicle;
+    AUV_VEHICLE_PARAMETERS(AUV_COPY_VEHICLE_FIELD)
+    return vehicle;
 }
 
 int auv_dlismc_check(const AuvDlismcParams *p, char *message, size_t size) {
@@ -143,9 +140,7 @@ int auv_dlismc_output(AuvDlismc *c, double time, const double measured[12], cons
 }
 
 int auv_dlismc_commit(AuvDlismc *c, double h, char *message, size_t size) {
-    if (!c->pending)
-        return auv_fail(message, size, AUV_NO_SAMPLE,
-                        "commit() without a sample: call output() at this communication point first");
+    if (!c->pending) return auv_fail_no_sample(message, size);
     const AuvDlismcSample *x = &c->sample;
     AuvDlismcState *s = &c->state;
     const int aw = c->anti_windup;

@@ -11,17 +11,12 @@
 #include "kinematics.h"
 #include "plant.h"
 
-#define DLPID_ENTRY(kind, name, rule) {#name, AUV_##kind, AUV_RULE_##rule, offsetof(AuvDlpidParams, name)},
-static const AuvParameter DLPID_PARAMETERS[] = {AUV_DLPID_PARAMETERS(DLPID_ENTRY)};
-const AuvParameterTable auv_dlpid_parameter_table = {
-    "dlpid", sizeof(AuvDlpidParams), sizeof DLPID_PARAMETERS / sizeof DLPID_PARAMETERS[0], DLPID_PARAMETERS};
+#define AUV_TABLE_TYPE AuvDlpidParams
+AUV_PARAMETER_TABLE(dlpid, AUV_DLPID_PARAMETERS)
 
 int auv_dlpid_check(const AuvDlpidParams *p, char *message, size_t size) {
-    int status = auv_check_parameter_rules(&auv_dlpid_parameter_table, p, message, size);
-    if (status) return status;
     AuvThruster model;
-    return auv_thruster_init(&model, p->tau_max, p->K_T, p->K_Q, p->D_p, p->sigma, p->reaction_torque_mode, message,
-                             size);
+    return auv_configure_reaction_model(&auv_dlpid_parameter_table, p, &model, message, size);
 }
 
 int auv_dlpid_init(AuvDlpid *c, const AuvDlpidParams *p, char *message, size_t size) {
@@ -29,7 +24,7 @@ int auv_dlpid_init(AuvDlpid *c, const AuvDlpidParams *p, char *message, size_t s
     if (status) return status;
     AuvDlpid fresh;
     memset(&fresh, 0, sizeof fresh);
-    auv_thruster_init(&fresh.model, p->tau_max, p->K_T, p->K_Q, p->D_p, p->sigma, p->reaction_torque_mode, NULL, 0);
+    auv_configure_reaction_model(&auv_dlpid_parameter_table, p, &fresh.model, NULL, 0);
     const AuvPidBank outer = {{p->Kp_x, p->Kp_y, p->Kp_z, p->Kp_phi, p->Kp_theta, p->Kp_psi},
                               {p->Ki_x, p->Ki_y, p->Ki_z, p->Ki_phi, p->Ki_theta, p->Ki_psi},
                               {p->Kd_x, p->Kd_y, p->Kd_z, p->Kd_phi, p->Kd_theta, p->Kd_psi},
@@ -94,9 +89,7 @@ int auv_dlpid_output(AuvDlpid *c, double time, const double measured[12], const 
 }
 
 int auv_dlpid_commit(AuvDlpid *c, double h, char *message, size_t size) {
-    if (!c->pending)
-        return auv_fail(message, size, AUV_NO_SAMPLE,
-                        "commit() without a sample: call output() at this communication point first");
+    if (!c->pending) return auv_fail_no_sample(message, size);
     const AuvDlpidSample *x = &c->sample;
     const int aw = c->anti_windup;
     c->pending = 0;

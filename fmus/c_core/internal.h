@@ -21,7 +21,25 @@ int auv_fail_string(char *message, size_t size, const char *name, const char *va
 /* Python's "math domain error" (ValueError of math.sin, math.cos, math.remainder on an infinity). */
 int auv_fail_domain(char *message, size_t size);
 
-/* Copy n doubles / ints. */
+/* RuntimeError of SampledController._take_sample: commit() without a sample. */
+int auv_fail_no_sample(char *message, size_t size);
+
+/* Copy n doubles. */
 void auv_copy(double *to, const double *from, int n);
+
+/*
+ * A block's parameter table from its X-macro list, e.g.
+ *     #define AUV_TABLE_TYPE AuvPlantParams
+ *     AUV_PARAMETER_TABLE(plant, AUV_PLANT_PARAMETERS)
+ * defines auv_plant_parameter_table.
+ */
+#define AUV_TABLE_ENTRY(kind, name, rule) {#name, AUV_##kind, AUV_RULE_##rule, offsetof(AUV_TABLE_TYPE, name)},
+#define AUV_PARAMETER_TABLE(block, LIST)                                                                  \
+    static const AuvParameter block##_parameters[] = {LIST(AUV_TABLE_ENTRY)};                             \
+    const AuvParameterTable auv_##block##_parameter_table = {                                             \
+        #block, sizeof(AUV_TABLE_TYPE), sizeof block##_parameters / sizeof block##_parameters[0], block##_parameters};
+
+/* With AUV_VEHICLE_PARAMETERS: copy the vehicle fields of `params` (any struct listing them) into `vehicle`. */
+#define AUV_COPY_VEHICLE_FIELD(kind, name, rule) vehicle.name = params->name;
 
 #endif

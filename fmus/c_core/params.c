@@ -151,6 +151,11 @@ int auv_fail_domain(char *message, size_t size) {
     return auv_fail(message, size, AUV_DOMAIN_ERROR, "math domain error");
 }
 
+int auv_fail_no_sample(char *message, size_t size) {
+    return auv_fail(message, size, AUV_NO_SAMPLE,
+                    "commit() without a sample: call output() at this communication point first");
+}
+
 void auv_copy(double *to, const double *from, int n) { memcpy(to, from, (size_t)n * sizeof *to); }
 
 /* --------------------------------------------------------------------------- parameter tables */
@@ -178,11 +183,8 @@ int auv_check_parameter_rules(const AuvParameterTable *table, const void *params
     return AUV_OK;
 }
 
-#define VEHICLE_ENTRY(kind, name, rule) {#name, AUV_##kind, AUV_RULE_##rule, offsetof(AuvVehicleParams, name)},
-static const AuvParameter VEHICLE_PARAMETERS[] = {AUV_VEHICLE_PARAMETERS(VEHICLE_ENTRY)};
-const AuvParameterTable auv_vehicle_parameter_table = {
-    "vehicle", sizeof(AuvVehicleParams), sizeof VEHICLE_PARAMETERS / sizeof VEHICLE_PARAMETERS[0],
-    VEHICLE_PARAMETERS};
+#define AUV_TABLE_TYPE AuvVehicleParams
+AUV_PARAMETER_TABLE(vehicle, AUV_VEHICLE_PARAMETERS)
 
 /* ------------------------------------------------------------------------- vehicle parameters */
 

@@ -10,19 +10,14 @@
 #include "internal.h"
 #include "kinematics.h"
 
-#define PID_ENTRY(kind, name, rule) {#name, AUV_##kind, AUV_RULE_##rule, offsetof(AuvPidParams, name)},
-static const AuvParameter PID_PARAMETERS[] = {AUV_PID_PARAMETERS(PID_ENTRY)};
-const AuvParameterTable auv_pid_parameter_table = {
-    "pid", sizeof(AuvPidParams), sizeof PID_PARAMETERS / sizeof PID_PARAMETERS[0], PID_PARAMETERS};
+#define AUV_TABLE_TYPE AuvPidParams
+AUV_PARAMETER_TABLE(pid, AUV_PID_PARAMETERS)
 
 static const int ANGLE[6] = {0, 0, 0, 1, 1, 1}; /* common.ANGLE: phi, theta, psi are angles */
 
 int auv_pid_check(const AuvPidParams *p, char *message, size_t size) {
-    int status = auv_check_parameter_rules(&auv_pid_parameter_table, p, message, size);
-    if (status) return status;
     AuvThruster model;
-    return auv_thruster_init(&model, p->tau_max, p->K_T, p->K_Q, p->D_p, p->sigma, p->reaction_torque_mode, message,
-                             size);
+    return auv_configure_reaction_model(&auv_pid_parameter_table, p, &model, message, size);
 }
 
 int auv_pid_init(AuvPid *c, const AuvPidParams *p, char *message, size_t size) {
@@ -30,7 +25,7 @@ int auv_pid_init(AuvPid *c, const AuvPidParams *p, char *message, size_t size) {
     if (status) return status;
     AuvPid fresh;
     memset(&fresh, 0, sizeof fresh);
-    auv_thruster_init(&fresh.model, p->tau_max, p->K_T, p->K_Q, p->D_p, p->sigma, p->reaction_torque_mode, NULL, 0);
+    auv_configure_reaction_model(&auv_pid_parameter_table, p, &fresh.model, NULL, 0);
     const AuvPidBank bank = {{p->Kp_x, p->Kp_y, p->Kp_z, p->Kp_phi, p->Kp_theta, p->Kp_psi},
                              {p->Ki_x, p->Ki_y, p->Ki_z, p->Ki_phi, p->Ki_theta, p->Ki_psi},
                              {p->Kd_x, p->Kd_y, p->Kd_z, p->Kd_phi, p->Kd_theta, p->Kd_psi},
@@ -80,9 +75,7 @@ int auv_pid_output(AuvPid *c, double time, const double measured[12], const doub
 }
 
 int auv_pid_commit(AuvPid *c, double h, char *message, size_t size) {
-    if (!c->pending)
-        return auv_fail(message, size, AUV_NO_SAMPLE,
-                        "commit() without a sample: call output() at this communication point first");
+    if (!c->pending) return auv_fail_no_sample(message, size);
     const AuvPidSample *x = &c->sample;
     c->pending = 0;
     auv_pid_bank_commit(&c->bank, &c->state.bank, h, x->e, x->eta, x->y, c->anti_windup ? x->clipped : NULL);

@@ -14,17 +14,13 @@
 #include "names.h"
 #include "reaction_torque.h"
 
-#define PLANT_ENTRY(kind, name, rule) {#name, AUV_##kind, AUV_RULE_##rule, offsetof(AuvPlantParams, name)},
-static const AuvParameter PLANT_PARAMETERS[] = {AUV_PLANT_PARAMETERS(PLANT_ENTRY)};
-const AuvParameterTable auv_plant_parameter_table = {
-    "plant", sizeof(AuvPlantParams), sizeof PLANT_PARAMETERS / sizeof PLANT_PARAMETERS[0], PLANT_PARAMETERS};
+#define AUV_TABLE_TYPE AuvPlantParams
+AUV_PARAMETER_TABLE(plant, AUV_PLANT_PARAMETERS)
 
-static AuvVehicleParams vehicle_params(const AuvPlantParams *p) {
-    AuvVehicleParams v;
-#define COPY(kind, name, rule) v.name = p->name;
-    AUV_VEHICLE_PARAMETERS(COPY)
-#undef COPY
-    return v;
+static AuvVehicleParams vehicle_params(const AuvPlantParams *params) {
+    AuvVehicleParams vehicle;
+    AUV_VEHICLE_PARAMETERS(AUV_COPY_VEHICLE_FIELD)
+    return vehicle;
 }
 
 static void initial_state(const AuvPlantParams *p, double state0[12]) {

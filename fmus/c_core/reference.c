@@ -10,11 +10,8 @@
 #include "internal.h"
 #include "names.h"
 
-#define REFERENCE_ENTRY(kind, name, rule) {#name, AUV_##kind, AUV_RULE_##rule, offsetof(AuvReferenceParams, name)},
-static const AuvParameter REFERENCE_PARAMETERS[] = {AUV_REFERENCE_PARAMETERS(REFERENCE_ENTRY)};
-const AuvParameterTable auv_reference_parameter_table = {
-    "reference", sizeof(AuvReferenceParams), sizeof REFERENCE_PARAMETERS / sizeof REFERENCE_PARAMETERS[0],
-    REFERENCE_PARAMETERS};
+#define AUV_TABLE_TYPE AuvReferenceParams
+AUV_PARAMETER_TABLE(reference, AUV_REFERENCE_PARAMETERS)
 
 static const char *const COEFFICIENTS[5] = {"offset", "rate", "amplitude", "omega", "phase"};
 
@@ -31,19 +28,19 @@ static const AuvReferenceParams *find_scene(const AuvSceneTable *scenes, int num
     return NULL;
 }
 
-/* "[1, 2]": the sorted scene numbers as Python prints available_scenes(). */
+/* "[1, 2]": the scene numbers in ascending order, as Python prints available_scenes(). */
 static void scene_list(const AuvSceneTable *scenes, char *buf, size_t size) {
     size_t j = (size_t)snprintf(buf, size, "[");
-    int last = 0, first = 1;
-    for (size_t k = 0; k < scenes->count; k++) {
-        int next = 0, found = 0;
+    int have_previous = 0, previous = 0;
+    for (;;) { /* print the smallest number above the previous one, until there is none */
+        int found = 0, next = 0;
         for (size_t i = 0; i < scenes->count; i++) {
-            int n = scenes->scenes[i].scene;
-            if ((first || n > last) && (!found || n < next)) next = n, found = 1;
+            const int n = scenes->scenes[i].scene;
+            if ((!have_previous || n > previous) && (!found || n < next)) found = 1, next = n;
         }
         if (!found) break;
-        if (j < size) j += (size_t)snprintf(buf + j, size - j, first ? "%d" : ", %d", next);
-        last = next, first = 0;
+        if (j < size) j += (size_t)snprintf(buf + j, size - j, have_previous ? ", %d" : "%d", next);
+        have_previous = 1, previous = next;
     }
     if (j < size) snprintf(buf + j, size - j, "]");
 }
