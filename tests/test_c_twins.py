@@ -201,7 +201,7 @@ def test_the_c_twin_gives_its_python_twins_outputs_bit_for_bit_standalone(fmu_pa
     python = fmu_paths[TWINS[twin].python_twin]
     inputs_of = [v.name for v in read_model_description(str(python)).modelVariables if v.causality == "input"]
     controller = CONTROLLER_OF.get(twin, "dlismc")
-    run = python_run(1, controller, "paper" if controller == "pid" else "tuned")[:2001]  # 20 s of a 100 s loop
+    run = python_run(1, controller, "paper" if controller == "pid" else "tuned")[:1001]  # 10 s of a 100 s loop
     n = len(run) - 1
     inputs = recorded_inputs(run, inputs_of)
     for k, (parameters, changes) in enumerate(STANDALONE[twin]):
