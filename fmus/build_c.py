@@ -23,7 +23,6 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
-import math
 import shutil
 import struct
 import subprocess
@@ -36,6 +35,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 from xml.etree.ElementTree import Element, SubElement
 
+from .auvfmu import _xml_double
 from .build import (
     BUILD_INFO,
     DEFAULT_DEST,
@@ -268,11 +268,9 @@ def feedthrough(root: Element) -> bool:
 
 # ----------------------------------------------------------------------------------- generated C
 def _c_double(x: float) -> str:
-    if math.isnan(x):
-        return "NAN"
-    if math.isinf(x):
-        return "INFINITY" if x > 0 else "-INFINITY"
-    return repr(x)
+    """A double as C text that reads back exactly (math.h's NAN and INFINITY for the special values)."""
+    text = _xml_double(x)
+    return {"NaN": "NAN", "INF": "INFINITY", "-INF": "-INFINITY"}.get(text, text)
 
 
 def _c_string(text: str) -> str:
