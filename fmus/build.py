@@ -3,8 +3,10 @@
 Each FMU is one slave script ``fmus/<block>/<name>_fmu.py`` whose class derives from ``auvfmu.AuvSlave``.
 pythonfmu packs it with the bundled ``auv_core`` package and ``auvfmu`` module; we then re-pack the
 archive so that the same sources give the same bytes: sorted entries, fixed timestamps, a GUID derived
-from the sources' digest, no generation date. The digest of everything that goes into an FMU is stored in
-``resources/auvcosim_build.json``; an FMU whose stored digest matches is not rebuilt.
+from the sources' digest, no generation date. The linux64 library is our own (``fmus/build_bridge.py``)
+instead of pythonfmu's prebuilt one; the win64 one stays pythonfmu's. The digest of everything that goes
+into an FMU is stored in ``resources/auvcosim_build.json``; an FMU whose stored digest matches is not
+rebuilt.
 """
 
 from __future__ import annotations
@@ -90,6 +92,9 @@ def source_digest(source: FmuSource) -> str:
             h.update(hashlib.sha256(path.read_bytes()).digest())
     for part in (source.script, CORE_DIR, COMMON_MODULE, Path(__file__).resolve()):
         h.update(part.name.encode() + b"\0" + tree_digest(part).encode() + b"\n")
+    from .build_bridge import bridge_digest  # here: build_bridge imports this module
+
+    h.update(f"bridge {bridge_digest()}\n".encode())
     return h.hexdigest()
 
 
@@ -131,6 +136,12 @@ def _repack(raw: Path, dest: Path, source: FmuSource, digest: str) -> None:
     root.attrib.pop("generationDateAndTime", None)
     ElementTree.indent(root, space="  ")
     entries["modelDescription.xml"] = ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+    from .build_bridge import PLATFORM, bridge_info, bridge_library
+
+    library = f"binaries/{PLATFORM}/{source.model_identifier}.so"
+    if library not in entries:
+        raise BuildError(f"pythonfmu's archive of {source.script} has no {library} to replace")
+    entries[library] = bridge_library()
     import pythonfmu
 
     info = {
@@ -139,6 +150,7 @@ def _repack(raw: Path, dest: Path, source: FmuSource, digest: str) -> None:
         "source_digest": digest,
         "pythonfmu": pythonfmu.__version__,
         "bundled": ["auv_core", "auvfmu", source.script.stem, "pythonfmu"],
+        "binaries": {PLATFORM: bridge_info(), "win64": f"pythonfmu {pythonfmu.__version__}"},
     }
     entries[BUILD_INFO] = (json.dumps(info, indent=2, sort_keys=True) + "\n").encode()
     write_deterministic_zip(entries, dest)
