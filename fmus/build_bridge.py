@@ -41,6 +41,7 @@ class PythonLink:
     """The Python the library is built against."""
 
     version: str  # "3.11"
+    home: str  # sys.base_prefix: the standard library an interpreter started in a C host uses
     include: str  # the folder of Python.h
     libdir: str  # the folder of the shared libpython
     soname: str  # "libpython3.11.so.1.0": what the library depends on and makes global in a C host
@@ -64,7 +65,7 @@ def python_link() -> PythonLink:
         candidates.append(str(Path(candidates[0]) / multiarch))
     for libdir in filter(None, candidates):
         if (Path(libdir) / soname).is_file():
-            return PythonLink(version, include, libdir, soname, f"python{ldversion}")
+            return PythonLink(version, sys.base_prefix, include, libdir, soname, f"python{ldversion}")
     raise BuildError(
         f"no shared library {soname} of Python {version} (looked in {', '.join(filter(None, candidates))}): "
         "the Python FMUs' library links to it; use a Python built with --enable-shared "
@@ -92,7 +93,11 @@ def compiler_identity(compiler: str = COMPILER) -> str:
 
 
 def _command(link: PythonLink, headers: Path, output: str, compiler: str) -> list[str]:
-    defines = [f'-DPYBRIDGE_LIBPYTHON="{link.soname}"', f'-DPYBRIDGE_PYTHON_VERSION="{link.version}"']
+    defines = [
+        f'-DPYBRIDGE_LIBPYTHON="{link.soname}"',
+        f'-DPYBRIDGE_PYTHON_VERSION="{link.version}"',
+        f'-DPYBRIDGE_PYTHON_HOME="{link.home}"',
+    ]
     return [
         compiler, *CFLAGS, *defines, f"-I{headers}", f"-I{link.include}", SOURCE.name, "-o", output,
         f"-L{link.libdir}", f"-l{link.link_name}", f"-Wl,-rpath,{link.libdir}", *LDFLAGS,

@@ -46,7 +46,7 @@
 #include "fmi2Functions.h"
 
 #ifndef PYBRIDGE_LIBPYTHON
-#error "define PYBRIDGE_LIBPYTHON (the soname of libpython) and PYBRIDGE_PYTHON_VERSION; fmus/build_bridge.py does"
+#error "define PYBRIDGE_LIBPYTHON (libpython's soname), PYBRIDGE_PYTHON_VERSION and PYBRIDGE_PYTHON_HOME; fmus/build_bridge.py does"
 #endif
 
 #define MESSAGE_SIZE 1024
@@ -241,7 +241,11 @@ static int ensure_python(Instance *inst) {
             PyConfig_InitPythonConfig(&config);
             config.install_signal_handlers = 0; /* the host's signals stay the host's */
             config.parse_argv = 0;
-            PyStatus status = Py_InitializeFromConfig(&config);
+            /* The standard library of the Python we were built with (else Python looks for "python3" on
+               PATH and may take another installation's), unless the user chose one with PYTHONHOME. */
+            const char *home = getenv("PYTHONHOME");
+            PyStatus status = PyConfig_SetBytesString(&config, &config.home, home && *home ? home : PYBRIDGE_PYTHON_HOME);
+            if (!PyStatus_Exception(status)) status = Py_InitializeFromConfig(&config);
             PyConfig_Clear(&config);
             if (PyStatus_Exception(status)) {
                 fail(inst, "fmi2Instantiate", "cannot start Python %s: %s%s%s", PYBRIDGE_PYTHON_VERSION,
