@@ -41,6 +41,15 @@ def splitmix64_uniforms(seed: int, count: int) -> list[float]:
     return out
 
 
+PARAMETER_BOUNDS = {
+    **{f"noise_rms_{axis}": (0.0, None) for axis in AXES},
+    "noise_bandwidth": (0.0, None),
+    "noise_components": (1, None),
+}
+"""(min, max) of the parameters :meth:`DisturbanceParams.validate` bounds, by FMU name (None: unbounded;
+noise_bandwidth must also be > 0)."""
+
+
 @dataclass
 class DisturbanceParams:
     """Coefficients of tau_d(t), each a 6-list over the axes (N for u, v, w; N*m for p, q, r; rad/s; rad)."""

@@ -13,32 +13,55 @@ from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
+from .names import NO_SINGLE_UNIT, VEHICLE_UNITS
+
 DATA_DIR = Path(__file__).resolve().parent / "data"
 
 REACTION_TORQUE_MODES = ("propeller", "paper", "off")
 
-PARAMETER_DOC = {
-    "m0": "mass incl. added mass [kg]",
-    "Ixx": "roll inertia [kg m2]",
-    "Iyy": "pitch inertia [kg m2]",
-    "Izz": "yaw inertia [kg m2]",
-    "zG": "centre of gravity below the origin [m]",
-    "dt1": "quadratic damping of u, v, w [kg/m]",
-    "dt2": "linear damping of u, v, w [kg/s]",
-    "d1": "quadratic damping of p, q, r [N m s2]",
-    "d2": "linear damping of p, q, r [N m s]",
-    "K_T": "propeller thrust coefficient [-]",
-    "K_Q": "propeller torque coefficient [-]",
-    "D_p": "propeller diameter [m]",
-    "sigma": "propeller handedness, +1 or -1 [-]",
-    "rho": "water density [kg/m3]",
-    "g": "gravity [m/s2]",
-    "tau_max": "thruster limit of every DOF [N or N m]",
+_PARAMETER_TEXT = {
+    "m0": "mass incl. added mass",
+    "Ixx": "roll inertia",
+    "Iyy": "pitch inertia",
+    "Izz": "yaw inertia",
+    "zG": "centre of gravity below the origin",
+    "dt1": "quadratic damping of u, v, w",
+    "dt2": "linear damping of u, v, w",
+    "d1": "quadratic damping of p, q, r",
+    "d2": "linear damping of p, q, r",
+    "K_T": "propeller thrust coefficient",
+    "K_Q": "propeller torque coefficient",
+    "D_p": "propeller diameter",
+    "sigma": "propeller handedness, +1 or -1",
+    "rho": "water density",
+    "g": "gravity",
+    "tau_max": "thruster limit of every DOF (N on u, v, w; N.m on p, q, r)",
     "c_cor": "Coriolis factor: 1 physical, 2 the paper's literal factor [-]",
     "reaction_torque_mode": "reaction torque model: propeller | paper | off (MODEL.md section 3)",
 }
-"""What each vehicle parameter is, with its unit: the description of the plant's FMU parameters and of the
-controllers' model parameters."""
+
+
+def _with_unit(name: str, text: str) -> str:
+    unit = VEHICLE_UNITS.get(name, NO_SINGLE_UNIT)
+    return text if unit == NO_SINGLE_UNIT else f"{text} [{'-' if unit == '1' else unit}]"
+
+
+PARAMETER_DOC = {name: _with_unit(name, text) for name, text in _PARAMETER_TEXT.items()}
+"""What each vehicle parameter is, with its unit (``names.VEHICLE_UNITS``): the description of the plant's FMU
+parameters and of the controllers' model parameters."""
+
+POSITIVE = ("m0", "Ixx", "Iyy", "Izz", "K_T", "D_p", "rho", "g", "tau_max")
+"""Vehicle parameters that must be > 0 (:meth:`VehicleParams.validate`)."""
+NONNEGATIVE = ("dt1", "dt2", "d1", "d2", "K_Q")
+"""Vehicle parameters that must be >= 0."""
+PARAMETER_BOUNDS = {
+    **{name: (0.0, None) for name in POSITIVE + NONNEGATIVE},
+    "sigma": (-1.0, 1.0),
+    "c_cor": (1, 2),
+}
+"""(min, max) that every valid value of a vehicle parameter lies in (None: unbounded), for tools to warn
+before a run; :meth:`VehicleParams.validate` is the full rule (> 0 where min is 0 for POSITIVE, sigma +-1,
+Ixx and Iyy above m0*zG^2)."""
 
 
 class ParameterError(ValueError):
@@ -126,10 +149,10 @@ class VehicleParams:
             value = getattr(self, f.name)
             if isinstance(value, float | int) and not isinstance(value, bool) and not math.isfinite(value):
                 raise ParameterError(f.name, value, "is not a finite number", owner)
-        for name in ("m0", "Ixx", "Iyy", "Izz", "K_T", "D_p", "rho", "g", "tau_max"):
+        for name in POSITIVE:
             if not getattr(self, name) > 0.0:
                 raise ParameterError(name, getattr(self, name), "must be > 0", owner)
-        for name in ("dt1", "dt2", "d1", "d2", "K_Q"):
+        for name in NONNEGATIVE:
             if getattr(self, name) < 0.0:
                 raise ParameterError(name, getattr(self, name), "must be >= 0", owner)
         if self.sigma not in (1.0, -1.0):

@@ -7,7 +7,10 @@ script. It keeps what pythonfmu 0.7 leaves out or gets wrong for our use:
   every input"), and ``InitialUnknowns``;
 * full-precision ``start`` values (pythonfmu writes 16 significant digits, which does not round-trip);
 * FMU state that includes the model's hidden state (pythonfmu saves only registered variables);
-* a clock check of the communication point, clear errors naming the FMU, instance, variable and time;
+* a clock check of the communication point, clear errors naming the FMU, instance, variable and time,
+  each logged as one line (category ``logStatusError``) before the exception leaves the slave;
+* units (``UnitDefinitions``, a ``unit`` on every Real, ``deg`` display units for angles) and min/max
+  bounds of parameters, all from ``auv_core`` (``names``, the parameter rules);
 * a check that the ``auv_core`` already imported in this process is the same code as the bundled one
   (pythonfmu imports bundled modules by name, so the first FMU loaded in a process wins).
 """
@@ -15,15 +18,21 @@ script. It keeps what pythonfmu 0.7 leaves out or gets wrong for our use:
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import math
+import re
 import sys
+import traceback
 from operator import itemgetter
 from pathlib import Path
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Status
+
+from auv_core.names import DISPLAY_UNITS, NO_SINGLE_UNIT, base_units
 
 BUNDLED_MODULES = ("auv_core", "auvfmu")
 """Modules every FMU bundles under these exact names (besides its own uniquely named slave script)."""
@@ -91,8 +100,82 @@ def _xml_double(value: float) -> str:
     return repr(value)
 
 
+_UNIT_IN_DESCRIPTION = re.compile(r"\s*\[([^\]]*)\]$")
+
+
+def _described(name: str, description: str, kind: type, unit: str | None) -> str | None:
+    """The description with its unit in brackets (appended; one already there must be the declared unit,
+    ``-`` for a pure number)."""
+    written = "-" if unit == "1" or (kind is int and not unit) else unit or ""
+    match = _UNIT_IN_DESCRIPTION.search(description)
+    if match is not None:
+        if match.group(1) != written:
+            raise ValueError(f"variable {name}: its description says [{match.group(1)}], its unit is {unit!r}")
+        return description
+    if not written:
+        return description or None
+    return f"{description} [{written}]" if description else f"[{written}]"
+
+
+def _type_attributes(name: str, kind: type, start: Any, unit: str | None, bounds: tuple[Any, Any]) -> dict[str, str]:
+    """unit, displayUnit, min and max of a variable's type element, checked against its type and start."""
+    attributes: dict[str, str] = {}
+    if kind is float:
+        if unit is None:
+            raise ValueError(f"Real variable {name} declares no unit (names.NO_SINGLE_UNIT if it has none)")
+        if unit != NO_SINGLE_UNIT:
+            base_units(unit)  # a unit the UnitDefinitions can state
+            attributes["unit"] = unit
+            if unit in DISPLAY_UNITS:
+                attributes["displayUnit"] = DISPLAY_UNITS[unit][0]
+    elif unit is not None:
+        raise ValueError(f"variable {name}: only a Real has a unit in FMI 2.0, not a {kind.__name__}")
+    low, high = bounds
+    if (low is not None or high is not None) and kind not in (float, int):
+        raise ValueError(f"variable {name}: only a Real or an Integer has bounds")
+    if (low is not None and start < low) or (high is not None and start > high):
+        raise ValueError(f"variable {name}: start value {start!r} lies outside [{low}, {high}]")
+    for key, bound in (("min", low), ("max", high)):
+        if bound is not None:
+            attributes[key] = _xml_double(float(bound)) if kind is float else str(int(bound))
+    return attributes
+
+
 class FmuError(RuntimeError):
-    """An error inside one of our FMUs, its message naming the FMU, instance, variable and time."""
+    """An error inside one of our FMUs: ``detail`` says what (naming the variable), ``where`` the FMU, the
+    instance and the time."""
+
+    def __init__(self, where: str, detail: Any) -> None:
+        self.where = where
+        self.detail = " ".join(str(detail).split())  # one line
+        super().__init__(f"{where}: {self.detail}")
+
+
+ERROR_CATEGORY = "logStatusError"
+"""The log category of the one-line message every error of our FMUs is logged with (status fmi2Error)."""
+ERROR_FORMAT = re.compile(
+    r"^(?P<model>\S+) instance '(?P<instance>.*?)'(?: at t = (?P<time>\S+) s)?: (?P<function>fmi2\w+): (?P<detail>.*)$"
+)
+"""How that message reads: ``<model> instance '<instance>' at t = <time> s: <fmi2 function>: <detail>``, the
+detail being the core's message (e.g. ``parameter m0 = -1.0 must be > 0``). The same shape as the errors of
+the C FMUs and of the FMUs' FMI library (which omits the time)."""
+
+
+def _reported(function: str):
+    """Decorate an FMI callback: an exception leaving it is first logged as one line (see ERROR_FORMAT)."""
+
+    def decorate(method):
+        @functools.wraps(method)
+        def call(self, *args):
+            try:
+                return method(self, *args)
+            except BaseException as exc:
+                self._report(function, exc)
+                raise
+
+        return call
+
+    return decorate
 
 
 # pythonfmu 0.7's findClass re-executes the slave script in the script module's globals at every
@@ -125,6 +208,7 @@ class AuvSlave(Fmi2Slave):
         super().__init__(**kwargs)
         _check_bundle_consistency(self.resources)
         self.values: list[Any] = []
+        self._attributes: dict[int, dict[str, str]] = {}  # vr -> unit, displayUnit, min, max of its type element
         self._names: dict[str, int] = {}
         self._types: list[type] = []
         self._starts: dict[int, Any] = {}
@@ -149,8 +233,17 @@ class AuvSlave(Fmi2Slave):
         self.time = 0.0
 
     # ----------------------------------------------------------------------------------- declaring
-    def _declare(self, var: Any, start: Any, kind: type, depends_on: tuple[str, ...] | None = None) -> int:
+    def _declare(
+        self,
+        var: Any,
+        start: Any,
+        kind: type,
+        depends_on: tuple[str, ...] | None = None,
+        unit: str | None = None,
+        bounds: tuple[Any, Any] = (None, None),
+    ) -> int:
         vr = len(self.values)
+        self._attributes[vr] = _type_attributes(var.name, kind, start, unit, bounds)
         self.values.append(start)
         self._types.append(kind)
         self._names[var.name] = vr
@@ -165,30 +258,47 @@ class AuvSlave(Fmi2Slave):
             self._dependencies[vr] = tuple(self._names[n] for n in depends_on)
         return vr
 
-    def parameter(self, name: str, start: Any, description: str = "", tunable: bool = False) -> int:
-        """Declare a parameter (fixed, or tunable during stepping) with start value ``start``."""
+    def parameter(
+        self,
+        name: str,
+        start: Any,
+        description: str = "",
+        tunable: bool = False,
+        unit: str | None = None,
+        bounds: tuple[Any, Any] = (None, None),
+    ) -> int:
+        """Declare a parameter (fixed, or tunable during stepping) with start value ``start``.
+
+        A Real needs its ``unit`` (``names.NO_SINGLE_UNIT`` if it has none); ``bounds`` = (min, max) is the
+        closed range every value the model accepts lies in (None: unbounded).
+        """
         kind = type(start)
         cls = {float: Real, int: Integer, bool: Boolean, str: String}[kind]
         var = cls(
             name,
             causality=Fmi2Causality.parameter,
             variability=Fmi2Variability.tunable if tunable else Fmi2Variability.fixed,
-            description=description or None,
+            description=_described(name, description, kind, unit),
         )
-        vr = self._declare(var, start, kind)
+        vr = self._declare(var, start, kind, unit=unit, bounds=bounds)
         self._starts[vr] = start
         self._param_vrs.append(vr)
         if not tunable:
             self._fixed_vrs.add(vr)
         return vr
 
-    def input(self, name: str, start: Any = 0.0, description: str = "") -> int:
+    def input(self, name: str, start: Any = 0.0, description: str = "", unit: str | None = None) -> int:
         """Declare an input, Real (continuous) or, for an int/bool start, Integer/Boolean (discrete)."""
         kind = type(start)
         cls = {float: Real, int: Integer, bool: Boolean}[kind]
         variability = None if kind is float else Fmi2Variability.discrete
-        var = cls(name, causality=Fmi2Causality.input, variability=variability, description=description or None)
-        vr = self._declare(var, start, kind)
+        var = cls(
+            name,
+            causality=Fmi2Causality.input,
+            variability=variability,
+            description=_described(name, description, kind, unit),
+        )
+        vr = self._declare(var, start, kind, unit=unit)
         self._starts[vr] = start
         self._input_vrs.add(vr)
         return vr
@@ -200,6 +310,7 @@ class AuvSlave(Fmi2Slave):
         depends_on: tuple[str, ...] = (),
         discrete: bool = False,
         start: Any = 0.0,
+        unit: str | None = None,
     ) -> int:
         """Declare an output (Real unless ``start`` is an int/bool); ``depends_on`` names the inputs it
         feeds through at the same instant."""
@@ -210,11 +321,11 @@ class AuvSlave(Fmi2Slave):
             causality=Fmi2Causality.output,
             variability=Fmi2Variability.discrete if discrete or kind is not float else Fmi2Variability.continuous,
             initial=Fmi2Initial.calculated,
-            description=description or None,
+            description=_described(name, description, kind, unit),
         )
         if depends_on:
             self._feedthrough = True
-        return self._declare(var, start, kind, depends_on=tuple(depends_on))
+        return self._declare(var, start, kind, depends_on=tuple(depends_on), unit=unit)
 
     def vr(self, name: str) -> int:
         return self._names[name]
@@ -281,7 +392,7 @@ class AuvSlave(Fmi2Slave):
     def _set(self, vr: int, value: Any) -> None:
         if self._mode == "step" and vr in self._fixed_vrs:
             name = self.vars[vr].name
-            raise FmuError(f"{self.where(self.time)}: parameter {name} is fixed and cannot change after initialization")
+            raise FmuError(self.where(self.time), f"parameter {name} is fixed and cannot change after initialization")
         kind = self._types[vr]
         if kind is float:
             value = float(value)
@@ -301,7 +412,7 @@ class AuvSlave(Fmi2Slave):
     def _check(self, vrs: list[int], allowed: set[int], kind: str) -> None:
         if not allowed.issuperset(vrs):
             bad = [vr for vr in vrs if vr not in allowed]
-            raise TypeError(f"{self.where()}: value reference(s) {bad} are not {kind} variables")
+            raise FmuError(self.where(self.time), f"value reference(s) {bad} are not {kind} variables")
 
     def _refresh(self) -> None:
         """Bring the model and the outputs up to date with the parameters and inputs set so far."""
@@ -317,7 +428,7 @@ class AuvSlave(Fmi2Slave):
             if self._feedthrough:
                 self.update_feedthrough()
         except Exception as exc:
-            raise FmuError(f"{self.where(self.time)}: {exc}") from exc
+            raise self._failure(self.time, exc) from exc
         self._stale = False
 
     def _read(self, vrs: list[int], allowed: set[int], kind: str) -> list[Any]:
@@ -329,6 +440,7 @@ class AuvSlave(Fmi2Slave):
 
     # The two calls a master makes every step: validated once per list of value references, then an
     # itemgetter (get) or a plain store (set), with no per-variable Python work beyond that.
+    @_reported("fmi2GetReal")
     def get_real(self, vrs: list[int]) -> list[float]:
         last_vrs, reader = self._last_get
         if vrs != last_vrs:  # a master asks for the same list every step: then one list comparison
@@ -356,6 +468,7 @@ class AuvSlave(Fmi2Slave):
             self._refresh()
         return reader(self.values)
 
+    @_reported("fmi2SetReal")
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         if vrs == self._last_set[0]:
             plan = self._last_set[1]
@@ -398,25 +511,31 @@ class AuvSlave(Fmi2Slave):
             self._ft_inputs = set().union(*self._dependencies.values()) if self._dependencies else set()
         return self._ft_inputs
 
+    @_reported("fmi2GetInteger")
     def get_integer(self, vrs: list[int]) -> list[int]:
         return self._read(vrs, self._int_vrs, "Integer")
 
+    @_reported("fmi2SetInteger")
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
         self._check(vrs, self._int_vrs, "Integer")
         for vr, value in zip(vrs, values, strict=True):
             self._set(vr, value)
 
+    @_reported("fmi2GetBoolean")
     def get_boolean(self, vrs: list[int]) -> list[bool]:
         return self._read(vrs, self._bool_vrs, "Boolean")
 
+    @_reported("fmi2SetBoolean")
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
         self._check(vrs, self._bool_vrs, "Boolean")
         for vr, value in zip(vrs, values, strict=True):
             self._set(vr, value)
 
+    @_reported("fmi2GetString")
     def get_string(self, vrs: list[int]) -> list[str]:
         return self._read(vrs, self._str_vrs, "String")
 
+    @_reported("fmi2SetString")
     def set_string(self, vrs: list[int], values: list[str]) -> None:
         self._check(vrs, self._str_vrs, "String")
         for vr, value in zip(vrs, values, strict=True):
@@ -426,23 +545,42 @@ class AuvSlave(Fmi2Slave):
         when = f" at t = {time:.9g} s" if time is not None else ""
         return f"{self.modelName} instance {self.instance_name!r}{when}"
 
+    def _failure(self, time: float, exc: Exception) -> FmuError:
+        """An exception of the model as an FmuError naming this instance and ``time``."""
+        return exc if isinstance(exc, FmuError) else FmuError(self.where(time), exc)
+
+    def _report(self, function: str, exc: BaseException) -> None:
+        """Log an exception that leaves an FMI callback as one line (:data:`ERROR_FORMAT`), once; a bug (an
+        exception that is not an FmuError) with its traceback as an OK message of category logAll."""
+        if getattr(exc, "_auvfmu_reported", False):
+            return
+        exc._auvfmu_reported = True
+        if isinstance(exc, FmuError):
+            where, detail = exc.where, exc.detail
+        else:
+            where, detail = self.where(self.time), " ".join(f"{type(exc).__name__}: {exc}".split()).rstrip(":")
+        self.log(f"{where}: {function}: {detail}", Fmi2Status.error, ERROR_CATEGORY)
+        if isinstance(exc, Exception) and not isinstance(exc, FmuError):
+            self.log("".join(traceback.format_exception(exc)), Fmi2Status.ok, "logAll")
+
+    @_reported("fmi2SetupExperiment")
     def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
         self.time = float(start_time)
 
+    @_reported("fmi2EnterInitializationMode")
     def enter_initialization_mode(self) -> None:
         self._mode = "initialization"
         self._params_changed = True
 
+    @_reported("fmi2ExitInitializationMode")
     def exit_initialization_mode(self) -> None:
         # Built afresh here whatever happened in initialization mode, so a bad parameter fails this call.
         self._params_changed = True
-        try:
-            self._refresh()
-        except Exception as exc:
-            raise FmuError(f"{self.where()}: initialization failed: {exc}") from exc
+        self._refresh()
         self._mode = "step"
         self._stale = self._feedthrough
 
+    @_reported("fmi2DoStep")
     def do_step(self, current_time: float, step_size: float) -> bool:
         now = self.time
         if (
@@ -456,7 +594,7 @@ class AuvSlave(Fmi2Slave):
         try:
             self.advance(current_time, step_size)
         except Exception as exc:
-            raise FmuError(f"{self.where(current_time)}: {exc}") from exc
+            raise self._failure(current_time, exc) from exc
         self.time = current_time + step_size
         if self._feedthrough:
             self._stale = True  # the state moved on: outputs follow at the next read
@@ -464,15 +602,17 @@ class AuvSlave(Fmi2Slave):
 
     def _refuse_step(self, current_time: float, step_size: float) -> None:
         if self._mode != "step":
-            raise FmuError(f"{self.where(current_time)}: doStep called before initialization ended")
+            raise FmuError(self.where(current_time), "doStep called before initialization ended")
         if not 0.0 < step_size < math.inf:
-            raise FmuError(f"{self.where(current_time)}: communication step {step_size!r} must be > 0")
+            raise FmuError(self.where(current_time), f"communication step {step_size!r} must be > 0")
         raise FmuError(
-            f"{self.where(current_time)}: communication point {current_time!r} does not match this FMU's "
-            f"time {self.time!r} (a step was skipped or repeated; compute t = n*h)"
+            self.where(current_time),
+            f"communication point {current_time!r} does not match this FMU's time {self.time!r} "
+            "(a step was skipped or repeated; compute t = n*h)",
         )
 
     # --------------------------------------------------------------------------------- FMU state
+    @_reported("fmi2GetFMUstate")
     def _get_fmu_state(self) -> dict[str, Any]:
         return {
             "values": list(self.values),
@@ -483,10 +623,11 @@ class AuvSlave(Fmi2Slave):
             "hidden": self.hidden_state(),  # fresh lists by contract: no copy needed on the frequent save
         }
 
+    @_reported("fmi2SetFMUstate")
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         values = state["values"]
         if len(values) != len(self.values):
-            raise FmuError(f"{self.where()}: FMU state has {len(values)} variables, expected {len(self.values)}")
+            raise FmuError(self.where(self.time), f"FMU state has {len(values)} variables, expected {len(self.values)}")
         self.values[:] = values
         self.time = state["time"]
         self._mode = state["mode"]
@@ -502,12 +643,26 @@ class AuvSlave(Fmi2Slave):
     # ------------------------------------------------------------------------ model description
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         root = super().to_xml(model_options or {})
-        # Full-precision start values: repr() of a float round-trips, pythonfmu's 16 digits do not.
         for sv in root.iter("ScalarVariable"):
             vr = int(sv.get("valueReference"))
-            real = sv.find("Real")
-            if real is not None and vr in self._starts:
-                real.set("start", _xml_double(float(self._starts[vr])))
+            element = sv[0]  # Real, Integer, Boolean or String
+            for key, value in self._attributes[vr].items():
+                element.set(key, value)
+            # Full-precision start values: repr() of a float round-trips, pythonfmu's 16 digits do not.
+            if element.tag == "Real" and vr in self._starts:
+                element.set("start", _xml_double(float(self._starts[vr])))
+        units = sorted({a["unit"] for a in self._attributes.values() if "unit" in a})
+        if units:
+            definitions = Element("UnitDefinitions")
+            for unit in units:
+                node = SubElement(definitions, "Unit", name=unit)
+                SubElement(node, "BaseUnit", {base: str(e) for base, e in sorted(base_units(unit).items())})
+                if unit in DISPLAY_UNITS:
+                    name, factor = DISPLAY_UNITS[unit]
+                    SubElement(node, "DisplayUnit", name=name, factor=_xml_double(factor))
+            # The schema's order: ModelExchange?, CoSimulation?, UnitDefinitions?, TypeDefinitions?, ...
+            interfaces = [i for i, child in enumerate(root) if child.tag in ("ModelExchange", "CoSimulation")]
+            root.insert(interfaces[-1] + 1 if interfaces else 0, definitions)
         structure = root.find("ModelStructure")
         for child in list(structure):
             structure.remove(child)
@@ -545,7 +700,7 @@ class ControllerSlave(AuvSlave):
         super().__init__(**kwargs)
         from auv_core.control.common import MEASURED, REFERENCE
         from auv_core.control.presets import CLASSES, CONTROLLERS, controller_preset
-        from auv_core.names import AXES, FORCE_UNITS, UNITS
+        from auv_core.names import AXES, FORCE_UNITS, UNITS, controller_units, derivative_unit
 
         core = CONTROLLERS[self.kind]
         self._core_class = CLASSES[self.kind]
@@ -553,31 +708,34 @@ class ControllerSlave(AuvSlave):
         dependencies = core.OUTPUT_DEPENDENCIES
         used = set().union(*dependencies.values())
         start = controller_preset(self.kind, "paper")
+        units = controller_units(self.kind)
         for spec in self._specs:
-            self.parameter(spec.name, start[spec.name], spec.description, tunable=spec.tunable)
+            unit = units[spec.name] if spec.kind is float else None
+            self.parameter(spec.name, start[spec.name], spec.description, spec.tunable, unit, spec.bounds)
 
         def doc(name: str) -> str:
-            base = name.split("_d")[0]
-            unit = UNITS[base]
             unused = "" if name in used else " (not used by this controller)"
             if name in MEASURED:
-                return f"measured {name}{unused} [{unit}]"
-            order = (
-                "second derivative" if name.endswith("_ddot") else "first derivative" if name.endswith("_dot") else ""
-            )
-            suffix = "/s2" if name.endswith("_ddot") else "/s" if name.endswith("_dot") else ""
-            return f"reference {base}{', ' + order if order else ''}{unused} [{unit}{suffix}]"
+                return f"measured {name}{unused}"
+            base = name.split("_d")[0]
+            order = 2 if name.endswith("_ddot") else 1 if name.endswith("_dot") else 0
+            what = ("", ", first derivative", ", second derivative")[order]
+            return f"reference {base}{what}{unused}"
 
-        self._in_measured = [self.input(n, 0.0, doc(n)) for n in MEASURED]
-        self._in_reference = [self.input(n, 0.0, doc(n)) for n in REFERENCE]
+        def unit(name: str) -> str:
+            base = name.split("_d")[0]
+            return derivative_unit(UNITS[base], 2 if name.endswith("_ddot") else 1 if name.endswith("_dot") else 0)
+
+        self._in_measured = [self.input(n, 0.0, doc(n), unit(n)) for n in MEASURED]
+        self._in_reference = [self.input(n, 0.0, doc(n), unit(n)) for n in REFERENCE]
         self._out_tau = [
-            self.output(f"tau_{a}", f"commanded generalised force, {a} axis, clipped to +-tau_max [{FORCE_UNITS[a]}]",
-                        depends_on=dependencies[f"tau_{a}"], discrete=True)
+            self.output(f"tau_{a}", f"commanded generalised force, {a} axis, clipped to +-tau_max",
+                        depends_on=dependencies[f"tau_{a}"], discrete=True, unit=FORCE_UNITS[a])
             for a in AXES
         ]  # fmt: skip
         self._out_nud = [
-            self.output(f"{a}_d", f"virtual velocity {a}_d of the position loop, clipped [{UNITS[a]}]",
-                        depends_on=dependencies[f"{a}_d"], discrete=True)
+            self.output(f"{a}_d", f"virtual velocity {a}_d of the position loop, clipped",
+                        depends_on=dependencies[f"{a}_d"], discrete=True, unit=UNITS[a])
             for a in AXES
             if f"{a}_d" in dependencies
         ]  # fmt: skip

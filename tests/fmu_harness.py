@@ -25,6 +25,7 @@ class StandaloneFmu:
         self._own_dir = unzip_dir is None
         self.unzip_dir = unzip_dir or extract(str(self.path))
         self.messages: list[tuple[int, str]] = []
+        self.entries: list[tuple[int, str, str]] = []  # (status, category, message)
         self._logger = fmi2CallbackLoggerTYPE(self._log)
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = self._logger
@@ -43,7 +44,13 @@ class StandaloneFmu:
         self._freed = False
 
     def _log(self, env, instance, status, category, message) -> None:
-        self.messages.append((status, message.decode("utf-8", "replace") if message else ""))
+        text = message.decode("utf-8", "replace") if message else ""
+        self.messages.append((status, text))
+        self.entries.append((status, category.decode("utf-8", "replace") if category else "", text))
+
+    def errors(self, category: str = "logStatusError") -> list[str]:
+        """The messages logged with status Error or Fatal in ``category``."""
+        return [text for status, cat, text in self.entries if status >= 3 and cat == category]
 
     @property
     def log_text(self) -> str:
@@ -93,7 +100,8 @@ class StandaloneFmu:
 
     @property
     def fatal(self) -> bool:
-        """Whether the FMU reported fmi2Fatal (pythonfmu does for every Python exception)."""
+        """Whether the FMU reported fmi2Fatal (pythonfmu's own library does for every Python exception;
+        our FMUs' library reports fmi2Error)."""
         return any(status == 4 for status, _ in self.messages)
 
     def free(self) -> None:

@@ -3,6 +3,8 @@
 import pytest
 from fmpy.fmi1 import FMICallException
 
+from fmus.auvfmu import ERROR_FORMAT
+
 NAN = float("nan")
 CASES = [
     ("AuvPlant", {"m0": 0.0}, "m0"),
@@ -32,9 +34,14 @@ def test_bad_parameter_fails_initialization_with_its_name(fmu, name, parameters,
     bad.slave.enterInitializationMode()
     with pytest.raises(FMICallException):
         bad.slave.exitInitializationMode()
-    text = bad.log_text
-    assert f"parameter {culprit} = " in text, text
-    assert "initialization failed" in text and "'bad'" in text
+    # One clean line: what the master shows as "<file> (component 'bad'): <detail>".
+    errors = bad.errors()
+    assert len(errors) == 1, bad.log_text
+    line = ERROR_FORMAT.match(errors[0])
+    assert line is not None, errors[0]
+    assert (line["model"], line["instance"], line["time"]) == (name, "bad", "0")
+    assert line["function"] == "fmi2ExitInitializationMode"
+    assert line["detail"].startswith(f"parameter {culprit} = "), errors[0]
     # A new instance of the same FMU in the same process is unaffected: no half-initialised state leaks.
     good = fmu(name, "good")
     good.initialize()

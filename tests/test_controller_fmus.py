@@ -257,7 +257,9 @@ def test_bad_controller_parameter_fails_initialization_with_its_name(fmu, name, 
     bad.slave.enterInitializationMode()
     with pytest.raises(FMICallException):
         bad.slave.exitInitializationMode()
-    assert f"parameter {culprit} = " in bad.log_text and "initialization failed" in bad.log_text
+    assert [e.split(": fmi2ExitInitializationMode: ")[1].split(" = ")[0] for e in bad.errors()] == [
+        f"parameter {culprit}"
+    ], bad.log_text
 
 
 def test_a_bad_tunable_value_during_the_run_is_an_error_naming_it(fmu):

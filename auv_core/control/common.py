@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..names import AXES, COORDINATES
-from ..params import PARAMETER_DOC, ParameterError, VehicleParams, vehicle_preset
+from ..params import PARAMETER_BOUNDS, PARAMETER_DOC, ParameterError, VehicleParams, vehicle_preset
 from ..plant import clip
 from ..reaction_torque import reaction_torque
 
@@ -252,6 +252,14 @@ class ParameterSpec:
     tunable: bool
     description: str
 
+    @property
+    def bounds(self) -> tuple[Any, Any]:
+        """(min, max) that every value the rule accepts lies in (None: unbounded), for FMU tools to warn
+        before a run; ``positive`` gives min 0 although 0 itself is refused."""
+        if self.rule == "model":
+            return PARAMETER_BOUNDS.get(self.name, (None, None))
+        return (0.0, None) if self.rule in ("positive", "nonnegative") else (None, None)
+
 
 def gain(name: str, rule: str, description: str) -> ParameterSpec:
     return ParameterSpec(name, float, rule, True, description)
@@ -263,7 +271,9 @@ def option(name: str, kind: type, rule: str, description: str, tunable: bool = F
 
 MODEL_DOC = {
     name: (
-        "thruster limit every output is clipped to [N or N m]" if name == "tau_max" else f"controller's model: {doc}"
+        "thruster limit every output is clipped to (N on u, v, w; N.m on p, q, r)"
+        if name == "tau_max"
+        else f"controller's model: {doc}"
     )
     for name, doc in PARAMETER_DOC.items()
 }

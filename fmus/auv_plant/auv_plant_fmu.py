@@ -11,16 +11,25 @@ import math
 from auvfmu import AuvSlave
 
 from auv_core.kinematics import SingularAttitudeError, check_pitch
-from auv_core.names import AXES
-from auv_core.params import PARAMETER_DOC, STATE_NAMES, ParameterError, VehicleParams, initial_state, vehicle_preset
+from auv_core.names import AXES, FORCE_UNITS, UNITS, VEHICLE_UNITS
+from auv_core.params import (
+    PARAMETER_BOUNDS,
+    PARAMETER_DOC,
+    STATE_NAMES,
+    ParameterError,
+    VehicleParams,
+    initial_state,
+    vehicle_preset,
+)
 from auv_core.plant import Plant
 
 STATE_DOC = {
-    "x": "north position [m]", "y": "east position [m]", "z": "depth [m]",
-    "phi": "roll [rad]", "theta": "pitch [rad]", "psi": "yaw [rad]",
-    "u": "surge velocity [m/s]", "v": "sway velocity [m/s]", "w": "heave velocity [m/s]",
-    "p": "roll rate [rad/s]", "q": "pitch rate [rad/s]", "r": "yaw rate [rad/s]",
+    "x": "north position", "y": "east position", "z": "depth",
+    "phi": "roll", "theta": "pitch", "psi": "yaw",
+    "u": "surge velocity", "v": "sway velocity", "w": "heave velocity",
+    "p": "roll rate", "q": "pitch rate", "r": "yaw rate",
 }  # fmt: skip
+MIN_SUBSTEPS = 1
 
 
 class AuvPlant(AuvSlave):
@@ -33,25 +42,33 @@ class AuvPlant(AuvSlave):
         defaults = vehicle_preset("standin").as_dict()
         self._param_names = tuple(defaults)
         for name, value in defaults.items():
-            self.parameter(name, value, PARAMETER_DOC[name])
+            unit = VEHICLE_UNITS[name] if isinstance(value, float) else None
+            bounds = PARAMETER_BOUNDS.get(name, (None, None))
+            self.parameter(name, value, PARAMETER_DOC[name], unit=unit, bounds=bounds)
         for name, value in zip(STATE_NAMES, initial_state(), strict=True):
-            self.parameter(f"{name}0", value, f"initial {STATE_DOC[name]}")
-        self.parameter("substeps", 1, "RK4 steps per communication step [-]")
-        self._in_tau = [self.input(f"tau_{a}", 0.0, f"commanded generalised force, {a} axis [N or N m]") for a in AXES]
-        self._in_dist = [self.input(f"tau_d_{a}", 0.0, f"disturbance, {a} axis [N or N m]") for a in AXES]
-        self._out_state = [self.output(n, STATE_DOC[n]) for n in STATE_NAMES]
+            self.parameter(f"{name}0", value, f"initial {STATE_DOC[name]}", unit=UNITS[name])
+        self.parameter("substeps", 1, "RK4 steps per communication step", bounds=(MIN_SUBSTEPS, None))
+        self._in_tau = [
+            self.input(f"tau_{a}", 0.0, f"commanded generalised force, {a} axis", FORCE_UNITS[a]) for a in AXES
+        ]
+        self._in_dist = [self.input(f"tau_d_{a}", 0.0, f"disturbance, {a} axis", FORCE_UNITS[a]) for a in AXES]
+        self._out_state = [self.output(n, STATE_DOC[n], unit=UNITS[n]) for n in STATE_NAMES]
         self._out_applied = [
-            self.output(f"tau_applied_{a}", f"thrust applied over the last step (after the limit), {a} [N or N m]")
+            self.output(
+                f"tau_applied_{a}", f"thrust applied over the last step (after the limit), {a}", unit=FORCE_UNITS[a]
+            )
             for a in AXES
         ]
-        self._out_tf = self.output("reaction_torque", "reaction torque T_f applied over the last step [N m]")
+        self._out_tf = self.output(
+            "reaction_torque", "reaction torque T_f applied over the last step", unit=FORCE_UNITS["p"]
+        )
         self.plant = None
 
     def initialize_model(self):
         params = VehicleParams(**{name: self.value(name) for name in self._param_names}).validate()
         substeps = self.value("substeps")
-        if substeps < 1:
-            raise ParameterError("substeps", substeps, "must be >= 1")
+        if substeps < MIN_SUBSTEPS:
+            raise ParameterError("substeps", substeps, f"must be >= {MIN_SUBSTEPS}")
         state0 = [self.value(f"{n}0") for n in STATE_NAMES]
         for name, value in zip(STATE_NAMES, state0, strict=True):
             if not math.isfinite(value):

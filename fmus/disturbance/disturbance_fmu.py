@@ -8,7 +8,7 @@ at that time.
 from auvfmu import AuvSlave
 
 from auv_core import disturbance as core
-from auv_core.names import FORCE_UNITS as UNITS
+from auv_core.names import FORCE_UNITS, disturbance_units
 
 
 class Disturbance(AuvSlave):
@@ -19,21 +19,30 @@ class Disturbance(AuvSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         preset = core.disturbance_preset("paper")
+        bounds = core.PARAMETER_BOUNDS
         self._coefficient_vrs = {}
         for j, axis in enumerate(core.AXES):
-            unit = UNITS[axis]
-            for key, unit_of in (
-                ("amplitude", unit), ("omega", "rad/s"), ("phase", "rad"), ("bias", unit), ("noise_rms", unit),
-            ):  # fmt: skip
+            for key, unit in disturbance_units(axis).items():
+                name = f"{key}_{axis}"
                 self._coefficient_vrs[key, j] = self.parameter(
-                    f"{key}_{axis}",
+                    name,
                     getattr(preset, key)[j],
-                    f"{key.replace('_', ' ')} of tau_d_{axis} [{unit_of}]",
+                    f"{key.replace('_', ' ')} of tau_d_{axis}",
+                    unit=unit,
+                    bounds=bounds.get(name, (None, None)),
                 )
-        self.parameter("noise_bandwidth", preset.noise_bandwidth, "highest noise frequency [rad/s]")
-        self.parameter("noise_components", preset.noise_components, "sinusoids in the noise sum [-]")
-        self.parameter("seed", preset.seed, "seed of the noise phases [-]")
-        self._out = [self.output(f"tau_d_{a}", f"disturbance, {a} axis [{UNITS[a]}]") for a in core.AXES]
+        self.parameter(
+            "noise_bandwidth",
+            preset.noise_bandwidth,
+            "highest noise frequency",
+            unit="rad/s",
+            bounds=bounds["noise_bandwidth"],
+        )
+        self.parameter(
+            "noise_components", preset.noise_components, "sinusoids in the noise sum", bounds=bounds["noise_components"]
+        )
+        self.parameter("seed", preset.seed, "seed of the noise phases")
+        self._out = [self.output(f"tau_d_{a}", f"disturbance, {a} axis", unit=FORCE_UNITS[a]) for a in core.AXES]
         self.model = None
 
     def initialize_model(self):

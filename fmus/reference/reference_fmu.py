@@ -11,7 +11,7 @@ silently ignored.
 from auvfmu import AuvSlave
 
 from auv_core import reference as core
-from auv_core.names import COORDINATE_UNITS as UNITS
+from auv_core.names import COORDINATE_UNITS, derivative_unit, reference_units
 from auv_core.params import ParameterError
 
 
@@ -22,29 +22,35 @@ class Reference(AuvSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("scene", 1, "1 or 2: the paper's scenes; 0: the coefficient parameters below [-]")
+        self.parameter(
+            "scene", 1, "1 or 2: the paper's scenes; 0: the coefficient parameters below",
+            bounds=(0, max(core.available_scenes())),
+        )  # fmt: skip
         default = core.scene(1)
         self._coefficient_vrs = []
         for name, coordinate in zip(core.COORDINATES, default.coordinates, strict=True):
-            unit = UNITS[name]
-            units = {"offset": unit, "rate": f"{unit}/s", "amplitude": unit, "omega": "rad/s", "phase": "rad"}
+            units = reference_units(name)
             self._coefficient_vrs.append(
                 [
                     self.parameter(
                         f"{name}_d_{key}",
                         getattr(coordinate, key),
-                        f"{key} of {name}_d, used when scene = 0 [{units[key]}]",
+                        f"{key} of {name}_d, used when scene = 0",
+                        unit=units[key],
                     )
                     for key in core.COEFFICIENTS
                 ]
             )
-        self._out_pos = [self.output(f"{n}_d", f"reference {n} [{UNITS[n]}]") for n in core.COORDINATES]
-        self._out_vel = [
-            self.output(f"{n}_d_dot", f"first derivative of {n}_d [{UNITS[n]}/s]") for n in core.COORDINATES
-        ]
-        self._out_acc = [
-            self.output(f"{n}_d_ddot", f"second derivative of {n}_d [{UNITS[n]}/s2]") for n in core.COORDINATES
-        ]
+
+        def outputs(suffix, what, order):
+            return [
+                self.output(f"{n}_d{suffix}", f"{what}{n}_d", unit=derivative_unit(COORDINATE_UNITS[n], order))
+                for n in core.COORDINATES
+            ]
+
+        self._out_pos = outputs("", "reference ", 0)
+        self._out_vel = outputs("_dot", "first derivative of ", 1)
+        self._out_acc = outputs("_ddot", "second derivative of ", 2)
         self.trajectory = None
 
     def initialize_model(self):
