@@ -161,10 +161,7 @@ static fmi2Status report_exception(Instance *inst, const char *function) {
     PyObject *type, *value, *traceback;
     PyErr_Fetch(&type, &value, &traceback);
     PyErr_NormalizeException(&type, &value, &traceback);
-    if (type != NULL && PyErr_GivenExceptionMatches(type, PyExc_KeyboardInterrupt)) {
-        /* Ctrl-C landed in the slave's code: the host (if it is Python) gets it back as its own. */
-        PyErr_SetInterrupt();
-    }
+    int interrupted = type != NULL && PyErr_GivenExceptionMatches(type, PyExc_KeyboardInterrupt);
     if (!inst->error_logged) {
         const char *kind = type != NULL ? ((PyTypeObject *)type)->tp_name : "unknown exception";
         char *detail = text_of(value, "");
@@ -191,6 +188,9 @@ static fmi2Status report_exception(Instance *inst, const char *function) {
     Py_XDECREF(type);
     Py_XDECREF(value);
     Py_XDECREF(traceback);
+    /* Ctrl-C landed in the slave's code: the host (if it is Python) gets it back as its own, once it runs
+       Python code again (last here, or the Python code above would take it). */
+    if (interrupted) PyErr_SetInterrupt();
     return fmi2Error;
 }
 

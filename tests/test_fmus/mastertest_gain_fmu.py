@@ -8,9 +8,9 @@ class MasterTestGain(AuvSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("k", -1.0, "gain", tunable=True)
-        self._u = self.input("u", 0.0, "input")
-        self._y = self.output("y", "output", depends_on=("u",))
+        self.parameter("k", -1.0, "gain", tunable=True, unit="1")
+        self._u = self.input("u", 0.0, "input", unit="1")
+        self._y = self.output("y", "output", depends_on=("u",), unit="1")
         # Integer ports, for the type checks of connections and non-Real exchange: count_out = count_in + 1.
         self._count_in = self.input("count_in", 0, "an integer input")
         self._count_out = self.output("count_out", "count_in + 1", depends_on=("count_in",), start=0)

@@ -15,15 +15,15 @@ class MasterTestIntegrator(AuvSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("x0", 1.0, "initial state")
-        self.parameter("nan_at", math.inf, "time from which x is NaN")
-        self.parameter("fail_at", math.inf, "time at which doStep raises")
-        self.parameter("discard_at", math.inf, "from this time on, doStep returns Discard for long steps")
-        self.parameter("max_step", 0.0, "the longest step accepted after discard_at")
-        self.parameter("hang_at", math.inf, "time at which doStep never returns (a busy loop in Python)")
-        self._u = self.input("u", 0.0, "rate")
+        self.parameter("x0", 1.0, "initial state", unit="1")
+        self.parameter("nan_at", math.inf, "time from which x is NaN", unit="s")
+        self.parameter("fail_at", math.inf, "time at which doStep raises", unit="s")
+        self.parameter("discard_at", math.inf, "from this time on, doStep returns Discard for long steps", unit="s")
+        self.parameter("max_step", 0.0, "the longest step accepted after discard_at", unit="s")
+        self.parameter("hang_at", math.inf, "time at which doStep never returns (a busy loop in Python)", unit="s")
+        self._u = self.input("u", 0.0, "rate", unit="1/s")
         self._n_in = None
-        self._x = self.output("x", "state")
+        self._x = self.output("x", "state", unit="1")
         self.x = 0.0
 
     def initialize_model(self):
