@@ -17,6 +17,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+import zipfile
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -139,3 +140,19 @@ def _compiled(digest: str, compiler: str) -> bytes:
 def bridge_library(compiler: str = COMPILER) -> bytes:
     """The compiled library (compiled once per process and set of inputs)."""
     return _compiled(bridge_digest(compiler), compiler)
+
+
+def pythonfmu_library() -> Path:
+    """The prebuilt linux64 library of the installed pythonfmu, which our FMUs no longer carry."""
+    import pythonfmu
+
+    return Path(pythonfmu.__file__).resolve().parent / "resources" / "binaries" / PLATFORM / "libpythonfmu-export.so"
+
+
+def with_library(fmu: Path, library: bytes, dest: Path) -> Path:
+    """A copy of ``fmu`` at ``dest`` whose linux64 library is ``library`` (e.g. to compare with pythonfmu's)."""
+    name = f"binaries/{PLATFORM}/{Path(fmu).stem}.so"
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(dest, "w") as zout:
+        for item in zin.infolist():
+            zout.writestr(item, library if item.filename == name else zin.read(item.filename))
+    return dest

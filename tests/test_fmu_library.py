@@ -25,6 +25,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from fmus.auvfmu import ERROR_CATEGORY, ERROR_FORMAT
+from fmus.build_bridge import pythonfmu_library, with_library
 from fmus.build_c import fmi_headers_dir
 
 TESTS = Path(__file__).resolve().parent
@@ -132,25 +133,14 @@ def error_reports(valgrind_output: str) -> list[str]:
     return [b for b in blocks if re.search(r"(Invalid|uninitialised|free'd|Mismatched|overlap)", b)]
 
 
-def with_pythonfmu_binary(fmu: Path, dest: Path) -> Path:
-    """A copy of ``fmu`` whose linux64 library is pythonfmu 0.7.0's prebuilt one, as before our library."""
-    import pythonfmu
-
-    binary = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
-    library = f"binaries/linux64/{fmu.stem}.so"
-    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(dest, "w") as zout:
-        for item in zin.infolist():
-            zout.writestr(item, binary.read_bytes() if item.filename == library else zin.read(item.filename))
-    return dest
-
-
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
 def test_valgrind_sees_pythonfmus_exit_fault_and_nothing_in_our_library(fmu_paths, tmp_path):
     script = tmp_path / "valgrind_host.py"
     script.write_text(VALGRIND_SCRIPT)
     suppressions = tmp_path / "loader.supp"
     suppressions.write_text(LOADER_SUPPRESSION)
-    theirs = with_pythonfmu_binary(fmu_paths["Reference"], tmp_path / "Reference.fmu")
+    pythonfmus = pythonfmu_library().read_bytes()
+    theirs = with_library(fmu_paths["Reference"], pythonfmus, tmp_path / "Reference.fmu")
     ours = [fmu_paths["Reference"], fmu_paths["DlismcController"]]  # Real, Integer, Boolean, String
     with ThreadPoolExecutor(max_workers=2) as pool:
         runs = [pool.submit(valgrind, script, suppressions, [theirs], False)]

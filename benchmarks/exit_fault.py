@@ -1,0 +1,87 @@
+"""The exit fault of pythonfmu 0.7's prebuilt FMI library against ours (docs/DECISIONS.md, "FMUs and
+pythonfmu"). Prints figures, never asserts; ``tests/test_fmu_library.py`` holds the checks.
+
+For each library (ours, as built into build/fmus, and pythonfmu's, packed into copies of the same FMUs):
+
+1. exit statuses of N processes that load, run and free all six Python FMUs through fmpy, as a user does
+   (pythonfmu's made 15 of 17 such processes abort with "corrupted double-linked list" on a user's
+   machine; how often depends on the heap layout, so 0 aborts here proves little);
+2. in how many of M valgrind runs of one such process valgrind reports the invalid read in
+   ``finalizePythonInterpreter`` at exit (the reliable witness), and how many other errors it reports;
+3. the median wall time of one process (the cost of the library is in each call, not at exit).
+
+Usage: ``.venv/bin/python benchmarks/exit_fault.py [--processes 20] [--valgrind 2]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from fmus.build import build_all  # noqa: E402
+from fmus.build_bridge import pythonfmu_library, with_library  # noqa: E402
+
+USER = textwrap.dedent(
+    """
+    import sys
+    from fmpy import simulate_fmu
+    for path in sys.argv[1:]:
+        simulate_fmu(path, stop_time=0.05, output_interval=0.01)
+    """
+)
+SUPPRESSION = "{\n ld.so rpath expansion\n Memcheck:Addr8\n fun:strncmp\n fun:is_dst\n ...\n}\n"
+
+
+def run(script: Path, fmus: list[Path], valgrind: list[str] | None = None) -> tuple[int, float, str]:
+    start = time.perf_counter()
+    proc = subprocess.run([*(valgrind or []), sys.executable, str(script), *map(str, fmus)], capture_output=True,
+                          text=True, timeout=900)  # fmt: skip
+    return proc.returncode, time.perf_counter() - start, proc.stderr
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--processes", type=int, default=20, help="user processes per library (default 20)")
+    parser.add_argument("--valgrind", type=int, default=2, help="valgrind runs per library (default 2; 0: none)")
+    args = parser.parse_args(argv)
+    ours = [p for p in build_all(log=None) if p.stem != "DisturbanceC"]
+    with tempfile.TemporaryDirectory(prefix="exit_fault_") as tmp:
+        work = Path(tmp)
+        theirs = [with_library(p, pythonfmu_library().read_bytes(), work / p.name) for p in ours]
+        script = work / "user.py"
+        script.write_text(USER)
+        suppressions = work / "loader.supp"
+        suppressions.write_text(SUPPRESSION)
+        for label, fmus in (("ours", ours), ("pythonfmu 0.7.0", theirs)):
+            with ThreadPoolExecutor(max_workers=2) as pool:
+                outcomes = list(pool.map(lambda _, fmus=fmus: run(script, fmus), range(args.processes)))
+            statuses = collections.Counter(code for code, _, _ in outcomes)
+            wall = statistics.median(t for _, t, _ in outcomes)
+            print(f"{label:16s} exit statuses of {args.processes} processes: {dict(statuses)}; median {wall:.2f} s")
+            if args.valgrind and shutil.which("valgrind"):
+                valgrind = ["valgrind", f"--suppressions={suppressions}", "--num-callers=30"]
+                witnessed, others = 0, 0
+                for _ in range(args.valgrind):
+                    _, _, report = run(script, fmus[:1], valgrind)
+                    errors = [b for b in re.split(r"\n==\d+== \n", report) if re.search(r"Invalid|uninitialised", b)]
+                    witnessed += any("finalizePythonInterpreter" in b for b in errors)
+                    others += sum("finalizePythonInterpreter" not in b for b in errors)
+                print(f"{'':16s} valgrind: exit fault in {witnessed} of {args.valgrind} runs, {others} other reports")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
