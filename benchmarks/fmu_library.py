@@ -1,5 +1,6 @@
-"""The exit fault of pythonfmu 0.7's prebuilt FMI library against ours (docs/DECISIONS.md, "FMUs and
-pythonfmu"). Prints figures, never asserts; ``tests/test_fmu_library.py`` holds the checks.
+"""The Python FMUs' FMI library against pythonfmu 0.7's prebuilt one: the exit fault and the cost per call
+(docs/DECISIONS.md, "FMUs and pythonfmu"). Prints figures, never asserts; ``tests/test_fmu_library.py``
+holds the checks.
 
 For each library (ours, as built into build/fmus, and pythonfmu's, packed into copies of the same FMUs):
 
@@ -8,9 +9,10 @@ For each library (ours, as built into build/fmus, and pythonfmu's, packed into c
    machine; how often depends on the heap layout, so 0 aborts here proves little);
 2. in how many of M valgrind runs of one such process valgrind reports the invalid read in
    ``finalizePythonInterpreter`` at exit (the reliable witness), and how many other errors it reports;
-3. the median wall time of one process (the cost of the library is in each call, not at exit).
+3. the time per call of AuvPlant's hot path (getReal of the 12 states, setReal of the 12 inputs, doStep),
+   medians over alternating runs of both libraries.
 
-Usage: ``.venv/bin/python benchmarks/exit_fault.py [--processes 20] [--valgrind 2]``
+Usage: ``.venv/bin/python benchmarks/fmu_library.py [--processes 20] [--valgrind 2] [--repeats 5]``
 """
 
 from __future__ import annotations
@@ -42,6 +44,30 @@ USER = textwrap.dedent(
         simulate_fmu(path, stop_time=0.05, output_interval=0.01)
     """
 )
+CALLS = textwrap.dedent(
+    """
+    import ctypes, sys, time
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(sys.argv[1])
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1]), instanceName="b",
+                  modelIdentifier=md.coSimulation.modelIdentifier)
+    s.instantiate(); s.setupExperiment(startTime=0.0); s.enterInitializationMode(); s.exitInitializationMode()
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    f, c, n = s._functions, s.component, 2000
+    outs = (ctypes.c_uint * 12)(*(vr[x] for x in "x y z phi theta psi u v w p q r".split()))
+    ins = (ctypes.c_uint * 12)(*(vr[f"tau_{a}"] for a in "uvwpqr"), *(vr[f"tau_d_{a}"] for a in "uvwpqr"))
+    values = (ctypes.c_double * 12)()
+    timings = []
+    for call in (lambda k: f["fmi2GetReal"](c, outs, 12, values), lambda k: f["fmi2SetReal"](c, ins, 12, values),
+                 lambda k: f["fmi2DoStep"](c, k * 0.01, 0.01, 1)):
+        start = time.perf_counter()
+        for k in range(n):
+            assert call(k) == 0
+        timings.append((time.perf_counter() - start) / n * 1e6)
+    print(*timings, flush=True)
+    """
+)
 SUPPRESSION = "{\n ld.so rpath expansion\n Memcheck:Addr8\n fun:strncmp\n fun:is_dst\n ...\n}\n"
 
 
@@ -56,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--processes", type=int, default=20, help="user processes per library (default 20)")
     parser.add_argument("--valgrind", type=int, default=2, help="valgrind runs per library (default 2; 0: none)")
+    parser.add_argument("--repeats", type=int, default=5, help="timing runs per library (default 5)")
     args = parser.parse_args(argv)
     ours = [p for p in build_all(log=None) if p.stem != "DisturbanceC"]
     with tempfile.TemporaryDirectory(prefix="exit_fault_") as tmp:
@@ -80,6 +107,20 @@ def main(argv: list[str] | None = None) -> int:
                     witnessed += any("finalizePythonInterpreter" in b for b in errors)
                     others += sum("finalizePythonInterpreter" not in b for b in errors)
                 print(f"{'':16s} valgrind: exit fault in {witnessed} of {args.valgrind} runs, {others} other reports")
+        calls = work / "calls.py"
+        calls.write_text(CALLS)
+        plant = {label: fmus[0] for label, fmus in (("ours", ours), ("pythonfmu 0.7.0", theirs))}
+        times: dict[str, list[list[float]]] = {label: [] for label in plant}
+        for _ in range(args.repeats):
+            for label, path in plant.items():
+                out = subprocess.run([sys.executable, str(calls), str(path)], capture_output=True, text=True).stdout
+                times[label].append([float(x) for x in out.split()])
+        medians = {label: [statistics.median(t[i] for t in runs) for i in range(3)] for label, runs in times.items()}
+        print("us per call of AuvPlant (median of", args.repeats, "runs): getReal x12, setReal x12, doStep")
+        for label, (get, set_, step) in medians.items():
+            print(f"  {label:16s} {get:7.2f} {set_:7.2f} {step:7.2f}")
+        ratios = [o / t for o, t in zip(medians["ours"], medians["pythonfmu 0.7.0"], strict=True)]
+        print("  ratio ours/pythonfmu", " ".join(f"{r:7.2f}" for r in ratios))
     return 0
 
 
