@@ -174,6 +174,17 @@ def write_deterministic_zip(entries: dict[str, bytes], dest: Path) -> None:
     tmp.replace(dest)
 
 
+def rewrite_entry(archive: Path, dest: Path, name: str, change) -> Path:
+    """A copy of ``archive`` at ``dest`` whose entry ``name`` is ``change(its bytes)`` (for comparisons, tests)."""
+    with zipfile.ZipFile(archive) as zin, zipfile.ZipFile(dest, "w") as zout:
+        if name not in zin.namelist():
+            raise KeyError(f"{archive} has no entry {name}")
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            zout.writestr(item, change(data) if item.filename == name else data)
+    return dest
+
+
 def build_fmu(source: FmuSource, dest_dir: Path, force: bool = False) -> tuple[Path, bool]:
     """Build one FMU into ``dest_dir``; return its path and whether it was (re)built."""
     dest_dir.mkdir(parents=True, exist_ok=True)

@@ -12,17 +12,16 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
-import struct
 import subprocess
 import sys
 import sysconfig
 import tempfile
-import zipfile
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from .build import BuildError
+from . import build_c
+from .build import BuildError, rewrite_entry
 from .build_c import fmi_headers_dir
 
 HERE = Path(__file__).resolve().parent
@@ -76,21 +75,11 @@ def python_link() -> PythonLink:
 
 @lru_cache(maxsize=4)
 def compiler_identity(compiler: str = COMPILER) -> str:
-    """``<first line of --version> / <target>`` of the compiler; BuildError if missing or not linux64."""
-    path = shutil.which(compiler)
-    if path is None:
-        raise BuildError(
-            f"C compiler {compiler!r} not found on PATH: the Python FMUs' FMI library ({SOURCE}) is compiled "
-            "at build time; install it (e.g. `apt-get install gcc`)"
-        )
+    """``<first line of --version> / <target>`` of the C compiler (the C FMUs' check: linux64 only)."""
     try:
-        version = subprocess.run([path, "--version"], capture_output=True, text=True, check=True).stdout
-        target = subprocess.run([path, "-dumpmachine"], capture_output=True, text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError) as exc:
-        raise BuildError(f"C compiler {path} does not run: {exc}") from exc
-    if "linux" not in target or struct.calcsize("P") != 8:
-        raise BuildError(f"the Python FMUs' library is built for {PLATFORM} only; {path} targets {target!r}")
-    return f"{version.splitlines()[0].strip()} / {target}"
+        return build_c.compiler_identity(compiler)
+    except BuildError as exc:
+        raise BuildError(f"the Python FMUs' FMI library ({SOURCE}) is compiled at build time too: {exc}") from None
 
 
 def _command(link: PythonLink, headers: Path, output: str, compiler: str) -> list[str]:
@@ -151,8 +140,4 @@ def pythonfmu_library() -> Path:
 
 def with_library(fmu: Path, library: bytes, dest: Path) -> Path:
     """A copy of ``fmu`` at ``dest`` whose linux64 library is ``library`` (e.g. to compare with pythonfmu's)."""
-    name = f"binaries/{PLATFORM}/{Path(fmu).stem}.so"
-    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(dest, "w") as zout:
-        for item in zin.infolist():
-            zout.writestr(item, library if item.filename == name else zin.read(item.filename))
-    return dest
+    return rewrite_entry(fmu, dest, f"binaries/{PLATFORM}/{Path(fmu).stem}.so", lambda _: library)

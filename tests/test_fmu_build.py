@@ -13,7 +13,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from fmus.build import build_all, build_fmu, discover
+from fmus.build import build_all, build_fmu, discover, rewrite_entry
 
 EXPECTED = {"AuvPlant", "Disturbance", "Reference"}  # no direct feedthrough
 CONTROLLERS = {"DlismcController", "PidController", "DlpidController"}  # feedthrough by design
@@ -144,13 +144,10 @@ def test_fmus_run_in_a_plain_fmpy_process_that_cannot_import_our_package(fmu_pat
 def test_a_stale_fmu_beside_a_current_one_in_one_process_is_refused(fmu_paths, tmp_path):
     # pythonfmu imports bundled modules by name: an FMU bundling different auv_core code than the one
     # already imported would silently run the other code. auvfmu refuses to instantiate instead.
-    stale = tmp_path / "Stale.fmu"
-    with zipfile.ZipFile(fmu_paths["Disturbance"]) as zin, zipfile.ZipFile(stale, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item.filename)
-            if item.filename == "resources/auv_core/__init__.py":
-                data += b"\n# a different build\n"
-            zout.writestr(item, data)
+    stale = rewrite_entry(
+        fmu_paths["Disturbance"], tmp_path / "Stale.fmu", "resources/auv_core/__init__.py",
+        lambda data: data + b"\n# a different build\n",
+    )  # fmt: skip
     script = tmp_path / "mixed.py"
     script.write_text(
         textwrap.dedent(

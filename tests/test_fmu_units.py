@@ -8,7 +8,6 @@ import re
 import shutil
 import subprocess
 import sys
-import zipfile
 from pathlib import Path
 
 import pytest
@@ -30,6 +29,7 @@ from auv_core.names import (
     reference_units,
 )
 from auv_core.params import STATE_NAMES
+from fmus.build import rewrite_entry
 
 PYTHON_FMUS = ("AuvPlant", "Disturbance", "Reference", "DlismcController", "PidController", "DlpidController")
 KIND = {"DlismcController": "dlismc", "PidController": "pid", "DlpidController": "dlpid"}
@@ -276,15 +276,12 @@ def test_every_fmu_is_clean_for_fmpy_and_fmutool(fmu_paths):
 
 def test_fmutool_check_finds_a_misplaced_unit_definitions_element(fmu_paths, tmp_path):
     # The negative control: the check above can fail. UnitDefinitions after LogCategories breaks the schema.
-    broken = tmp_path / "Broken.fmu"
-    with zipfile.ZipFile(fmu_paths["Reference"]) as zin, zipfile.ZipFile(broken, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item.filename)
-            if item.filename == "modelDescription.xml":
-                text = data.decode()
-                units = re.search(r"  <UnitDefinitions>.*?</UnitDefinitions>\n", text, re.S).group(0)
-                data = text.replace(units, "").replace("  <ModelVariables>", units + "  <ModelVariables>").encode()
-            zout.writestr(item, data)
+    def misplace(xml: bytes) -> bytes:
+        text = xml.decode()
+        units = re.search(r"  <UnitDefinitions>.*?</UnitDefinitions>\n", text, re.S).group(0)
+        return text.replace(units, "").replace("  <ModelVariables>", units + "  <ModelVariables>").encode()
+
+    broken = rewrite_entry(fmu_paths["Reference"], tmp_path / "Broken.fmu", "modelDescription.xml", misplace)
     proc = fmutool_check(broken)
     assert proc.returncode != 0 and "UnitDefinitions" in proc.stdout + proc.stderr
     assert validate_fmu(str(broken)) != []

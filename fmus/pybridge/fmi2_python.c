@@ -659,59 +659,71 @@ static PyObject *make_string(const void *v, size_t i) {
     return PyUnicode_FromString(s);
 }
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    ENTER(c, "fmi2GetReal");
-    PyObject *values = get_values(inst, "fmi2GetReal", M_GET_REAL, vr, nvr);
-    if (values == NULL) LEAVE(fmi2Error);
+/* Store item as values[i] in the FMI type; 0 (with an exception set) if it does not convert. */
+typedef int (*Store)(PyObject *item, void *values, size_t i);
+
+static int store_real(PyObject *item, void *values, size_t i) {
+    double x = PyFloat_AsDouble(item);
+    if (x == -1.0 && PyErr_Occurred()) return 0;
+    ((fmi2Real *)values)[i] = x;
+    return 1;
+}
+
+static int store_integer(PyObject *item, void *values, size_t i) {
+    long x = PyLong_AsLong(item);
+    if (x == -1 && PyErr_Occurred()) return 0;
+    if (x < INT_MIN || x > INT_MAX) {
+        PyErr_Format(PyExc_OverflowError, "%ld is not a 32-bit integer", x);
+        return 0;
+    }
+    ((fmi2Integer *)values)[i] = (fmi2Integer)x;
+    return 1;
+}
+
+static int store_boolean(PyObject *item, void *values, size_t i) {
+    int truth = PyObject_IsTrue(item);
+    if (truth < 0) return 0;
+    ((fmi2Boolean *)values)[i] = truth ? fmi2True : fmi2False;
+    return 1;
+}
+
+/* The getter's values for vr, stored into the host's array. */
+static fmi2Status get_into(Instance *inst, const char *function, PyObject *method, const fmi2ValueReference vr[],
+                           size_t nvr, Store store, void *out) {
+    PyObject *values = get_values(inst, function, method, vr, nvr);
+    if (values == NULL) return fmi2Error;
     fmi2Status status = fmi2OK;
     PyObject **items = PySequence_Fast_ITEMS(values);
     for (size_t i = 0; i < nvr; i++) {
-        value[i] = PyFloat_AsDouble(items[i]);
-        if (value[i] == -1.0 && PyErr_Occurred()) {
-            PyErr_Clear();
-            status = fail(inst, "fmi2GetReal", "the value of value reference %u is not a number", vr[i]);
+        if (!store(items[i], out, i)) {
+            PyObject *type, *value, *traceback;
+            PyErr_Fetch(&type, &value, &traceback);
+            char *why = text_of(value, "it does not convert");
+            status = fail(inst, function, "the value of value reference %u: %s", vr[i], why);
+            free(why);
+            Py_XDECREF(type);
+            Py_XDECREF(value);
+            Py_XDECREF(traceback);
             break;
         }
     }
     Py_DECREF(values);
-    LEAVE(status);
+    return status;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    ENTER(c, "fmi2GetReal");
+    LEAVE(get_into(inst, "fmi2GetReal", M_GET_REAL, vr, nvr, store_real, value));
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
     ENTER(c, "fmi2GetInteger");
-    PyObject *values = get_values(inst, "fmi2GetInteger", M_GET_INTEGER, vr, nvr);
-    if (values == NULL) LEAVE(fmi2Error);
-    fmi2Status status = fmi2OK;
-    PyObject **items = PySequence_Fast_ITEMS(values);
-    for (size_t i = 0; i < nvr; i++) {
-        long v = PyLong_AsLong(items[i]);
-        if ((v == -1 && PyErr_Occurred()) || v < INT_MIN || v > INT_MAX) {
-            PyErr_Clear();
-            status = fail(inst, "fmi2GetInteger", "the value of value reference %u is not a 32-bit integer", vr[i]);
-            break;
-        }
-        value[i] = (fmi2Integer)v;
-    }
-    Py_DECREF(values);
-    LEAVE(status);
+    LEAVE(get_into(inst, "fmi2GetInteger", M_GET_INTEGER, vr, nvr, store_integer, value));
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
     ENTER(c, "fmi2GetBoolean");
-    PyObject *values = get_values(inst, "fmi2GetBoolean", M_GET_BOOLEAN, vr, nvr);
-    if (values == NULL) LEAVE(fmi2Error);
-    fmi2Status status = fmi2OK;
-    PyObject **items = PySequence_Fast_ITEMS(values);
-    for (size_t i = 0; i < nvr; i++) {
-        int truth = PyObject_IsTrue(items[i]);
-        if (truth < 0) {
-            status = report_exception(inst, "fmi2GetBoolean");
-            break;
-        }
-        value[i] = truth ? fmi2True : fmi2False;
-    }
-    Py_DECREF(values);
-    LEAVE(status);
+    LEAVE(get_into(inst, "fmi2GetBoolean", M_GET_BOOLEAN, vr, nvr, store_boolean, value));
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
@@ -887,45 +899,35 @@ fmi2Status fmi2CancelStep(fmi2Component c) {
     return fail((Instance *)c, "fmi2CancelStep", "doStep never returns fmi2Pending, so there is nothing to cancel");
 }
 
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
-    (void)s, (void)value;
+/* A status inquiry this FMU cannot answer: fmi2Discard, as FMI 2.0 says, with a message. */
+static fmi2Status no_status(fmi2Component c, const char *function, const char *why) {
     if (c == NULL) return fmi2Error;
-    sendf((Instance *)c, fmi2Discard, "logStatusDiscard", "fmi2GetStatus: doStep never returns fmi2Pending");
+    sendf((Instance *)c, fmi2Discard, "logStatusDiscard", "%s: %s", function, why);
     return fmi2Discard;
 }
+
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
-    Instance *inst = (Instance *)c;
-    if (inst == NULL || value == NULL) return fmi2Error;
-    if (s == fmi2LastSuccessfulTime) {
-        *value = inst->last_successful_time;
-        return fmi2OK;
-    }
-    sendf(inst, fmi2Discard, "logStatusDiscard", "fmi2GetRealStatus: only fmi2LastSuccessfulTime is available");
-    return fmi2Discard;
+    if (c == NULL || value == NULL || s != fmi2LastSuccessfulTime)
+        return no_status(c, "fmi2GetRealStatus", "only fmi2LastSuccessfulTime is available");
+    *value = ((Instance *)c)->last_successful_time;
+    return fmi2OK;
 }
 
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
-    (void)s, (void)value;
-    if (c == NULL) return fmi2Error;
-    sendf((Instance *)c, fmi2Discard, "logStatusDiscard", "fmi2GetIntegerStatus: no integer status is defined");
-    return fmi2Discard;
-}
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
-    Instance *inst = (Instance *)c;
-    if (inst == NULL || value == NULL) return fmi2Error;
-    if (s == fmi2Terminated) {
-        *value = fmi2False; /* a discarded step asks for a shorter one, not for the end of the simulation */
-        return fmi2OK;
-    }
-    sendf(inst, fmi2Discard, "logStatusDiscard", "fmi2GetBooleanStatus: only fmi2Terminated is available");
-    return fmi2Discard;
+    if (c == NULL || value == NULL || s != fmi2Terminated)
+        return no_status(c, "fmi2GetBooleanStatus", "only fmi2Terminated is available");
+    *value = fmi2False; /* a discarded step asks for a shorter one, not for the end of the simulation */
+    return fmi2OK;
 }
 
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
-    (void)s, (void)value;
-    if (c == NULL) return fmi2Error;
-    sendf((Instance *)c, fmi2Discard, "logStatusDiscard", "fmi2GetStringStatus: doStep never returns fmi2Pending");
-    return fmi2Discard;
-}
+#define NO_STATUS(function, type, why)                                            \
+    fmi2Status function(fmi2Component c, const fmi2StatusKind s, type *value) { \
+        (void)s, (void)value;                                                     \
+        return no_status(c, #function, why);                                      \
+    }
+
+NO_STATUS(fmi2GetStatus, fmi2Status, "doStep never returns fmi2Pending")
+NO_STATUS(fmi2GetIntegerStatus, fmi2Integer, "no integer status is defined")
+NO_STATUS(fmi2GetStringStatus, fmi2String, "doStep never returns fmi2Pending")
