@@ -132,7 +132,7 @@ int main(int argc, char **argv) {
     CHECK(free_state(c[0], &copy) == fmi2OK);
 
     double t = -1.0;
-    CHECK(real_status(c[0], fmi2LastSuccessfulTime, &t) == fmi2OK && t == steps * h);
+    CHECK(real_status(c[0], fmi2LastSuccessfulTime, &t) == fmi2OK && t == (steps - 1) * h + h);
 
     /* An unknown value reference: an error, logged, and the instance can still be freed. */
     fmi2ValueReference unknown = 1000000;
