@@ -1,4 +1,4 @@
-"""Ocean disturbance forces and moments tau_d(t) (paper Section 4.1, MODEL.md section 4).
+"""Ocean disturbance forces and moments tau_d(t) (paper Section 4.1, docs/MODEL.md section 4).
 
 Each axis j in (u, v, w, p, q, r) gets a bias, one sinusoid and optional band-limited noise:
 

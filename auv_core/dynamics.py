@@ -1,6 +1,6 @@
-"""Rigid-body dynamics of the 6-DOF vehicle, M nu_dot + n(nu, eta) = tau (paper Eq. 10, MODEL.md section 2).
+"""Rigid-body dynamics of the 6-DOF vehicle, M nu_dot + n(nu, eta) = tau (paper Eq. 10, docs/MODEL.md section 2).
 
-The paper writes the equations component by component; MODEL.md section 2 gives them cleaned. Split as
+The paper writes the equations component by component; docs/MODEL.md section 2 gives them cleaned. Split as
 
     M nu_dot + n(nu, eta) = tau_applied + T_f e4 + tau_d
 
@@ -19,7 +19,7 @@ from .params import VehicleParams
 
 
 def nonlinear_terms(eta: Sequence[float], nu: Sequence[float], params: VehicleParams) -> tuple[float, ...]:
-    """n(nu, eta): everything in paper Eq. 10 except M nu_dot (MODEL.md section 2).
+    """n(nu, eta): everything in paper Eq. 10 except M nu_dot (docs/MODEL.md section 2).
 
     Returns the six generalised forces (N, N*m) of Coriolis/centripetal (factor ``c_cor`` on the
     m0(wq - vr)-type terms), hydrodynamic damping (dt1|.|+dt2 on u, v, w; d1|.|+d2 on p, q, r) and
@@ -49,7 +49,7 @@ def inertia_terms(params: VehicleParams) -> tuple[tuple[float, ...], float]:
 
 
 def mass_matrix(params: VehicleParams) -> list[list[float]]:
-    """M of MODEL.md section 2 as a 6x6 nested list (symmetric, positive definite when validated)."""
+    """M of docs/MODEL.md section 2 as a 6x6 nested list (symmetric, positive definite when validated)."""
     diag, mzg = inertia_terms(params)
     M = [[0.0] * 6 for _ in range(6)]
     for i in range(6):

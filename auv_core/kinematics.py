@@ -1,4 +1,4 @@
-"""Kinematics of the 6-DOF vehicle: eta_dot = J(eta) nu and its inverse (paper Eqs. 1-6, MODEL.md section 1).
+"""Kinematics of the 6-DOF vehicle: eta_dot = J(eta) nu and its inverse (paper Eqs. 1-6, docs/MODEL.md section 1).
 
 eta = (x, y, z, phi, theta, psi) in the inertial NED frame (z down), nu = (u, v, w, p, q, r) in the body
 frame. Everything is scalar ``math`` on tuples: on 3- and 6-vectors that is several times faster than
@@ -25,7 +25,7 @@ class SingularAttitudeError(ArithmeticError):
         when = f" at t = {time:.6g} s" if time is not None else ""
         super().__init__(
             f"theta = {theta:.6g} rad is within {PITCH_SINGULARITY_MARGIN} rad of +-pi/2{when}: "
-            "the Euler-angle transform T(eta) is singular there (MODEL.md section 1)"
+            "the Euler-angle transform T(eta) is singular there (docs/MODEL.md section 1)"
         )
 
 
@@ -36,9 +36,9 @@ def check_pitch(theta: float, time: float | None = None) -> None:
 
 
 def rotation_matrix(phi: float, theta: float, psi: float) -> tuple[float, ...]:
-    """Body-to-inertial rotation R(phi, theta, psi), row-major 9-tuple (paper Eqs. 1, 4; spec 1).
+    """Body-to-inertial rotation R(phi, theta, psi), row-major 9-tuple (paper Eqs. 1, 4; docs/MODEL.md section 1).
 
-    The paper's printed R swaps s(phi)/c(phi) in entries (1,3), (2,3), (3,2) (MODEL.md 8.2); this is
+    The paper's printed R swaps s(phi)/c(phi) in entries (1,3), (2,3), (3,2) (docs/MODEL.md 8.2); this is
     the form consistent with its Eq. 6.
     """
     cf, sf = math.cos(phi), math.sin(phi)
@@ -80,12 +80,12 @@ def eta_dot(eta: Sequence[float], nu: Sequence[float]) -> tuple[float, ...]:
 
 
 def body_velocity(eta: Sequence[float], eta_rate: Sequence[float]) -> tuple[float, ...]:
-    """nu = J(eta)^-1 eta_rate (MODEL.md 7.1).
+    """nu = J(eta)^-1 eta_rate (docs/MODEL.md 7.1).
 
     The linear part is R^T; the angular part is the exact inverse of T,
     p = phi_dot - s(theta) psi_dot, q = c(phi) theta_dot + s(phi)c(theta) psi_dot,
     r = -s(phi) theta_dot + c(phi)c(theta) psi_dot, which has no singularity in psi (unlike the paper's
-    Eqs. 14-19, MODEL.md 8.7) and none in theta either.
+    Eqs. 14-19, docs/MODEL.md 8.7) and none in theta either.
     """
     phi, theta, psi = eta[3], eta[4], eta[5]
     xd, yd, zd, phid, thetad, psid = eta_rate

@@ -1,4 +1,4 @@
-"""The names and units every layer shares: one definition each (MODEL.md conventions).
+"""The names and units every layer shares: one definition each (docs/MODEL.md conventions).
 
 eta = (x, y, z, phi, theta, psi) is the position and attitude in the inertial NED frame (z down);
 nu = (u, v, w, p, q, r) the body-frame velocities; the generalised forces tau_u ... tau_r act on the

@@ -1,6 +1,6 @@
 """Vehicle parameters: the named presets of ``data/vehicles.toml`` and their physical validation.
 
-The parameter set is MODEL.md section 6. One frozen dataclass carries it to the dynamics, the reaction
+The parameter set is docs/MODEL.md section 6. One frozen dataclass carries it to the dynamics, the reaction
 torque model and the controllers' internal models, so every equation reads the same numbers.
 """
 
@@ -35,7 +35,7 @@ PARAMETER_DOC = {
     "g": "gravity [m/s2]",
     "tau_max": "thruster limit of every DOF [N or N m]",
     "c_cor": "Coriolis factor: 1 physical, 2 the paper's literal factor [-]",
-    "reaction_torque_mode": "reaction torque model: propeller | paper | off (MODEL.md section 3)",
+    "reaction_torque_mode": "reaction torque model: propeller | paper | off (docs/MODEL.md section 3)",
 }
 """What each vehicle parameter is, with its unit: the description of the plant's FMU parameters and of the
 controllers' model parameters."""
@@ -86,7 +86,7 @@ def load_toml(filename: str) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class VehicleParams:
-    """Physical constants of the vehicle (MODEL.md section 6; symbols as in paper Eq. 10).
+    """Physical constants of the vehicle (docs/MODEL.md section 6; symbols as in paper Eq. 10).
 
     Units: kg, kg*m^2, m, kg/m, kg/s, N*m*s^2, N*m*s, kg/m^3, m/s^2, N (N*m).
     """
@@ -143,7 +143,7 @@ class VehicleParams:
                 f"is not one of {', '.join(REACTION_TORQUE_MODES)}",
                 owner,
             )
-        # M of MODEL.md section 2 is positive definite iff both 2x2 blocks (u,q) and (v,p) are.
+        # M of docs/MODEL.md section 2 is positive definite iff both 2x2 blocks (u,q) and (v,p) are.
         coupling = self.m0 * self.zG**2
         for name in ("Ixx", "Iyy"):
             if not getattr(self, name) > coupling:

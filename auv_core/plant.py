@@ -2,7 +2,7 @@
 
 This is the model the ``AuvPlant`` FMU wraps. Over one communication step the commanded thrust and the
 disturbance are held (zero-order hold, as a co-simulation master delivers them); the thrust is clipped to
-the thruster limit and the reaction torque follows from the clipped thrust (MODEL.md sections 2-3).
+the thruster limit and the reaction torque follows from the clipped thrust (docs/MODEL.md sections 2-3).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ class NonFiniteStateError(ArithmeticError):
 
 
 def clip(value: float, limit: float) -> float:
-    """value clipped to [-limit, limit] (the thruster limit of MODEL.md section 2)."""
+    """value clipped to [-limit, limit] (the thruster limit of docs/MODEL.md section 2)."""
     return limit if value > limit else -limit if value < -limit else value
 
 

@@ -1,7 +1,7 @@
-"""Propeller reaction torque on the roll axis (paper Eqs. 7-8, MODEL.md section 3).
+"""Propeller reaction torque on the roll axis (paper Eqs. 7-8, docs/MODEL.md section 3).
 
 A propeller gives thrust T = K_T rho n^2 D^4 and shaft torque Q = K_Q rho n^2 D^5 (the paper's Eq. 7
-drops D and calls the shaft speed a radius, MODEL.md 8.5), so Q = (K_Q/K_T) D T whatever the shaft speed.
+drops D and calls the shaft speed a radius, docs/MODEL.md 8.5), so Q = (K_Q/K_T) D T whatever the shaft speed.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from .params import VehicleParams
 def reaction_torque(tau_u: float, tau_p: float, params: VehicleParams, mode: str | None = None) -> float:
     """Roll moment T_f (N*m) from the applied surge thrust ``tau_u`` or roll moment ``tau_p``.
 
-    Modes (MODEL.md section 3):
+    Modes (docs/MODEL.md section 3):
 
     ``propeller`` (default)
         T_f = -sigma (K_Q/K_T) D_p tau_u: the main (surge) thruster's shaft torque, Eq. 8 with the

@@ -1,5 +1,5 @@
 """Reference trajectories eta_d(t) with analytic first and second derivatives (paper Sections 4.2-4.3,
-MODEL.md section 5).
+docs/MODEL.md section 5).
 
 Each coordinate follows c_d(t) = offset + rate t + amplitude sin(omega t + phase), which is exactly the
 form of both paper scenes (``data/scenes.toml``) and gives users a family of custom paths.

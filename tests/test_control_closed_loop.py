@@ -38,7 +38,7 @@ def test_tuned_dlismc_brings_scene_2_position_error_below_half_a_metre_within_30
     errors, thrust = closed_loop("dlismc", "tuned")
     assert errors[0] > 10.0  # it starts far away (eta(0) of the paper)
     assert max(errors[round(30 / H) :]) < 0.5
-    # MODEL.md 7.1: steady thrust below the limit (the transient saturates).
+    # docs/MODEL.md 7.1: steady thrust below the limit (the transient saturates).
     assert max(abs(t) for tau in thrust[round(30 / H) :] for t in tau) < 200.0
 
 
@@ -49,7 +49,7 @@ def test_paper_dlismc_and_pid_also_track_scene_2_within_30_s(kind, preset):
 
 
 def test_tuned_dlpid_tracks_scene_2_by_the_end_of_the_run():
-    # Slower than the others (MODEL.md 7.3 expects about 0.23 m final-20 s RMS): below 0.5 m over the last 20 s.
+    # Slower than the others (docs/MODEL.md 7.3 expects about 0.23 m final-20 s RMS): below 0.5 m over the last 20 s.
     errors, _ = closed_loop("dlpid", "tuned")
     assert max(errors[-round(20 / H) :]) < 0.5
 

@@ -1,4 +1,4 @@
-"""Controller presets (auv_core/data/controllers.toml) against MODEL.md 7.1-7.3, and the small shared blocks."""
+"""Controller presets (auv_core/data/controllers.toml) against docs/MODEL.md 7.1-7.3, and the small shared blocks."""
 
 import math
 
@@ -37,7 +37,7 @@ def test_dlismc_paper_preset_is_table_2_with_the_prescribed_eps():
         assert p[key] == value, key
     for c in COORDS:
         assert p[f"eps_{c}"] == 1e-6
-    # eps_vel = 2 alpha1nu T_M / I (MODEL.md 7.1), T_M the paper's disturbance amplitudes, I the inertias.
+    # eps_vel = 2 alpha1nu T_M / I (docs/MODEL.md 7.1), T_M the paper's disturbance amplitudes, I the inertias.
     v = vehicle_preset("standin")
     amplitude = dict(zip(AXES, [10, 9, 3, 4, 2, 6], strict=True))
     inertia = dict(zip(AXES, [v.m0, v.m0, v.m0, v.Ixx, v.Iyy, v.Izz], strict=True))

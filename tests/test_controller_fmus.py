@@ -83,7 +83,7 @@ def test_controller_fmu_validates_and_declares_its_interface(fmu_paths, name):
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
-    assert inputs == INPUTS  # INTERFACES.md: measured x ... r, reference x_d ..., *_d_dot, *_d_ddot
+    assert inputs == INPUTS  # docs/INTERFACES.md: measured x ... r, reference x_d ..., *_d_dot, *_d_ddot
     assert outputs == outputs_of(name)
     assert all(v.variability == "discrete" for v in md.modelVariables if v.causality == "output")
 

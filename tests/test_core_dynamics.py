@@ -1,4 +1,4 @@
-"""Dynamics of paper Eq. 10 (MODEL.md section 2) and the reaction torque of section 3, without FMI."""
+"""Dynamics of paper Eq. 10 (docs/MODEL.md section 2) and the reaction torque of section 3, without FMI."""
 
 import math
 
@@ -16,7 +16,7 @@ rng = np.random.default_rng(7)
 
 
 def spec_mass_matrix(p):
-    """M written out from MODEL.md section 2, independently of auv_core.dynamics."""
+    """M written out from docs/MODEL.md section 2, independently of auv_core.dynamics."""
     M = np.diag([p.m0, p.m0, p.m0, p.Ixx, p.Iyy, p.Izz])
     M[0, 4] = M[4, 0] = p.m0 * p.zG
     M[1, 3] = M[3, 1] = -p.m0 * p.zG
@@ -48,7 +48,7 @@ def test_accelerations_satisfy_equation_10_component_by_component(c_cor):
         u, v, w, pr, q, r = nu
         phi, th = eta[3], eta[4]
         m0, zG, g = p.m0, p.zG, p.g
-        # MODEL.md section 2, typed term by term.
+        # docs/MODEL.md section 2, typed term by term.
         lhs = [
             m0 * (ud + zG * (qd + r * pr) + c_cor * (w * q - v * r)) + (p.dt1 * abs(u) + p.dt2) * u,
             m0 * (vd + zG * (q * r - pd) + c_cor * (u * r - w * pr)) + (p.dt1 * abs(v) + p.dt2) * v,
@@ -73,7 +73,7 @@ def test_coriolis_terms_do_no_work(c_cor):
 
 
 def test_holding_scene_1_needs_the_thrust_of_the_specs_feasibility_check():
-    # MODEL.md section 6: holding Scene 1 exactly needs up to |tau| = [126, 117, 56 N; 4.6, 32.7, 4.3 N m]
+    # docs/MODEL.md section 6: holding Scene 1 exactly needs up to |tau| = [126, 117, 56 N; 4.6, 32.7, 4.3 N m]
     # (the roll moment including the cancellation of the propeller reaction torque). Inverse dynamics
     # along the reference: nu = J^-1 eta_d_dot, nu_dot by central differences.
     trajectory = scene(1)

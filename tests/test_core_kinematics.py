@@ -1,4 +1,4 @@
-"""Kinematics J(eta) of paper Eqs. 1-6 and its inverse (MODEL.md sections 1 and 7.1)."""
+"""Kinematics J(eta) of paper Eqs. 1-6 and its inverse (docs/MODEL.md sections 1 and 7.1)."""
 
 import math
 
@@ -62,7 +62,7 @@ def test_body_velocity_inverts_eta_dot(phi, theta, psi):
 
 def test_virtual_velocity_has_no_singularity_at_yaw_90_degrees():
     # The paper's Eqs. 15-16 divide by cos(psi)cos(theta) and vanish-denominator at psi = 90 deg
-    # (MODEL.md 8.7); J^-1 is regular there.
+    # (docs/MODEL.md 8.7); J^-1 is regular there.
     eta = (0.0, 0.0, 0.0, 0.0, 0.0, math.pi / 2)
     nu = body_velocity(eta, (1.0, 0.0, 0.0, 0.0, 0.0, 0.0))
     np.testing.assert_allclose(nu, (0.0, -1.0, 0.0, 0.0, 0.0, 0.0), atol=1e-15)

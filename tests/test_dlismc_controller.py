@@ -1,7 +1,7 @@
-"""DlismcController.fmu standalone through fmpy, against the DLISMC of MODEL.md 7.1 computed by hand.
+"""DlismcController.fmu standalone through fmpy, against the DLISMC of docs/MODEL.md 7.1 computed by hand.
 
 The hand computation below is typed from the spec's equations with numpy (J as the block matrix of R and
-T of MODEL.md section 1, inverted numerically; the six thrust equations of 7.1 written out), not taken
+T of docs/MODEL.md section 1, inverted numerically; the six thrust equations of 7.1 written out), not taken
 from auv_core, and follows the sampled-data semantics of docs/CONTROLLERS.md: outputs at t_n from the
 inputs at t_n and the state committed at the previous step; integrators forward Euler; derivatives as
 first-order filtered finite differences y_n = a y_{n-1} + (1 - a)(x_n - x_{n-1})/h, a = exp(-h/T).
@@ -35,7 +35,7 @@ GAINS = {
 
 # ------------------------------------------------------------------------------ the spec, by hand
 def R_spec(phi, theta, psi):
-    """MODEL.md section 1."""
+    """docs/MODEL.md section 1."""
     c, s = math.cos, math.sin
     return np.array(
         [
@@ -77,7 +77,7 @@ def wrap(a):
 
 
 def thrust_spec(a, nu, nu_dot, eta, m):
-    """The six thrust equations of MODEL.md 7.1 (before compensation and clipping), typed out."""
+    """The six thrust equations of docs/MODEL.md 7.1 (before compensation and clipping), typed out."""
     u, v, w, p, q, r = nu
     ud, vd, wd, pd, qd, rd = nu_dot
     phi, theta = eta[3], eta[4]
@@ -99,7 +99,7 @@ def thrust_spec(a, nu, nu_dot, eta, m):
 
 
 class SpecDlismc:
-    """MODEL.md 7.1 sampled at t_n = n h; sample() returns the outputs and then commits the step h."""
+    """docs/MODEL.md 7.1 sampled at t_n = n h; sample() returns the outputs and then commits the step h."""
 
     def __init__(self, params, h=H):
         self.g = params
@@ -367,7 +367,7 @@ def test_compensation_adds_exactly_minus_the_modelled_reaction_torque_to_tau_p(f
     on = drive(fmu, params(sigma=sigma, compensate_reaction_torque=True), samples, "on")
     off = drive(fmu, params(sigma=sigma, compensate_reaction_torque=False), samples, "off")
     for (_, t_on), (_, t_off) in zip(on, off, strict=True):
-        t_f = -sigma * (P.K_Q / P.K_T) * P.D_p * t_off[0]  # MODEL.md section 3, from the (unclipped) tau_u
+        t_f = -sigma * (P.K_Q / P.K_T) * P.D_p * t_off[0]  # docs/MODEL.md section 3, from the (unclipped) tau_u
         assert abs(t_off[0]) < P.tau_max and abs(t_f) > 0.1
         assert t_on[3] == pytest.approx(t_off[3] - t_f, rel=1e-13, abs=1e-12)
         np.testing.assert_array_equal(np.delete(t_on, 3), np.delete(t_off, 3))

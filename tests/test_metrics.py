@@ -1,4 +1,4 @@
-"""Metrics on signals with known answers (MODEL.md section 9 definitions)."""
+"""Metrics on signals with known answers (docs/MODEL.md section 9 definitions)."""
 
 import math
 

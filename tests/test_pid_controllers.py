@@ -35,7 +35,7 @@ def discrete_pid(errors, measurements, kp, ki, kd, T, h=H):
 
 
 def R_spec(phi, theta, psi):
-    """MODEL.md section 1."""
+    """docs/MODEL.md section 1."""
     c, s = math.cos, math.sin
     return np.array(
         [

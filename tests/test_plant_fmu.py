@@ -40,7 +40,7 @@ def test_pure_surge_force_reaches_the_terminal_speed_of_the_damping_law(fmu):
 
 
 def energy(s):
-    """1/2 nu^T M nu + m0 g zG (1 - cos(theta) cos(phi)): written here from MODEL.md section 2."""
+    """1/2 nu^T M nu + m0 g zG (1 - cos(theta) cos(phi)): written here from docs/MODEL.md section 2."""
     M = np.diag([P.m0, P.m0, P.m0, P.Ixx, P.Iyy, P.Izz])
     M[0, 4] = M[4, 0] = P.m0 * P.zG
     M[1, 3] = M[3, 1] = -P.m0 * P.zG

@@ -1,4 +1,4 @@
-"""The controllers of the paper as sampled-data cores, free of FMI (MODEL.md section 7).
+"""The controllers of the paper as sampled-data cores, free of FMI (docs/MODEL.md section 7).
 
 ``dlismc`` (dual-loop integral sliding mode, 7.1), ``pid`` (single loop, 7.2) and ``dlpid`` (dual-loop PID,
 7.3), their shared building blocks in ``common`` and their parameter presets (``data/controllers.toml``)

@@ -1,6 +1,6 @@
 """Building blocks shared by the sampled-data controllers: names, sat(), clipping, angle wrapping, the
 exactly discretised first-order derivative filter, a bank of discrete PID channels, thrust limiting with
-reaction-torque compensation, and parameter specifications with validation (MODEL.md section 7).
+reaction-torque compensation, and parameter specifications with validation (docs/MODEL.md section 7).
 
 Sampled-data semantics (``docs/CONTROLLERS.md``): a controller samples its inputs at t_n, its output is
 available at once (direct feedthrough) and held until t_{n+1}; committing the step of size h updates
@@ -72,7 +72,7 @@ ANGLE = (False, False, False, True, True, True)
 
 
 def sat(s: float) -> float:
-    """Saturation function of paper Eq. 13 (MODEL.md 7.1, 8.6): s for |s| <= 1, sign(s) otherwise.
+    """Saturation function of paper Eq. 13 (docs/MODEL.md 7.1, 8.6): s for |s| <= 1, sign(s) otherwise.
 
     NaN passes through (so that a non-finite value is not masked as +-1).
     """
@@ -103,7 +103,7 @@ def limit_thrust(
 ) -> tuple[tuple[float, ...], tuple[bool, ...], float]:
     """Clip a commanded thrust vector to +-tau_max, with optional static reaction-torque compensation.
 
-    MODEL.md section 3 and 7.1: tau_u is clipped first, the controller's model of the reaction torque
+    docs/MODEL.md section 3 and 7.1: tau_u is clipped first, the controller's model of the reaction torque
     T^_f = reaction_torque(clip(tau_u), tau_p) is subtracted from tau_p, and then every component is
     clipped. Returns (clipped thrust, which components were clipped, T^_f (0 when not compensating)).
     ``tau`` is modified in place.
@@ -159,7 +159,7 @@ class SampledController:
 
 
 class PidBank:
-    """n discrete PID channels, u_n = Kp e_n + I_n - Kd y_n (MODEL.md 7.2, 7.3).
+    """n discrete PID channels, u_n = Kp e_n + I_n - Kd y_n (docs/MODEL.md 7.2, 7.3).
 
     ``I`` is the integral term itself (Ki already applied), advanced forward-Euler by the committed step,
     I_{n+1} = I_n + h Ki e_n, I_0 = 0; so a gain changed during a run acts on future errors only

@@ -1,14 +1,14 @@
-"""Dual-loop integral sliding-mode controller, DLISMC (paper Section 3, Eqs. 11-27; MODEL.md section 7.1).
+"""Dual-loop integral sliding-mode controller, DLISMC (paper Section 3, Eqs. 11-27; docs/MODEL.md section 7.1).
 
 Position loop, per coordinate k of eta (Eqs. 11-13): e = eta_k - eta_dk (angles wrapped to (-pi, pi]),
 S = alpha1 e + h, h_dot = alpha2 e, h(0) = -alpha1 e(0); the reaching law S_dot = -eps sat(S) gives the
 reference rate eta_dot_r = eta_dot_d - (alpha2 e + eps sat(S)) / alpha1, and the virtual velocities are
 nu_d = J(eta)^-1 eta_dot_r (:func:`auv_core.kinematics.body_velocity`; the paper's Eqs. 14-19 are the
-same equations solved one at a time, singular at psi = 90 degrees, MODEL.md 8.7), clipped.
+same equations solved one at a time, singular at psi = 90 degrees, docs/MODEL.md 8.7), clipped.
 
 Velocity loop, per axis j (Eqs. 20-21): e~ = nu_j - nu_dj, S_nu = alpha1nu e~ + h_nu, h_nu_dot = alpha2nu e~,
 h_nu(0) = -alpha1nu e~(0), commanded acceleration a = nu_dot_d - (alpha2nu e~ + eps_nu sat(S_nu)) / alpha1nu,
-and the model-based thrust of Eqs. 22-27 (as cleaned in MODEL.md 7.1), which is exactly
+and the model-based thrust of Eqs. 22-27 (as cleaned in docs/MODEL.md 7.1), which is exactly
 
     tau = diag(M) a + offdiag(M) nu_dot_measured + n(nu, eta)
 
@@ -105,7 +105,7 @@ OUTPUT_DEPENDENCIES = _thrust_dependencies() | {
 
 
 class Dlismc(SampledController):
-    """The DLISMC of MODEL.md 7.1 as a sampled-data controller.
+    """The DLISMC of docs/MODEL.md 7.1 as a sampled-data controller.
 
     Parameters
     ----------
@@ -193,7 +193,7 @@ class Dlismc(SampledController):
         nu = measured[6:12]
         started = self.started
 
-        # Position loop (Eqs. 11-13), then nu_d = J^-1 eta_dot_r (MODEL.md 7.1).
+        # Position loop (Eqs. 11-13), then nu_d = J^-1 eta_dot_r (docs/MODEL.md 7.1).
         e = [measured[k] - reference[k] for k in range(6)]
         e[3] = wrap_angle(e[3])
         e[4] = wrap_angle(e[4])

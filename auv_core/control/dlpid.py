@@ -1,8 +1,8 @@
-"""Dual-loop PID, DLPID (paper Section 4.1, Table 2; MODEL.md section 7.3).
+"""Dual-loop PID, DLPID (paper Section 4.1, Table 2; docs/MODEL.md section 7.3).
 
 Outer loop, per coordinate k of eta: a discrete PID channel on e = eta_dk - eta_k (angles wrapped to
 (-pi, pi], derivative on the filtered measurement) gives the reference rate eta_dot_r = eta_dot_d + PID(e),
-mapped to the virtual velocities nu_d = J(eta)^-1 eta_dot_r (the same map as the DLISMC's, MODEL.md 7.1)
+mapped to the virtual velocities nu_d = J(eta)^-1 eta_dot_r (the same map as the DLISMC's, docs/MODEL.md 7.1)
 and clipped. Inner loop, per axis j: a discrete PID channel on nu_dj - nu_j (derivative on the filtered
 measured nu_j) gives tau_j. Optional reaction-torque compensation on tau_p; every output clipped to
 +-tau_max.
@@ -60,7 +60,7 @@ OUTPUT_DEPENDENCIES = _thrust_dependencies() | {
 
 
 class Dlpid(SampledController):
-    """The DLPID of MODEL.md 7.3 as a sampled-data controller (see :class:`Dlismc` for the API)."""
+    """The DLPID of docs/MODEL.md 7.3 as a sampled-data controller (see :class:`Dlismc` for the API)."""
 
     kind = KIND
 

@@ -1,4 +1,4 @@
-"""Single-loop PID on the position and attitude errors (paper Section 4.1, Table 2; MODEL.md section 7.2).
+"""Single-loop PID on the position and attitude errors (paper Section 4.1, Table 2; docs/MODEL.md section 7.2).
 
 Per coordinate k of eta: e = eta_dk - eta_k (angles wrapped to (-pi, pi]) and a discrete PID channel
 (:class:`~auv_core.control.common.PidBank`) with the derivative on the measurement through a first-order
@@ -72,7 +72,7 @@ OUTPUT_DEPENDENCIES = {f"tau_{a}": ordered_inputs(_DEPS[a]) for a in AXES}
 
 
 class Pid(SampledController):
-    """The single-loop PID of MODEL.md 7.2 as a sampled-data controller (see :class:`Dlismc` for the API)."""
+    """The single-loop PID of docs/MODEL.md 7.2 as a sampled-data controller (see :class:`Dlismc` for the API)."""
 
     kind = KIND
 

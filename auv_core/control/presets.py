@@ -1,4 +1,4 @@
-"""Controller parameter presets from ``auv_core/data/controllers.toml`` (MODEL.md sections 7.1-7.3).
+"""Controller parameter presets from ``auv_core/data/controllers.toml`` (docs/MODEL.md sections 7.1-7.3).
 
 Each controller kind (``dlismc``, ``pid``, ``dlpid``) has a ``defaults`` table of options shared by its
 presets (filter time constants, limits, anti-windup, compensation) and one table per preset (``paper``,

@@ -9,7 +9,7 @@
     The co-simulation (through the orchestrator and the SSP systems) against that reference: differences,
     the RK4 order check, and the sensitivity of the relay-like DLISMC ``paper`` preset.
 ``paper_claims``
-    What the paper reports (MODEL.md section 9), as data.
+    What the paper reports (docs/MODEL.md section 9), as data.
 ``claims``, ``ablation``, ``report``
     The reproduction report: run the comparison matrix and the ablation, evaluate the paper's claims
     against the run, write ``claims.json`` and render ``docs/REPRODUCTION.md`` from it.

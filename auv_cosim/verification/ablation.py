@@ -4,7 +4,7 @@ Three studies, each a list of co-simulations through the orchestrator (``systems
 the scene's and the preset's parameter sets, then ``component.variable`` overrides):
 
 ``reaction_torque``
-    The plant's ``reaction_torque_mode`` (``propeller``, ``paper``, ``off``; MODEL.md section 3) with the
+    The plant's ``reaction_torque_mode`` (``propeller``, ``paper``, ``off``; docs/MODEL.md section 3) with the
     controller's own model of it set to the same mode (the controller compensates what it believes the
     plant does; a mismatch would be a fourth factor), and ``compensate_reaction_torque`` on and off, for
     every controller and preset.
@@ -13,7 +13,7 @@ the scene's and the preset's parameter sets, then ``component.variable`` overrid
     and 1.2 against the plant, which keeps its nominal values: the paper's robustness claim. Groups:
     :data:`MODEL_GROUPS`.
 ``eps``
-    The reaching-law gains the paper leaves out (MODEL.md 7.1, 8.10), all scaled by :data:`EPS_FACTORS`,
+    The reaching-law gains the paper leaves out (docs/MODEL.md 7.1, 8.10), all scaled by :data:`EPS_FACTORS`,
     for the ``paper`` DLISMC preset.
 
 Each run gives roll and position metrics (:data:`METRICS`) and a decimated roll error for the figures.

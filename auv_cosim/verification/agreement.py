@@ -290,9 +290,9 @@ def rk4_order(
 RELAY_HORIZON = {("dlismc", "paper"): 1.0, ("dlpid", "paper"): 10.0}
 """Presets whose closed loop is a sampled relay, and the horizon (s) over which 1e-6 agreement must hold.
 
-DLISMC ``paper``: alpha2/alpha1 = 1e10 in x and y (MODEL.md 7.1) turns the position loop into a relay,
+DLISMC ``paper``: alpha2/alpha1 = 1e10 in x and y (docs/MODEL.md 7.1) turns the position loop into a relay,
 u_d, v_d, w_d = +-1.5 m/s by the sign of a position error, and tau_u, tau_v, tau_w switch between +-200 N.
-DLPID ``paper``: P_y = 800 m/s per m outer and P_v = 800 N per m/s inner (MODEL.md 7.3) make tau_v a relay.
+DLPID ``paper``: P_y = 800 m/s per m outer and P_v = 800 N per m/s inner (docs/MODEL.md 7.3) make tau_v a relay.
 Which side of a switch a sample falls on is decided by differences far below any solver's error, so two accurate
 solutions part
 after a while and the co-simulation's RK4 (local error up to ~1e-8 at h = 10 ms) parts from the reference

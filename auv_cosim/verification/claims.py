@@ -1,4 +1,4 @@
-"""The paper's claims (MODEL.md section 9, :mod:`auv_cosim.verification.paper_claims`) evaluated against our runs.
+"""The paper's claims (docs/MODEL.md section 9, :mod:`auv_cosim.verification.paper_claims`) evaluated against our runs.
 
 Everything here is a pure function of numbers that a run produced: the metrics of the comparison matrix
 as ``auv_cosim.compare`` saved them in ``metrics.csv``, a few thrust and roll figures computed from
@@ -176,7 +176,7 @@ def roll_claims(
 ) -> list[dict]:
     """Roll under reaction torque with compensation off and on, per controller, preset, scene and mode.
 
-    "Stabilised": the roll error stays within the band of MODEL.md section 9 (0.02 rad) from some time on
+    "Stabilised": the roll error stays within the band of docs/MODEL.md section 9 (0.02 rad) from some time on
     (a finite ``phi.convergence_time``).
     """
     index = _ablation_index(ablation)
@@ -258,7 +258,7 @@ def roll_verdicts(roll: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 
 def preset_facts() -> dict[str, Any]:
-    """Numbers of the presets and the stand-in vehicle the report's explanations quote (MODEL.md 6, 7)."""
+    """Numbers of the presets and the stand-in vehicle the report's explanations quote (docs/MODEL.md 6, 7)."""
     from auv_core.control.presets import controller_preset
     from auv_core.params import vehicle_preset
 

@@ -1,6 +1,6 @@
 """A monolithic reference of the paper's closed loop: no FMI, no master, no RK4.
 
-The same sampled-data system the co-simulation computes, written out in one loop (MODEL.md sections 1-7,
+The same sampled-data system the co-simulation computes, written out in one loop (docs/MODEL.md sections 1-7,
 docs/DECISIONS.md "Held inputs"):
 
 * at t_n = t0 + n h the controller core samples the plant state and the reference and returns tau_n
@@ -174,7 +174,7 @@ def held_force(
     """The plant's input over one step: (clipped thrust, reaction torque, total generalised force).
 
     The commanded thrust is clipped to +-tau_max, the reaction torque follows from the clipped thrust
-    (MODEL.md section 3, the plant's mode), and the held disturbance is added.
+    (docs/MODEL.md section 3, the plant's mode), and the held disturbance is added.
     """
     applied = [clip(value, vehicle.tau_max) for value in tau]
     t_f = reaction_torque(applied[0], applied[3], vehicle)

@@ -1,7 +1,7 @@
-"""What the paper reports, as data (Ju et al. 2024, Section 4.4 and the Conclusions; MODEL.md section 9).
+"""What the paper reports, as data (Ju et al. 2024, Section 4.4 and the Conclusions; docs/MODEL.md section 9).
 
 These are the numbers and statements of the paper we compare our runs with; nothing here is ours. The
-convergence time is defined as in MODEL.md section 9: the first time after which |e| stays inside a band
+convergence time is defined as in docs/MODEL.md section 9: the first time after which |e| stays inside a band
 (0.1 m in position, 0.02 rad in attitude) to the end of the run.
 """
 
@@ -34,7 +34,7 @@ CONVERGENCE_IMPROVEMENT = {
 }
 
 CONVERGENCE_BANDS = {"x": 0.1, "y": 0.1, "z": 0.1, "phi": 0.02, "theta": 0.02, "psi": 0.02}
-"""MODEL.md section 9: the band |e| must stay inside (m, rad)."""
+"""docs/MODEL.md section 9: the band |e| must stay inside (m, rad)."""
 
 THRUST_LIMIT = 200.0
 """Section 4.1: the saturation limit of each of the six thrust channels (N, N m)."""

@@ -1,4 +1,4 @@
-"""AuvPlant.fmu: the 6-DOF AUV (paper Eqs. 1-10, MODEL.md sections 1-3) as an FMI 2.0 co-simulation slave.
+"""AuvPlant.fmu: the 6-DOF AUV (paper Eqs. 1-10, docs/MODEL.md sections 1-3) as an FMI 2.0 co-simulation slave.
 
 A thin adapter over ``auv_core.plant.Plant``: fixed-step RK4 inside doStep with ``substeps`` internal
 steps, the commanded thrust clipped to +-tau_max and held with the disturbance over the step. No output

@@ -1,4 +1,4 @@
-"""Disturbance.fmu: ocean disturbance forces and moments tau_d(t) (paper Section 4.1, MODEL.md section 4).
+"""Disturbance.fmu: ocean disturbance forces and moments tau_d(t) (paper Section 4.1, docs/MODEL.md section 4).
 
 A thin adapter over ``auv_core.disturbance``: per axis a bias, one sinusoid and optional seeded
 band-limited noise, a function of time only (no inputs). The outputs at a communication point are tau_d

@@ -1,5 +1,5 @@
 /*
- * DisturbanceC.fmu: the ocean disturbance tau_d(t) (paper Section 4.1, MODEL.md section 4) as a
+ * DisturbanceC.fmu: the ocean disturbance tau_d(t) (paper Section 4.1, docs/MODEL.md section 4) as a
  * hand-written FMI 2.0 co-simulation FMU in C, a drop-in replacement for the pythonfmu Disturbance.fmu.
  *
  * Per axis j in (u, v, w, p, q, r):

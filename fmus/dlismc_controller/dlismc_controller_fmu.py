@@ -1,4 +1,4 @@
-"""DlismcController.fmu: the dual-loop integral sliding-mode controller (paper Section 3, Eqs. 11-27; MODEL.md
+"""DlismcController.fmu: the dual-loop integral sliding-mode controller (paper Section 3, Eqs. 11-27; docs/MODEL.md
 section 7.1) as an FMI 2.0 co-simulation slave.
 
 A thin adapter over ``auv_core.control.dlismc.Dlismc`` (see ``auvfmu.ControllerSlave`` for the sampling

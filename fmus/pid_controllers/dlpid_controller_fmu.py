@@ -1,4 +1,4 @@
-"""DlpidController.fmu: the dual-loop PID of the paper's comparison (Section 4.1, Table 2; MODEL.md section 7.3)
+"""DlpidController.fmu: the dual-loop PID of the paper's comparison (Section 4.1, Table 2; docs/MODEL.md section 7.3)
 as an FMI 2.0 co-simulation slave.
 
 A thin adapter over ``auv_core.control.dlpid.Dlpid`` (see ``auvfmu.ControllerSlave`` for the sampling

@@ -1,4 +1,4 @@
-"""PidController.fmu: the single-loop PID of the paper's comparison (Section 4.1, Table 2; MODEL.md section 7.2)
+"""PidController.fmu: the single-loop PID of the paper's comparison (Section 4.1, Table 2; docs/MODEL.md section 7.2)
 as an FMI 2.0 co-simulation slave.
 
 A thin adapter over ``auv_core.control.pid.Pid`` (see ``auvfmu.ControllerSlave`` for the sampling

@@ -1,5 +1,5 @@
 """Reference.fmu: the reference path eta_d(t) with analytic first and second derivatives (paper Sections
-4.2-4.3, MODEL.md section 5).
+4.2-4.3, docs/MODEL.md section 5).
 
 A thin adapter over ``auv_core.reference``. ``scene`` = 1 or 2 selects the paper's scenes from
 ``auv_core/data/scenes.toml``; ``scene`` = 0 builds the path from the coefficient parameters
