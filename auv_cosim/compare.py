@@ -18,15 +18,16 @@ import sys
 import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
-from .metrics import markdown_table, run_metrics
+from .metrics import DEFAULT_BANDS, DEFAULT_DWELL, FINAL_WINDOW, TRACKING_LIMIT, markdown_table, run_metrics, tracks
 from .project import SYSTEMS_DIR
-from .scenarios import CONTROLLERS, Scenario
+from .scenarios import CONTROLLERS, Scenario, preset_file
 
-METRIC_COLUMNS = ("convergence_time", "iae", "rmse", "max_abs", "final_rms", "effort", "saturated_fraction",
-                  "chattering")  # fmt: skip
+METRIC_COLUMNS = ("convergence_time", "iae", "rmse", "max_abs", "final_rms", "final_max", "effort",
+                  "saturated_fraction", "chattering")  # fmt: skip
 
 
 @dataclass
@@ -39,6 +40,12 @@ class Task:
     out_dir: str
     stop_time: float
     step_size: float
+    parameters: dict[str, Any] = field(default_factory=dict)  # component.variable overrides of every run
+
+    @property
+    def gains(self) -> str:
+        """The preset whose gains the run uses (PID has no ``tuned`` preset and runs its ``paper`` gains)."""
+        return preset_file(self.controller, self.preset, Path(self.system).parent)[1]
 
 
 @dataclass
@@ -59,6 +66,7 @@ def make_tasks(
     stop_time: float = 100.0,
     step_size: float = 0.01,
     systems_dir: Path = SYSTEMS_DIR,
+    parameters: dict[str, Any] | None = None,
 ) -> list[Task]:
     tasks = []
     for preset in presets:
@@ -71,7 +79,7 @@ def make_tasks(
                         str(scenario.system(systems_dir)),
                         [str(p) for p in scenario.parameter_sets(systems_dir, strict=False)],
                         str(out / preset / f"scene{scene}" / controller),
-                        stop_time, step_size,
+                        stop_time, step_size, dict(parameters or {}),
                     )
                 )  # fmt: skip
     return tasks
@@ -85,6 +93,7 @@ def run_task(task: Task) -> Outcome:
         task.system,
         settings=RunSettings(stop_time=task.stop_time, step_size=task.step_size),
         parameter_sets=task.parameter_sets,
+        parameters=task.parameters,
         out_dir=task.out_dir,
     )
     outcome = Outcome(task, run.status, run.wall_time, run.steps, str(run.error) if run.error else None)
@@ -145,7 +154,7 @@ def metric_rows(outcomes: Sequence[Outcome]) -> list[dict]:
             continue
         for quantity, values in metrics.items():
             row = {"preset": t.preset, "scene": t.scene, "controller": CONTROLLERS.get(t.controller, t.controller),
-                   "status": outcome.status, "quantity": quantity}  # fmt: skip
+                   "gains": t.gains, "status": outcome.status, "quantity": quantity}  # fmt: skip
             row.update({m: values.get(m, "") for m in METRIC_COLUMNS})
             rows.append(row)
     return rows
@@ -153,7 +162,7 @@ def metric_rows(outcomes: Sequence[Outcome]) -> list[dict]:
 
 def write_metrics(rows: Sequence[dict], out: Path) -> tuple[Path, Path]:
     csv_path, md_path = out / "metrics.csv", out / "metrics.md"
-    fields = ["preset", "scene", "controller", "status", "quantity", *METRIC_COLUMNS]
+    fields = ["preset", "scene", "controller", "gains", "status", "quantity", *METRIC_COLUMNS]
     with open(csv_path, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()
@@ -163,42 +172,60 @@ def write_metrics(rows: Sequence[dict], out: Path) -> tuple[Path, Path]:
     return csv_path, md_path
 
 
-def summary_markdown(rows: Sequence[dict]) -> str:
-    """The Markdown metrics table: one line per run, the quantities a reader compares first."""
+SUMMARY_COLUMNS = [
+    ("preset", "preset", ""), ("scene", "scene", ""), ("controller", "controller", ""), ("gains", "gains", ""),
+    ("status", "status", ""), ("tracks", f"tracks (final-{FINAL_WINDOW:g} s RMS <= {TRACKING_LIMIT:g} m)", ""),
+    ("conv_x", "t_conv x [s]", ".2f"), ("conv_y", "t_conv y [s]", ".2f"), ("conv_z", "t_conv z [s]", ".2f"),
+    ("iae", "IAE of e_pos [m s]", ".1f"), ("rmse", "RMS e_pos [m]", ".3f"),
+    ("final_rms", f"final-{FINAL_WINDOW:g} s RMS e_pos [m]", ".3f"),
+    ("final_max", f"final-{FINAL_WINDOW:g} s max e_pos [m]", ".3f"), ("roll_rms", "RMS e_phi [rad]", ".4f"),
+    ("sat", "time at limit, worst channel [%]", ".1f"),
+    ("effort_force", "effort u, v, w [N s]", ".0f"), ("effort_moment", "effort p, q, r [N m s]", ".0f"),
+    ("chatter_force", "TV(tau) u, v, w [N]", ".0f"), ("chatter_moment", "TV(tau) p, q, r [N m]", ".0f"),
+]  # fmt: skip
+"""The columns of metrics.md: (key, header with its unit, number format)."""
+
+
+def summary_rows(rows: Sequence[dict]) -> list[dict]:
+    """One entry per run (preset, scene, controller) with the quantities of :data:`SUMMARY_COLUMNS`."""
     by_run: dict[tuple, dict] = {}
     for row in rows:
         key = (row["preset"], row["scene"], row["controller"])
-        entry = by_run.setdefault(
-            key, {"preset": key[0], "scene": key[1], "controller": key[2], "status": row["status"]}
-        )
+        entry = by_run.setdefault(key, {
+            "preset": key[0], "scene": key[1], "controller": key[2], "status": row["status"],
+            "gains": row["gains"] if row["gains"] == row["preset"] else f"{row['gains']} (no {row['preset']} preset)",
+            "sat": 0.0, "effort_force": 0.0, "effort_moment": 0.0, "chatter_force": 0.0, "chatter_moment": 0.0,
+        })  # fmt: skip
         q = row["quantity"]
         if q in ("x", "y", "z"):
             entry[f"conv_{q}"] = row["convergence_time"]
         if q == "position":
-            entry.update(iae=row["iae"], rmse=row["rmse"], max_abs=row["max_abs"], final_rms=row["final_rms"])
+            entry.update(iae=row["iae"], rmse=row["rmse"], final_rms=row["final_rms"], final_max=row["final_max"])
+            entry["tracks"] = "yes" if tracks(row["final_rms"]) else "**no**"
         if q == "phi":
             entry["roll_rms"] = row["rmse"]
-            entry["roll_final"] = row["final_rms"]
         if q.startswith("tau_"):
-            entry["sat"] = max(entry.get("sat", 0.0), row["saturated_fraction"])
-            entry["effort"] = entry.get("effort", 0.0) + row["effort"]
-            entry["chatter"] = entry.get("chatter", 0.0) + row["chattering"]
-    columns = [
-        ("preset", "preset", ""), ("scene", "scene", ""), ("controller", "controller", ""), ("status", "status", ""),
-        ("conv_x", "t_conv x [s]", ".2f"), ("conv_y", "t_conv y [s]", ".2f"), ("conv_z", "t_conv z [s]", ".2f"),
-        ("iae", "IAE of e_pos [m s]", ".3g"), ("rmse", "RMSE [m]", ".3g"), ("max_abs", "max e_pos [m]", ".3g"),
-        ("final_rms", "final-20 s RMS [m]", ".3g"), ("roll_rms", "roll RMS [rad]", ".3g"),
-        ("sat", "max sat. fraction", ".2f"), ("effort", "effort: sum of integral abs(tau) dt", ".4g"),
-        ("chatter", "chattering TV(tau)", ".4g"),
-    ]  # fmt: skip
+            kind = "force" if q[-1] in "uvw" else "moment"
+            entry["sat"] = max(entry["sat"], 100.0 * row["saturated_fraction"])
+            entry[f"effort_{kind}"] += row["effort"]
+            entry[f"chatter_{kind}"] += row["chattering"]
+    return list(by_run.values())
+
+
+def summary_markdown(rows: Sequence[dict]) -> str:
+    """The Markdown metrics table: one line per run, the quantities a reader compares first."""
     text = (
         "# Metrics\n\n"
-        "Position error e_pos = |(x, y, z) - (x_d, y_d, z_d)|; t_conv: first time after which the error of that "
-        "axis stays within 0.1 m to the end (n/c: never); final-20 s RMS over the last 20 s; saturated fraction: "
-        "the largest over the six thrust channels; effort and chattering (total variation) summed over them. "
-        "Full per-axis metrics in metrics.csv.\n\n"
+        "e_pos = |(x, y, z) - (x_d, y_d, z_d)|, e_phi = phi - phi_d. t_conv: the time from which the error of "
+        f"that axis stays within {DEFAULT_BANDS['x']:g} m to the end of the run, staying at least "
+        f"{DEFAULT_DWELL:g} s (docs/MODEL.md 9.1; n/c: not converged). A run that does not track its reference "
+        f"(final-{FINAL_WINDOW:g} s RMS e_pos above {TRACKING_LIMIT:g} m) is marked **no**: its convergence "
+        "times mean nothing. Time at limit: the largest share of the run any one thrust channel spends at the "
+        "+-tau_max limit. Effort: the integral of |tau| dt; TV(tau): its total variation (chattering), both "
+        "summed over the force channels (N) and the moment channels (N m) separately. Gains: the preset whose "
+        "gains ran. Full per-axis metrics in metrics.csv.\n\n"
     )
-    return text + markdown_table(list(by_run.values()), columns)
+    return text + markdown_table(summary_rows(rows), SUMMARY_COLUMNS)
 
 
 def figures(outcomes: Sequence[Outcome], out: Path) -> list[Path]:
@@ -214,7 +241,10 @@ def figures(outcomes: Sequence[Outcome], out: Path) -> list[Path]:
         if path.is_file():
             results = read_results(path)
             if len(results) >= 2:
-                groups.setdefault((t.preset, t.scene), {})[CONTROLLERS.get(t.controller, t.controller)] = results
+                label = CONTROLLERS.get(t.controller, t.controller)
+                if t.gains != t.preset:
+                    label = f"{label} ({t.gains} gains)"
+                groups.setdefault((t.preset, t.scene), {})[label] = results
     paths = []
     for (preset, scene), runs in groups.items():
         paths += scene_figures(runs, scene, out / preset / f"scene{scene}", title_suffix=f"{preset} gains")
@@ -232,12 +262,14 @@ def compare(
     systems_dir: Path = SYSTEMS_DIR,
     plots: bool = True,
     log=print,
+    parameters: dict[str, Any] | None = None,
 ) -> list[Outcome]:
-    """Run the matrix, then write metrics and figures; return the outcomes."""
+    """Run the matrix, then write metrics and figures; return the outcomes. ``parameters``:
+    ``component.variable`` overrides applied to every run (after the scene's and the preset's sets)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    tasks = make_tasks(out, scenes, controllers, presets, stop_time, step_size, systems_dir)
+    tasks = make_tasks(out, scenes, controllers, presets, stop_time, step_size, systems_dir, parameters)
     outcomes = run_matrix(tasks, jobs, log)
     wall = time.perf_counter() - t0
     rows = metric_rows(outcomes)

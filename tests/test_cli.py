@@ -87,7 +87,8 @@ def test_compare_runs_the_matrix_in_parallel_and_writes_metrics_and_figures(tmp_
     for preset in ("paper", "tuned"):
         for scene, first in ((1, 7), (2, 14)):
             figs = sorted((tmp_path / preset / f"scene{scene}").glob("fig*.png"))
-            assert [int(f.name[3:5]) for f in figs] == list(range(first, first + 7))
+            assert sorted({int(f.name[3:5]) for f in figs}) == list(range(first, first + 7))
+            assert len(figs) == 9  # Figs. 10-11 (17-18) twice: nu - nu_d, and nu - J^-1 eta_d_dot
     with open(tmp_path / "metrics.csv") as f:
         rows = list(csv.DictReader(f))
     runs = {(r["preset"], r["scene"], r["controller"]) for r in rows}
@@ -100,7 +101,8 @@ def test_compare_runs_the_matrix_in_parallel_and_writes_metrics_and_figures(tmp_
     e = results["plant.x"] - results["reference.x_d"]
     assert float(row["max_abs"]) == pytest.approx(np.max(np.abs(e)), rel=1e-12)
     assert float(row["rmse"]) == pytest.approx(math.sqrt(np.mean(e**2)), rel=1e-12)
-    assert "| tuned | 2 | DLISMC |" in (tmp_path / "metrics.md").read_text()
+    assert "| tuned | 2 | DLISMC | tuned |" in (tmp_path / "metrics.md").read_text()
+    assert "| tuned | 2 | PID | paper (no tuned preset) |" in (tmp_path / "metrics.md").read_text()
 
 
 def test_the_console_script_is_installed():
