@@ -119,24 +119,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from orchestrator.results import read_results, read_run_info
+    from .plots import plot_results
 
-    from .plots import scene_figures
-    from .scenarios import CONTROLLERS
-
-    root = Path(args.results)
-    runs = sorted(p.parent for p in root.rglob("results.csv"))
-    if not runs:
-        raise CosimError("no results.csv under this folder", file=root)
-    groups: dict[tuple[Path, int], dict] = {}
-    for run in runs:
-        info = read_run_info(run)
-        scene = int(info.get("parameters", {}).get("reference", {}).get("scene", 1))
-        label = CONTROLLERS.get(run.name, run.name)
-        groups.setdefault((run.parent, scene), {})[label] = read_results(run)
-    for (folder, scene), group in groups.items():
-        for path in scene_figures(group, scene, Path(args.out) if args.out else folder):
-            print(f"wrote {path}")
+    for path in plot_results(Path(args.results), Path(args.out) if args.out else None):
+        print(f"wrote {path}")
     return 0
 
 
@@ -238,9 +224,10 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-build", action="store_true")
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("plot", help="the figure set from saved results (a compare or run folder)")
-    p.add_argument("results", help="folder with run folders (each with results.csv and run.json)")
-    p.add_argument("--out", help="where to write the figures (default: beside the runs)")
+    p = sub.add_parser("plot", help="the figure set from saved results (a run folder or a compare folder)")
+    p.add_argument("results", help="a run folder (results.csv, run.json) or a folder of run folders")
+    p.add_argument("--out", help="where to write the figures, mirroring the folders of the runs (default: "
+                   "beside the results: the run folder itself, or the folder holding the runs of one scene)")
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("validate", help="check FMUs and system files")

@@ -1,8 +1,19 @@
-"""The paper's figure set for one scene (Figures 7-13 for Scene 1, 14-20 for Scene 2) from saved runs."""
+"""The paper's figure set for one scene (Figures 7-13 for Scene 1, 14-20 for Scene 2) from saved runs.
+
+:func:`figure_set` builds the figures (matplotlib ``Figure`` objects, so a test can read their axes);
+:func:`scene_figures` writes them, one PNG per figure. Two figures per velocity: the paper's Figures 10-11
+(17-18) show the velocity loop's error nu - nu_d against the controller's own virtual velocity nu_d, which
+only the dual-loop controllers have (``fig10_...``); ``fig10b_...`` shows nu - J(eta)^-1 eta_d_dot, the
+error against the body velocity that follows the reference exactly, for every controller.
+
+A signal that chatters (it jumps across its range several times a second, as the DLISMC's thrust with the
+paper's gains does) is drawn as its 1-s min-max band and mean, under the other controllers' lines, so it
+does not hide them.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -10,109 +21,220 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from auv_core.names import AXES, COORDINATES, FORCE_UNITS, UNITS  # noqa: E402
 
-from .metrics import tracking_errors  # noqa: E402
+from .metrics import Errors, tracking_errors  # noqa: E402
 
 FIRST_FIGURE = {1: 7, 2: 14}
-FIGURES = ("trajectory", "position_error", "attitude_error", "linear_velocity_error", "angular_velocity_error",
-           "control_input", "reaction_torque")  # fmt: skip
 STYLE = {"DLISMC": "tab:red", "PID": "tab:blue", "DLPID": "tab:green"}
 GREEK = {"phi": r"\phi", "theta": r"\theta", "psi": r"\psi"}
+CHATTER_JUMPS = 2.0
+"""A series chatters when it jumps (see :func:`chatters`) more often than this per second."""
+ENVELOPE_WINDOW = 1.0
+"""Width (s) of the windows of a chattering series' min-max band."""
 
 
-def _label(name: str) -> str:
-    return f"${GREEK.get(name, name)}$"
+def unit_label(unit: str) -> str:
+    """A unit as a figure shows it: ``N.m`` as ``N m``."""
+    return unit.replace(".", " ")
+
+
+def _symbol(name: str) -> str:
+    return GREEK.get(name, name)
 
 
 def _color(label: str) -> str | None:
     return next((c for k, c in STYLE.items() if label.upper().startswith(k)), None)
 
 
-def _panels(t_series, names, ylabel, title, path):
+def chatters(t: np.ndarray, y: np.ndarray) -> bool:
+    """Whether ``y`` jumps by more than 10 % of its range from one sample to the next more than
+    :data:`CHATTER_JUMPS` times per second on average (a relay switches at every such jump; a smooth
+    signal almost never has one)."""
+    if len(t) < 3 or t[-1] <= t[0]:
+        return False
+    span = float(np.max(y) - np.min(y))
+    jumps = int(np.count_nonzero(np.abs(np.diff(y)) > 0.1 * span))
+    return span > 0 and jumps / (t[-1] - t[0]) > CHATTER_JUMPS
+
+
+def _envelope(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Centre time, min, max and mean of ``y`` over consecutive windows of :data:`ENVELOPE_WINDOW`."""
+    h = float(np.median(np.diff(t)))
+    n = max(1, int(round(ENVELOPE_WINDOW / h)))
+    k = len(y) // n
+    if k < 2:
+        return t, y, y, y
+    blocks = y[: k * n].reshape(k, n)
+    centres = t[: k * n].reshape(k, n).mean(axis=1)
+    return centres, blocks.min(axis=1), blocks.max(axis=1), blocks.mean(axis=1)
+
+
+def _plot_series(ax, t, y, label: str) -> None:
+    colour = _color(label)
+    if chatters(t, y):
+        c, lo, hi, mean = _envelope(t, y)
+        ax.fill_between(c, lo, hi, color=colour, alpha=0.2, lw=0, zorder=1)
+        ax.plot(c, mean, color=colour, lw=0.8, ls="--", zorder=2,
+                label=f"{label} (chatters: {ENVELOPE_WINDOW:g}-s min-max band and mean)")  # fmt: skip
+    else:
+        ax.plot(t, y, color=colour, lw=1.0, zorder=3, label=label)
+
+
+def _panels(series: Mapping[str, tuple[np.ndarray, Mapping[str, np.ndarray]]], names: Sequence[str],
+            symbol, units: Mapping[str, str], title: str, note: str = "") -> Figure:  # fmt: skip
+    """One panel per name, one line (or band) per run; y label ``symbol(name) [unit]``, x label time [s]."""
     fig, axes = plt.subplots(len(names), 1, figsize=(8, 2.2 * len(names)), sharex=True)
-    for ax, name in zip(np.atleast_1d(axes), names, strict=True):
-        for label, (t, series) in t_series.items():
-            ax.plot(t, series[name], label=label, color=_color(label), lw=1.0)
-        ax.set_ylabel(f"{ylabel(name)} [{UNITS.get(name, FORCE_UNITS.get(name, ''))}]")
+    axes = np.atleast_1d(axes)
+    for ax, name in zip(axes, names, strict=True):
+        for label, (t, values) in series.items():
+            _plot_series(ax, t, values[name], label)
+        ax.set_ylabel(f"{symbol(name)} [{unit_label(units[name])}]")
         ax.grid(alpha=0.3)
-    np.atleast_1d(axes)[0].set_title(title)
-    np.atleast_1d(axes)[0].legend(loc="upper right", fontsize=8)
-    np.atleast_1d(axes)[-1].set_xlabel("time [s]")
+    axes[0].set_title(title, fontsize=10)
+    if series:
+        axes[0].legend(loc="upper right", fontsize=7)
+    if note:
+        axes[-1].annotate(note, xy=(0.01, 0.03), xycoords="axes fraction", fontsize=7, color="0.3")
+    axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
+
+
+def _title(number: int, what: str, scene: int, suffix: str) -> str:
+    return f"Fig. {number}: {what}; Scene {scene}" + (f", {suffix}" if suffix else "")
+
+
+def figure_set(runs: Mapping[str, np.ndarray], scene: int, title_suffix: str = "") -> dict[str, Figure]:
+    """The figures of ``scene`` for the runs (label -> recorded results), by file stem (``fig07_trajectory``)."""
+    first = FIRST_FIGURE.get(scene, 7)
+    errors: dict[str, Errors] = {label: tracking_errors(r) for label, r in runs.items()}
+    figures: dict[str, Figure] = {}
+
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    any_run = next(iter(runs.values()))
+    ax.plot(any_run["reference.x_d"], any_run["reference.y_d"], any_run["reference.z_d"], "k--", lw=1.2,
+            label="reference")  # fmt: skip
+    for label, r in runs.items():
+        ax.plot(r["plant.x"], r["plant.y"], r["plant.z"], label=label, color=_color(label), lw=1.0)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m], down")
+    ax.invert_zaxis()
+    ax.set_title(_title(first, "tracking trajectory", scene, title_suffix), fontsize=10)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    figures[f"fig{first:02d}_trajectory"] = fig
+
+    eta = {label: (e.time, e.eta) for label, e in errors.items()}
+    figures[f"fig{first + 1:02d}_position_error"] = _panels(
+        eta, COORDINATES[:3], lambda n: f"$e_{n}$", UNITS,
+        _title(first + 1, r"position error $\eta - \eta_d$, inertial frame", scene, title_suffix),
+    )  # fmt: skip
+    figures[f"fig{first + 2:02d}_attitude_error"] = _panels(
+        eta, COORDINATES[3:], lambda n: f"$e_{{{_symbol(n)}}}$", UNITS,
+        _title(first + 2, "attitude error, inertial frame", scene, title_suffix),
+    )  # fmt: skip
+
+    virtual = {label: (e.time, e.nu_d) for label, e in errors.items() if e.nu_d is not None}
+    without = [label for label, e in errors.items() if e.nu_d is None]
+    note = f"{', '.join(without)}: no virtual velocity (single loop), not shown" if without else ""
+    reference = {label: (e.time, e.nu) for label, e in errors.items()}
+    for k, (axes_names, kind) in enumerate(((AXES[:3], "linear"), (AXES[3:], "angular"))):
+        number = first + 3 + k
+        figures[f"fig{number:02d}_{kind}_velocity_error"] = _panels(
+            virtual, axes_names, lambda n: rf"${_symbol(n)} - {_symbol(n)}_d$", UNITS,
+            _title(number, rf"{kind} velocity-loop error $\nu - \nu_d$ ($\nu_d$: the controller's virtual "
+                           "velocity), body frame", scene, title_suffix), note,
+        )  # fmt: skip
+        figures[f"fig{number:02d}b_{kind}_velocity_error_vs_reference"] = _panels(
+            reference, axes_names, lambda n: rf"${_symbol(n)} - {_symbol(n)}_{{ref}}$", UNITS,
+            _title(number, rf"{kind} velocity error $\nu - J(\eta)^{{-1}}\dot\eta_d$, body frame", scene,
+                   title_suffix),
+        )  # fmt: skip
+
+    tau = {label: (e.time, e.tau) for label, e in errors.items()}
+    figures[f"fig{first + 5:02d}_control_input"] = _panels(
+        tau, AXES, lambda n: rf"$\tau_{n}$", FORCE_UNITS,
+        _title(first + 5, "control input (commanded thrust)", scene, title_suffix),
+    )  # fmt: skip
+
+    fig, ax = plt.subplots(figsize=(8, 3))
+    for label, e in errors.items():
+        if e.reaction_torque is not None:
+            _plot_series(ax, e.time, e.reaction_torque, label)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("$T_f$ [N m]")
+    ax.set_title(_title(first + 6, "reaction torque on the roll axis", scene, title_suffix), fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    figures[f"fig{first + 6:02d}_reaction_torque"] = fig
+    return figures
 
 
 def scene_figures(
     runs: Mapping[str, np.ndarray], scene: int, out_dir: str | Path, title_suffix: str = ""
 ) -> list[Path]:
-    """Write the seven figures of ``scene`` for the runs (label -> recorded results); return their paths."""
+    """Write the figures of ``scene`` for the runs (label -> recorded results) into ``out_dir``, one PNG
+    each; return their paths."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    first = FIRST_FIGURE.get(scene, 7)
-    paths = [out_dir / f"fig{first + k:02d}_{name}.png" for k, name in enumerate(FIGURES)]
-    errors = {label: tracking_errors(r) for label, r in runs.items()}
-    suffix = f" ({title_suffix})" if title_suffix else ""
+    paths = []
+    for stem, fig in figure_set(runs, scene, title_suffix).items():
+        paths.append(out_dir / f"{stem}.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    return paths
 
-    fig = plt.figure(figsize=(7, 6))
-    ax = fig.add_subplot(projection="3d")
-    any_run = next(iter(runs.values()))
-    ax.plot(
-        any_run["reference.x_d"], any_run["reference.y_d"], any_run["reference.z_d"], "k--", lw=1.2, label="reference"
-    )
-    for label, r in runs.items():
-        ax.plot(r["plant.x"], r["plant.y"], r["plant.z"], label=label, color=_color(label), lw=1.0)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m] (down)")
-    ax.invert_zaxis()
-    ax.set_title(f"Fig. {first}: tracking trajectory, Scene {scene}{suffix}")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(paths[0], dpi=110)
-    plt.close(fig)
 
-    series = {label: (e.time, e.eta) for label, e in errors.items()}
-    _panels(
-        series,
-        COORDINATES[:3],
-        lambda n: f"$e_{n}$",
-        f"Fig. {first + 1}: position error (inertial frame){suffix}",
-        paths[1],
-    )
-    _panels(
-        series, COORDINATES[3:], lambda n: f"$e_{{{GREEK[n]}}}$", f"Fig. {first + 2}: attitude error{suffix}", paths[2]
-    )
-    series = {label: (e.time, e.nu) for label, e in errors.items()}
-    _panels(
-        series,
-        AXES[:3],
-        lambda n: f"$e_{n}$",
-        f"Fig. {first + 3}: linear velocity error (body frame){suffix}",
-        paths[3],
-    )
-    _panels(
-        series,
-        AXES[3:],
-        lambda n: f"$e_{n}$",
-        f"Fig. {first + 4}: angular velocity error (body frame){suffix}",
-        paths[4],
-    )
-    series = {label: (e.time, e.tau) for label, e in errors.items()}
-    _panels(series, AXES, lambda n: rf"$\tau_{n}$", f"Fig. {first + 5}: control input{suffix}", paths[5])
+def _run_identity(run: Path, info: Mapping) -> tuple[str, str | None]:
+    """The label of a saved run (its controller, and its folder name when that says more) and its gain preset
+    (from the ``<controller>_<preset>.ssv`` parameter set it ran with, if any)."""
+    from .scenarios import CONTROLLERS
 
-    fig, ax = plt.subplots(figsize=(8, 3))
-    for label, e in errors.items():
-        if e.reaction_torque is not None:
-            ax.plot(e.time, e.reaction_torque, label=label, color=_color(label), lw=1.0)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("$T_f$ [N m]")
-    ax.set_title(f"Fig. {first + 6}: reaction torque{suffix}")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(paths[6], dpi=110)
-    plt.close(fig)
+    kind = Path(str(info.get("system", run.name))).stem
+    label = CONTROLLERS.get(kind, run.name)
+    if run.name != kind and label != run.name:
+        label = f"{label} ({run.name})"
+    presets = [Path(str(p)).stem.removeprefix(f"{kind}_") for p in info.get("parameter_sets", [])
+               if Path(str(p)).stem.startswith(f"{kind}_")]  # fmt: skip
+    return label, presets[-1] if presets else None
+
+
+def plot_results(root: str | Path, out: str | Path | None = None) -> list[Path]:
+    """The figure set of every scene's runs under ``root`` (a run folder, or a folder of run folders such as
+    ``compare``'s output); return the paths written.
+
+    Runs are grouped by the folder that holds them (a run folder given on its own is its own group) and by
+    scene. The figures go beside the results, into that folder, or under ``out`` in the same relative
+    folder, so two groups never write the same file and nothing is written above ``root``.
+    """
+    from orchestrator.errors import CosimError
+    from orchestrator.results import read_results, read_run_info
+
+    root = Path(root)
+    runs = sorted(p.parent for p in root.rglob("results.csv"))
+    if not runs:
+        raise CosimError("no results.csv under this folder", file=root)
+    groups: dict[tuple[Path, int], dict[str, tuple[np.ndarray, str | None]]] = {}
+    for run in runs:
+        info = read_run_info(run)
+        scene = int(info.get("parameters", {}).get("reference", {}).get("scene", 1))
+        label, preset = _run_identity(run, info)
+        group = groups.setdefault((run if run == root else run.parent, scene), {})
+        if label in group:
+            label = f"{label} ({run.name})"
+        group[label] = (read_results(run), preset)
+    paths = []
+    for (folder, scene), group in groups.items():
+        presets = {preset for _, preset in group.values()}
+        common = len(presets) == 1 and None not in presets
+        labelled = {(label if common or preset is None else f"{label}, {preset} gains"): results
+                    for label, (results, preset) in group.items()}  # fmt: skip
+        dest = Path(out) / folder.relative_to(root) if out is not None else folder
+        paths += scene_figures(labelled, scene, dest, f"{next(iter(presets))} gains" if common else "")
     return paths
