@@ -222,12 +222,15 @@ def test_cli_sweep_on_an_existing_scheduler_then_sweep_plot(tmp_path, systems, c
     png, md = tmp_path / "cli_boxplots.png", tmp_path / "cli_summary.md"
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
     _, rows = read_rows(out)
-    iae = np.array([r["position.iae"] for r in rows])
-    assert f"| position.iae | dlismc_tuned | 6 | 6 | {np.median(iae):.4g} |" in md.read_text()
+    for point, value in enumerate((0.2, 0.3)):  # one box and one row per grid point, not pooled
+        iae = np.array([r["position.iae"] for r in rows if r["point"] == point])
+        assert f"| position.iae | dlismc_tuned, controller.alpha2_x={value:g} | 3 | 3 | {np.median(iae):.4g} |" in (
+            md.read_text()
+        )
     assert main(args[:-1]) == 1  # the results exist: --resume or --force
     assert "--resume to continue the sweep" in capsys.readouterr().err
     assert main([*args[:-1], "--resume"]) == 0
     assert "6 already done, 0 to run" in capsys.readouterr().out
     assert main(["sweep-plot", str(out), "--out", str(tmp_path / "figs"), "--metrics", "phi.rmse"]) == 0
     assert (tmp_path / "figs" / "cli_boxplots.png").is_file()
-    assert "| phi.rmse | dlismc_tuned | 6 | 6 |" in capsys.readouterr().out
+    assert "| phi.rmse | dlismc_tuned, controller.alpha2_x=0.3 | 3 | 3 |" in capsys.readouterr().out
