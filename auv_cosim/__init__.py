@@ -2,7 +2,7 @@
 core (:mod:`auv_core`): the ``auv-cosim`` command line, the paper's comparison matrix, metrics, figures,
 the system files, sweep analyses, the verification and the reproduction report.
 
-Layers (``docs/ARCHITECTURE.md``): ``auv_core`` and ``orchestrator`` import nothing of this package;
+Layers (README.md, Layout): ``auv_core`` and ``orchestrator`` import nothing of this package;
 ``fmus`` imports only ``auv_core``.
 """
 

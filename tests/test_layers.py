@@ -1,4 +1,4 @@
-"""The layers point one way (docs/ARCHITECTURE.md): ``auv_core`` and the engine ``orchestrator`` import nothing
+"""The layers point one way (README.md, Layout): ``auv_core`` and the engine ``orchestrator`` import nothing
 of the application ``auv_cosim``; the engine knows nothing about AUVs (no ``auv_core``, no ``fmus``); ``fmus``
 imports only ``auv_core`` of the project. Every import counts, also one inside a function."""
 
