@@ -93,7 +93,7 @@ def _panels(series: Mapping[str, tuple[np.ndarray, Mapping[str, np.ndarray]]], n
             _plot_series(ax, t, values[name], label)
         ax.set_ylabel(f"{symbol(name)} [{unit_label(units[name])}]")
         ax.grid(alpha=0.3)
-    axes[0].set_title(title, fontsize=10)
+    axes[0].set_title(title, fontsize=9)
     if series:
         axes[0].legend(loc="upper right", fontsize=7)
     if note:
@@ -104,7 +104,7 @@ def _panels(series: Mapping[str, tuple[np.ndarray, Mapping[str, np.ndarray]]], n
 
 
 def _title(number: int, what: str, scene: int, suffix: str) -> str:
-    return f"Fig. {number}: {what}; Scene {scene}" + (f", {suffix}" if suffix else "")
+    return f"Fig. {number}: {what}\nScene {scene}" + (f", {suffix}" if suffix else "")
 
 
 def figure_set(runs: Mapping[str, np.ndarray], scene: int, title_suffix: str = "") -> dict[str, Figure]:
@@ -147,8 +147,8 @@ def figure_set(runs: Mapping[str, np.ndarray], scene: int, title_suffix: str = "
         number = first + 3 + k
         figures[f"fig{number:02d}_{kind}_velocity_error"] = _panels(
             virtual, axes_names, lambda n: rf"${_symbol(n)} - {_symbol(n)}_d$", UNITS,
-            _title(number, rf"{kind} velocity-loop error $\nu - \nu_d$ ($\nu_d$: the controller's virtual "
-                           "velocity), body frame", scene, title_suffix), note,
+            _title(number, rf"{kind} velocity-loop error $\nu - \nu_d$, body frame ($\nu_d$: the controller's "
+                           "virtual velocity)", scene, title_suffix), note,
         )  # fmt: skip
         figures[f"fig{number:02d}b_{kind}_velocity_error_vs_reference"] = _panels(
             reference, axes_names, lambda n: rf"${_symbol(n)} - {_symbol(n)}_{{ref}}$", UNITS,

@@ -113,8 +113,8 @@ def box_plots(results: str | Path, out: str | Path | None = None, metrics: Seque
         ax.grid(alpha=0.3, axis="y")
     low, high = min(counts), max(counts)
     n = f"n = {low}" if low == high else f"n = {low} to {high}"
-    fig.suptitle(f"{study['plot'].get('title') or study['name']}: one box per case and grid point, {n} "
-                 "completed sample(s) each")  # fmt: skip
+    per = "case and grid point" if study.get("grid") else "case"
+    fig.suptitle(f"{study['plot'].get('title') or study['name']}: one box per {per}, {n} completed sample(s) each")
     fig.tight_layout()
     fig.savefig(png, dpi=90)
     plt.close(fig)

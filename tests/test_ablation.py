@@ -5,10 +5,14 @@ from __future__ import annotations
 import pytest
 
 from auv_core.control.presets import controller_preset
+from auv_cosim.metrics import CONVERGENCE_GRID
 from auv_cosim.verification.ablation import (
+    ALIKE,
+    CONTROLLER_PRESETS,
     EPS_FACTORS,
     MODEL_FACTORS,
     MODEL_GROUPS,
+    MODEL_PRESETS,
     REACTION_TORQUE_CONTROLLERS,
     REACTION_TORQUE_MODES,
     eps_runs,
@@ -31,19 +35,28 @@ def test_each_reaction_torque_run_gives_the_controller_the_plants_mode():
         assert p["controller.compensate_reaction_torque"] is f["compensation"]
 
 
-def test_model_uncertainty_scales_only_the_controllers_model_by_the_factor():
+def test_model_error_scales_the_plant_for_every_controller_and_the_dlismcs_own_model_against_the_plant():
+    from auv_core.params import vehicle_preset
+
     runs = model_uncertainty_runs()
-    perturbed = [r for r in runs if dict(r.factors)["group"] != "none"]
-    assert len(perturbed) == 2 * 2 * len(MODEL_GROUPS) * len(MODEL_FACTORS)
-    for run in perturbed:
-        f = dict(run.factors)
-        nominal = controller_preset("dlismc", run.case.preset)
-        scaled = {k.removeprefix("controller."): v for k, v in run.case.parameters}
-        assert all(not k.startswith("plant.") for k, _ in run.case.parameters)
-        assert set(scaled) == set(MODEL_GROUPS[f["group"]])
-        for name, value in scaled.items():
-            assert value == pytest.approx(nominal[name] * f["factor"], rel=1e-15)
-            assert value != nominal[name]
+    plant = vehicle_preset().as_dict()
+    assert len({r.key for r in runs}) == len(runs)
+    for side, controllers in (("plant", CONTROLLER_PRESETS), ("controller", [("dlismc", p) for p in MODEL_PRESETS])):
+        perturbed = [r for r in runs if dict(r.factors)["side"] == side]
+        assert len(perturbed) == 2 * len(controllers) * len(MODEL_GROUPS) * len(MODEL_FACTORS)
+        assert {(r.case.controller, r.case.preset) for r in perturbed} == set(controllers)
+        for run in perturbed:
+            f = dict(run.factors)
+            scaled = {k: v for k, v in run.case.parameters if k not in dict(ALIKE)}
+            assert {k.split(".")[0] for k in scaled} == {side}  # the other side keeps its nominal values
+            names = {k.split(".")[1] for k in scaled}
+            assert names == set(MODEL_GROUPS[f["group"]])
+            nominal = plant if side == "plant" else controller_preset("dlismc", run.case.preset)
+            for name in names:
+                assert scaled[f"{side}.{name}"] == pytest.approx(nominal[name] * f["factor"], rel=1e-15)
+    # One nominal run per controller, preset and scene; every run treats the three controllers alike.
+    assert sum(dict(r.factors)["side"] == "none" for r in runs) == 2 * len(CONTROLLER_PRESETS)
+    assert all(dict(r.case.parameters)["controller.compensate_reaction_torque"] is True for r in runs)
 
 
 def test_eps_runs_scale_every_reaching_gain():
@@ -80,9 +93,14 @@ def test_the_overrides_reach_the_cosimulation_and_change_the_run(fmu_paths):
     assert prop_off["metrics"]["reaction_torque.max_abs"] > 1.0
     assert prop_on["metrics"]["phi.rmse"] != prop_off["metrics"]["phi.rmse"]
     # A model error of the controller changes the run; the plant is untouched.
-    mu = [r for r in model_uncertainty_runs((1,)) if r.case.preset == "tuned"]
+    mu = [r for r in model_uncertainty_runs((1,)) if r.case.preset == "tuned" and r.case.controller == "dlismc"]
     nominal = run_ablation(_one(mu, group="none"), SHORT)
-    heavy = run_ablation(_one(mu, group=next(iter(MODEL_GROUPS)), factor=1.2), SHORT)
+    heavy = run_ablation(_one(mu, side="controller", group=next(iter(MODEL_GROUPS)), factor=1.2), SHORT)
     assert heavy["parameters"]["controller"]["m0"] == pytest.approx(1.2 * 215.0)
     assert "m0" not in heavy["parameters"].get("plant", {})
     assert heavy["metrics"]["position.iae"] != nominal["metrics"]["position.iae"]
+    light = run_ablation(_one(mu, side="plant", group=next(iter(MODEL_GROUPS)), factor=0.8), SHORT)
+    assert light["parameters"]["plant"]["m0"] == pytest.approx(0.8 * 215.0)
+    assert light["parameters"]["controller"]["m0"] == 215.0
+    assert light["metrics"]["position.iae"] != nominal["metrics"]["position.iae"]
+    assert set(nominal["roll_convergence"]) == {d.key for d in CONVERGENCE_GRID}

@@ -1,11 +1,11 @@
-"""docs/REPRODUCTION.md and docs/reproduction/ are regenerated, never typed (issue 5).
+"""docs/REPRODUCTION.md and docs/reproduction/ are regenerated, never typed (issues 5 and 14).
 
 Two kinds of checks:
 
-* the committed report: it is the generator's rendering of the committed ``claims.json``; its improvement
-  percentages and verdicts follow from the committed ``metrics.csv`` and ablation metrics; it comes from a
-  full 100 s run at a commit of this repository; and a fresh co-simulation of a few of its runs gives the
-  same numbers again;
+* the committed report: it is the rendering of the committed ``claims.json``; its verdicts follow from the
+  committed numbers (the matrix of ``metrics.csv``, the reruns of the noise floor, the ablation, the
+  Monte Carlo study's results file); it comes from a full 100 s run at a commit of this repository; and a
+  fresh co-simulation of a few of its runs gives the same numbers again;
 * a fresh run of the generator (short horizon, into a temporary folder): its ``claims.json`` equals a
   recomputation from the ``results.csv`` files of the runs it made, and its report is the rendering of it.
 """
@@ -27,13 +27,16 @@ from auv_cosim.compare import CONTROLLERS, make_tasks, run_task
 from auv_cosim.metrics import flatten, run_metrics
 from auv_cosim.scenarios import Scenario
 from auv_cosim.verification import claims as claims_mod
-from auv_cosim.verification import report
+from auv_cosim.verification import render as render_mod
+from auv_cosim.verification import report, runs
 from auv_cosim.verification.ablation import AblationRun, ablation_runs, run_ablation
+from auv_cosim.verification.noise import noise_runs
 from orchestrator.results import read_results
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 COMMITTED = DOCS / "reproduction" / "claims.json"
+MONTE_CARLO = DOCS / "reproduction" / "robustness.csv"
 FRESH_STOP = 3.0
 
 
@@ -58,8 +61,8 @@ def assert_same_metrics(ours: dict, theirs: dict, rel: float = 0.0, what: str = 
     assert not bad, f"{what}: {bad}"
 
 
-def convergence_rows(markdown: str) -> dict[tuple, str]:
-    """The 'ours' cell of every row of the convergence tables of a report, by (preset, scene, axis, baseline)."""
+def convergence_rows(markdown: str) -> dict[tuple, list[str]]:
+    """The cells of every row of the convergence tables of a report, by (preset, scene, axis, baseline)."""
     out = {}
     section = markdown.split("## Claim 1")[1].split("## Claim 2")[0]
     preset = None
@@ -68,22 +71,24 @@ def convergence_rows(markdown: str) -> dict[tuple, str]:
         if m:
             preset = m.group(1)
         cells = [c.strip() for c in line.strip("|").split("|")]
-        if len(cells) == 9 and cells[0].isdigit():
-            out[preset, int(cells[0]), cells[1], cells[2]] = cells[6]
+        if len(cells) == 10 and cells[0].isdigit():
+            out[preset, int(cells[0]), cells[1], cells[2]] = cells
     return out
 
 
-def check_improvements_come_from_metrics_csv(claims: dict, metrics_csv: Path, markdown: str) -> None:
-    metrics = claims_mod.read_metrics_csv(metrics_csv)
-    stop = claims["generated"]["stop_time"]
-    recomputed = report.jsonable(claims_mod.convergence_claims(metrics, stop, report.PRESETS))
+def check_convergence(claims: dict, metrics_csv: Path, markdown: str) -> None:
+    """The convergence verdicts follow from the runs and reruns, the table shows them, and the runs'
+    metrics in claims.json are metrics.csv's."""
+    recomputed = runs.jsonable(claims_mod.convergence_claims(claims["runs"], claims["noise"],
+                                                             claims["generated"]["stop_time"], report.PRESETS))
     assert recomputed == claims["convergence"]
     assert len(recomputed) == 24  # 12 paper numbers x 2 presets
     cells = convergence_rows(markdown)
     assert len(cells) == len(recomputed)
     for e in recomputed:
-        assert cells[e["preset"], e["scene"], e["axis"], e["baseline"]] == report._pct(e["ours"], e["bound"])
-    # ... and the runs' metrics in claims.json are metrics.csv's.
+        row = cells[e["preset"], e["scene"], e["axis"], e["baseline"]]
+        assert row[6] == render_mod.pct(e["ours"], e["bound"]) and row[8] == e["verdict"]
+    metrics = claims_mod.read_metrics_csv(metrics_csv)
     for run in claims["runs"]:
         assert_same_metrics(run["metrics"], metrics[run["preset"], run["scene"], run["controller"]], what=str(run))
 
@@ -94,10 +99,12 @@ def ablation_run_of(entry: dict) -> AblationRun:
     return AblationRun(entry["study"], case, tuple(entry["factors"].items()))
 
 
-def check_links_exist(markdown: str, docs: Path) -> int:
+def check_links(markdown: str, *folders: Path) -> int:
+    """Every link of a report resolves in one of ``folders`` (its own, then the project's docs)."""
     links = re.findall(r"\]\(([^)]+)\)", markdown)
     for link in links:
-        assert (docs / link).is_file(), f"broken link {link}"
+        target = link.partition("#")[0]
+        assert any((f / target).exists() for f in folders), f"broken link {link}"
     return len(links)
 
 
@@ -105,19 +112,19 @@ def check_links_exist(markdown: str, docs: Path) -> int:
 @pytest.fixture(scope="module")
 def committed():
     if not COMMITTED.is_file():
-        pytest.fail(f"{COMMITTED} is missing: run `python -m auv_cosim.verification.report --out results/report`")
+        pytest.fail(f"{COMMITTED} is missing: run `auv-cosim report --docs`")
     return load(COMMITTED)
 
 
 def test_the_committed_report_is_the_rendering_of_the_committed_claims(committed):
-    assert (DOCS / "REPRODUCTION.md").read_text() == report.render(committed)
+    assert (DOCS / "REPRODUCTION.md").read_text() == render_mod.render(committed)
 
 
 def test_the_committed_claims_come_from_a_full_run_at_a_commit_of_this_repository(committed):
     g = committed["generated"]
     assert g["stop_time"] == 100.0 and g["step_size"] == 0.01
-    assert re.fullmatch(r"(python -m verification\.report|auv-cosim report) --out \S+ --stop-time 100 --step 0\.01",
-                        g["command"])  # fmt: skip
+    assert re.fullmatch(r"(python -m auv_cosim\.verification\.report|auv-cosim report) --out \S+ --stop-time 100 "
+                        r"--step 0\.01 --docs --monte-carlo \S+( --jobs \d+)?", g["command"]), g["command"]
     dt.datetime.fromisoformat(g["date"])
     assert g["machine"]["cpus"] >= 1 and g["machine"]["python"]
     commit = g["git"]["commit"]
@@ -129,26 +136,26 @@ def test_the_committed_claims_come_from_a_full_run_at_a_commit_of_this_repositor
     else:
         proc = subprocess.run(["git", "merge-base", "--is-ancestor", commit, "HEAD"], cwd=ROOT, capture_output=True)
         assert proc.returncode == 0, f"{commit} is not in the history of HEAD"
-    runs = committed["runs"]
-    assert len(runs) == 12 and all(r["status"] == "completed" for r in runs)
-    assert {(r["preset"], r["scene"], r["controller"]) for r in runs} == {
-        (p, s, c) for p in report.PRESETS for s in report.SCENES for c in CONTROLLERS.values()
+    assert len(committed["runs"]) == 12 and all(r["status"] == "completed" for r in committed["runs"])
+    assert {(r["preset"], r["scene"], r["controller"]) for r in committed["runs"]} == {
+        (p, s, c) for p in report.PRESETS for s in (1, 2) for c in CONTROLLERS.values()
     }
+    assert committed["matrix_parameters"] == {"controller.compensate_reaction_torque": True}  # all three alike
     assert len(committed["ablation"]) == len(ablation_runs())
-    markdown = (DOCS / "REPRODUCTION.md").read_text()
-    assert check_links_exist(markdown, DOCS) >= 28 + 3
+    assert len(committed["noise"]) == len(noise_runs())
+    study = committed["monte_carlo_study"]
+    assert study["file"] == MONTE_CARLO.name and len(study["rows"]) == study["study"]["n_samples"] == 600
+    assert check_links((DOCS / "REPRODUCTION.md").read_text(), DOCS) >= 36 + 4
 
 
-def test_the_committed_improvements_are_those_of_the_committed_metrics_csv(committed):
+def test_the_committed_convergence_verdicts_are_those_of_the_committed_runs_and_reruns(committed):
     markdown = (DOCS / "REPRODUCTION.md").read_text()
-    check_improvements_come_from_metrics_csv(committed, DOCS / "reproduction" / "metrics.csv", markdown)
+    check_convergence(committed, DOCS / "reproduction" / "metrics.csv", markdown)
 
 
 def test_the_committed_verdicts_follow_from_the_committed_numbers(committed):
-    sections = report.evaluate(committed["runs"], committed["ablation"], committed["generated"]["stop_time"])
-    for name, entries in report.jsonable(sections).items():
+    for name, entries in runs.jsonable(report.evaluate(committed)).items():
         assert entries == committed[name], name
-    # ablation.csv holds the same metrics as claims.json.
     with open(DOCS / "reproduction" / "ablation.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == len(committed["ablation"])
@@ -158,80 +165,91 @@ def test_the_committed_verdicts_follow_from_the_committed_numbers(committed):
             assert same(float(row[name]), value), (entry, name)
 
 
+def test_the_committed_monte_carlo_data_are_those_of_its_results_file(committed):
+    assert runs.jsonable(runs.read_monte_carlo(MONTE_CARLO)) == committed["monte_carlo_study"]
+
+
 def test_a_fresh_cosimulation_gives_the_committed_numbers_again(committed, fmu_paths, tmp_path):
     # Smooth cases only: the relay-like presets amplify the last bit of a libm difference between machines.
     wanted = [("tuned", 1, "dlismc"), ("paper", 2, "pid")]
-    tasks = [t for t in make_tasks(tmp_path, presets=("paper", "tuned")) if (t.preset, t.scene, t.controller) in wanted]
+    tasks = [t for t in make_tasks(tmp_path, presets=("paper", "tuned"), parameters=committed["matrix_parameters"])
+             if (t.preset, t.scene, t.controller) in wanted]  # fmt: skip
     assert len(tasks) == 2
     for task in tasks:
         assert run_task(task).status == "completed"
-        ours = flatten(run_metrics(read_results(task.out_dir)))
+        results = read_results(task.out_dir)
         run = next(r for r in committed["runs"] if (r["preset"], r["scene"], r["kind"]) == (task.preset, task.scene,
                                                                                           task.controller))  # fmt: skip
-        assert_same_metrics(ours, run["metrics"], rel=1e-9, what=task.out_dir)
+        assert_same_metrics(runs.jsonable(flatten(run_metrics(results))), run["metrics"], rel=1e-9, what=task.out_dir)
+        grid = runs.jsonable(runs.run_record(results)["convergence"])
+        for definition, times in grid.items():
+            assert_same_metrics(times, run["convergence"][definition], rel=1e-9, what=definition)
     entry = next(e for e in committed["ablation"] if e["study"] == "model_uncertainty" and e["preset"] == "tuned"
-                 and e["factors"]["factor"] == 0.8 and e["factors"]["group"].startswith("all"))  # fmt: skip
+                 and e["controller"] == "dlismc" and e["factors"]["factor"] == 0.8
+                 and e["factors"]["group"].startswith("all") and e["factors"]["side"] == "plant")  # fmt: skip
     run = ablation_run_of(entry)
-    assert_same_metrics(run_ablation(run)["metrics"], entry["metrics"], rel=1e-9, what=run.key)
+    assert_same_metrics(runs.jsonable(run_ablation(run)["metrics"]), entry["metrics"], rel=1e-9, what=run.key)
 
 
 # ---------------------------------------------------------------------------------------- a fresh run
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory, fmu_paths):
-    root = tmp_path_factory.mktemp("report")
-    out, docs = root / "out", root / "docs"
-    argv = ["--out", str(out), "--docs", str(docs), "--stop-time", str(FRESH_STOP), "--no-build"]
+    out = tmp_path_factory.mktemp("report") / "out"
+    argv = ["--out", str(out), "--stop-time", str(FRESH_STOP), "--no-build", "--monte-carlo", str(MONTE_CARLO)]
     assert report.main(argv) == 0
-    return out, docs, argv
+    return out, argv
 
 
-def test_the_generator_writes_the_report_from_its_claims_with_provenance(fresh):
-    out, docs, argv = fresh
-    claims = load(docs / "reproduction" / "claims.json")
-    markdown = (docs / "REPRODUCTION.md").read_text()
-    assert markdown == report.render(claims)
+def test_the_generator_writes_the_report_under_out_from_its_claims_with_provenance(fresh):
+    out, argv = fresh
+    claims = load(out / "reproduction" / "claims.json")
+    markdown = (out / "REPRODUCTION.md").read_text()
+    assert markdown == render_mod.render(claims)
     g = claims["generated"]
-    assert g["command"] == (
-        f"python -m auv_cosim.verification.report --out {out} --stop-time {FRESH_STOP:g} --step 0.01 "
-        f"--docs {docs} --no-build"
-    )
+    assert g["command"] == (f"python -m auv_cosim.verification.report --out {out} --stop-time {FRESH_STOP:g} "
+                            "--step 0.01 --monte-carlo docs/reproduction/robustness.csv --no-build")  # fmt: skip
     assert abs(dt.datetime.fromisoformat(g["date"]) - dt.datetime.now(dt.UTC)) < dt.timedelta(hours=1)
     assert g["git"]["commit"] and g["stop_time"] == FRESH_STOP
     assert g["git"]["commit"] in markdown and g["date"] in markdown
-    assert check_links_exist(markdown, docs) >= 28 + 3
-    assert (docs / "reproduction" / "metrics.csv").read_text() == (out / "matrix" / "metrics.csv").read_text()
+    assert check_links(markdown, out, DOCS) >= 36 + 4
+    assert (out / "reproduction" / "metrics.csv").read_text() == (out / "matrix" / "metrics.csv").read_text()
+    assert (out / "reproduction" / "robustness.csv").read_bytes() == MONTE_CARLO.read_bytes()
 
 
 def test_the_fresh_claims_equal_a_recomputation_from_the_runs_results_csv(fresh):
-    out, docs, _ = fresh
-    claims = load(docs / "reproduction" / "claims.json")
+    out, _ = fresh
+    claims = load(out / "reproduction" / "claims.json")
     assert len(claims["runs"]) == 12
     for run in claims["runs"]:
         results = read_results(out / "matrix" / run["results"])
         assert results["time"][-1] == FRESH_STOP
-        assert_same_metrics(report.jsonable(flatten(run_metrics(results))), run["metrics"], what=run["results"])
-        assert_same_metrics(report.jsonable(claims_mod.run_extras(results)), run["extras"], what=run["results"])
+        assert_same_metrics(runs.jsonable(flatten(run_metrics(results))), run["metrics"], what=run["results"])
+        record = runs.jsonable(runs.run_record(results))
+        assert_same_metrics(record["extras"], run["extras"], what=run["results"])
+        assert record["convergence"] == run["convergence"]
 
 
-def test_the_fresh_improvements_are_those_of_its_metrics_csv(fresh):
-    out, docs, _ = fresh
-    claims = load(docs / "reproduction" / "claims.json")
-    check_improvements_come_from_metrics_csv(
-        claims, out / "matrix" / "metrics.csv", (docs / "REPRODUCTION.md").read_text()
-    )
+def test_the_fresh_verdicts_follow_from_its_numbers(fresh):
+    out, _ = fresh
+    claims = load(out / "reproduction" / "claims.json")
+    check_convergence(claims, out / "matrix" / "metrics.csv", (out / "REPRODUCTION.md").read_text())
+    for name, entries in runs.jsonable(report.evaluate(claims)).items():
+        assert entries == claims[name], name
 
 
 def test_the_fresh_ablation_numbers_are_those_of_rerunning_its_runs(fresh):
-    _, docs, _ = fresh
-    claims = load(docs / "reproduction" / "claims.json")
+    out, _ = fresh
+    claims = load(out / "reproduction" / "claims.json")
     by_key = {run.key: run for run in ablation_runs()}
     assert len(claims["ablation"]) == len(by_key)
     picks = [e for e in claims["ablation"] if e["study"] == "reaction_torque" and e["controller"] == "dlpid"][:1]
     picks += [e for e in claims["ablation"] if e["study"] == "eps" and e["factors"]["factor"] == 10.0][:1]
+    picks += [e for e in claims["ablation"] if e["study"] == "model_uncertainty" and e["controller"] == "pid"
+              and e["factors"]["side"] == "plant"][:1]  # fmt: skip
     for entry in picks:
         run = ablation_run_of(entry)
         assert run.key in by_key
-        assert_same_metrics(report.jsonable(run_ablation(run, FRESH_STOP)["metrics"]), entry["metrics"], what=run.key)
+        assert_same_metrics(runs.jsonable(run_ablation(run, FRESH_STOP)["metrics"]), entry["metrics"], what=run.key)
 
 
 def test_the_report_subcommand_of_auv_cosim_takes_the_generators_options(capsys):
@@ -239,5 +257,16 @@ def test_the_report_subcommand_of_auv_cosim_takes_the_generators_options(capsys)
         cli_main(["report", "--help"])
     assert exc.value.code == 0
     text = capsys.readouterr().out
-    for option in ("--out", "--docs", "--stop-time", "--step", "--jobs", "--no-build"):
+    for option in ("--out", "--docs", "--monte-carlo", "--no-monte-carlo", "--stop-time", "--step", "--jobs",
+                   "--no-build"):  # fmt: skip
         assert option in text
+    assert "results/report" in text
+
+
+def test_the_report_refuses_to_run_without_the_monte_carlo_results_it_needs(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert report.main(["--out", str(out), "--monte-carlo", str(tmp_path / "none.csv"), "--no-build"]) == 2
+    assert "none.csv: no results of the Monte Carlo study" in capsys.readouterr().err
+    assert report.main(["--out", str(out), "--docs", "--no-monte-carlo", "--no-build"]) == 2
+    assert "--docs needs the Monte Carlo study" in capsys.readouterr().err
+    assert not out.exists()  # nothing was run or written

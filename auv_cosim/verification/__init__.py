@@ -10,7 +10,12 @@
     the RK4 order check, and the sensitivity of the relay-like DLISMC ``paper`` preset.
 ``paper_claims``
     What the paper reports (docs/MODEL.md section 9), as data.
-``claims``, ``ablation``, ``report``
-    The reproduction report: run the comparison matrix and the ablation, evaluate the paper's claims
-    against the run, write ``claims.json`` and render ``docs/REPRODUCTION.md`` from it.
+``ablation``, ``noise``
+    The ablation (reaction torque and its compensation, +-20 % model error, eps) and the noise floor (the
+    comparison matrix rerun with its initial state perturbed by 1e-9).
+``runs``, ``claims``, ``render``, ``report``
+    The reproduction report in three steps: running everything (``runs``), evaluating the paper's claims
+    over the grid of convergence definitions and against the noise floor (``claims``), rendering
+    ``REPRODUCTION.md`` from ``claims.json`` with the prose in ``templates/REPRODUCTION.md``
+    (``render``); ``report`` is the command that puts them together, ``figures`` draws its figures.
 """

@@ -1,10 +1,31 @@
-"""The paper's claims (docs/MODEL.md section 9, :mod:`auv_cosim.verification.paper_claims`) evaluated against our runs.
+"""The paper's claims (docs/MODEL.md section 9, :mod:`auv_cosim.verification.paper_claims`) evaluated against
+our runs: the evaluating step of the reproduction report, pure functions of numbers the runs produced.
 
-Everything here is a pure function of numbers that a run produced: the metrics of the comparison matrix
-as ``auv_cosim.compare`` saved them in ``metrics.csv``, a few thrust and roll figures computed from
-each run's ``results.csv`` (:func:`run_extras`), and the ablation's metrics. The verdicts follow stated
-criteria (:data:`CRITERIA`); where a number cannot be had (a controller that never converges) the entry
-says so, and gives the bound the run does support.
+Inputs (as ``claims.json`` keeps them): the comparison matrix's runs (their metrics as ``auv_cosim.compare``
+saved them in ``metrics.csv``, a few thrust and roll figures from each ``results.csv`` (:func:`run_extras`)
+and every coordinate's convergence time under every definition of the grid), the reruns of the noise
+floor (:mod:`~auv_cosim.verification.noise`), the ablation's metrics and the Monte Carlo study's rows.
+
+Verdicts (:data:`VERDICTS`):
+
+``reproduced``
+    the claim holds under every definition of convergence of the grid (docs/MODEL.md 9.1), beyond the
+    noise floor;
+``depends on the definition``
+    it holds under some definitions and not under others; the entry says where it flips;
+``not reproduced``
+    it holds under none;
+``within noise``
+    the difference is smaller than the spread of the reruns with a perturbed initial state (under every
+    definition): the runs cannot tell;
+``not comparable``
+    the baseline does not track its reference at all (final-20 s RMS position error above
+    :data:`auv_cosim.metrics.TRACKING_LIMIT`): converging where it does not is no win.
+
+Noise: the spread of a quantity is max - min over the nominal run and its reruns; two quantities differ
+beyond noise when their difference exceeds the sum of the spreads of the runs it involves. Where a run
+of the ablation has no reruns of its own, the spread of the matrix case with the same controller, preset
+and scene stands in for it.
 """
 
 from __future__ import annotations
@@ -18,7 +39,19 @@ from typing import Any
 import numpy as np
 
 from auv_core.names import AXES
-from auv_cosim.metrics import improvement, wrap
+from auv_cosim.metrics import (
+    ANGULAR_PER_METRE,
+    CONVERGENCE_GRID,
+    DEFAULT_CONVERGENCE,
+    DEFAULT_DWELL,
+    ENTRIES,
+    GRID_BANDS,
+    GRID_DWELLS,
+    TRACKING_LIMIT,
+    improvement,
+    tracks,
+    wrap,
+)
 
 from . import paper_claims
 
@@ -32,8 +65,12 @@ CRITERIA = {
     "smooth_jumps_per_s": 0.1,  # ... and at most one jump per 10 s, on every channel
     "robust_final_rms_factor": 2.0,  # perturbed final-20 s RMS position error within 2x nominal
     "compensation_min_reduction": 1.0,  # compensation "improves" roll: roll RMS at least 1 % smaller
+    "monte_carlo_share": 0.95,  # a Monte Carlo comparison holds when it holds in 95 % of the realisations
 }
 """Our criteria for the qualitative claims (the paper states none)."""
+VERDICTS = ("reproduced", "depends on the definition", "not reproduced", "within noise", "not comparable")
+HOLDS, FAILS, NOISE, NEITHER = "holds", "fails", "within noise", "neither converges"
+"""The outcome of a claim under one definition (or one perturbation, or one realisation)."""
 
 
 def _float(text: str) -> float:
@@ -50,6 +87,9 @@ def finite_or_none(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else float(value)
 
 
+NOT_METRICS = ("preset", "scene", "controller", "gains", "status", "quantity")
+
+
 def read_metrics_csv(path: str | Path) -> dict[tuple[str, int, str], dict[str, float]]:
     """``metrics.csv`` of :func:`auv_cosim.compare.compare` as (preset, scene, controller) -> ``quantity.metric``."""
     out: dict[tuple[str, int, str], dict[str, float]] = {}
@@ -58,7 +98,7 @@ def read_metrics_csv(path: str | Path) -> dict[tuple[str, int, str], dict[str, f
             key = (row["preset"], int(row["scene"]), row["controller"])
             metrics = out.setdefault(key, {})
             for name, value in row.items():
-                if name not in ("preset", "scene", "controller", "status", "quantity") and value != "":
+                if name not in NOT_METRICS and value != "":
                     metrics[f"{row['quantity']}.{name}"] = _float(value)
     return out
 
@@ -91,55 +131,190 @@ def run_extras(results: np.ndarray, limit: float = paper_claims.THRUST_LIMIT) ->
     return out
 
 
-# ---------------------------------------------------------------------------------------- claims
-def convergence_claims(
-    runs: Mapping[tuple[str, int, str], Mapping[str, float]], stop_time: float, presets: Sequence[str]
-) -> list[dict[str, Any]]:
-    """Per preset, scene, axis and baseline: the paper's improvement of DLISMC over it, and ours.
+# ------------------------------------------------------------------------------------------ noise floor
+def spread(values: Sequence[float | None]) -> float:
+    """max - min of ``values`` (None and NaN: not converged): 0 when none is finite, infinite when some are
+    and some are not (the reruns disagree on whether the run converges)."""
+    finite = [v for v in values if v is not None and math.isfinite(v)]
+    if not finite:
+        return 0.0
+    return math.inf if len(finite) < len(values) else max(finite) - min(finite)
 
-    ``runs`` maps (preset, scene, controller label) to ``quantity.metric`` values (``x.convergence_time``...).
-    When only one of the two converges within the run, its convergence time beyond the run is unknown, so the
-    entry gives the bound the run supports (``bound`` = ``lower`` or ``upper``) computed with the stop time.
+
+class Reruns:
+    """The matrix runs and their reruns with a perturbed initial state, by (controller kind, gains, scene)."""
+
+    def __init__(self, runs: Sequence[Mapping[str, Any]], noise: Sequence[Mapping[str, Any]]) -> None:
+        self.nominal = {(r["kind"], r["gains"], r["scene"]): r for r in runs}
+        self.reruns: dict[tuple, list[Mapping[str, Any]]] = {}
+        for n in noise:
+            self.reruns.setdefault((n["controller"], n["preset"], n["scene"]), []).append(n)
+
+    def metric(self, key: tuple, name: str) -> list[float | None]:
+        """The metric ``name`` of the nominal run, then of each rerun."""
+        runs = [self.nominal[key], *self.reruns.get(key, [])] if key in self.nominal else self.reruns.get(key, [])
+        return [r["metrics"].get(name) for r in runs]
+
+    def convergence(self, key: tuple, definition: str, coordinate: str) -> list[float | None]:
+        runs = [self.nominal[key], *self.reruns.get(key, [])] if key in self.nominal else self.reruns.get(key, [])
+        return [r["convergence"][definition][coordinate] for r in runs]
+
+    def spread(self, key: tuple, name: str) -> float:
+        return spread(self.metric(key, name))
+
+    def fragile(self, key: tuple, definition: str, coordinate: str) -> bool:
+        """Whether the reruns disagree on whether ``coordinate`` converges under ``definition``."""
+        return math.isinf(spread(self.convergence(key, definition, coordinate)))
+
+
+def compare_times(ours: Sequence[float | None], theirs: Sequence[float | None]) -> str:
+    """Does ``ours`` converge first? Each argument: the nominal convergence time, then the reruns' (None:
+    not converged). ``within noise`` when the reruns disagree on convergence or the difference is at most
+    the sum of the two spreads."""
+    a, b = [_nan(x) for x in ours], [_nan(x) for x in theirs]
+    fa, fb = {math.isfinite(x) for x in a}, {math.isfinite(x) for x in b}
+    if len(fa) > 1 or len(fb) > 1:
+        return NOISE
+    if fa == {False} and fb == {False}:
+        return NEITHER
+    if fa == {True} and fb == {True}:
+        if abs(b[0] - a[0]) <= spread(a) + spread(b):
+            return NOISE
+        return HOLDS if a[0] < b[0] else FAILS
+    return HOLDS if fa == {True} else FAILS
+
+
+def aggregate(outcomes: Mapping[str, str]) -> str:
+    """The verdict of a claim from its outcome under each definition (perturbation, realisation)."""
+    values = set(outcomes.values())
+    if values == {HOLDS}:
+        return "reproduced"
+    if values == {NOISE}:
+        return "within noise"
+    if HOLDS not in values:  # it fails wherever the runs can tell
+        return "not reproduced"
+    return "depends on the definition"
+
+
+def counts(outcomes: Mapping[str, str]) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for o in outcomes.values():
+        out[o] = out.get(o, 0) + 1
+    return dict(sorted(out.items()))
+
+
+FACTORS = (("entry",), ("dwell",), ("band",), ("entry", "dwell"), ("entry", "band"), ("dwell", "band"),
+           ("entry", "dwell", "band"))  # fmt: skip
+
+
+def _describe(fields: Sequence[str], values: Sequence[Any], angular: bool = False) -> str:
+    """``first entry, dwell 0 s, band 0.05 or 0.1 m``: the last field may hold several values; ``angular``:
+    the band in rad (the angular band of each position band)."""
+    def one(field: str, v: Any) -> str:
+        if field == "band" and angular:
+            return "band " + " or ".join(f"{b * ANGULAR_PER_METRE:g}" for b in v) + " rad"
+        if field == "band":
+            return "band " + " or ".join(f"{b:g}" for b in v) + " m"
+        if field == "dwell":
+            return "dwell " + " or ".join(f"{d:g}" for d in v) + " s"
+        return " or ".join(v) + " entry"
+
+    return ", ".join(one(f, v if k == len(fields) - 1 else (v,)) for k, (f, v) in enumerate(zip(fields, values,
+                                                                                               strict=True)))
+
+
+def where_it_flips(outcomes: Mapping[str, str], angular: bool = False) -> str:
+    """The definitions under which a claim does not hold, in as few words as the grid allows: the largest
+    groups of definitions sharing an entry, a dwell or a band (or a pair of them) that all fail, first.
+    ``angular``: name the angular bands (a claim about an angle)."""
+    grid = [d for d in CONVERGENCE_GRID if d.key in outcomes]
+    bad = {d for d in grid if outcomes[d.key] != HOLDS}
+    groups = []
+    for fields in FACTORS:
+        for values in sorted({tuple(getattr(d, f) for f in fields) for d in grid}, key=str):
+            members = {d for d in grid if tuple(getattr(d, f) for f in fields) == values}
+            if members <= bad:
+                groups.append((fields, values, members))
+    chosen, covered = [], set()
+    for fields, values, members in sorted(groups, key=lambda g: -len(g[2])):  # stable: FACTORS order on ties
+        if members - covered:
+            chosen.append((fields, values, " or ".join(sorted({outcomes[d.key] for d in members}))))
+            covered |= members
+        if covered == bad:
+            break
+    merged: dict[tuple, list] = {}  # the same fields and outcome, differing in the last field only
+    for fields, values, what in chosen:
+        merged.setdefault((fields, values[:-1], what), []).append(values[-1])
+    return "; ".join(f"{what} with {_describe(fields, (*head, sorted(last)), angular)}"
+                     for (fields, head, what), last in merged.items())  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------------ convergence
+def _tracking(run: Mapping[str, Any]) -> tuple[bool, float | None]:
+    final = run["metrics"].get("position.final_rms")
+    return tracks(final), final
+
+
+def convergence_claims(
+    runs: Sequence[Mapping[str, Any]], noise: Sequence[Mapping[str, Any]], stop_time: float, presets: Sequence[str]
+) -> list[dict[str, Any]]:
+    """Per preset, scene, axis and baseline: the paper's "DLISMC converges X % faster", over the grid.
+
+    The magnitude ("ours") is the improvement under the default definition (docs/MODEL.md 9.1); when only
+    one of the two converges, its time beyond the run is unknown and the entry gives the bound the run
+    supports (``lower``/``upper``, with the latest time a convergence could still show, T - dwell).
     """
+    reruns = Reruns(runs, noise)
+    by_label = {(r["preset"], r["scene"], r["controller"]): r for r in runs}
     out = []
     for preset in presets:
         for (scene, axis, baseline), paper in paper_claims.CONVERGENCE_IMPROVEMENT.items():
-            ours = runs.get((preset, scene, "DLISMC"))
-            theirs = runs.get((preset, scene, baseline))
+            ours, theirs = by_label.get((preset, scene, "DLISMC")), by_label.get((preset, scene, baseline))
             if ours is None or theirs is None:
                 continue
-            t_d, t_b = _nan(ours[f"{axis}.convergence_time"]), _nan(theirs[f"{axis}.convergence_time"])
-            entry = {"preset": preset, "scene": scene, "axis": axis, "baseline": baseline, "paper": paper,
-                     "t_dlismc": finite_or_none(t_d), "t_baseline": finite_or_none(t_b)}  # fmt: skip
+            ko, kt = (ours["kind"], ours["gains"], scene), (theirs["kind"], theirs["gains"], scene)
+            outcomes = {d.key: compare_times(reruns.convergence(ko, d.key, axis), reruns.convergence(kt, d.key, axis))
+                        for d in CONVERGENCE_GRID}  # fmt: skip
+            tracks_b, final_b = _tracking(theirs)
+            verdict = aggregate(outcomes) if tracks_b else "not comparable"
+            default = DEFAULT_CONVERGENCE.key
+            t_d, t_b = _nan(ours["convergence"][default][axis]), _nan(theirs["convergence"][default][axis])
+            latest = stop_time - DEFAULT_DWELL
             if math.isfinite(t_d) and math.isfinite(t_b):
                 value, bound = improvement(t_d, t_b), "exact"
-                verdict = "reproduced" if value > 0 else "not reproduced"
-                why = "DLISMC converges first" if value > 0 else "DLISMC converges later"
             elif math.isfinite(t_d):
-                value, bound = improvement(t_d, stop_time), "lower"
-                verdict, why = "reproduced", f"{baseline} never stays within the band in {stop_time:g} s"
+                value, bound = improvement(t_d, latest), "lower"
             elif math.isfinite(t_b):
-                value, bound = improvement(stop_time, t_b), "upper"
-                verdict, why = "not reproduced", f"DLISMC never stays within the band in {stop_time:g} s"
+                value, bound = improvement(latest, t_b), "upper"
             else:
                 value, bound = math.nan, "none"
-                verdict, why = "undetermined", f"neither stays within the band in {stop_time:g} s"
-            entry.update(ours=finite_or_none(value), bound=bound, verdict=verdict, why=why)
-            out.append(entry)
+            if verdict == "not comparable":
+                why = f"{baseline} does not track: final-20 s RMS position error {final_b:.3g} m > {TRACKING_LIMIT:g} m"
+            elif verdict == "reproduced":
+                why = "DLISMC converges first under every definition"
+            elif verdict == "not reproduced":
+                why = "DLISMC converges first under no definition"
+            elif verdict == "within noise":
+                why = "the difference is within the reruns' spread under every definition"
+            else:
+                why = where_it_flips(outcomes)
+            out.append({
+                "preset": preset, "scene": scene, "axis": axis, "baseline": baseline, "paper": paper,
+                "t_dlismc": finite_or_none(t_d), "t_baseline": finite_or_none(t_b),
+                "ours": finite_or_none(value), "bound": bound, "default_outcome": outcomes[default],
+                "baseline_tracks": tracks_b, "baseline_final_rms": final_b,
+                "outcomes": outcomes, "counts": counts(outcomes), "verdict": verdict, "why": why,
+            })  # fmt: skip
     return out
 
 
-def thrust_claims(
-    runs: Mapping[tuple[str, int, str], Mapping[str, float]],
-    extras: Mapping[tuple[str, int, str], Mapping[str, float]],
-) -> list[dict[str, Any]]:
+def thrust_claims(runs: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Per run: the largest commanded and applied thrust, saturation and jumps; within the limit, smooth."""
     out = []
-    for key, metrics in runs.items():
-        ex = extras[key]
+    for run in runs:
+        metrics, ex = run["metrics"], run["extras"]
         sat = max(_nan(ex[f"tau_{a}.saturated_after_transient"]) for a in AXES)
         jumps = max(_nan(ex[f"tau_{a}.jumps_per_s"]) for a in AXES)
-        commanded = max(metrics[f"tau_{a}.max_abs"] for a in AXES)
         applied = max(ex[f"tau_applied_{a}.max_abs"] for a in AXES)
         within = applied <= paper_claims.THRUST_LIMIT
         smooth = bool(
@@ -149,8 +324,8 @@ def thrust_claims(
             and jumps <= CRITERIA["smooth_jumps_per_s"]
         )
         out.append({
-            "preset": key[0], "scene": key[1], "controller": key[2],
-            "max_commanded": commanded, "max_applied": applied,
+            "preset": run["preset"], "scene": run["scene"], "controller": run["controller"], "gains": run["gains"],
+            "max_commanded": max(metrics[f"tau_{a}.max_abs"] for a in AXES), "max_applied": applied,
             "saturated_fraction": max(metrics[f"tau_{a}.saturated_fraction"] for a in AXES),
             "saturated_after_transient": finite_or_none(sat),
             "saturated_after_transient_by_axis": {a: finite_or_none(ex[f"tau_{a}.saturated_after_transient"])
@@ -163,6 +338,7 @@ def thrust_claims(
     return out
 
 
+# ------------------------------------------------------------------------------------------------- roll
 def _ablation_index(ablation: Iterable[Mapping[str, Any]]) -> dict[tuple, Mapping[str, Any]]:
     index = {}
     for run in ablation:
@@ -171,34 +347,32 @@ def _ablation_index(ablation: Iterable[Mapping[str, Any]]) -> dict[tuple, Mappin
     return index
 
 
+def _torque_run(index, scene: int, controller: str, preset: str, mode: str, compensate: bool):
+    levels = tuple(sorted((("mode", mode), ("compensation", compensate))))
+    return index.get(("reaction_torque", scene, controller, preset, levels))
+
+
 def roll_claims(
     ablation: Sequence[Mapping[str, Any]], modes: Sequence[str] = ("propeller", "paper", "off")
 ) -> list[dict]:
-    """Roll under reaction torque with compensation off and on, per controller, preset, scene and mode.
-
-    "Stabilised": the roll error stays within the band of docs/MODEL.md section 9 (0.02 rad) from some time on
-    (a finite ``phi.convergence_time``).
-    """
+    """Roll under reaction torque with compensation off and on, per controller, preset, scene and mode
+    (the table of the ablation; the verdicts are :func:`roll_verdicts`'). ``stabilised``: the roll error
+    converges under the default definition (docs/MODEL.md 9.1)."""
     index = _ablation_index(ablation)
     out = []
     seen = sorted({(r["controller"], r["preset"], r["scene"]) for r in ablation if r["study"] == "reaction_torque"})
     for controller, preset, scene in seen:
         for mode in modes:
-            pair = {}
-            for compensate in (False, True):
-                levels = tuple(sorted((("mode", mode), ("compensation", compensate))))
-                run = index.get(("reaction_torque", scene, controller, preset, levels))
-                if run is not None:
-                    pair[compensate] = run["metrics"]
-            if len(pair) != 2:
+            pair = {c: _torque_run(index, scene, controller, preset, mode, c) for c in (False, True)}
+            if None in pair.values():
                 continue
             entry = {"controller": controller, "preset": preset, "scene": scene, "mode": mode}
-            for compensate, metrics in pair.items():
-                tag = "on" if compensate else "off"
+            for compensate, run in pair.items():
+                tag, metrics = ("on" if compensate else "off"), run["metrics"]
                 entry[f"roll_rms_{tag}"] = metrics["phi.rmse"]
                 entry[f"roll_final_rms_{tag}"] = metrics["phi.final_rms"]
                 entry[f"roll_max_{tag}"] = metrics["phi.max_abs"]
-                entry[f"roll_convergence_{tag}"] = finite_or_none(metrics["phi.convergence_time"])
+                entry[f"roll_convergence_{tag}"] = finite_or_none(run["roll_convergence"][DEFAULT_CONVERGENCE.key])
                 entry[f"stabilised_{tag}"] = entry[f"roll_convergence_{tag}"] is not None
                 entry[f"reaction_torque_max_{tag}"] = metrics.get("reaction_torque.max_abs")
             off, on = entry["roll_rms_off"], entry["roll_rms_on"]
@@ -207,56 +381,278 @@ def roll_claims(
     return out
 
 
-def roll_verdicts(roll: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """The paper's roll statements, per scene and reaction-torque mode, on its own presets (``paper``).
+def _converges(value: float | None, fragile: bool) -> str:
+    if fragile:
+        return NOISE
+    return HOLDS if value is not None and math.isfinite(value) else FAILS
 
-    * "DLPID cannot stabilise roll under reaction torque" (as the paper runs it, without compensation):
-      reproduced if its roll is not stabilised with the reaction torque and is without it (mode ``off``);
-      a roll that is not stabilised either way is not the reaction torque's doing.
-    * "DLISMC stabilises roll" (with its compensation).
+
+def roll_verdicts(
+    ablation: Sequence[Mapping[str, Any]], runs: Sequence[Mapping[str, Any]], noise: Sequence[Mapping[str, Any]]
+) -> list[dict[str, Any]]:
+    """The paper's roll statements per preset, scene and reaction-torque mode, over the grid of definitions.
+
+    * "DLISMC stabilises roll under reaction torque" (with its compensation): the roll error converges.
+    * "DLPID cannot stabilise roll under reaction torque" (as the paper runs it, without compensation): the
+      roll error does not converge with the reaction torque, and does without it (mode ``off``); a roll that
+      converges in neither is not the reaction torque's doing.
     * "compensation improves the DLISMC's roll": a roll RMS error smaller by at least
-      ``CRITERIA["compensation_min_reduction"]`` %.
+      ``CRITERIA["compensation_min_reduction"]`` %, and by more than the noise floor.
+
+    An outcome is ``within noise`` under a definition when the matrix case's reruns disagree on whether the
+    roll converges under it. A controller whose run does not track is ``not comparable``.
     """
-    index = {(e["controller"], e["preset"], e["scene"], e["mode"]): e for e in roll}
+    index = _ablation_index(ablation)
+    reruns = Reruns(runs, noise)
     out = []
-    for entry in roll:
-        if entry["preset"] != "paper" or entry["mode"] == "off":
+    for preset in ("paper", "tuned"):
+        for scene in sorted({r["scene"] for r in ablation}):
+            for mode in ("propeller", "paper"):
+                claims = (("DLISMC stabilises roll", "dlismc", True), ("DLPID cannot stabilise roll", "dlpid", False))
+                for claim, controller, compensate in claims:
+                    run = _torque_run(index, scene, controller, preset, mode, compensate)
+                    calm = _torque_run(index, scene, controller, preset, "off", compensate)
+                    if run is None or calm is None:
+                        continue
+                    key = (controller, preset, scene)
+                    outcomes = {}
+                    for d in CONVERGENCE_GRID:
+                        with_torque = _converges(run["roll_convergence"][d.key], reruns.fragile(key, d.key, "phi"))
+                        if controller == "dlismc":
+                            outcomes[d.key] = with_torque
+                            continue
+                        without = _converges(calm["roll_convergence"][d.key], reruns.fragile(key, d.key, "phi"))
+                        if NOISE in (with_torque, without):
+                            outcomes[d.key] = NOISE
+                        else:
+                            outcomes[d.key] = HOLDS if with_torque == FAILS and without == HOLDS else FAILS
+                    tracking, final = tracks(run["metrics"]["position.final_rms"]), run["metrics"]["position.final_rms"]
+                    verdict = aggregate(outcomes) if tracking else "not comparable"
+                    out.append({
+                        "claim": claim, "controller": controller, "preset": preset, "scene": scene, "mode": mode,
+                        "compensation": compensate, "roll_rms": run["metrics"]["phi.rmse"],
+                        "roll_final_rms": run["metrics"]["phi.final_rms"],
+                        "roll_rms_without_torque": calm["metrics"]["phi.rmse"],
+                        "stabilised": run["roll_convergence"][DEFAULT_CONVERGENCE.key] is not None,
+                        "stabilised_without_torque": calm["roll_convergence"][DEFAULT_CONVERGENCE.key] is not None,
+                        "tracks": tracking, "position_final_rms": final,
+                        "outcomes": outcomes, "counts": counts(outcomes), "verdict": verdict,
+                        "why": _roll_why(verdict, outcomes, final, controller),
+                    })  # fmt: skip
+                out.append(_compensation_verdict(index, reruns, scene, preset, mode))
+    return [e for e in out if e is not None]
+
+
+def _roll_why(verdict: str, outcomes: Mapping[str, str], final: float, controller: str) -> str:
+    if verdict == "not comparable":
+        return f"{controller.upper()} does not track: final-20 s RMS position error {final:.3g} m"
+    if verdict == "depends on the definition":
+        return where_it_flips(outcomes, angular=True)
+    return {"reproduced": "under every definition", "not reproduced": "under no definition",
+            "within noise": "the reruns disagree under every definition"}[verdict]  # fmt: skip
+
+
+def _compensation_verdict(index, reruns: Reruns, scene: int, preset: str, mode: str) -> dict[str, Any] | None:
+    off = _torque_run(index, scene, "dlismc", preset, mode, False)
+    on = _torque_run(index, scene, "dlismc", preset, mode, True)
+    if off is None or on is None:
+        return None
+    a, b = off["metrics"]["phi.rmse"], on["metrics"]["phi.rmse"]
+    margin = 2 * reruns.spread(("dlismc", preset, scene), "phi.rmse")
+    change = 100.0 * (b - a) / a
+    if abs(b - a) <= margin:
+        verdict, why = "within noise", f"|change| below the noise floor of {100 * margin / a:.2g} %"
+    elif change <= -CRITERIA["compensation_min_reduction"]:
+        verdict, why = "reproduced", "roll RMS smaller with compensation, beyond the noise floor"
+    else:
+        verdict, why = "not reproduced", "roll RMS not smaller by the criterion"
+    return {"claim": "compensation improves DLISMC roll", "controller": "dlismc", "preset": preset, "scene": scene,
+            "mode": mode, "compensation": True, "roll_rms": b, "roll_rms_off": a, "change": change,
+            "noise_margin": 100 * margin / a, "roll_final_rms": on["metrics"]["phi.final_rms"], "verdict": verdict,
+            "why": why}  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------------ model error
+def robustness_claims(ablation: Sequence[Mapping[str, Any]], runs, noise) -> list[dict[str, Any]]:
+    """Every controller with a +-20 % model error: final-20 s RMS position error and roll RMS against its
+    nominal run; ``reproduced``: within ``robust_final_rms_factor`` x nominal (plus the noise floor)."""
+    model = [r for r in ablation if r["study"] == "model_uncertainty"]
+    reruns = Reruns(runs, noise)
+    nominal = {(r["scene"], r["controller"], r["preset"]): r["metrics"]
+               for r in model if r["factors"]["side"] == "none"}  # fmt: skip
+    out = []
+    for r in model:
+        f = r["factors"]
+        if f["side"] == "none":
             continue
-        none = index.get((entry["controller"], entry["preset"], entry["scene"], "off"))
-        base = {"scene": entry["scene"], "mode": entry["mode"], "change": entry["compensation_change"],
-                "roll_rms_without_torque": none["roll_rms_off"] if none else None,
-                "stabilised_without_torque": none["stabilised_off"] if none else None}  # fmt: skip
-        if entry["controller"] == "dlpid":
-            if entry["stabilised_off"]:
-                verdict, why = "not reproduced", "DLPID's roll error settles within the band"
-            elif none is not None and not none["stabilised_off"]:
-                verdict, why = "not reproduced", "not stabilised without reaction torque either: not its doing"
-            else:
-                verdict, why = "reproduced", "not stabilised with the reaction torque, stabilised without it"
-            out.append({
-                **base, "claim": "DLPID cannot stabilise roll", "compensation": False,
-                "roll_rms": entry["roll_rms_off"], "roll_final_rms": entry["roll_final_rms_off"],
-                "stabilised": entry["stabilised_off"], "verdict": verdict, "why": why,
-            })  # fmt: skip
-        if entry["controller"] == "dlismc":
-            ok = entry["stabilised_on"]
-            out.append({
-                **base, "claim": "DLISMC stabilises roll", "compensation": True,
-                "roll_rms": entry["roll_rms_on"], "roll_final_rms": entry["roll_final_rms_on"],
-                "stabilised": ok, "verdict": "reproduced" if ok else "not reproduced",
-                "why": "its roll error settles within the band" if ok else "its roll error does not settle",
-            })  # fmt: skip
-            change = entry["compensation_change"]
-            better = change is not None and change <= -CRITERIA["compensation_min_reduction"]
-            out.append({
-                **base, "claim": "compensation improves DLISMC roll", "compensation": True,
-                "roll_rms": entry["roll_rms_on"], "roll_final_rms": entry["roll_final_rms_on"],
-                "stabilised": entry["stabilised_on"], "verdict": "reproduced" if better else "not reproduced",
-                "why": "roll RMS smaller with compensation" if better else "roll RMS not smaller by the criterion",
-            })  # fmt: skip
+        base, m = nominal[r["scene"], r["controller"], r["preset"]], r["metrics"]
+        margin = 2 * reruns.spread((r["controller"], r["preset"], r["scene"]), "position.final_rms")
+        limit = CRITERIA["robust_final_rms_factor"] * base["position.final_rms"] + margin
+        if not tracks(base["position.final_rms"]):
+            verdict = "not comparable"
+        else:
+            verdict = "reproduced" if m["position.final_rms"] <= limit else "not reproduced"
+        out.append({
+            "scene": r["scene"], "controller": r["controller"], "preset": r["preset"], "side": f["side"],
+            "group": f["group"], "factor": f["factor"], "parameters": r["parameters"],
+            "position_iae": m["position.iae"], "position_iae_nominal": base["position.iae"],
+            "position_final_rms": m["position.final_rms"], "position_final_rms_nominal": base["position.final_rms"],
+            "ratio": m["position.final_rms"] / base["position.final_rms"], "noise_margin": margin,
+            "roll_rms": m["phi.rmse"], "roll_rms_nominal": base["phi.rmse"], "verdict": verdict,
+        })  # fmt: skip
     return out
 
 
+PAIRINGS = {"paper": {"DLISMC": ("dlismc", "paper"), "PID": ("pid", "paper"), "DLPID": ("dlpid", "paper")},
+            "tuned": {"DLISMC": ("dlismc", "tuned"), "PID": ("pid", "paper"), "DLPID": ("dlpid", "tuned")}}  # fmt: skip
+"""Which runs the comparisons of a preset set pit against each other (PID has only its ``paper`` gains)."""
+
+
+def robustness_comparisons(robustness: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """"DLISMC is more robust to model error than the baseline": per preset set, scene and baseline, over the
+    six plant perturbations, the DLISMC's final-RMS ratio (perturbed / nominal) smaller than the
+    baseline's, beyond the noise floor (the two nominal-relative margins)."""
+    index = {(e["controller"], e["preset"], e["scene"], e["group"], e["factor"]): e
+             for e in robustness if e["side"] == "plant"}  # fmt: skip
+    out = []
+    for pairing, members in PAIRINGS.items():
+        for scene in sorted({e["scene"] for e in robustness}):
+            for baseline in BASELINES:
+                outcomes, ratios, comparable = {}, {}, True
+                for (kind, preset, s, group, factor), e in index.items():
+                    if (kind, preset) != members["DLISMC"] or s != scene:
+                        continue
+                    b = index[(*members[baseline], scene, group, factor)]
+                    comparable = comparable and b["verdict"] != "not comparable"
+                    margin = (e["noise_margin"] / e["position_final_rms_nominal"]
+                              + b["noise_margin"] / b["position_final_rms_nominal"])  # fmt: skip
+                    key = f"{group} x{factor:g}"
+                    ratios[key] = (e["ratio"], b["ratio"])
+                    if abs(e["ratio"] - b["ratio"]) <= margin:
+                        outcomes[key] = NOISE
+                    else:
+                        outcomes[key] = HOLDS if e["ratio"] < b["ratio"] else FAILS
+                if not outcomes:
+                    continue
+                verdict = aggregate(outcomes) if comparable else "not comparable"
+                flips = "; ".join(f"{o} at {k}" for k, o in outcomes.items() if o != HOLDS)
+                out.append({"presets": pairing, "scene": scene, "baseline": baseline, "ratios": ratios,
+                            "outcomes": outcomes, "counts": counts(outcomes), "verdict": verdict,
+                            "why": f"{baseline} does not track at nominal" if not comparable else flips})  # fmt: skip
+    return out
+
+
+def eps_evidence(ablation: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """The paper preset with every eps scaled: position IAE, final RMS, roll RMS, saturated fraction."""
+    out = []
+    for r in ablation:
+        if r["study"] != "eps":
+            continue
+        m = r["metrics"]
+        out.append({"scene": r["scene"], "factor": r["factors"]["factor"], "position_iae": m["position.iae"],
+                    "position_final_rms": m["position.final_rms"], "roll_rms": m["phi.rmse"],
+                    "saturated_fraction": m["saturated_fraction"]})  # fmt: skip
+    return sorted(out, key=lambda e: (e["scene"], e["factor"]))
+
+
+# ---------------------------------------------------------------------------------------- noise summary
+NOISE_METRICS = ("position.iae", "position.final_rms", "phi.rmse", "phi.final_rms")
+
+
+def noise_floor(runs: Sequence[Mapping[str, Any]], noise: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per matrix case with reruns: the spread of the main metrics (absolute and relative to the nominal) and
+    of the convergence times of x, y, z and roll over the grid."""
+    reruns = Reruns(runs, noise)
+    out = []
+    for key in sorted(reruns.reruns):
+        if key not in reruns.nominal:
+            continue
+        entry = {"controller": key[0], "preset": key[1], "scene": key[2], "reruns": len(reruns.reruns[key])}
+        for name in NOISE_METRICS:
+            values = reruns.metric(key, name)
+            nominal = values[0]
+            s = spread(values)
+            entry[name] = {"nominal": nominal, "spread": s, "relative": 100 * s / nominal if nominal else None}
+        times = [spread(reruns.convergence(key, d.key, c)) for d in CONVERGENCE_GRID for c in ("x", "y", "z", "phi")]
+        entry["convergence_fragile"] = sum(math.isinf(s) for s in times)
+        entry["convergence_definitions"] = len(times)
+        finite = [s for s in times if math.isfinite(s)]
+        entry["convergence_max_spread"] = max(finite) if finite else None
+        out.append(entry)
+    return out
+
+
+# ------------------------------------------------------------------------------------------ Monte Carlo
+MONTE_CARLO_METRICS = ("position.iae", "position.final_rms", "phi.rmse", "phi.final_rms")
+
+
+def _quartiles(values: Sequence[float]) -> dict[str, float | None]:
+    if not values:
+        return {"median": None, "q1": None, "q3": None, "iqr": None}
+    q1, med, q3 = (float(x) for x in np.percentile(values, [25, 50, 75]))
+    return {"median": med, "q1": q1, "q3": q3, "iqr": q3 - q1}
+
+
+def monte_carlo_claims(
+    study: Mapping[str, Any] | None, runs: Sequence[Mapping[str, Any]], noise: Sequence[Mapping[str, Any]]
+) -> dict[str, Any]:
+    """The Monte Carlo study (``studies/robustness.toml``): per case, the median and quartiles of each metric
+    over the realisations; per baseline and metric, in how many realisations the DLISMC is better, worse or
+    within the noise floor (the sum of the two cases' spreads in the matrix's Scene 1 reruns), and the
+    verdict: ``reproduced`` when better in ``CRITERIA["monte_carlo_share"]`` of them, ``not reproduced``
+    when worse in as many, ``within noise`` when tied in as many, ``depends on the definition`` (here: on
+    the realisation) otherwise; ``not comparable`` when the baseline's median final RMS exceeds the
+    tracking limit."""
+    if study is None:
+        return {"present": False, "cases": [], "comparisons": []}
+    reruns = Reruns(runs, noise)
+    cases = {c["name"]: (Path(c["system"]).stem, c["preset"]) for c in study["study"]["cases"]}
+    rows = [r for r in study["rows"] if r["status"] == "completed"]
+    by_case: dict[str, dict[int, Mapping[str, Any]]] = {}
+    for r in rows:
+        by_case.setdefault(r["case"], {})[r["draw"]] = r
+    stats = []
+    for case in cases:
+        entry = {"case": case, "controller": cases[case][0], "preset": cases[case][1],
+                 "samples": sum(1 for r in study["rows"] if r["case"] == case), "completed": len(by_case.get(case, {}))}
+        for m in MONTE_CARLO_METRICS:
+            entry[m] = _quartiles([r[m] for r in by_case.get(case, {}).values() if r[m] is not None])
+        stats.append(entry)  # fmt: skip
+    median_final = {e["case"]: e["position.final_rms"]["median"] for e in stats}
+    share = CRITERIA["monte_carlo_share"]
+    comparisons = []
+    for baseline in (c for c in cases if c != "DLISMC"):
+        common = sorted(set(by_case.get("DLISMC", {})) & set(by_case.get(baseline, {})))
+        for m in MONTE_CARLO_METRICS:
+            margin = (reruns.spread((*cases["DLISMC"], 1), m) + reruns.spread((*cases[baseline], 1), m))
+            better = worse = tied = 0
+            draws = [d for d in common if by_case["DLISMC"][d][m] is not None and by_case[baseline][d][m] is not None]
+            for d in draws:
+                a, b = by_case["DLISMC"][d][m], by_case[baseline][d][m]
+                if abs(a - b) <= margin:
+                    tied += 1
+                elif a < b:
+                    better += 1
+                else:
+                    worse += 1
+            n = len(draws)
+            if not tracks(median_final.get(baseline)):
+                verdict = "not comparable"
+            elif n and better >= share * n:
+                verdict = "reproduced"
+            elif n and worse >= share * n:
+                verdict = "not reproduced"
+            elif n and tied >= share * n:
+                verdict = "within noise"
+            else:
+                verdict = "depends on the definition"
+            comparisons.append({"baseline": baseline, "metric": m, "draws": n, "better": better, "worse": worse,
+                                "tied": tied, "noise_margin": margin, "verdict": verdict})  # fmt: skip
+    return {"present": True, "samples": len(study["rows"]), "completed": len(rows), "cases": stats,
+            "comparisons": comparisons}  # fmt: skip
+
+
+# ----------------------------------------------------------------------------------------------- facts
 def preset_facts() -> dict[str, Any]:
     """Numbers of the presets and the stand-in vehicle the report's explanations quote (docs/MODEL.md 6, 7)."""
     from auv_core.control.presets import controller_preset
@@ -281,49 +677,51 @@ def preset_facts() -> dict[str, Any]:
     }
 
 
-def robustness_claims(ablation: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """DLISMC with its model parameters off by +-20 %: position IAE, final RMS and roll RMS against nominal."""
-    runs = [r for r in ablation if r["study"] == "model_uncertainty"]
-    nominal = {(r["scene"], r["preset"]): r["metrics"] for r in runs if r["factors"]["group"] == "none"}
-    out = []
-    for r in runs:
-        if r["factors"]["group"] == "none":
-            continue
-        base = nominal[r["scene"], r["preset"]]
-        m = r["metrics"]
-        limit = CRITERIA["robust_final_rms_factor"] * base["position.final_rms"]
-        out.append({
-            "scene": r["scene"], "preset": r["preset"], "group": r["factors"]["group"],
-            "factor": r["factors"]["factor"], "parameters": r["parameters"],
-            "position_iae": m["position.iae"], "position_iae_nominal": base["position.iae"],
-            "position_final_rms": m["position.final_rms"], "position_final_rms_nominal": base["position.final_rms"],
-            "roll_rms": m["phi.rmse"], "roll_rms_nominal": base["phi.rmse"],
-            "iae_change": 100.0 * (m["position.iae"] - base["position.iae"]) / base["position.iae"],
-            "verdict": "reproduced" if m["position.final_rms"] <= limit else "not reproduced",
-        })  # fmt: skip
-    return out
+def grid_description() -> dict[str, Any]:
+    """The definitions of convergence the claims are evaluated over (for the report)."""
+    return {"bands": list(GRID_BANDS), "dwells": list(GRID_DWELLS), "entries": list(ENTRIES),
+            "default": DEFAULT_CONVERGENCE.key, "definitions": [d.key for d in CONVERGENCE_GRID],
+            "tracking_limit": TRACKING_LIMIT}  # fmt: skip
 
 
-def eps_evidence(ablation: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """The paper preset with every eps scaled: position IAE, final RMS, roll RMS, saturated fraction."""
-    out = []
-    for r in ablation:
-        if r["study"] != "eps":
-            continue
-        m = r["metrics"]
-        out.append({"scene": r["scene"], "factor": r["factors"]["factor"], "position_iae": m["position.iae"],
-                    "position_final_rms": m["position.final_rms"], "roll_rms": m["phi.rmse"],
-                    "saturated_fraction": m["saturated_fraction"]})  # fmt: skip
-    return sorted(out, key=lambda e: (e["scene"], e["factor"]))
-
-
-def summary(sections: Mapping[str, Sequence[Mapping[str, Any]]]) -> dict[str, dict[str, int]]:
-    """Verdict counts per section."""
+# --------------------------------------------------------------------------------------------- summary
+def summary(sections: Mapping[str, Any]) -> dict[str, dict[str, int]]:
+    """Verdict counts per section (lists of entries with a ``verdict``)."""
     out = {}
     for name, entries in sections.items():
-        counts: dict[str, int] = {}
+        if not isinstance(entries, list):
+            continue
+        tally: dict[str, int] = {}
         for e in entries:
-            if "verdict" in e:
-                counts[e["verdict"]] = counts.get(e["verdict"], 0) + 1
-        out[name] = counts
+            if isinstance(e, Mapping) and "verdict" in e:
+                tally[e["verdict"]] = tally.get(e["verdict"], 0) + 1
+        out[name] = tally
     return out
+
+
+def evaluate(
+    runs: Sequence[Mapping[str, Any]],
+    ablation: Sequence[Mapping[str, Any]],
+    noise: Sequence[Mapping[str, Any]],
+    study: Mapping[str, Any] | None,
+    stop_time: float,
+    presets: Sequence[str],
+) -> dict[str, Any]:
+    """Every claim section from the data of a report run (what ``claims.json`` keeps besides them)."""
+    robustness = robustness_claims(ablation, runs, noise)
+    sections: dict[str, Any] = {
+        "convergence": convergence_claims(runs, noise, stop_time, presets),
+        "thrust": thrust_claims(runs),
+        "roll": roll_claims(ablation),
+        "roll_verdicts": roll_verdicts(ablation, runs, noise),
+        "robustness": robustness,
+        "robustness_comparisons": robustness_comparisons(robustness),
+        "eps": eps_evidence(ablation),
+        "noise_floor": noise_floor(runs, noise),
+        "monte_carlo": monte_carlo_claims(study, runs, noise),
+    }
+    sections["summary"] = summary(sections)
+    sections["summary"]["monte_carlo"] = summary({"c": sections["monte_carlo"]["comparisons"]})["c"]
+    return sections
+
+

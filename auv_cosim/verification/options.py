@@ -4,39 +4,49 @@ from __future__ import annotations
 
 import argparse
 import shlex
-from pathlib import Path
 
-from ..project import DOCS_DIR
+from ..project import DOCS_DIR, PROJECT_ROOT
 
 DEFAULT_OUT = "results/report"
 DEFAULT_DOCS = DOCS_DIR
+DEFAULT_MONTE_CARLO = "results/sweeps/robustness.csv"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The generator's options on ``parser`` (``python -m auv_cosim.verification.report`` and ``auv-cosim report``)."""
-    parser.add_argument("--out", default=DEFAULT_OUT, help=f"folder for the runs (default: {DEFAULT_OUT})")
-    parser.add_argument(
-        "--docs", default=str(DEFAULT_DOCS), help="where REPRODUCTION.md and reproduction/ go (default: docs/)"
-    )
+    parser.add_argument("--out", default=DEFAULT_OUT,
+                        help=f"folder for the runs and, without --docs, the report (default: {DEFAULT_OUT})")
+    parser.add_argument("--docs", action="store_true",
+                        help="write the report over the committed docs/REPRODUCTION.md and docs/reproduction/ "
+                             "(default: OUT/REPRODUCTION.md and OUT/reproduction/)")
+    parser.add_argument("--monte-carlo", default=DEFAULT_MONTE_CARLO, metavar="RESULTS.csv",
+                        help="results of `auv-cosim sweep studies/robustness.toml` (default: "
+                             f"{DEFAULT_MONTE_CARLO}); required with --docs")
+    parser.add_argument("--no-monte-carlo", action="store_true", help="leave the Monte Carlo study out")
     parser.add_argument("--stop-time", type=float, default=100.0, help="length of every run [s] (default: 100)")
     parser.add_argument("--step", type=float, default=0.01, help="communication step [s] (default: 0.01)")
     parser.add_argument("--jobs", type=int, help="worker processes (default: one per core)")
-    parser.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")
+    parser.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")  # fmt: skip
 
 
 def command_line(prog: str, args: argparse.Namespace) -> str:
-    """The command that reproduces a run with ``args``, every option that matters spelled out."""
-    parts = [
-        *shlex.split(prog),
-        "--out",
-        str(args.out),
-        "--stop-time",
-        f"{args.stop_time:g}",
-        "--step",
-        f"{args.step:g}",
-    ]
-    if Path(args.docs).resolve() != DEFAULT_DOCS:
-        parts += ["--docs", str(args.docs)]
+    """The command that reproduces a run with ``args``, every option that matters spelled out (paths inside
+    the project relative to it)."""
+
+    def path(text: str) -> str:
+        from pathlib import Path
+
+        p = Path(text).resolve()
+        return str(p.relative_to(PROJECT_ROOT)) if p.is_relative_to(PROJECT_ROOT) else text
+
+    parts = [*shlex.split(prog), "--out", path(str(args.out)), "--stop-time", f"{args.stop_time:g}",
+             "--step", f"{args.step:g}"]  # fmt: skip
+    if args.docs:
+        parts.append("--docs")
+    if args.no_monte_carlo:
+        parts.append("--no-monte-carlo")
+    else:
+        parts += ["--monte-carlo", path(str(args.monte_carlo))]
     if args.jobs:
         parts += ["--jobs", str(args.jobs)]
     if args.no_build:

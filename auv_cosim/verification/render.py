@@ -1,0 +1,554 @@
+"""The rendering step of the reproduction report: ``docs/REPRODUCTION.md`` from ``claims.json`` alone.
+
+The prose lives in ``templates/REPRODUCTION.md``: blocks (a line ``@@ name`` starts one) of Markdown with
+``$placeholders`` (:class:`string.Template`), so a change of wording is not a change of code. This module
+only formats numbers, builds tables and decides which blocks a run's numbers call for; every number comes
+from the claims it is given.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping, Sequence
+from functools import cache
+from pathlib import Path
+from string import Template
+from typing import Any
+
+from auv_core.names import AXES
+from auv_cosim.metrics import ANGULAR_PER_METRE, Convergence
+from auv_cosim.scenarios import CONTROLLERS, PRESETS, SCENES
+
+TEMPLATE = Path(__file__).resolve().parent / "templates" / "REPRODUCTION.md"
+ORDER = ("reproduced", "depends on the definition", "not reproduced", "within noise", "not comparable")
+
+
+@cache
+def blocks(path: Path = TEMPLATE) -> dict[str, Template]:
+    """The template's blocks by name (the text before the first ``@@`` line is the file's own comment)."""
+    out: dict[str, list[str]] = {}
+    name = None
+    for line in path.read_text().splitlines():
+        if line.startswith("@@ "):
+            name = line[3:].strip()
+            if name in out:
+                raise ValueError(f"{path}: block {name!r} defined twice")
+            out[name] = []
+        elif name is not None:
+            out[name].append(line)
+    return {k: Template("\n".join(v).strip("\n")) for k, v in out.items()}
+
+
+def fill(block: str, **values: Any) -> str:
+    """The block with its placeholders filled (every one must be given: a missing value is an error)."""
+    return blocks()[block].substitute({k: str(v) for k, v in values.items()})
+
+
+def phrase(block: str, **values: Any) -> str:
+    """A block that goes inside a sentence of another: filled, on one line."""
+    return " ".join(fill(block, **values).split())
+
+
+# ------------------------------------------------------------------------------------------ formatting
+def num(value: Any, spec: str = ".3g", missing: str = "n/c") -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return missing
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return format(value, spec)
+
+
+def g(value: float) -> str:
+    """A number in %g, exponents without padding: 1e-6, not 1e-06."""
+    return re.sub(r"e([+-])0*(\d)", lambda m: "e" + ("-" if m.group(1) == "-" else "") + m.group(2), f"{value:g}")
+
+
+def pct(value: float | None, bound: str = "exact") -> str:
+    if value is None:
+        return "n/a"
+    prefix = {"lower": ">= ", "upper": "<= "}.get(bound, "")
+    return f"{prefix}{value:.1f} %"
+
+
+def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def tally(counts: Mapping[str, int]) -> str:
+    return ", ".join(f"{n} {v}" for v, n in sorted(counts.items())) or "none"
+
+
+def verdict_counts(entries: Sequence[Mapping[str, Any]], **match: Any) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for e in entries:
+        if all(e.get(k) == v for k, v in match.items()):
+            out[e["verdict"]] = out.get(e["verdict"], 0) + 1
+    return out
+
+
+def _label(kind: str) -> str:
+    return CONTROLLERS.get(kind, kind)
+
+
+def _ratio(claims: Mapping[str, Any]) -> str:
+    return f"{claims['facts']['dlismc_paper_alpha_ratio']['x']:.0e}".replace("+", "")
+
+
+def _definition(key: str) -> str:
+    fields = dict(part.split("=") for part in key.split(","))
+    return Convergence(float(fields["band"]), float(fields["dwell"]), fields["entry"]).label
+
+
+def _run(claims: Mapping[str, Any], preset: str, scene: int, controller: str) -> Mapping[str, Any]:
+    for r in claims["runs"]:
+        if (r["preset"], r["scene"], r["controller"]) == (preset, scene, controller):
+            return r
+    raise KeyError((preset, scene, controller))
+
+
+# ---------------------------------------------------------------------------------------------- report
+def render(claims: Mapping[str, Any]) -> str:
+    """The Markdown report from ``claims.json`` (its only input: every number below comes from there)."""
+    parts = [
+        _header(claims),
+        _summary(claims),
+        _noise(claims),
+        _verification(claims),
+        _convergence(claims),
+        _thrust(claims),
+        _roll(claims),
+        _robustness(claims),
+        _ablation(claims),
+        _per_run(claims),
+        _not_reproduced(claims),
+    ]
+    return "\n\n".join(p for p in parts if p).rstrip() + "\n"
+
+
+def _header(claims) -> str:
+    gen, grid, noise = claims["generated"], claims["definitions"], claims["noise_design"]
+    git, m = gen["git"], gen["machine"]
+    dirty = git["modified_tracked_files"]
+    mc = claims["monte_carlo_study"]
+    return fill(
+        "header", command=gen["command"], date=gen["date"], wall=f"{gen['wall_time_s']:.0f}", jobs=gen["jobs"],
+        hostname=m["hostname"], platform=m["platform"], cpus=m["cpus"], python=m["python"], numpy=m["numpy"],
+        scipy=m["scipy"], fmpy=m["fmpy"], commit=git["commit"],
+        dirty=(f"with uncommitted changes to {', '.join(f'`{f}`' for f in dirty)}." if dirty
+               else "with no uncommitted changes to tracked files."),
+        citation=claims["paper"]["citation"],
+        monte_carlo_file=(f"[`reproduction/{mc['file']}`](reproduction/{mc['file']}) (the Monte Carlo study)"
+                          if mc else "no Monte Carlo results (not part of this run)"),
+        stop_time=g(gen["stop_time"]), step_ms=g(gen["step_size"] * 1000),
+        default_definition=_definition(grid["default"]), n_definitions=len(grid["definitions"]),
+        bands=", ".join(g(b) for b in grid["bands"]),
+        angular_bands=", ".join(g(b * ANGULAR_PER_METRE) for b in grid["bands"]),
+        dwells=", ".join(g(d) for d in grid["dwells"]), tracking_limit=g(grid["tracking_limit"]),
+        reruns=noise["reruns"], perturbation=g(noise["perturbation"]),
+    )  # fmt: skip
+
+
+# ---------------------------------------------------------------------------------------------- summary
+def _summary_rows(claims) -> list[tuple[str, list[Mapping[str, Any]], str]]:
+    """(claim, its entries, how an entry is named) of every family of the summary."""
+    conv = claims["convergence"]
+    rv = claims["roll_verdicts"]
+    rows = []
+    for preset in PRESETS:
+        rows.append((f"DLISMC converges faster than DLPID and PID (x, y, z; both scenes), `{preset}` presets",
+                     [e for e in conv if e["preset"] == preset], "convergence"))  # fmt: skip
+    rows.append(("thrust within +-200 N and smooth (every run)", claims["thrust"], "thrust"))
+    for claim in ("DLISMC stabilises roll", "DLPID cannot stabilise roll", "compensation improves DLISMC roll"):
+        rows.append((f"{claim} under reaction torque (both presets, both modes)",
+                     [e for e in rv if e["claim"] == claim], "roll"))  # fmt: skip
+    rows.append(("DLISMC more robust to +-20 % plant model error than the baseline",
+                 claims["robustness_comparisons"], "robustness"))  # fmt: skip
+    rows.append(("each controller within 2x its nominal final error under +-20 % model error",
+                 claims["robustness"], "model"))  # fmt: skip
+    if claims["monte_carlo"]["present"]:
+        rows.append(("DLISMC better than the baseline under random disturbances (Monte Carlo)",
+                     claims["monte_carlo"]["comparisons"], "monte_carlo"))  # fmt: skip
+    return rows
+
+
+def entry_name(kind: str, e: Mapping[str, Any]) -> str:
+    """A short name of one entry of a claim family, for the summary's lists."""
+    if kind == "convergence":
+        return f"scene {e['scene']} {e['axis']} vs {e['baseline']} (`{e['preset']}`)"
+    if kind == "thrust":
+        return f"{e['controller']} `{e['preset']}` scene {e['scene']}"
+    if kind == "roll":
+        return f"scene {e['scene']}, {e['mode']} torque, `{e['preset']}`"
+    if kind == "robustness":
+        return f"DLISMC vs {e['baseline']}, scene {e['scene']} (`{e['presets']}` presets)"
+    if kind == "model":
+        return (f"{_label(e['controller'])} `{e['preset']}` scene {e['scene']}, {e['side']} {e['group']} "
+                f"x{e['factor']:g}")
+    return f"DLISMC vs {e['baseline']}, {e['metric']}"
+
+
+def _summary(claims) -> str:
+    rows = _summary_rows(claims)
+    header = ["claim (docs/MODEL.md section 9)", *ORDER]
+    body = []
+    holds, fails = [], []
+    for claim, entries, kind in rows:
+        c = verdict_counts(entries)
+        body.append([claim, *(str(c.get(v, 0)) for v in ORDER)])
+        good = [entry_name(kind, e) for e in entries if e["verdict"] == "reproduced"]
+        bad = [entry_name(kind, e) for e in entries if e["verdict"] in ("not reproduced", "depends on the definition")]
+        if kind == "model":  # too many runs to list: the tally per controller says it
+            good = [f"{claim}: {c.get('reproduced', 0)} of {len(entries)} runs"] if good else []
+            bad = [f"{claim}: {len(bad)} of {len(entries)} runs"] if bad else []
+        holds += [f"- {claim}: " + "; ".join(good)] if good and kind != "model" else [f"- {x}" for x in good]
+        fails += [f"- {claim}: " + "; ".join(bad)] if bad and kind != "model" else [f"- {x}" for x in bad]
+    return fill("summary", table=table(header, body), holds="\n".join(holds) or "- nothing",
+                fails="\n".join(fails) or "- nothing", verification=_verification_summary(claims))  # fmt: skip
+
+
+def _verification_summary(claims) -> str:
+    v = claims["verification"]
+    relay = {(r["scene"], r["controller"], r["preset"]) for r in v["relay"]}
+    within = [c for c in v["cases"] if c["within_tolerance"]]
+    outside = [c for c in v["cases"] if not c["within_tolerance"]]
+    smooth_outside = [c for c in outside if (c["scene"], c["controller"], c["preset"]) not in relay]
+    common = {"within": len(within), "cases": len(v["cases"]), "tolerance": g(v["tolerance"])}
+    if smooth_outside:
+        names = ", ".join(f"scene {c['scene']} {c['controller']} `{c['preset']}`" for c in smooth_outside)
+        return fill("verification_summary_smooth", names=names, **common)
+    if outside:
+        return fill("verification_summary_relay", outside=len(outside), **common)
+    return fill("verification_summary_all", **common)
+
+
+# ---------------------------------------------------------------------------------------------- noise
+def _noise(claims) -> str:
+    d = claims["noise_design"]
+    rows = []
+    for e in claims["noise_floor"]:
+        cells = [_label(e["controller"]), e["preset"], str(e["scene"])]
+        for name in ("position.iae", "position.final_rms", "phi.rmse", "phi.final_rms"):
+            cells.append(f"{num(e[name]['nominal'], '.4g')} +- {num(e[name]['relative'], '.2g')} %")
+        cells += [f"{e['convergence_fragile']} of {e['convergence_definitions']}",
+                  num(e["convergence_max_spread"], ".3g", "none")]  # fmt: skip
+        rows.append(cells)
+    header = ["controller", "gains", "scene", "position IAE [m s], spread", "final-20 s RMS e_pos [m], spread",
+              "roll RMS [rad], spread", "final-20 s roll RMS [rad], spread", "convergence times that come and go",
+              "largest spread of a convergence time [s]"]  # fmt: skip
+    n = claims["noise_floor"][0]["convergence_definitions"] if claims["noise_floor"] else 0
+    return fill("noise", reruns=d["reruns"], perturbation=g(d["perturbation"]), definitions=n,
+                table=table(header, rows))  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------- verification
+def _verification(claims) -> str:
+    v = claims["verification"]
+    rows = [[str(c["scene"]), c["controller"], c["preset"], num(c["max_position"], ".2e"),
+             num(c["max_attitude"], ".2e"), num(c["first_above_tolerance"], ".2f", "never"),
+             "yes" if c["within_tolerance"] else "**no**", num(c["replay_max_thrust_difference"], ".1e"),
+             "none" if not c["configuration_problems"] else "; ".join(c["configuration_problems"])]
+            for c in v["cases"]]  # fmt: skip
+    header = ["scene", "controller", "preset", "max abs position diff. [m]", "max abs attitude diff. [rad]",
+              f"first t above {g(v['tolerance'])} [s]", "within", "replay [N, N m]", "configuration"]  # fmt: skip
+    parts = [fill("verification", rtol=g(v["rtol"]), atol=g(v["atol"]), table=table(header, rows))]
+    if v["relay"]:
+        facts = claims["facts"]
+        rows = []
+        for r in v["relay"]:
+            h, cm, rm = r["horizon"], r["cosim_metrics"], r["reference_metrics"]
+            rows.append([str(r["scene"]), r["controller"], r["preset"], num(h.get("1"), ".2f", "never"),
+                         num(h.get("4"), ".2f", "never"), g(r["horizon_required"]), num(r["reference_drift"], ".2e"),
+                         num(r["reference_drift_first_above"], ".2f", "never"),
+                         f"{num(r['local_position'], '.1e')} / {num(r['local_attitude'], '.1e')}",
+                         f"{num(cm['position.iae'], '.4g')} / {num(rm['position.iae'], '.4g')}",
+                         f"{num(cm['position.final_rms'], '.3g')} / {num(rm['position.final_rms'], '.3g')}"])
+        header = ["scene", "controller", "preset", f"{g(v['tolerance'])} kept until [s], 1 RK4 substep",
+                  "... 4 substeps", "required [s]", "reference vs tight reference: max diff. [m, rad]",
+                  f"... first t above {g(v['tolerance'])} [s]", "max one-step error pos. [m] / att. [rad]",
+                  "position IAE co-sim / ref. [m s]", "final-20 s RMS co-sim / ref. [m]"]  # fmt: skip
+        parts.append(fill("verification_relay", ratio=_ratio(claims), nu_d=g(facts["dlismc_nu_d_max_linear"]),
+                          kp_y=g(facts["dlpid_paper"]["Kp_y"]), kp_v=g(facts["dlpid_paper"]["Kp_v"]),
+                          tight_rtol=g(v["tight_rtol"]), tight_atol=g(v["tight_atol"]), tight_steps=v["tight_steps"],
+                          tolerance=g(v["tolerance"]), table=table(header, rows)))  # fmt: skip
+    for o in v["order"]:
+        what = ", ".join(f"{k} = {val:g}" for k, val in o["parameters"].items()) or "the nominal plant"
+        parts.append(fill(
+            "verification_order", controller=o["controller"], preset=o["preset"], scene=o["scene"], what=what,
+            errors=", ".join(f"{s} substep(s): {num(e, '.3e')}" for s, e in zip(o["substeps"], o["errors"],
+                                                                                strict=True)),
+            ratios=", ".join(num(r, ".1f") for r in o["ratios"]),
+            successive=", ".join(num(r, ".1f") for r in o["successive_ratios"]),
+            tight_rtol=g(v["tight_rtol"]), tight_steps=v["tight_steps"],
+            reference_error=num(o["reference_error"], ".1e"),
+            explanation=phrase("order_smooth" if o["parameters"] else "order_nominal"),
+        ))  # fmt: skip
+    return "\n\n".join(parts)
+
+
+# ------------------------------------------------------------------------------------------ convergence
+def _convergence(claims) -> str:
+    grid = claims["definitions"]
+    parts = [fill("convergence", default_definition=_definition(grid["default"]),
+                  n_definitions=len(grid["definitions"]))]  # fmt: skip
+    for preset in PRESETS:
+        rows = []
+        for e in claims["convergence"]:
+            if e["preset"] != preset:
+                continue
+            rows.append([str(e["scene"]), e["axis"], e["baseline"], pct(e["paper"]), num(e["t_dlismc"], ".2f"),
+                         num(e["t_baseline"], ".2f"), pct(e["ours"], e["bound"]), tally(e["counts"]), e["verdict"],
+                         e["why"]])  # fmt: skip
+        header = ["scene", "axis", "DLISMC vs", "paper", "t_conv DLISMC [s]", "t_conv baseline [s]", "ours",
+                  "outcomes over the grid", "verdict", "why"]  # fmt: skip
+        parts.append(fill("convergence_table", preset=preset, table=table(header, rows)))
+    return "\n\n".join(parts)
+
+
+def _thrust(claims) -> str:
+    c = claims["criteria"]
+    rows = [[e["preset"], str(e["scene"]), e["controller"], e["gains"], num(e["max_commanded"], ".1f"),
+             num(e["max_applied"], ".1f"), num(100 * e["saturated_fraction"], ".1f"),
+             num(None if e["saturated_after_transient"] is None else 100 * e["saturated_after_transient"], ".1f"),
+             num(e["jumps_per_s"], ".2f"), num(e["within_limit"]), num(e["smooth"]), e["verdict"]]
+            for e in claims["thrust"]]  # fmt: skip
+    header = ["preset", "scene", "controller", "gains", "max abs commanded [N, N m]", "max abs applied [N, N m]",
+              "time at limit, whole run [%]", "... after transient [%]", "jumps per s", "within +-200", "smooth",
+              "verdict"]  # fmt: skip
+    return fill("thrust", statement=claims["paper"]["statements"]["thrust"], transient=g(c["transient_fraction"]),
+                jump=g(c["jump_fraction"] * 100), smooth_sat=g(c["smooth_saturated_fraction"] * 100),
+                smooth_jumps=g(c["smooth_jumps_per_s"]), table=table(header, rows),
+                figure=claims["extra_figures"]["chattering"])  # fmt: skip
+
+
+def _roll(claims) -> str:
+    st = claims["paper"]["statements"]
+    rows = []
+    for e in claims["roll_verdicts"]:
+        if e["claim"].startswith("compensation"):
+            detail = f"change {e['change']:+.1f} % (noise floor {e['noise_margin']:.2g} %)"
+            outcomes = "-"
+        else:
+            detail = (f"stabilised: {num(e['stabilised'])}, without torque: {num(e['stabilised_without_torque'])}"
+                      if e["controller"] == "dlpid" else f"stabilised: {num(e['stabilised'])}")
+            outcomes = tally(e["counts"])
+        rows.append([e["claim"], e["preset"], str(e["scene"]), e["mode"], "on" if e["compensation"] else "off",
+                     num(e["roll_rms"], ".3g"), num(e["roll_final_rms"], ".3g"), detail, outcomes, e["verdict"],
+                     e["why"]])  # fmt: skip
+    header = ["claim", "preset", "scene", "reaction torque", "compensation", "roll RMS [rad]",
+              "final-20 s roll RMS [rad]", "default definition", "outcomes over the grid", "verdict", "why"]
+    ablation_rows = []
+    for e in claims["roll"]:
+        change = num(e["compensation_change"], "+.1f") + " %" if e["compensation_change"] is not None else "n/a"
+        ablation_rows.append([_label(e["controller"]), e["preset"], str(e["scene"]), e["mode"],
+                              num(e["roll_rms_off"], ".3g"), num(e["roll_rms_on"], ".3g"), change,
+                              num(e["roll_final_rms_off"], ".3g"), num(e["roll_final_rms_on"], ".3g"),
+                              f"{num(e['stabilised_off'])} / {num(e['stabilised_on'])}",
+                              num(e["reaction_torque_max_off"], ".2f")])  # fmt: skip
+    ablation_header = ["controller", "preset", "scene", "reaction torque", "roll RMS, comp. off [rad]",
+                       "... on [rad]", "change", "final-20 s roll RMS off [rad]", "... on [rad]",
+                       "stabilised off / on", "max abs T_f (comp. off) [N m]"]  # fmt: skip
+    figures = "\n\n".join(f"![roll error with and without compensation]({p})" for p in claims["extra_figures"]["roll"])
+    bands = claims["definitions"]["bands"]
+    return fill("roll", roll_statement=st["roll"], compensation_statement=st["compensation"],
+                angular_bands=", ".join(g(b * ANGULAR_PER_METRE) for b in bands),
+                min_reduction=g(claims["criteria"]["compensation_min_reduction"]), table=table(header, rows),
+                ablation_table=table(ablation_header, ablation_rows), figures=figures)  # fmt: skip
+
+
+def _robustness(claims) -> str:
+    d = claims["ablation_design"]
+    robustness = claims["robustness"]
+    groups = sorted({(e["controller"], e["preset"], e["side"]) for e in robustness},
+                    key=lambda k: (list(CONTROLLERS).index(k[0]), k[1], k[2]))  # fmt: skip
+    rows = []
+    for controller, preset, side in groups:
+        for scene in SCENES:
+            es = [e for e in robustness if (e["controller"], e["preset"], e["side"], e["scene"]) ==
+                  (controller, preset, side, scene)]  # fmt: skip
+            if not es:
+                continue
+            worst = max(es, key=lambda e: e["ratio"])
+            rows.append([_label(controller), preset, side, str(scene), num(es[0]["position_final_rms_nominal"], ".3g"),
+                         f"{num(worst['ratio'], '.2f')} ({worst['group'].split(' (')[0]} x{worst['factor']:g})",
+                         tally(verdict_counts(es))])  # fmt: skip
+    header = ["controller", "gains", "side", "scene", "nominal final-20 s RMS [m]",
+              "worst ratio perturbed / nominal", "verdicts of the 6 perturbed runs"]  # fmt: skip
+    comparisons = [[e["presets"], str(e["scene"]), e["baseline"],
+                    "; ".join(f"{k.split(' (')[0]} x{k.rsplit('x', 1)[1]}: {a:.2f} / {b:.2f}"
+                              for k, (a, b) in e["ratios"].items()),
+                    tally(e["counts"]), e["verdict"]] for e in claims["robustness_comparisons"]]  # fmt: skip
+    comparison_header = ["presets", "scene", "DLISMC vs", "ratio DLISMC / baseline per perturbation",
+                         "outcomes", "verdict"]  # fmt: skip
+    runs = [[_label(e["controller"]), e["preset"], str(e["scene"]), e["side"], e["group"], f"{e['factor']:g}",
+             num(e["position_final_rms"], ".3g"), num(e["position_final_rms_nominal"], ".3g"), num(e["ratio"], ".2f"),
+             num(e["roll_rms"], ".4f"), num(e["roll_rms_nominal"], ".4f"), e["verdict"]] for e in robustness]
+    runs_header = ["controller", "gains", "scene", "side", "parameters scaled", "factor",
+                   "final-20 s RMS [m]", "nominal [m]", "ratio", "roll RMS [rad]", "nominal [rad]", "verdict"]
+    text = fill("robustness", statement=claims["paper"]["statements"]["robustness"],
+                factors=", ".join(g(f) for f in d["model_factors"]), groups="; ".join(d["model_groups"]),
+                factor=g(claims["criteria"]["robust_final_rms_factor"]), table=table(header, rows),
+                comparisons=table(comparison_header, comparisons), runs=table(runs_header, runs))  # fmt: skip
+    return text + "\n\n" + _monte_carlo(claims)
+
+
+def _monte_carlo(claims) -> str:
+    mc, study = claims["monte_carlo"], claims["monte_carlo_study"]
+    if not mc["present"]:
+        return fill("monte_carlo_missing", reason=claims["generated"].get("monte_carlo_reason") or "no results file")
+    names = {"position.iae": "position IAE [m s]", "position.final_rms": "final-20 s RMS e_pos [m]",
+             "phi.rmse": "roll RMS [rad]", "phi.final_rms": "final-20 s roll RMS [rad]"}  # fmt: skip
+    rows = []
+    for e in mc["cases"]:
+        cells = [e["case"], e["preset"], f"{e['completed']} / {e['samples']}"]
+        for m in names:
+            q = e[m]
+            cells.append(f"{num(q['median'], '.4g')} ({num(q['q1'], '.4g')}-{num(q['q3'], '.4g')})")
+        rows.append(cells)
+    comparisons = [[f"DLISMC vs {c['baseline']}", names[c["metric"]], str(c["draws"]), str(c["better"]),
+                    str(c["worse"]), str(c["tied"]), num(c["noise_margin"], ".2g"), c["verdict"]]
+                   for c in mc["comparisons"]]  # fmt: skip
+    return fill("monte_carlo", file=study["file"], description=study["study"]["description"],
+                completed=mc["completed"], samples=mc["samples"],
+                table=table(["case", "gains", "completed", *names.values()], rows),
+                share=g(100 * claims["criteria"]["monte_carlo_share"]),
+                comparisons=table(["comparison", "metric", "realisations", "DLISMC better", "worse", "within noise",
+                                   "noise floor", "verdict"], comparisons),
+                figure=claims["extra_figures"]["monte_carlo"])  # fmt: skip
+
+
+def _ablation(claims) -> str:
+    d = claims["ablation_design"]
+    entries = sorted((e for e in claims["ablation"] if e["study"] == "reaction_torque"),
+                     key=lambda e: (e["controller"], e["preset"], e["scene"], e["factors"]["mode"],
+                                    e["factors"]["compensation"]))  # fmt: skip
+    rows = [[_label(e["controller"]), e["preset"], str(e["scene"]), e["factors"]["mode"],
+             "on" if e["factors"]["compensation"] else "off", num(e["metrics"]["phi.rmse"], ".4f"),
+             num(e["metrics"]["position.iae"], ".1f"), num(e["metrics"]["position.final_rms"], ".3f"),
+             num(e["metrics"]["reaction_torque.max_abs"], ".2f")] for e in entries]  # fmt: skip
+    header = ["controller", "gains", "scene", "mode", "compensation", "roll RMS [rad]", "position IAE [m s]",
+              "final-20 s RMS e_pos [m]", "max abs T_f [N m]"]  # fmt: skip
+    eps_rows = [[str(e["scene"]), g(e["factor"]), num(e["position_iae"], ".3f"), num(e["position_final_rms"], ".4f"),
+                 num(e["roll_rms"], ".4f"), num(100 * e["saturated_fraction"], ".1f")] for e in claims["eps"]]
+    eps_header = ["scene", "eps factor", "position IAE [m s]", "final-20 s RMS e_pos [m]", "roll RMS [rad]",
+                  "time at limit, worst channel [%]"]  # fmt: skip
+    return fill("ablation", modes=", ".join(d["reaction_torque_modes"]), table=table(header, rows),
+                eps_factors=", ".join(g(f) for f in d["eps_factors"]), eps_table=table(eps_header, eps_rows))
+
+
+def _per_run(claims) -> str:
+    parts = [fill("per_run")]
+    for preset in PRESETS:
+        for scene in SCENES:
+            figs = claims["figures"].get(preset, {}).get(str(scene), [])
+            rows = []
+            for controller in CONTROLLERS.values():
+                try:
+                    r = _run(claims, preset, scene, controller)
+                except KeyError:
+                    continue
+                mm = r["metrics"]
+                sat = max(mm.get(f"tau_{a}.saturated_fraction") or 0.0 for a in AXES)
+                force = sum(mm.get(f"tau_{a}.chattering") or 0.0 for a in AXES[:3])
+                moment = sum(mm.get(f"tau_{a}.chattering") or 0.0 for a in AXES[3:])
+                final = mm.get("position.final_rms")
+                rows.append([controller, r["gains"], r["status"], "yes" if final is not None and final <= claims[
+                    "definitions"]["tracking_limit"] else "**no**", num(mm.get("x.convergence_time"), ".2f"),
+                    num(mm.get("y.convergence_time"), ".2f"), num(mm.get("z.convergence_time"), ".2f"),
+                    num(mm.get("position.iae"), ".1f"), num(final, ".3f"), num(mm.get("position.final_max"), ".3f"),
+                    num(mm.get("phi.rmse"), ".4f"), num(100 * sat, ".1f"), num(force, ".0f"), num(moment, ".0f")])
+            header = ["controller", "gains", "status", "tracks", "t_conv x [s]", "t_conv y [s]", "t_conv z [s]",
+                      "position IAE [m s]", "final-20 s RMS e_pos [m]", "final-20 s max e_pos [m]", "roll RMS [rad]",
+                      "time at limit, worst channel [%]", "TV(tau) u, v, w [N]", "TV(tau) p, q, r [N m]"]
+            links = " | ".join(f"[{Path(p).stem}]({p})" for p in figs) or "(no figures)"
+            parts.append(fill("per_run_scene", preset=preset, scene=scene, links=links, table=table(header, rows),
+                              trajectory=figs[0] if figs else ""))  # fmt: skip
+    return "\n\n".join(parts)
+
+
+# ------------------------------------------------------------------------------------------ not reproduced
+def _not_reproduced(claims) -> str:
+    """Why we differ from the paper, each reason stated only when the run's numbers show it."""
+    items = []
+    facts = claims["facts"]
+    veh = facts["vehicle"]
+    thrust = {(e["preset"], e["scene"], e["controller"]): e for e in claims["thrust"]}
+    jump = claims["criteria"]["jump_fraction"] * 100
+    for scene in SCENES:
+        e, t = thrust.get(("paper", scene, "DLISMC")), thrust.get(("tuned", scene, "DLISMC"))
+        if not (e and t) or e["smooth"]:
+            continue
+        by = e["saturated_after_transient_by_axis"]
+        relay = all(x is not None and x > 0.5 for x in (by["u"], by["v"], by["w"]))
+        items.append(fill(
+            "item_thrust", scene=scene, limit=g(claims["paper"]["thrust_limit"]), sat_u=num(by["u"], ".0%"),
+            sat_v=num(by["v"], ".0%"), sat_w=num(by["w"], ".0%"), jump=g(jump), jumps=num(e["jumps_per_s"], ".1f"),
+            relay=": " + phrase("item_thrust_relay", ratio=_ratio(claims), nu_d=g(facts["dlismc_nu_d_max_linear"]))
+            if relay else "",
+            tuned_sat=num(t["saturated_after_transient"], ".0%"), tuned_jumps=num(t["jumps_per_s"], ".2f"),
+            tuned_smooth="smooth by our criterion" if t["smooth"] else "not smooth by our criterion either",
+        ))  # fmt: skip
+    noise = {(e["controller"], e["preset"], e["scene"]): e for e in claims["noise_floor"]}
+    for scene in SCENES:
+        rows = [e for e in claims["eps"] if e["scene"] == scene]
+        if not rows:
+            continue
+        iae = [e["position_iae"] for e in rows]
+        spread = 100 * (max(iae) - min(iae)) / min(iae) if min(iae) > 0 else math.inf
+        floor = noise.get(("dlismc", "paper", scene), {}).get("position.iae", {}).get("relative")
+        small = floor is not None and spread <= 2 * floor
+        conclusion = phrase("eps_small" if small else "eps_large", noise=num(floor, ".2g"))
+        items.append(fill("item_eps", scene=scene, factors=", ".join(g(e["factor"]) for e in rows),
+                          iae=", ".join(num(x, ".5g") for x in iae), spread=num(spread, ".2f"),
+                          conclusion=conclusion))  # fmt: skip
+    for scene in SCENES:
+        try:
+            r = _run(claims, "paper", scene, "DLPID")
+        except KeyError:
+            continue
+        final = r["metrics"].get("position.final_rms")
+        if final is None or final <= claims["definitions"]["tracking_limit"]:
+            continue
+        items.append(fill("item_dlpid", scene=scene, final=num(final, ".3g"),
+                          sat=num(r["extras"].get("tau_v.saturated_after_transient"), ".0%"),
+                          kp_u=g(facts["dlpid_paper"]["Kp_u"]), m0=g(veh["m0"])))  # fmt: skip
+    conv = [e for e in claims["convergence"] if e["verdict"] in ("not reproduced", "depends on the definition")]
+    if conv:
+        failing: dict[str, int] = {}
+        for e in conv:
+            for key, outcome in e["outcomes"].items():
+                if outcome != "holds":
+                    failing[key] = failing.get(key, 0) + 1
+        common = sorted(failing.items(), key=lambda kv: (-kv[1], kv[0]))[:3]
+        items.append(fill(
+            "item_convergence", n=len(conv), total=len(claims["convergence"]),
+            list="; ".join(f"{e['preset']} scene {e['scene']} {e['axis']} vs {e['baseline']} ({e['verdict']})"
+                           for e in conv),
+            common="; ".join(f"{_definition(k)} ({n} of {len(conv)})" for k, n in common),
+        ))  # fmt: skip
+    rv = [e for e in claims["roll_verdicts"] if e["verdict"] in ("not reproduced", "depends on the definition")]
+    if rv:
+        measured = max((e["reaction_torque_max_off"] or 0.0) for e in claims["roll"] if e["mode"] == "propeller")
+        items.append(fill(
+            "item_roll", n=len(rv), list="; ".join(f"{e['claim']} (scene {e['scene']}, {e['mode']} torque, "
+                                                   f"`{e['preset']}`: {e['verdict']})" for e in rv),
+            bound=f"{veh['reaction_torque_bound']:.2f}", measured=f"{measured:.2f}",
+            restoring=f"{veh['restoring_moment']:.1f}",
+            static=f"{veh['reaction_torque_bound'] / veh['restoring_moment']:.3f}",
+        ))  # fmt: skip
+    rb = [e for e in claims["robustness"] if e["verdict"] == "not reproduced"]
+    if rb:
+        items.append(fill("item_robustness", n=len(rb), list="; ".join(
+            f"{_label(e['controller'])} `{e['preset']}` scene {e['scene']}, {e['side']} {e['group'].split(' (')[0]} "
+            f"x{e['factor']:g} ({e['position_final_rms']:.3g} m against {e['position_final_rms_nominal']:.3g} m)"
+            for e in rb)))  # fmt: skip
+    mc = [c for c in claims["monte_carlo"]["comparisons"] if c["verdict"] != "reproduced"]
+    if mc:
+        items.append(fill("item_monte_carlo", list="; ".join(
+            f"vs {c['baseline']}, {c['metric']}: better in {c['better']} of {c['draws']}, worse in {c['worse']} "
+            f"({c['verdict']})" for c in mc)))  # fmt: skip
+    return fill("not_reproduced", items="\n".join(items) or "- nothing")
+
+
