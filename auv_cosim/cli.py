@@ -260,7 +260,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--metrics", nargs="+", help="metrics to plot (default: the study's [plot] metrics)")
     p.set_defaults(func=cmd_sweep_plot)
 
-    p = sub.add_parser("report", help="the reproduction report: docs/REPRODUCTION.md from a fresh run")
+    p = sub.add_parser("report", help="the reproduction report from a fresh run, under results/report (--docs: over "
+                       "the committed docs/REPRODUCTION.md)")
     from .verification.options import add_arguments as add_report_arguments
 
     add_report_arguments(p)

@@ -83,6 +83,7 @@ def generate(
     out = Path(out)
     docs = Path(docs) if docs is not None else out
     started = _dt.datetime.now(_dt.UTC)
+    git = runs.git_info()  # before this run rewrites its own outputs, which may be tracked files
     study = runs.read_monte_carlo(monte_carlo) if monte_carlo is not None else None
     data = docs / DATA_DIR
     if data.exists():
@@ -114,7 +115,7 @@ def generate(
             "command": command,
             "date": started.isoformat(timespec="seconds"),
             "machine": runs.machine_info(),
-            "git": runs.git_info(),
+            "git": git,
             "stop_time": stop_time,
             "step_size": step_size,
             "jobs": jobs or os.cpu_count(),
