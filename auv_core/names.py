@@ -50,7 +50,7 @@ VEHICLE_UNITS = {
     "g": "m/s2",
     "tau_max": NO_SINGLE_UNIT,  # the limit of every DOF: N on u, v, w and N.m on p, q, r
 }
-"""The unit of each Real vehicle parameter (MODEL.md section 6; c_cor is an Integer, the mode a String)."""
+"""The unit of each Real vehicle parameter (docs/MODEL.md section 6; c_cor is an Integer, the mode a String)."""
 
 OPTION_UNITS = {
     "nu_d_max_linear": "m/s",
@@ -151,7 +151,7 @@ def _smc_units(error: str) -> tuple[str, str, str]:
 def controller_units(kind: str) -> dict[str, str]:
     """The unit of every Real parameter of controller ``kind`` (``dlismc``, ``pid``, ``dlpid``), by name.
 
-    Gains from their control laws (MODEL.md 7.1-7.3): a DLISMC loop on an error in unit U has alpha1 in
+    Gains from their control laws (docs/MODEL.md 7.1-7.3): a DLISMC loop on an error in unit U has alpha1 in
     1/U, alpha2 in 1/(U.s), eps in 1/s; a PID from an error in U to an output in Y has Kp in Y/U, Ki in
     Y/(U.s), Kd in Y.s/U, the output being the generalised force of the coordinate's axis (PID, inner loop
     of DLPID) or the reference rate U/s (outer loop of DLPID). Options and the vehicle model follow.
@@ -178,12 +178,12 @@ def controller_units(kind: str) -> dict[str, str]:
 
 
 def disturbance_units(axis: str) -> dict[str, str]:
-    """The unit of each coefficient of tau_d on ``axis`` (MODEL.md section 4)."""
+    """The unit of each coefficient of tau_d on ``axis`` (docs/MODEL.md section 4)."""
     force = FORCE_UNITS[axis]
     return {"amplitude": force, "omega": "rad/s", "phase": "rad", "bias": force, "noise_rms": force}
 
 
 def reference_units(coordinate: str) -> dict[str, str]:
-    """The unit of each coefficient of the custom reference path of ``coordinate`` (MODEL.md section 5)."""
+    """The unit of each coefficient of the custom reference path of ``coordinate`` (docs/MODEL.md section 5)."""
     unit = COORDINATE_UNITS[coordinate]
     return {"offset": unit, "rate": derivative_unit(unit, 1), "amplitude": unit, "omega": "rad/s", "phase": "rad"}

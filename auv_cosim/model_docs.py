@@ -217,10 +217,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not args.check:
         from fmus.build import build_all
-        from fmus.build_c import build_c_fmu
+        from fmus.build_c import build_c_fmus
 
         build_all(FMU_BUILD_DIR, log=None)
-        build_c_fmu(FMU_BUILD_DIR)
+        build_c_fmus(FMU_BUILD_DIR, log=None)
     stale = []
     for path, text in documents().items():
         if path.read_text() != text:

@@ -70,9 +70,9 @@ def files() -> dict[Path, str]:
 
 
 def test_the_generated_tables_of_model_and_interfaces_are_current(fmu_paths):
-    from fmus.build_c import build_c_fmu
+    from fmus.build_c import build_c_fmus
 
-    build_c_fmu(ROOT / "build" / "fmus")
+    build_c_fmus(ROOT / "build" / "fmus", log=None)
     for path, text in model_docs.documents().items():
         assert path.read_text() == text, f"{path} is stale: run `python -m auv_cosim.model_docs`"
 

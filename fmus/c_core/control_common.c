@@ -1,6 +1,6 @@
 /*
  * Building blocks of the sampled-data controllers (control_common.h): auv_core/control/common.py
- * operation for operation. MODEL.md section 7; docs/CONTROLLERS.md "Sampled-data semantics".
+ * operation for operation. docs/MODEL.md section 7; docs/CONTROLLERS.md "Sampled-data semantics".
  */
 #include "control_common.h"
 

@@ -1,5 +1,5 @@
 /*
- * Building blocks shared by the sampled-data controllers (auv_core/control/common.py, MODEL.md
+ * Building blocks shared by the sampled-data controllers (auv_core/control/common.py, docs/MODEL.md
  * section 7, docs/CONTROLLERS.md): sat(), angle wrapping, the exactly discretised first-order derivative
  * filter, a bank of six discrete PID channels, thrust limiting with reaction-torque compensation, and the
  * finite-input check.
@@ -16,7 +16,7 @@
 
 #include "params.h"
 
-/* Saturation of paper Eq. 13 (MODEL.md 7.1, 8.6): s for |s| <= 1, sign(s) otherwise; NaN passes. */
+/* Saturation of paper Eq. 13 (docs/MODEL.md 7.1, 8.6): s for |s| <= 1, sign(s) otherwise; NaN passes. */
 double auv_sat(double s);
 
 /* The angle a wrapped to (-pi, pi] (rad). remainder() is exact, like Python's math.remainder; an infinite
@@ -38,7 +38,7 @@ typedef struct {
 AuvFilter auv_filter(double h_prev, double time_constant);
 
 /*
- * Clip a commanded thrust to +-tau_max with optional static reaction-torque compensation (MODEL.md 3,
+ * Clip a commanded thrust to +-tau_max with optional static reaction-torque compensation (docs/MODEL.md 3,
  * 7.1): tau_u is clipped first, T^_f = reaction_torque(clip(tau_u), tau_p) is subtracted from tau[3] (in
  * place, as in Python), then every component is clipped into out; clipped[j] = (out[j] != tau[j]).
  */
@@ -64,7 +64,7 @@ int auv_configure_reaction_model(const AuvParameterTable *table, const void *par
 /* ----------------------------------------------------------------------------------- PID bank */
 
 /*
- * Six discrete PID channels, u_n = Kp e_n + I_n - Kd y_n (MODEL.md 7.2, 7.3; common.PidBank). I is the
+ * Six discrete PID channels, u_n = Kp e_n + I_n - Kd y_n (docs/MODEL.md 7.2, 7.3; common.PidBank). I is the
  * integral term itself (Ki applied), I_{n+1} = I_n + h Ki e_n; y is the filtered finite difference of the
  * measurement (derivative on measurement), differences of angle channels wrapped.
  */

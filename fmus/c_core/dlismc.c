@@ -1,5 +1,5 @@
 /*
- * The DLISMC (dlismc.h; paper Section 3, Eqs. 11-27; MODEL.md 7.1; docs/CONTROLLERS.md):
+ * The DLISMC (dlismc.h; paper Section 3, Eqs. 11-27; docs/MODEL.md 7.1; docs/CONTROLLERS.md):
  * auv_core/control/dlismc.py operation for operation.
  */
 #include "dlismc.h"
@@ -15,7 +15,7 @@
 #define AUV_TABLE_TYPE AuvDlismcParams
 AUV_PARAMETER_TABLE(dlismc, AUV_DLISMC_PARAMETERS)
 
-/* The controller's vehicle model: the plant's parameters under the same names (MODEL.md 7.1). */
+/* The controller's vehicle model: the plant's parameters under the same names (docs/MODEL.md 7.1). */
 static AuvVehicleParams model_params(const AuvDlismcParams *params) {
     AuvVehicleParams vehicle;
     AUV_VEHICLE_PARAMETERS(AUV_COPY_VEHICLE_FIELD)
@@ -86,7 +86,7 @@ int auv_dlismc_output(AuvDlismc *c, double time, const double measured[12], cons
     const int started = s->started;
     AuvDlismcSample x;
 
-    /* Position loop (Eqs. 11-13), then nu_d = J^-1 eta_dot_r (MODEL.md 7.1). */
+    /* Position loop (Eqs. 11-13), then nu_d = J^-1 eta_dot_r (docs/MODEL.md 7.1). */
     for (int k = 0; k < 6; k++) x.e[k] = measured[k] - reference[k];
     for (int k = 3; k < 6; k++) {
         if (isinf(x.e[k])) return auv_fail_domain(message, size);

@@ -1,5 +1,5 @@
 /*
- * Dual-loop integral sliding-mode controller, DLISMC (paper Section 3, Eqs. 11-27; MODEL.md section 7.1;
+ * Dual-loop integral sliding-mode controller, DLISMC (paper Section 3, Eqs. 11-27; docs/MODEL.md section 7.1;
  * docs/CONTROLLERS.md): auv_core/control/dlismc.py as a sampled-data controller.
  *
  * Position loop per coordinate k: e = eta_k - eta_dk (angles wrapped), S = alpha1 e + h,

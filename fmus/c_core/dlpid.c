@@ -1,5 +1,5 @@
 /*
- * The dual-loop PID (dlpid.h; paper Section 4.1, Table 2; MODEL.md 7.3; docs/CONTROLLERS.md):
+ * The dual-loop PID (dlpid.h; paper Section 4.1, Table 2; docs/MODEL.md 7.3; docs/CONTROLLERS.md):
  * auv_core/control/dlpid.py operation for operation.
  */
 #include "dlpid.h"

@@ -1,5 +1,5 @@
 /*
- * Dual-loop PID, DLPID (paper Section 4.1, Table 2; MODEL.md section 7.3; docs/CONTROLLERS.md):
+ * Dual-loop PID, DLPID (paper Section 4.1, Table 2; docs/MODEL.md section 7.3; docs/CONTROLLERS.md):
  * auv_core/control/dlpid.py as a sampled-data controller.
  *
  * Outer loop per coordinate k: e = eta_dk - eta_k (angles wrapped), eta_dot_r = eta_dot_d + PID(e),

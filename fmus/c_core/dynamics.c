@@ -1,5 +1,5 @@
 /*
- * Rigid-body dynamics, M nu_dot + n(nu, eta) = tau (dynamics.h; paper Eq. 10, MODEL.md section 2):
+ * Rigid-body dynamics, M nu_dot + n(nu, eta) = tau (dynamics.h; paper Eq. 10, docs/MODEL.md section 2):
  * auv_core/dynamics.py operation for operation, on the constants AuvVehicle holds.
  */
 #include "dynamics.h"

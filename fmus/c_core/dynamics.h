@@ -1,5 +1,5 @@
 /*
- * Rigid-body dynamics of the 6-DOF vehicle, M nu_dot + n(nu, eta) = tau (paper Eq. 10, MODEL.md
+ * Rigid-body dynamics of the 6-DOF vehicle, M nu_dot + n(nu, eta) = tau (paper Eq. 10, docs/MODEL.md
  * section 2), as auv_core/dynamics.py computes it, on the constants of an AuvVehicle (params.h).
  */
 #ifndef AUV_C_CORE_DYNAMICS_H
@@ -15,7 +15,7 @@ void auv_nonlinear_terms_at(const AuvAttitude *a, const double nu[6], const AuvV
 /* The diagonal of M (m0, m0, m0, Ixx, Iyy, Izz); the coupling m0 zG is v->mzg (auv_core inertia_terms). */
 void auv_inertia_diagonal(const AuvVehicle *v, double diagonal[6]);
 
-/* M of MODEL.md section 2, row-major 6x6. */
+/* M of docs/MODEL.md section 2, row-major 6x6. */
 void auv_mass_matrix(const AuvVehicle *v, double M[36]);
 
 /* nu_dot = M^-1 rhs through M's two 2x2 blocks (u, q) and (v, p). */

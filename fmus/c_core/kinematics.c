@@ -91,6 +91,6 @@ int auv_check_pitch(double theta, const double *time, char *message, size_t size
     }
     return auv_fail(message, size, AUV_SINGULAR_ATTITUDE,
                     "theta = %s rad is within %s rad of +-pi/2%s: the Euler-angle transform T(eta) is "
-                    "singular there (MODEL.md section 1)",
+                    "singular there (docs/MODEL.md section 1)",
                     value, margin, when);
 }

@@ -1,5 +1,5 @@
 /*
- * Kinematics of the 6-DOF vehicle: eta_dot = J(eta) nu and its inverse (paper Eqs. 1-6, MODEL.md
+ * Kinematics of the 6-DOF vehicle: eta_dot = J(eta) nu and its inverse (paper Eqs. 1-6, docs/MODEL.md
  * section 1), as auv_core/kinematics.py computes them. Row-major 3x3 matrices as double[9].
  */
 #ifndef AUV_C_CORE_KINEMATICS_H
@@ -21,7 +21,7 @@ typedef struct {
 
 void auv_attitude(double phi, double theta, double psi, AuvAttitude *a);
 
-/* Body-to-inertial rotation R(phi, theta, psi) (paper Eqs. 1, 4; the form consistent with Eq. 6, MODEL.md 8.2). */
+/* Body-to-inertial rotation R(phi, theta, psi) (paper Eqs. 1, 4; the form consistent with Eq. 6, docs/MODEL.md 8.2). */
 void auv_rotation_matrix(double phi, double theta, double psi, double R[9]);
 
 /* T(phi, theta) mapping (p, q, r) to the Euler-angle rates (paper Eq. 5). */
@@ -31,7 +31,7 @@ void auv_attitude_transform(double phi, double theta, double T[9]);
 void auv_eta_dot(const double eta[6], const double nu[6], double eta_dot[6]);
 void auv_eta_dot_at(const AuvAttitude *a, const double nu[6], double eta_dot[6]);
 
-/* nu = J(eta)^-1 eta_rate (MODEL.md 7.1): R^T for the linear part, the exact inverse of T for the angular. */
+/* nu = J(eta)^-1 eta_rate (docs/MODEL.md 7.1): R^T for the linear part, the exact inverse of T for the angular. */
 void auv_body_velocity(const double eta[6], const double eta_rate[6], double nu[6]);
 
 /*

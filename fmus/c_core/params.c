@@ -241,7 +241,7 @@ int auv_vehicle_check(const AuvVehicleParams *p, char *message, size_t size) {
     if (p->c_cor != 1 && p->c_cor != 2)
         return auv_fail_int(message, size, "c_cor", p->c_cor, "must be 1 (physical) or 2 (paper's literal factor)");
     if ((status = require_mode(p->reaction_torque_mode, message, size))) return status;
-    /* M of MODEL.md section 2 is positive definite iff both 2x2 blocks (u,q) and (v,p) are. */
+    /* M of docs/MODEL.md section 2 is positive definite iff both 2x2 blocks (u,q) and (v,p) are. */
     double coupling = p->m0 * pow(p->zG, 2.0); /* self.m0 * self.zG**2: CPython's ** calls pow() */
     char reason[128], text[40];
     auv_format_g(coupling, 6, text, sizeof text);

@@ -82,7 +82,7 @@ int auv_check_parameter_rules(const AuvParameterTable *table, const void *params
 
 /* ------------------------------------------------------------------------------ vehicle parameters */
 
-/* The vehicle parameters of MODEL.md section 6 (auv_core.params.VehicleParams, in its field order). */
+/* The vehicle parameters of docs/MODEL.md section 6 (auv_core.params.VehicleParams, in its field order). */
 #define AUV_VEHICLE_PARAMETERS(X)                                                                          \
     X(REAL, m0, MODEL) X(REAL, Ixx, MODEL) X(REAL, Iyy, MODEL) X(REAL, Izz, MODEL) X(REAL, zG, MODEL)   \
     X(REAL, dt1, MODEL) X(REAL, dt2, MODEL) X(REAL, d1, MODEL) X(REAL, d2, MODEL)                        \
@@ -96,7 +96,7 @@ typedef struct {
 
 extern const AuvParameterTable auv_vehicle_parameter_table;
 
-/* Reaction-torque models of MODEL.md section 3 (auv_core.params.REACTION_TORQUE_MODES). */
+/* Reaction-torque models of docs/MODEL.md section 3 (auv_core.params.REACTION_TORQUE_MODES). */
 typedef enum { AUV_REACTION_PROPELLER = 0, AUV_REACTION_PAPER = 1, AUV_REACTION_OFF = 2 } AuvReactionTorqueMode;
 
 /* The mode called `name` ("propeller", "paper", "off"); returns 0 if there is none of that name. */
@@ -114,7 +114,7 @@ typedef struct {
 } AuvThruster;
 
 /*
- * The rigid body of paper Eq. 10 (MODEL.md section 2) with the constants auv_core/dynamics.py computes
+ * The rigid body of paper Eq. 10 (docs/MODEL.md section 2) with the constants auv_core/dynamics.py computes
  * from the parameters at every call, computed here once (the same operations, so the same doubles).
  */
 typedef struct {

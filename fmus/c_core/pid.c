@@ -1,5 +1,5 @@
 /*
- * The single-loop PID (pid.h; paper Section 4.1, Table 2; MODEL.md 7.2; docs/CONTROLLERS.md):
+ * The single-loop PID (pid.h; paper Section 4.1, Table 2; docs/MODEL.md 7.2; docs/CONTROLLERS.md):
  * auv_core/control/pid.py operation for operation.
  */
 #include "pid.h"

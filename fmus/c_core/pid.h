@@ -1,5 +1,5 @@
 /*
- * Single-loop PID on the position and attitude errors (paper Section 4.1, Table 2; MODEL.md section 7.2;
+ * Single-loop PID on the position and attitude errors (paper Section 4.1, Table 2; docs/MODEL.md section 7.2;
  * docs/CONTROLLERS.md): auv_core/control/pid.py as a sampled-data controller.
  *
  * Per coordinate k: e = eta_dk - eta_k (angles wrapped), u = Kp e + I - Kd y (derivative on the filtered

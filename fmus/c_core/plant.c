@@ -1,6 +1,6 @@
 /*
  * The AUV plant (plant.h): auv_core/plant.py operation for operation, with the parameter checks of the
- * AuvPlant FMU (fmus/auv_plant/auv_plant_fmu.py initialize_model). MODEL.md sections 2-3;
+ * AuvPlant FMU (fmus/auv_plant/auv_plant_fmu.py initialize_model). docs/MODEL.md sections 2-3;
  * docs/DECISIONS.md "Plant" (held inputs, pitch singularity, substeps).
  */
 #include "plant.h"

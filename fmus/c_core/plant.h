@@ -1,7 +1,7 @@
 /*
  * The AUV plant: the 12 states of eta and nu integrated by fixed-step RK4 under held inputs, the
  * thrust clipped to the thruster limit and the reaction torque following from the clipped thrust
- * (MODEL.md sections 2-3): auv_core/plant.py, with the parameter checks of the AuvPlant FMU
+ * (docs/MODEL.md sections 2-3): auv_core/plant.py, with the parameter checks of the AuvPlant FMU
  * (fmus/auv_plant/auv_plant_fmu.py initialize_model).
  */
 #ifndef AUV_C_CORE_PLANT_H

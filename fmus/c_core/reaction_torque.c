@@ -1,4 +1,4 @@
-/* Propeller reaction torque on the roll axis (reaction_torque.h; paper Eqs. 7-8, MODEL.md section 3). */
+/* Propeller reaction torque on the roll axis (reaction_torque.h; paper Eqs. 7-8, docs/MODEL.md section 3). */
 #include "reaction_torque.h"
 
 double auv_reaction_torque(double tau_u, double tau_p, const AuvThruster *t) {

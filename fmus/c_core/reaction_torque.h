@@ -1,5 +1,5 @@
 /*
- * Propeller reaction torque on the roll axis (paper Eqs. 7-8, MODEL.md section 3), as
+ * Propeller reaction torque on the roll axis (paper Eqs. 7-8, docs/MODEL.md section 3), as
  * auv_core/reaction_torque.py computes it.
  */
 #ifndef AUV_C_CORE_REACTION_TORQUE_H

@@ -1,5 +1,5 @@
 /*
- * Reference trajectories (reference.h; paper Sections 4.2-4.3, MODEL.md section 5): auv_core/reference.py
+ * Reference trajectories (reference.h; paper Sections 4.2-4.3, docs/MODEL.md section 5): auv_core/reference.py
  * operation for operation, with the checks of the Reference FMU (fmus/reference/reference_fmu.py).
  */
 #include "reference.h"

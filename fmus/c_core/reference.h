@@ -1,11 +1,11 @@
 /*
  * Reference trajectories eta_d(t) with analytic first and second derivatives (paper Sections 4.2-4.3,
- * MODEL.md section 5): auv_core/reference.py, with the parameter checks of the Reference FMU
+ * docs/MODEL.md section 5): auv_core/reference.py, with the parameter checks of the Reference FMU
  * (fmus/reference/reference_fmu.py initialize_model).
  *
  * Every coordinate c follows c_d(t) = offset + rate t + amplitude sin(omega t + phase). Scenes are data:
  * this core holds none. The caller passes the scenes of auv_core/data/scenes.toml as a table of
- * parameter sets (generated at build time by fmus/c_core/generate.py), so `scene` = 1 or 2 selects one of
+ * parameter sets (generated at build time by fmus/build_c.py), so `scene` = 1 or 2 selects one of
  * them and `scene` = 0 takes the coefficient parameters.
  */
 #ifndef AUV_C_CORE_REFERENCE_H

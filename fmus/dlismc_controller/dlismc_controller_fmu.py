@@ -13,5 +13,5 @@ from auvfmu import ControllerSlave
 class DlismcController(ControllerSlave):
     """DLISMC: integral sliding-mode position loop -> virtual velocities -> model-based velocity loop -> thrust."""
 
-    description = "Dual-loop integral sliding-mode controller of Ju et al., JMSE 2024 (MODEL.md 7.1)"
+    description = "Dual-loop integral sliding-mode controller of Ju et al., JMSE 2024 (docs/MODEL.md 7.1)"
     kind = "dlismc"

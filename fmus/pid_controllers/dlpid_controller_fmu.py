@@ -14,5 +14,5 @@ from auvfmu import ControllerSlave
 class DlpidController(ControllerSlave):
     """DLPID: PID position loop -> virtual velocities -> PID velocity loop -> thrust."""
 
-    description = "Dual-loop PID of the comparison in Ju et al., JMSE 2024 (MODEL.md 7.3)"
+    description = "Dual-loop PID of the comparison in Ju et al., JMSE 2024 (docs/MODEL.md 7.3)"
     kind = "dlpid"

@@ -13,5 +13,5 @@ from auvfmu import ControllerSlave
 class PidController(ControllerSlave):
     """Single-loop PID on the position and attitude errors -> thrust."""
 
-    description = "Single-loop PID of the comparison in Ju et al., JMSE 2024 (MODEL.md 7.2)"
+    description = "Single-loop PID of the comparison in Ju et al., JMSE 2024 (docs/MODEL.md 7.2)"
     kind = "pid"
