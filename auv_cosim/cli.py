@@ -34,6 +34,20 @@ def _assignments(items: list[str]) -> dict:
     return out
 
 
+def _component_steps(items: list[str]) -> dict[str, float]:
+    """--component-step COMPONENT=SECONDS values."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not name.strip():
+            raise CosimError(f"--component-step {item!r}: expected component=seconds, e.g. controller=0.05")
+    return out
+
+
 def _build(out: Path | None = None, force: bool = False, quiet: bool = False) -> list[Path]:
     from fmus.build import build_all
     from fmus.build_c import build_c_fmu
@@ -87,6 +101,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         on_discard=args.on_discard,
         step_timeout=args.step_timeout,
         strict=args.strict,
+        component_steps=_component_steps(args.component_step or []),
     )
     execution = Execution(
         args.system,
@@ -211,6 +226,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--start-time", type=float, help="start time [s]")
     p.add_argument("--step", type=float, help="communication step [s] (default: the system's, else 0.01)")
     p.add_argument("--algorithm", choices=tuple(ALGORITHMS), help="stepping algorithm")
+    p.add_argument("--component-step", action="append", metavar="COMPONENT=SECONDS",
+                   help="a component that steps slower than the others, a whole multiple of --step "
+                        "(e.g. controller=0.05); repeatable, over the system file's ComponentStep")  # fmt: skip
     p.add_argument("--parameter-set", "-p", action="append", metavar="FILE.ssv",
                    help="system-level parameter set (component.variable); repeatable, later ones win")  # fmt: skip
     p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="one parameter; repeatable")

@@ -38,11 +38,30 @@ The two algorithms differ only in what an input sees at t_n:
     new input arrives, so each one adds exactly one communication step of delay; in exchange the order
     does not matter and loops need no special care.
 
+Multirate (``decimation``: libcosim's decimation factor)
+    A component may step every k-th base step (k a whole number; its step is k h). At base point t_n it
+    steps if k divides n, from t_n to t_(n+k); in between it is inside its own step, ahead of the base
+    clock, and the master neither reads nor sets it. Values cross a connection only at the points its
+    source has reached (k_src divides n): what a source's outputs say in between belong to the end of its
+    step, not to t_n. A destination's inputs are *held*: each input keeps the latest value its source sent
+    at or before the destination's own point (a zero-order hold at the source's rate), and they are set
+    in the FMU at the destination's points, right before it steps again. A recorded variable of a
+    component between two of its points shows its value at the last one (held as well). Both algorithms
+    keep their semantics at every point, among the components that are at it: Gauss-Seidel in dependency
+    order (a feedthrough block at a point shared with its source adds no delay), Jacobi with every output
+    read first (one base step of delay per feedthrough block, the step of the block's own point). The
+    pattern repeats every lcm(k) base steps, so the exchanges of each phase are compiled once; with every
+    k = 1 the single-rate loop above runs unchanged. A retried step (:class:`~orchestrator.faults.
+    RetryOnDiscard`) splits the base step of the factor-1 components; a component with k > 1 takes its
+    whole step in the first sub-step (its inputs are held across it anyway), and a Discard of its own is
+    not retried (its step is fixed by its rate).
+
 Retrying a discarded step is a wrapper around an algorithm (:class:`orchestrator.faults.RetryOnDiscard`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from typing import Any, NamedTuple, Protocol
@@ -77,16 +96,37 @@ class Algorithm(Protocol):
     def do_step(self, t: float, h: float, t_next: float) -> StepRefused | None: ...
 
 
+class Stepper(NamedTuple):
+    """One FMU's doStep as the stepping loop calls it; ``span`` is its own step when it steps slower than the
+    base step (multirate), else None (it takes the step it is given)."""
+
+    inst: FmuInstance
+    handle: Any
+    step: Any  # raw fmi2DoStep (or the FMI 3.0 instance's wrapper with the same signature)
+    span: float | None = None
+
+
 class FixedStep:
     """Every FMU steps from t to t + h in the system's component order, then values are exchanged at
-    t + h in the order the subclass chooses."""
+    t + h in the order the subclass chooses.
+
+    ``decimation`` (component -> k >= 1) makes it multirate: a component with k > 1 steps only at the base
+    points t_n with n a multiple of k, by k h (``step_size`` is the base step h). See the module docstring.
+    """
 
     name = ""
 
-    def __init__(self) -> None:
+    def __init__(self, decimation: Mapping[str, int] | None = None, step_size: float | None = None) -> None:
+        self.decimation = {c: int(k) for c, k in (decimation or {}).items() if k != 1}
+        if any(k < 1 for k in self.decimation.values()):
+            raise ValueError(f"decimation factors must be whole numbers >= 1: {self.decimation}")
+        if self.decimation and not step_size:
+            raise ValueError("a multirate algorithm needs the base step")
+        self.step_size = step_size
         self.plan: ExchangePlan | None = None
         self.row: list[Any] = []
         self.watchdog = None  # set by the execution: a faults.Watchdog that watches each doStep
+        self._t0 = 0.0
 
     def exchange_plan(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file,
                       row: list | None = None) -> ExchangePlan:  # fmt: skip
@@ -97,42 +137,113 @@ class FixedStep:
         self.plan = self.exchange_plan(wiring, instances, record, file)
         self.row = self.plan.row
         self._setup = (wiring, instances, record, file)
-        self._steppers = [(instances[c], instances[c].handle, instances[c].lib.DoStep) for c in wiring.components]
+        self._steppers = [Stepper(instances[c], instances[c].handle, instances[c].lib.DoStep)
+                          for c in wiring.components]  # fmt: skip
+        if self.decimation:
+            self._setup_multirate(wiring)
 
     def initialize(self, t0: float) -> None:
+        self._t0 = t0
         self.plan.exchange(t0)
 
     def start(self, t0: float) -> None:
+        self._t0 = t0
         self.plan.exchange(t0)
 
     def do_step(self, t: float, h: float, t_next: float) -> StepRefused | None:
         watchdog = self.watchdog
         if watchdog is None:
-            for inst, handle, step in self._steppers:
+            for inst, handle, step, _ in self._steppers:
                 status = step(handle, t, h, 1)
                 if status & NOT_OK:
-                    return self._refused(inst, t, h, t_next, status)
+                    return self._refused(inst, t, h, t_next, status, self._steppers)
             self.plan.exchange(t_next)
             return None
-        for inst, handle, step in self._steppers:
+        for inst, handle, step, _ in self._steppers:
             watchdog.arm(inst, t, "fmi2DoStep")
             status = step(handle, t, h, 1)
             watchdog.disarm()
             if status & NOT_OK:
-                return self._refused(inst, t, h, t_next, status)
+                return self._refused(inst, t, h, t_next, status, self._steppers)
         self.plan.exchange(t_next)
         return None
 
-    def _refused(self, inst: FmuInstance, t: float, h: float, t_next: float, status: int) -> StepRefused:
+    # -------------------------------------------------------------------------------- multirate
+    def _setup_multirate(self, wiring: Wiring) -> None:
+        unknown = sorted(set(self.decimation) - set(wiring.components))
+        if unknown:
+            raise ValueError(f"decimation factors for unknown components: {', '.join(unknown)}")
+        factor = {c: self.decimation.get(c, 1) for c in wiring.components}
+        self.period = math.lcm(*factor.values())
+        plans: dict[frozenset[str], ExchangePlan] = {}
+
+        def plan_for(active: frozenset[str]) -> ExchangePlan:
+            if active not in plans:
+                plans[active] = self.plan if len(active) == len(factor) else self.plan.restricted(active)
+            return plans[active]
+
+        def at(r: int) -> frozenset[str]:  # the components at base point n with n = r (mod period)
+            return frozenset(c for c in wiring.components if r % factor[c] == 0)
+
+        h = self.step_size
+        steppers = {s.inst.name: s._replace(span=factor[s.inst.name] * h if factor[s.inst.name] > 1 else None)
+                    for s in self._steppers}  # fmt: skip
+        self._active = [at(r) for r in range(self.period)]
+        self._due = [[steppers[c] for c in wiring.components if c in self._active[r]] for r in range(self.period)]
+        self._arrive = [plan_for(self._active[r]) for r in range(self.period)]
+        fast = frozenset(c for c in wiring.components if factor[c] == 1)
+        self._fast = [steppers[c] for c in wiring.components if c in fast]
+        self._fast_plan = plan_for(fast)
+        self._fast_active = fast
+        # The loop calls do_step once per base step: an instance attribute, so that a single-rate run pays
+        # nothing for multirate (not even a test per step).
+        self.do_step = self._do_step_multirate
+
+    def _index(self, t: float) -> int | None:
+        """n if ``t`` is the base point t0 + n h, else None (a sub-step point of a retried step)."""
+        h = self.step_size
+        n = round((t - self._t0) / h)
+        return n if abs(t - (self._t0 + n * h)) <= 1e-9 * max(1.0, abs(t)) else None
+
+    def active_at(self, t: float) -> frozenset[str] | None:
+        """The components that are at communication point ``t`` (None: every one)."""
+        if not self.decimation:
+            return None
+        n = self._index(t)
+        return self._fast_active if n is None else self._active[n % self.period]
+
+    def _do_step_multirate(self, t: float, h: float, t_next: float) -> StepRefused | None:
+        # At a base point t_n, the components whose factor divides n step (a slow one by its own span); at a
+        # sub-step point of a retried step (RetryOnDiscard) only those of factor 1 do: the others are inside
+        # a step of their own. Then the values at t_next move from the components that reached it.
+        n = self._index(t)
+        due = self._fast if n is None else self._due[n % self.period]
+        watchdog = self.watchdog
+        for stepper in due:
+            inst, handle, step, span = stepper
+            if watchdog is not None:
+                watchdog.arm(inst, t, "fmi2DoStep")
+            status = step(handle, t, h if span is None else span, 1)
+            if watchdog is not None:
+                watchdog.disarm()
+            if status & NOT_OK:
+                return self._refused(inst, t, h, t_next, status, due)
+        n_next = self._index(t_next)
+        (self._fast_plan if n_next is None else self._arrive[n_next % self.period]).exchange(t_next)
+        return None
+
+    # ----------------------------------------------------------------------------------- refusals
+    def _refused(self, inst: FmuInstance, t: float, h: float, t_next: float, status: int,
+                 steppers: Sequence[Stepper]) -> StepRefused:  # fmt: skip
         inst.time = t
         if status != DISCARD:
             raise inst.fail("fmi2DoStep", status)
         if not inst.terminated():
             return StepRefused(inst, t, False, None)
         last = inst.last_successful_time()
-        position = next(k for k, (other, _, _) in enumerate(self._steppers) if other is inst)
-        for other, handle, step in self._steppers[position + 1 :]:  # the others finish this step
-            status = step(handle, t, h, 1)
+        position = next(k for k, other in enumerate(steppers) if other.inst is inst)
+        for other, handle, step, span in steppers[position + 1 :]:  # the others finish this step
+            status = step(handle, t, h if span is None else span, 1)
             if status & NOT_OK:
                 other.time = t
                 if status == DISCARD and other.terminated():
@@ -143,7 +254,9 @@ class FixedStep:
         wiring, instances, record, file = self._setup
         into_stopped = [link for link in wiring.links if link.dst == inst.name]
         final = replace(wiring, links=[link for link in wiring.links if link not in into_stopped])
-        self.exchange_plan(final, instances, record, file, row=self.row).exchange(t_next)
+        plan = self.exchange_plan(final, instances, record, file, row=self.row)
+        active = self.active_at(t_next)
+        (plan if active is None else plan.restricted(active)).exchange(t_next)
         return StepRefused(inst, t, True, last, completed=True)
 
 

@@ -6,6 +6,11 @@ links or are recorded, copies them into the destination buffers, and, once every
 the remaining (*late*) inputs. The algorithms (:mod:`orchestrator.algorithms`) choose the order and which
 inputs are early: that is all that distinguishes Gauss-Seidel from Jacobi.
 
+For a multirate system, :meth:`ExchangePlan.restricted` gives the same plan at a point where only some
+components have reached it: their outputs are read (and copied into every destination buffer, so a
+component that steps later finds its inputs' latest values there), only their inputs are set, and the
+recorded values of the others stay as they were at their last point.
+
 Every link is exchanged whatever its type: Real, Integer (and Enumeration), Boolean and String values travel
 through preallocated buffers of their FMI type, one get and one set call per component and type. Real
 values are checked to be finite; :attr:`ExchangePlan.row` holds the recorded values after each exchange
@@ -14,8 +19,9 @@ as Python floats, ints, bools and strs.
 
 from __future__ import annotations
 
+import copy
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any, NamedTuple
 
 from .errors import CosimError, DivergenceError
@@ -166,6 +172,15 @@ class ExchangePlan:
             self._visits.append(Visit(inst, inst.handle, early_puts, fetches))
         self._late = [_put(instances[c], buffers[c, kind, False])
                       for c in self.order for kind in KINDS if (c, kind, False) in buffers]  # fmt: skip
+
+    def restricted(self, active: Collection[str]) -> ExchangePlan:
+        """This plan at a point that only the ``active`` components have reached (the others are inside a
+        longer step of their own): the same buffers and row, with the fetches of the active components and
+        the puts into them only."""
+        plan = copy.copy(self)
+        plan._visits = [v for v in self._visits if v.inst.name in active]
+        plan._late = [p for p in self._late if p.inst.name in active]
+        return plan
 
     def exchange(self, time: float) -> None:
         """Move every connected value at communication point ``time`` and fill :attr:`row`."""

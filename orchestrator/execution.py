@@ -57,6 +57,7 @@ class RunSettings:
     max_halvings: int = 4  # a discarded step is retried in 2, 4, ... 2**max_halvings sub-steps
     step_timeout: float | None = None  # wall-clock limit (s) of one doStep; None: no limit
     strict: bool = False  # an input neither connected nor given a value is an error, not a warning
+    component_steps: Mapping[str, float] | None = None  # component -> its own step [s], over the system file's
 
 
 @dataclass
@@ -147,8 +148,30 @@ class Execution:
                 f"({span / self.step_size:.6g} steps)",
                 file=file,
             )
+        self.decimation = self._decimation(file)
         if self.settings.record_every < 1:
             raise CosimError(f"record_every = {self.settings.record_every} must be >= 1", file=file)
+
+    def _decimation(self, file: str) -> dict[str, int]:
+        """Each component's step as a whole multiple k of the base step (libcosim's decimation factor), from
+        the system file's ComponentStep annotations and the settings (which win); only those with k > 1."""
+        steps = {**self.system.experiment.component_steps, **(self.settings.component_steps or {})}
+        h = self.step_size
+        out: dict[str, int] = {}
+        for component, step in steps.items():
+            if component not in self.system.components:
+                raise CosimError(f"component step for unknown component {component!r} "
+                                 f"({', '.join(self.system.components)})", file=file)  # fmt: skip
+            k = round(step / h) if math.isfinite(step) and step > 0 else 0
+            if k < 1 or abs(k * h - step) > 1e-9 * max(1.0, step):
+                raise CosimError(f"the step {step!r} s of component {component!r} is not a whole multiple of the "
+                                 f"base step {h!r} s", file=file, component=component)  # fmt: skip
+            if self.n_steps % k:
+                raise CosimError(f"the step {step!r} s of component {component!r} does not divide the interval "
+                                 f"[{self.start_time}, {self.stop_time}]", file=file, component=component)  # fmt: skip
+            if k > 1:
+                out[component] = k
+        return out
 
     # ------------------------------------------------------------------------------------ set-up
     def _log(self, component: str, status: int, category: str, text: str) -> None:
@@ -245,6 +268,7 @@ class Execution:
             "start_time": self.start_time,
             "stop_time": self.stop_time,
             "step_size": self.step_size,
+            "component_steps": {c: k * self.step_size for c, k in self.decimation.items()},
             "steps_planned": self.n_steps,
             "record_every": self.settings.record_every,
             "parameter_sets": self.parameter_sets,
@@ -297,7 +321,7 @@ class Execution:
             self.load()
             record = self._record_columns()
             self.columns = [f"{c}.{v}" for c, v in record]
-            algorithm = ALGORITHMS[self.algorithm_name]()
+            algorithm = ALGORITHMS[self.algorithm_name](self.decimation, self.step_size)
             algorithm.setup(self.wiring, self.instances, record, str(self.system.path))
             info = self._info = self.info()
             info["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
@@ -533,11 +557,14 @@ def simulate(
     observers: Sequence[Observer] = (),
     progress: bool = False,
     strict: bool = False,
+    component_steps: Mapping[str, float] | None = None,
 ):
     """Run a system and return its recorded results as a structured numpy array (and write them to
     ``out_dir`` when given); raise the run's :class:`CosimError` if it failed. Parameters: SSV files, then
-    ``parameters`` (``{"controller.alpha1_x": 1.0}``)."""
-    settings = RunSettings(start_time, stop_time, step_size, algorithm, tuple(record), record_every, strict=strict)
+    ``parameters`` (``{"controller.alpha1_x": 1.0}``); ``component_steps``: components that step slower
+    (``{"controller": 0.05}``, whole multiples of the step)."""
+    settings = RunSettings(start_time, stop_time, step_size, algorithm, tuple(record), record_every, strict=strict,
+                           component_steps=component_steps)  # fmt: skip
     run = run_system(system, settings=settings, parameter_sets=parameter_sets, parameters=parameters,
                      out_dir=out_dir, observers=observers, progress=progress)  # fmt: skip
     if run.error is not None:

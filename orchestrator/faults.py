@@ -154,6 +154,15 @@ class RetryOnDiscard:
             return None
         if refused.terminated:
             return refused  # the FMU asks to end the run: nothing to retry
+        factor = getattr(self.inner, "decimation", {}).get(refused.instance.name, 1)
+        if factor > 1:
+            inst = refused.instance
+            raise FmuCallError(
+                f"fmi2DoStep returned Discard for the step from t = {t:.9g} s; a component that steps every "
+                f"{factor} base steps is not retried in smaller steps (its step is fixed by its rate)"
+                + inst.recent_messages(),
+                status=DISCARD, function="fmi2DoStep", file=inst.archive.path, component=inst.name, time=t,
+            )  # fmt: skip
         halvings = self._retry(t, h, t_next, refused.instance)
         self.retries.append({"time": t, "component": refused.instance.name, "sub_steps": 2**halvings})
         return None

@@ -9,7 +9,9 @@ Supported subset (errors name the file and line of anything outside it): one fla
 components; connections between component connectors; parameter bindings with a ``source`` ``.ssv``
 file or inline ``ParameterValues``, on the system (names ``component.variable``) or on a component
 (names ``variable``, with an optional ``prefix``); ``DefaultExperiment`` start and stop time; and an
-annotation of type ``org.auv-cosim.master`` with ``stepSize`` and ``algorithm`` attributes. Unlike the
+annotation of type ``org.auv-cosim.master`` with ``stepSize`` and ``algorithm`` attributes and, for a
+multirate system, one ``<ComponentStep component="controller" stepSize="0.05"/>`` child per component that
+steps slower than the base step (a whole multiple of it: libcosim's decimation factor). Unlike the
 SSP standard, which ignores parameters that match no variable, we report them: a misspelt gain must not
 be silently dropped.
 """
@@ -82,6 +84,7 @@ class Experiment:
     stop_time: float | None = None
     step_size: float | None = None
     algorithm: str | None = None
+    component_steps: dict[str, float] = field(default_factory=dict)  # component -> its own step [s]
 
 
 @dataclass
@@ -218,7 +221,7 @@ def _connectors(element: etree._Element) -> dict[str, Connector]:
     return out
 
 
-def _experiment(root: etree._Element, file: Path) -> Experiment:
+def _experiment(root: etree._Element, file: Path, components: dict[str, Component]) -> Experiment:
     exp = Experiment()
     default = root.find("ssd:DefaultExperiment", NS)
     if default is not None:
@@ -238,6 +241,24 @@ def _experiment(root: etree._Element, file: Path) -> Experiment:
                 raise SystemFileError(
                     f"stepSize {master.get('stepSize')!r} is not a number", file=file, line=master.sourceline
                 ) from None
+        for child in master:
+            if not isinstance(child.tag, str) or etree.QName(child).localname != "ComponentStep":
+                continue
+            component, text = child.get("component"), child.get("stepSize")
+            if not component or text is None:
+                raise SystemFileError("a ComponentStep needs a component and a stepSize", file=file,
+                                      line=child.sourceline)  # fmt: skip
+            if component not in components:
+                raise SystemFileError(f"ComponentStep names unknown component {component!r}", file=file,
+                                      line=child.sourceline)  # fmt: skip
+            if component in exp.component_steps:
+                raise SystemFileError(f"the step of component {component!r} is given twice", file=file,
+                                      line=child.sourceline)  # fmt: skip
+            try:
+                exp.component_steps[component] = float(text)
+            except ValueError:
+                raise SystemFileError(f"ComponentStep of {component!r}: stepSize {text!r} is not a number",
+                                      file=file, line=child.sourceline) from None  # fmt: skip
         if master.get("algorithm") is not None:
             from .algorithms import ALGORITHMS  # the one list of algorithm names
 
@@ -310,6 +331,7 @@ def read_ssd(path: str | Path) -> SystemDescription:
             )
         seen[key] = c
     parameters = _bindings(system, path, base)
+    experiment = _experiment(root, path, components)
     for name, value in parameters.items():
         if name.split(".", 1)[0] not in components or "." not in name:
             raise SystemFileError(
@@ -323,7 +345,7 @@ def read_ssd(path: str | Path) -> SystemDescription:
         components=components,
         connections=connections,
         parameters=parameters,
-        experiment=_experiment(root, path),
+        experiment=experiment,
     )
 
 
@@ -376,11 +398,13 @@ def write_ssd(
     stop_time: float | None = None,
     step_size: float | None = None,
     algorithm: str | None = None,
+    component_steps: dict[str, float] | None = None,
 ) -> None:
     """Write a flat SSP 1.0 system: ``components`` name -> FMU source (relative to ``path``'s folder or
     absolute), ``connections`` (start element, start connector, end element, end connector),
     ``parameters`` component -> {variable: value} inline, ``parameter_sources`` component (or "" for the
-    system) -> .ssv files bound there."""
+    system) -> .ssv files bound there, ``component_steps`` component -> its own step (a multiple of
+    ``step_size``)."""
     E = ElementMaker(namespace=NS["ssd"], nsmap={"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"]})
     V = ElementMaker(namespace=NS["ssv"])
     C = ElementMaker(namespace=NS["ssc"])
@@ -412,8 +436,9 @@ def write_ssd(
         master["stepSize"] = repr(float(step_size))
     if algorithm is not None:
         master["algorithm"] = algorithm
-    if master:
+    if master or component_steps:
         M = ElementMaker(namespace="urn:auv-cosim:master", nsmap={"auv": "urn:auv-cosim:master"})
-        children.append(E.Annotations(C.Annotation(M.Master(**master), type=MASTER_ANNOTATION)))
+        steps = [M.ComponentStep(component=c, stepSize=repr(float(s))) for c, s in (component_steps or {}).items()]
+        children.append(E.Annotations(C.Annotation(M.Master(*steps, **master), type=MASTER_ANNOTATION)))
     root = E.SystemStructureDescription(*children, version="1.0", name=name)
     Path(path).write_bytes(etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8"))
