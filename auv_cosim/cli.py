@@ -209,6 +209,19 @@ def cmd_report(args: argparse.Namespace) -> int:
     return run_from_args(args, "auv-cosim report")
 
 
+def cmd_multirate(args: argparse.Namespace) -> int:
+    from .multirate import multirate_study
+
+    if not args.no_build:
+        _build(quiet=True)
+    summary = multirate_study(args.out, args.controller_steps, args.stop_time)
+    for row in summary["runs"]:
+        print(f"controller every {row['controller_step'] * 1e3:g} ms: {row['status']}, position RMSE "
+              f"{row['position.rmse']:.4g} m, tau_u chattering {row['tau_u.chattering']:.4g} N")  # fmt: skip
+    print(f"wrote {Path(args.out) / summary['figure']}, multirate.csv and multirate.json")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="auv-cosim", description="Co-simulation of a 6-DOF AUV with DLISMC, PID and DLPID (FMI 2.0)."
@@ -301,6 +314,13 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="folder for the PNG and the summary (default: beside the results)")
     p.add_argument("--metrics", nargs="+", help="metrics to plot (default: the study's [plot] metrics)")
     p.set_defaults(func=cmd_sweep_plot)
+
+    p = sub.add_parser("multirate", help="DLISMC (tuned, Scene 1) with the controller slower than the plant")
+    p.add_argument("--out", default="docs/reproduction/multirate", help="folder of the figure and its data")
+    p.add_argument("--controller-steps", type=float, nargs="+", default=[0.01, 0.02, 0.05], metavar="SECONDS")
+    p.add_argument("--stop-time", type=float, default=100.0)
+    p.add_argument("--no-build", action="store_true")
+    p.set_defaults(func=cmd_multirate)
 
     p = sub.add_parser("report", help="the reproduction report: docs/REPRODUCTION.md from a fresh run")
     from .verification.options import add_arguments as add_report_arguments
