@@ -137,7 +137,7 @@ class FixedStep:
         self.plan = self.exchange_plan(wiring, instances, record, file)
         self.row = self.plan.row
         self._setup = (wiring, instances, record, file)
-        self._steppers = [Stepper(instances[c], instances[c].handle, instances[c].lib.DoStep)
+        self._steppers = [Stepper(instances[c], instances[c].handle, instances[c].stepper())
                           for c in wiring.components]  # fmt: skip
         if self.decimation:
             self._setup_multirate(wiring)
@@ -160,7 +160,7 @@ class FixedStep:
             self.plan.exchange(t_next)
             return None
         for inst, handle, step, _ in self._steppers:
-            watchdog.arm(inst, t, "fmi2DoStep")
+            watchdog.arm(inst, t, inst.fmi + "DoStep")
             status = step(handle, t, h, 1)
             watchdog.disarm()
             if status & NOT_OK:
@@ -222,7 +222,7 @@ class FixedStep:
         for stepper in due:
             inst, handle, step, span = stepper
             if watchdog is not None:
-                watchdog.arm(inst, t, "fmi2DoStep")
+                watchdog.arm(inst, t, inst.fmi + "DoStep")
             status = step(handle, t, h if span is None else span, 1)
             if watchdog is not None:
                 watchdog.disarm()
@@ -237,7 +237,7 @@ class FixedStep:
                  steppers: Sequence[Stepper]) -> StepRefused:  # fmt: skip
         inst.time = t
         if status != DISCARD:
-            raise inst.fail("fmi2DoStep", status)
+            raise inst.fail(inst.fmi + "DoStep", status)
         if not inst.terminated():
             return StepRefused(inst, t, False, None)
         last = inst.last_successful_time()
@@ -248,7 +248,7 @@ class FixedStep:
                 other.time = t
                 if status == DISCARD and other.terminated():
                     return StepRefused(inst, t, True, last)
-                raise other.fail("fmi2DoStep", status)
+                raise other.fail(other.fmi + "DoStep", status)
         if last is None or abs(last - t_next) > 1e-9 * max(1.0, abs(t_next)):
             return StepRefused(inst, t, True, last)
         wiring, instances, record, file = self._setup

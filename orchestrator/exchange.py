@@ -54,9 +54,8 @@ class Fetch(NamedTuple):
     """One get call: the outputs of one type of one component, where they go, and which are recorded.
     The buffer's fields are spread out so that the hot loop unpacks them without attribute lookups."""
 
-    get: Any  # raw fmi2Get<kind>
-    vrs: Any
-    n: int
+    get: Any  # raw fmi2Get<kind> or fmi3Get<type>
+    args: tuple  # its arguments (FmuInstance.get_call): one call, whatever the FMI version
     values: Any
     copies: list[Copy]
     row_runs: list[tuple[int, int, int]]
@@ -69,22 +68,19 @@ class Put(NamedTuple):
     """One set call: inputs of one type of one component, from a buffer that fetches fill."""
 
     inst: FmuInstance
-    set: Any  # raw fmi2Set<kind>
-    vrs: Any
-    n: int
-    values: Any
+    set: Any  # raw fmi2Set<kind> or fmi3Set<type>
+    args: tuple  # its arguments (FmuInstance.set_call)
     buffer: TypedBuffer
 
 
 def _put(inst: FmuInstance, buffer: TypedBuffer) -> Put:
-    return Put(inst, inst.setter(buffer.kind), buffer.vrs, buffer.n, buffer.values, buffer)
+    return Put(inst, *inst.set_call(buffer), buffer)
 
 
 class Visit(NamedTuple):
     """What the exchange does at one component, in order: early puts, then fetches."""
 
     inst: FmuInstance
-    handle: Any
     early: list[Put]
     fetches: list[Fetch]
 
@@ -167,9 +163,9 @@ class ExchangePlan:
                 copies = [Copy(values, _runs(p)) for values, p in pairs.values()]
                 row_runs = _runs([(names[v], row_index[comp, v]) for v in recorded.get((comp, kind), ())])
                 buf = inst.buffer(list(names), kind)
-                fetches.append(Fetch(inst.getter(kind), buf.vrs, buf.n, buf.values, copies, row_runs,
-                                     kind in ("Boolean", "String"), kind == "Real", buf))  # fmt: skip
-            self._visits.append(Visit(inst, inst.handle, early_puts, fetches))
+                fetches.append(Fetch(*inst.get_call(buf), buf.values, copies, row_runs, kind in ("Boolean", "String"),
+                                     kind == "Real", buf))  # fmt: skip
+            self._visits.append(Visit(inst, early_puts, fetches))
         self._late = [_put(instances[c], buffers[c, kind, False])
                       for c in self.order for kind in KINDS if (c, kind, False) in buffers]  # fmt: skip
 
@@ -188,15 +184,15 @@ class ExchangePlan:
         try:
             # The FMI calls go to the raw ctypes functions: this loop runs at every communication point, and
             # a Python method frame per call would be a measurable part of it.
-            for inst, handle, early, fetches in self._visits:
-                for _, set_values, vrs, n, array, buf in early:
-                    status = set_values(handle, vrs, n, array)
+            for inst, early, fetches in self._visits:
+                for _, set_values, args, buf in early:
+                    status = set_values(*args)
                     if status & NOT_OK:
-                        raise inst.fail(f"fmi2Set{buf.kind}", status)
-                for get, vrs, n, array, copies, row_runs, convert, finite, buf in fetches:
-                    status = get(handle, vrs, n, array)
+                        raise inst.fail(inst.function_name("Set", buf.kind), status)
+                for get, args, array, copies, row_runs, convert, finite, buf in fetches:
+                    status = get(*args)
                     if status & NOT_OK:
-                        raise inst.fail(f"fmi2Get{buf.kind}", status)
+                        raise inst.fail(inst.function_name("Get", buf.kind), status)
                     values = array[:]
                     if finite:
                         total = sum(values)
@@ -210,10 +206,10 @@ class ExchangePlan:
                             values = [from_c(buf.kind, v) for v in values]
                         for src, dst, k in row_runs:
                             row[dst : dst + k] = values[src : src + k]
-            for inst, set_values, vrs, n, array, buf in self._late:
-                status = set_values(inst.handle, vrs, n, array)
+            for inst, set_values, args, buf in self._late:
+                status = set_values(*args)
                 if status & NOT_OK:
-                    raise inst.fail(f"fmi2Set{buf.kind}", status)
+                    raise inst.fail(inst.function_name("Set", buf.kind), status)
         except CosimError as exc:
             exc.time = time  # every call of an exchange happens at this communication point
             exc.args = (exc.describe(),)

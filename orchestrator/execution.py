@@ -31,7 +31,7 @@ from typing import Any
 from .algorithms import ALGORITHMS, DEFAULT_ALGORITHM, StepRefused
 from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
 from .faults import RetryOnDiscard, StepTimeoutInterrupt, Watchdog
-from .fmu import DISCARD, FmuArchive, FmuInstance
+from .fmu import DISCARD, FmuArchive, FmuInstance, open_instance
 from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
 from .recording import select_columns
 from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv, value_type
@@ -192,7 +192,7 @@ class Execution:
             self._warn(f"input {component}.{variable} is neither connected nor given a value: it keeps its start "
                        f"value {start!r}")  # fmt: skip
         for name in self.system.components:
-            self.instances[name] = FmuInstance(self.archives[name], name, log_sink=self._log)
+            self.instances[name] = open_instance(self.archives[name], name, log_sink=self._log)
 
     def _warn(self, text: str) -> None:
         self.warnings.append(text)

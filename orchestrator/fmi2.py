@@ -22,6 +22,7 @@ import threading
 from collections.abc import Callable
 from ctypes import POINTER, byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
+from typing import Any
 
 import fmpy
 from fmpy.fmi2 import defaultCallbacks as _fmpy_callbacks
@@ -75,9 +76,15 @@ def library_path(unzip_dir: str | Path, model_identifier: str) -> Path:
 _load_lock = threading.Lock()
 
 
-class Fmi2Library:
-    """The FMI 2.0 functions of one loaded library, as attributes named without the prefix
-    (``lib.DoStep(c, t, h, True)``); a function the library lacks is ``None``."""
+class FmiLibrary:
+    """The functions of one loaded library listed in :attr:`SIGNATURES`, as attributes named without the
+    prefix (``lib.DoStep(c, t, h, True)``); a function the library lacks is ``None``. Subclasses give the
+    tables of one FMI version (:class:`Fmi2Library` here, :class:`orchestrator.fmi3.Fmi3Library`)."""
+
+    SIGNATURES: dict[str, tuple] = {}
+    RESTYPES: dict[str, Any] = {}
+    REQUIRED: tuple[str, ...] = ()
+    PREFIX = ""
 
     def __init__(self, path: str | Path) -> None:
         path = Path(path)
@@ -91,18 +98,18 @@ class Fmi2Library:
             finally:
                 os.chdir(cwd)
         self.path = path
-        for name, argtypes in SIGNATURES.items():
+        for name, argtypes in self.SIGNATURES.items():
             try:
                 function = getattr(self.dll, name)
             except AttributeError:
-                if name in REQUIRED:
+                if name in self.REQUIRED:
                     raise LibraryError(f"{path.name} does not export {name}") from None
-                setattr(self, name[4:], None)
+                setattr(self, name[len(self.PREFIX) :], None)
                 continue
             # A prototype of our own over the symbol: argument and result types set here, not on ctypes'
             # shared attribute of the library (another user of the same library keeps its own).
-            prototype = ctypes.CFUNCTYPE(RESTYPES.get(name, c_int), *argtypes)
-            setattr(self, name[4:], prototype(ctypes.cast(function, c_void_p).value))
+            prototype = ctypes.CFUNCTYPE(self.RESTYPES.get(name, c_int), *argtypes)
+            setattr(self, name[len(self.PREFIX) :], prototype(ctypes.cast(function, c_void_p).value))
 
     def unload(self) -> None:
         """Drop this handle on the library (dlclose); the library stays loaded while other handles hold it."""
@@ -112,17 +119,40 @@ class Fmi2Library:
             _ctypes.dlclose(self.dll._handle)
 
 
+class Fmi2Library(FmiLibrary):
+    """The FMI 2.0 functions of one loaded library (``lib.DoStep(c, t, h, True)``)."""
+
+    SIGNATURES = SIGNATURES
+    RESTYPES = RESTYPES
+    REQUIRED = REQUIRED
+    PREFIX = "fmi2"
+
+
 # ------------------------------------------------------------------------------------------- logging
 _sinks: dict[int, Callable[[int, str, str], None]] = {}
 _ids = itertools.count(1)
 
 
-def _dispatch(env, instance_name, status, category, message) -> None:
+def register_sink(sink: Callable[[int, str, str], None]) -> int:
+    """A key for an instance's log messages (status, category, text) to reach ``sink`` through a
+    dispatcher (:func:`dispatch`); the FMU gets the key as its environment. Release it with
+    :func:`release_callbacks`."""
+    key = next(_ids)
+    _sinks[key] = sink
+    return key
+
+
+def dispatch(env, status, category, message) -> None:
+    """Route one message (bytes as the FMU gave them) to the sink registered under ``env``."""
     sink = _sinks.get(env or 0)
     if sink is None:
         return
     text = message.decode("utf-8", "replace") if message else ""
     sink(int(status), category.decode("utf-8", "replace") if category else "", text)
+
+
+def _dispatch(env, instance_name, status, category, message) -> None:
+    dispatch(env, status, category, message)
 
 
 _DISPATCHER = fmi2CallbackLoggerTYPE(_dispatch)
@@ -131,8 +161,7 @@ _DISPATCHER = fmi2CallbackLoggerTYPE(_dispatch)
 def callbacks(sink: Callable[[int, str, str], None]) -> tuple[fmi2CallbackFunctions, int]:
     """Callback functions for one instance whose log messages (status, category, formatted text) go to
     ``sink``; returns them with the environment key to pass to :func:`release_callbacks`."""
-    key = next(_ids)
-    _sinks[key] = sink
+    key = register_sink(sink)
     functions = fmi2CallbackFunctions()
     functions.logger = _DISPATCHER
     functions.allocateMemory = _fmpy_callbacks.allocateMemory

@@ -9,6 +9,14 @@ the raw FMI functions of :mod:`orchestrator.fmi2`: variables by name and type, t
 master's hot path, the FMU's log captured, and every status other than OK and Warning (also one outside
 the FMI enumeration) turned into :class:`~orchestrator.errors.FmuCallError` naming the component, the
 function, the variable and the time, with the FMU's own last messages.
+
+FMI 3.0 co-simulation FMUs are accepted beside FMI 2.0 ones for the types both share: an archive's
+``Float64`` and ``Int32`` variables are presented as ``Real`` and ``Integer`` (their FMI 2.0 names, so that
+connections, parameters and records treat both versions alike), ``Boolean`` and ``String`` as they are; an
+input, output or parameter of any other FMI 3.0 type (``Float32``, ``Int8`` ... ``UInt64``, ``Binary``,
+``Clock``, an enumeration, which FMI 3.0 carries as Int64) or with array dimensions is refused when the
+archive is opened, naming the FMU and the variable. :func:`open_instance` makes the instance of either
+version: :class:`FmuInstance` (FMI 2.0) or :class:`Fmi3Instance`, with the same methods.
 """
 
 from __future__ import annotations
@@ -25,11 +33,10 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path, PurePosixPath
 from typing import Any, NamedTuple
 
-import fmpy
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ScalarVariable
 
-from . import fmi2
+from . import fmi2, fmi3
 from .errors import FmuCallError, FmuLoadError
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -105,8 +112,10 @@ class FmuArchive:
                 raise FmuLoadError(
                     f"invalid modelDescription.xml: {detail}", file=self.path, component=component
                 ) from None
-            if self.md.fmiVersion != "2.0":
-                raise FmuLoadError(f"FMI version {self.md.fmiVersion} is not 2.0", file=self.path, component=component)
+            if self.md.fmiVersion not in ("2.0", "3.0"):
+                raise FmuLoadError(f"FMI version {self.md.fmiVersion} is neither 2.0 nor 3.0", file=self.path,
+                                   component=component)  # fmt: skip
+            self.fmi_version = self.md.fmiVersion
             if self.md.coSimulation is None:
                 raise FmuLoadError("the FMU does not support co-simulation", file=self.path, component=component)
             self.model_identifier = self.md.coSimulation.modelIdentifier
@@ -116,14 +125,16 @@ class FmuArchive:
                     file=self.path,
                     component=component,
                 )
-            binary = fmi2.library_path(self.unzip_dir, self.model_identifier)
+            adapter = fmi3 if self.fmi_version == "3.0" else fmi2
+            binary = adapter.library_path(self.unzip_dir, self.model_identifier)
             if not binary.is_file() or self.unzip_dir.resolve() not in binary.resolve().parents:
                 raise FmuLoadError(
-                    f"no binary for this platform ({fmpy.platform}): binaries/{fmpy.platform}/"
-                    f"{self.model_identifier}{fmpy.sharedLibraryExtension} is missing",
+                    f"no binary for this platform: {binary.relative_to(self.unzip_dir)} is missing",
                     file=self.path,
                     component=component,
                 )
+            if self.fmi_version == "3.0":
+                self._fmi3_types(component)
         except BaseException:
             self.close()
             raise
@@ -136,6 +147,22 @@ class FmuArchive:
             deps = unknown.dependencies
             names = {v.name for v in inputs} if deps is None else {d.name for d in deps if d.causality == "input"}
             self.feedthrough[unknown.variable.name] = names
+
+    def _fmi3_types(self, component: str | None) -> None:
+        """Present Float64 and Int32 as Real and Integer; refuse an interface variable of another type."""
+        for var in self.md.modelVariables:
+            if var.causality not in ("parameter", "calculatedParameter", "structuralParameter", "input", "output"):
+                continue  # the independent variable and locals are not exchanged
+            if var.type not in FMI3_TYPES or var.dimensions:
+                what = f"an array ({var.type} with dimensions)" if var.dimensions else f"of type {var.type}"
+                raise FmuLoadError(
+                    f"FMI 3.0 variable {var.name!r} ({var.causality}) is {what}: the master exchanges Float64, "
+                    "Int32, Boolean and String scalars only (the types FMI 2.0 shares)",
+                    file=self.path,
+                    component=component,
+                    variable=var.name,
+                )
+            var.type = FMI3_TYPES[var.type]
 
     def _extract(self, zf: zipfile.ZipFile, infos: Iterable[zipfile.ZipInfo]) -> None:
         root = self.unzip_dir.resolve()
@@ -213,14 +240,19 @@ def to_c(kind: str, value: Any) -> Any:
 
 
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
+FMI3_TYPES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean", "String": "String"}
+"""FMI 3.0 types the master exchanges, and the FMI 2.0 name it presents each under."""
 
 
 class FmuInstance:
-    """One instance of an FMU archive, named after its component, on the raw FMI functions.
+    """One instance of an FMI 2.0 FMU archive, named after its component, on the raw FMI functions.
 
     ``time`` is kept by the caller for error messages. The hot path uses :attr:`lib` (the bound raw
-    functions, :class:`orchestrator.fmi2.Fmi2Library`), :attr:`handle` and :meth:`buffer`.
+    functions, :class:`orchestrator.fmi2.Fmi2Library`), :attr:`handle`, :meth:`buffer`, :meth:`get_call`,
+    :meth:`set_call` and :meth:`stepper`; :class:`Fmi3Instance` has the same methods for FMI 3.0.
     """
+
+    fmi = "fmi2"  # the prefix of the FMI functions, for messages
 
     def __init__(self, archive: FmuArchive, name: str, log_sink=None, logging_on: bool = True) -> None:
         self.archive = archive
@@ -236,17 +268,24 @@ class FmuInstance:
         global instances_created
         instances_created += 1  # from here on the FMU's library may be loaded in this process
         try:
-            self.lib = fmi2.Fmi2Library(archive.binary)
+            self.lib = self._library(archive.binary)
         except fmi2.LibraryError as exc:
             raise FmuLoadError(f"cannot load the FMU's binary: {exc}", file=archive.path, component=name) from None
-        self._callbacks, self._log_key = fmi2.callbacks(self._log)
-        resources = (archive.unzip_dir / "resources").as_uri()
-        self.handle = fmi2.instantiate(self.lib, name, self.md.guid, resources, self._callbacks, logging_on)
+        self.handle = self._instantiate(logging_on)
         if not self.handle:
             self.freed = True  # no instance to free
             self.lib.unload()
             fmi2.release_callbacks(self._log_key)
-            raise FmuLoadError("fmi2Instantiate failed" + self.recent_messages(), file=archive.path, component=name)
+            raise FmuLoadError(f"{self.fmi}Instantiate failed" + self.recent_messages(), file=archive.path,
+                               component=name)  # fmt: skip
+
+    def _library(self, path: Path) -> fmi2.FmiLibrary:
+        return fmi2.Fmi2Library(path)
+
+    def _instantiate(self, logging_on: bool):
+        self._callbacks, self._log_key = fmi2.callbacks(self._log)
+        resources = (self.archive.unzip_dir / "resources").as_uri()
+        return fmi2.instantiate(self.lib, self.name, self.md.guid, resources, self._callbacks, logging_on)
 
     # ------------------------------------------------------------------------------------ logging
     def _log(self, status: int, category: str, text: str) -> None:
@@ -266,7 +305,7 @@ class FmuInstance:
         known = 0 <= status < len(STATUS)
         if status == FATAL or not known:
             self.fatal = True
-        what = STATUS[status] if known else f"{status}, which is not an FMI 2.0 status"
+        what = STATUS[status] if known else f"{status}, which is not an FMI {self.fmi[3]}.0 status"
         return FmuCallError(
             f"{function} returned {what}{self.recent_messages()}",
             status=status,
@@ -351,12 +390,14 @@ class FmuInstance:
     def variable(self, name: str) -> ScalarVariable:
         return self.variables[name]
 
+    _ctypes = _CTYPE
+
     def buffer(self, names: Sequence[str], kind: str | None = None) -> TypedBuffer:
         """A preallocated buffer for these variables, all of one FMI type family (``kind``, or the first's)."""
         kind = kind or KIND[self.variables[names[0]].type]
         n = len(names)
         vrs = (ctypes.c_uint * n)(*(self.variables[name].valueReference for name in names))
-        return TypedBuffer(kind, tuple(names), vrs, (_CTYPE[kind] * n)(), n)
+        return TypedBuffer(kind, tuple(names), vrs, (self._ctypes[kind] * n)(), n)
 
     def getter(self, kind: str):
         return {"Real": self.lib.GetReal, "Integer": self.lib.GetInteger, "Boolean": self.lib.GetBoolean,
@@ -366,16 +407,34 @@ class FmuInstance:
         return {"Real": self.lib.SetReal, "Integer": self.lib.SetInteger, "Boolean": self.lib.SetBoolean,
                 "String": self.lib.SetString}[kind]  # fmt: skip
 
+    def get_call(self, buffer: TypedBuffer) -> tuple[Any, tuple]:
+        """The raw get function of the buffer's type and its arguments: ``function(*arguments)`` reads the
+        buffer's variables into its values in one call (the exchange's hot path)."""
+        return self.getter(buffer.kind), (self.handle, buffer.vrs, buffer.n, buffer.values)
+
+    def set_call(self, buffer: TypedBuffer) -> tuple[Any, tuple]:
+        """The raw set function of the buffer's type and its arguments, as :meth:`get_call`."""
+        return self.setter(buffer.kind), (self.handle, buffer.vrs, buffer.n, buffer.values)
+
+    def function_name(self, operation: str, kind: str) -> str:
+        """The FMI function that gets or sets ``kind`` (``fmi2GetReal``), for messages."""
+        return f"fmi2{operation}{kind}"
+
+    def stepper(self):
+        """doStep as the stepping loop calls it: ``step(handle, t, h, noSetFMUStatePriorToCurrentPoint)`` ->
+        status (raw fmi2DoStep)."""
+        return self.lib.DoStep
+
     def read(self, buffer: TypedBuffer) -> list[Any]:
         """The buffer's variables read from the FMU, as Python values."""
-        status = self.getter(buffer.kind)(self.handle, buffer.vrs, buffer.n, buffer.values)
-        self.check(f"fmi2Get{buffer.kind}", status, buffer.names[0] if buffer.n == 1 else None)
+        get, args = self.get_call(buffer)
+        self.check(self.function_name("Get", buffer.kind), get(*args), buffer.names[0] if buffer.n == 1 else None)
         return [from_c(buffer.kind, v) for v in buffer.values[: buffer.n]]
 
     def write(self, buffer: TypedBuffer) -> None:
         """Set the buffer's current values in the FMU."""
-        status = self.setter(buffer.kind)(self.handle, buffer.vrs, buffer.n, buffer.values)
-        self.check(f"fmi2Set{buffer.kind}", status, buffer.names[0] if buffer.n == 1 else None)
+        put, args = self.set_call(buffer)
+        self.check(self.function_name("Set", buffer.kind), put(*args), buffer.names[0] if buffer.n == 1 else None)
 
     def get_values(self, names: Sequence[str]) -> list[Any]:
         """The values of any variables, one call per type family."""
@@ -392,6 +451,128 @@ class FmuInstance:
         buffer = self.buffer([name], kind)
         buffer.values[0] = to_c(kind, value)
         self.write(buffer)
+
+
+class Fmi3Instance(FmuInstance):
+    """One instance of an FMI 3.0 co-simulation FMU, with the methods of :class:`FmuInstance` (the same
+    lifecycle method names, so whatever wraps those applies to both versions).
+
+    Where FMI 3.0 differs (:mod:`orchestrator.fmi3`): :meth:`setup_experiment` only keeps the tolerance,
+    start and stop time, which :meth:`enter_initialization_mode` passes to fmi3EnterInitializationMode; the
+    getters and setters take the number of values too, which :meth:`get_call` and :meth:`set_call` put in
+    their argument tuples, so the exchange still makes one raw call per buffer; and :meth:`stepper` wraps
+    fmi3DoStep in the FMI 2.0 convention of the algorithms: an FMU that asks to end the simulation
+    (``terminateSimulation``) answers Discard with :meth:`terminated` true and :meth:`last_successful_time`
+    where it stopped, as an FMI 2.0 FMU does with fmi2Discard and fmi2Terminated. The FMU is instantiated
+    without early return, so one that returns early anyway without asking to terminate breaks its contract
+    and is an error.
+    """
+
+    fmi = "fmi3"
+    _ctypes = fmi3.CTYPES
+
+    def _library(self, path: Path) -> fmi2.FmiLibrary:
+        return fmi3.Fmi3Library(path)
+
+    def _instantiate(self, logging_on: bool):
+        self._log_key = fmi2.register_sink(self._log)
+        self._experiment = (None, 0.0, None)
+        self._terminate, self._early, self._last = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double(math.nan)
+        self._event = ctypes.c_bool()
+        self._flags = (ctypes.byref(self._event), ctypes.byref(self._terminate), ctypes.byref(self._early),
+                       ctypes.byref(self._last))  # fmt: skip
+        self._asked_to_stop = False
+        return fmi3.instantiate(self.lib, self.name, self.md.guid, self.archive.unzip_dir / "resources",
+                                self._log_key, logging_on)  # fmt: skip
+
+    # ------------------------------------------------------------------------------------ lifecycle
+    def setup_experiment(self, start: float, stop: float | None = None, tolerance: float | None = None) -> None:
+        """FMI 3.0 has no fmi2SetupExperiment: the values go to fmi3EnterInitializationMode."""
+        self._experiment = (tolerance, start, stop)
+
+    def enter_initialization_mode(self) -> None:
+        tolerance, start, stop = self._experiment
+        status = self.lib.EnterInitializationMode(self.handle, tolerance is not None, tolerance or 0.0, start,
+                                                  stop is not None, stop if stop is not None else 0.0)  # fmt: skip
+        self.check("fmi3EnterInitializationMode", status)
+
+    def exit_initialization_mode(self) -> None:
+        self.check("fmi3ExitInitializationMode", self.lib.ExitInitializationMode(self.handle))
+
+    def terminate(self) -> None:
+        self.check("fmi3Terminate", self.lib.Terminate(self.handle))
+
+    def _step(self, handle, t: float, h: float, no_set_prior: int) -> int:
+        self._last.value = math.nan  # an FMU that does not say how far it got must not leave an old answer
+        status = self.lib.DoStep(handle, t, h, bool(no_set_prior), *self._flags)
+        if self._terminate.value:
+            self._asked_to_stop = True
+            return DISCARD if status in (OK, WARNING, DISCARD) else status
+        if self._early.value and status in (OK, WARNING):
+            self.time = t
+            raise FmuCallError(
+                f"fmi3DoStep returned early at t = {self._last.value:.9g} s, though it was instantiated with "
+                "earlyReturnAllowed = false",
+                function="fmi3DoStep", file=self.archive.path, component=self.name, time=t,
+            )  # fmt: skip
+        return status
+
+    def stepper(self):
+        """fmi3DoStep as ``step(handle, t, h, noSetFMUStatePriorToCurrentPoint)`` -> status (see the class)."""
+        return self._step
+
+    def do_step(self, t: float, h: float) -> int:
+        """fmi3DoStep; returns OK, Warning or Discard, raises on anything else."""
+        self.time = t
+        status = self._step(self.handle, t, h, 1)
+        if status == DISCARD:
+            return status
+        return self.check("fmi3DoStep", status)
+
+    def terminated(self) -> bool:
+        """Whether the last fmi3DoStep asked to end the simulation (``terminateSimulation``)."""
+        return self._asked_to_stop
+
+    def last_successful_time(self) -> float | None:
+        """``lastSuccessfulTime`` of the last fmi3DoStep, or None if it gave none."""
+        value = self._last.value
+        return value if math.isfinite(value) else None
+
+    def get_state(self) -> ctypes.c_void_p:
+        state = ctypes.c_void_p()
+        if self.lib.GetFMUState is None:
+            raise FmuCallError("the FMU does not export fmi3GetFMUState", file=self.archive.path, component=self.name)
+        self.check("fmi3GetFMUState", self.lib.GetFMUState(self.handle, ctypes.byref(state)))
+        return state
+
+    def set_state(self, state: ctypes.c_void_p) -> None:
+        self.check("fmi3SetFMUState", self.lib.SetFMUState(self.handle, state))
+        self._asked_to_stop = False
+
+    def free_state(self, state: ctypes.c_void_p) -> None:
+        self.check("fmi3FreeFMUState", self.lib.FreeFMUState(self.handle, ctypes.byref(state)))
+
+    # ----------------------------------------------------------------------------------- variables
+    def getter(self, kind: str):
+        return getattr(self.lib, "Get" + fmi3.TYPES[kind])
+
+    def setter(self, kind: str):
+        return getattr(self.lib, "Set" + fmi3.TYPES[kind])
+
+    def get_call(self, buffer: TypedBuffer) -> tuple[Any, tuple]:
+        return self.getter(buffer.kind), (self.handle, buffer.vrs, buffer.n, buffer.values, buffer.n)
+
+    def set_call(self, buffer: TypedBuffer) -> tuple[Any, tuple]:
+        return self.setter(buffer.kind), (self.handle, buffer.vrs, buffer.n, buffer.values, buffer.n)
+
+    def function_name(self, operation: str, kind: str) -> str:
+        return f"fmi3{operation}{fmi3.TYPES[kind]}"
+
+
+def open_instance(archive: FmuArchive, name: str, log_sink=None, logging_on: bool = True) -> FmuInstance:
+    """An instance of the archive's FMI version: :class:`FmuInstance` (2.0) or :class:`Fmi3Instance` (3.0)."""
+    kind = Fmi3Instance if archive.fmi_version == "3.0" else FmuInstance
+    return kind(archive, name, log_sink=log_sink, logging_on=logging_on)
 
 
 def _plain_name(name: str) -> bool:

@@ -9,7 +9,7 @@ from pathlib import Path
 from fmpy.validation import validate_fmu
 
 from .errors import CosimError
-from .fmu import FmuArchive, FmuInstance
+from .fmu import FmuArchive, open_instance
 
 
 def check_fmu(path: Path, step: float | None = None) -> list[str]:
@@ -28,7 +28,7 @@ def check_fmu(path: Path, step: float | None = None) -> list[str]:
                 "(a master must assume they depend on every input)"
             )
         h = step or (archive.md.defaultExperiment.stepSize if archive.md.defaultExperiment else None) or 1e-3
-        instance = FmuInstance(archive, "validate")
+        instance = open_instance(archive, "validate")
         try:
             instance.setup_experiment(0.0)
             instance.enter_initialization_mode()
