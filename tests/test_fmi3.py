@@ -1,0 +1,139 @@
+"""FMI 3.0 co-simulation FMUs in the same systems as FMI 2.0 ones: exchange of the shared types, exact
+trajectories, state rollback, termination, and a clear refusal of the types the master does not exchange."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from fmi3_block import build_fmi3_block
+from probe import build_probe_fmu
+
+from orchestrator.errors import FmuLoadError
+from orchestrator.execution import Execution, RunSettings, simulate
+from orchestrator.observers import output_observers
+from orchestrator.ssp import write_ssd
+
+A, H = 0.5, 0.1
+
+
+@pytest.fixture(scope="module")
+def fmi3(tmp_path_factory):
+    return build_fmi3_block(tmp_path_factory.mktemp("fmi3"))
+
+
+def mixed_loop(path, fmi3, blocks, tmp_path, stop=3.0, block=None, algorithm=None):
+    """block (FMI 3.0): x' = u -> gain (FMI 2.0, pythonfmu): y = -A x -> block.u; and the other types across
+    versions, through the block's feedthrough: source.i/b/s_param_out -> block.i/b/s_in (FMI 2.0 -> 3.0),
+    block.i/b/s_out -> sink.i/b/s_in (3.0 -> 2.0), where source and sink are probe FMUs."""
+    probe = build_probe_fmu(tmp_path)
+    components = {"source": str(probe), "block": str(fmi3), "gain": str(blocks["MasterTestGain"]), "sink": str(probe)}
+    links = [("block", "x", "gain", "u"), ("gain", "y", "block", "u")]
+    for kind in "ibs":
+        links.append(("source", f"{kind}_param_out", "block", f"{kind}_in"))
+        links.append(("block", f"{kind}_out", "sink", f"{kind}_in"))
+    parameters = {"gain": {"k": -A}, "source": {"i_start": 41, "b_start": True, "s_start": "héllo"},
+                  "block": {"x0": 1.0, **(block or {})}}  # fmt: skip
+    write_ssd(path, "mixed", components, links, parameters, stop_time=stop, step_size=H, algorithm=algorithm)
+    return path
+
+
+def test_an_fmi3_integrator_in_a_loop_with_an_fmi2_gain_follows_the_exact_recurrence(tmp_path, fmi3, blocks):
+    path = mixed_loop(tmp_path / "gs.ssd", fmi3, blocks, tmp_path)
+    result = simulate(path, record=["block.x", "gain.y", "block.steps"])
+    x = [1.0]
+    for _ in range(30):
+        x.append(x[-1] + H * (-A * x[-1]))  # Gauss-Seidel: no delay through the gain
+    np.testing.assert_array_equal(result["block.x"], x)
+    np.testing.assert_array_equal(result["gain.y"], -A * np.array(x))
+    assert list(result["block.steps"]) == list(range(31))  # an Int32 output recorded as an Integer column
+
+    jacobi = simulate(mixed_loop(tmp_path / "j.ssd", fmi3, blocks, tmp_path, algorithm="jacobi"), record=["block.x"])
+    x_prev, x = 1.0, [1.0]
+    for _ in range(30):
+        x_prev, x_next = x[-1], x[-1] + H * (-A * x_prev)  # one step of delay through the gain
+        x.append(x_next)
+    np.testing.assert_array_equal(jacobi["block.x"], x)
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_int32_boolean_and_string_cross_between_fmi2_and_fmi3(tmp_path, fmi3, blocks, algorithm):
+    path = mixed_loop(tmp_path / "types.ssd", fmi3, blocks, tmp_path, stop=0.3, algorithm=algorithm)
+    result = simulate(path, record=["block.i_out", "block.b_out", "block.s_out", "sink.i_out", "sink.b_out",
+                                    "sink.s_out"])  # fmt: skip
+    # 41 + 1 (block) = 42, true -> not -> false, the UTF-8 text gains the block's "!". Gauss-Seidel passes them
+    # through the block's feedthrough (read from its FMI 3.0 ModelStructure) at once; with Jacobi the sink
+    # still sees at t0 what the block said before its inputs arrived: i_in = 0, b_in = false, s_in = "".
+    assert list(result["block.i_out"]) == [42] * 4
+    assert list(result["block.b_out"]) == [False] * 4
+    assert list(result["block.s_out"]) == ["héllo!"] * 4
+    first = (42, False, "héllo!") if algorithm == "gauss-seidel" else (1, True, "!")
+    assert list(result["sink.i_out"]) == [first[0]] + [42] * 3
+    assert list(result["sink.b_out"]) == [first[1]] + [False] * 3
+    assert list(result["sink.s_out"]) == [first[2]] + ["héllo!"] * 3
+
+
+def test_a_discard_of_an_fmi3_fmu_is_retried_from_its_saved_state(tmp_path, fmi3, blocks):
+    path = mixed_loop(tmp_path / "retry.ssd", fmi3, blocks, tmp_path,
+                      block={"discard_at": 1.45, "max_step": 0.03})  # fmt: skip
+    out = tmp_path / "out"
+    execution = Execution(path, RunSettings(checkpoint_every=7, record=("block.x",)), observers=output_observers(out))
+    execution.run()
+    assert [r["sub_steps"] for r in execution.retries] == [4] * 16
+    assert {r["component"] for r in execution.retries} == {"block"}
+    x = [1.0]
+    for n in range(30):
+        v = x[-1]
+        for _ in range(1 if n < 14 else 4):  # the gain sampled at each sub-step of a retried step
+            v = v + (H if n < 14 else H / 4) * (-A * v)
+        x.append(v)
+    got = [float(line.split(",")[1]) for line in (out / "results.csv").read_text().splitlines()[1:]]
+    np.testing.assert_allclose(got, x, rtol=1e-15)
+
+
+def test_an_fmi3_fmu_that_asks_to_stop_at_a_step_end_ends_the_run_with_a_last_row(tmp_path, fmi3, blocks):
+    path = mixed_loop(tmp_path / "stop.ssd", fmi3, blocks, tmp_path, block={"terminate_at": 1.0})
+    out = tmp_path / "out"
+    execution = Execution(path, RunSettings(record=("block.x",)), observers=output_observers(out))
+    summary = execution.run()
+    assert summary.status == "terminated" and summary.time == pytest.approx(1.0) and summary.steps == 10
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "terminated" and info["terminated"]["component"] == "block"
+    assert info["terminated"]["last_successful_time"] == pytest.approx(1.0)
+    rows = (out / "results.csv").read_text().splitlines()[1:]
+    assert len(rows) == 11 and float(rows[-1].split(",")[0]) == pytest.approx(1.0)
+
+
+def test_an_fmi3_fmu_that_stops_inside_a_step_ends_the_run_at_the_last_common_point(tmp_path, fmi3, blocks):
+    path = mixed_loop(tmp_path / "stop.ssd", fmi3, blocks, tmp_path, block={"terminate_at": 1.05})
+    execution = Execution(path, RunSettings(record=("block.x",)))
+    summary = execution.run()
+    assert summary.status == "terminated" and summary.time == pytest.approx(1.0)
+    assert execution.terminated["last_successful_time"] == pytest.approx(1.05)
+    assert "terminate_at reached inside the step" in execution.terminated["message"]
+
+
+@pytest.mark.parametrize(
+    "variable, what",
+    [
+        ('<Float32 name="f32" valueReference="20" causality="output"/>', "of type Float32"),
+        ('<Int64 name="i64" valueReference="20" causality="parameter" variability="fixed" start="1"/>',
+         "of type Int64"),
+        ('<UInt8 name="u8" valueReference="20" causality="input" start="1"/>', "of type UInt8"),
+        ('<Binary name="blob" valueReference="20" causality="output"/>', "of type Binary"),
+        ('<Float64 name="vec" valueReference="20" causality="output"><Dimension start="3"/></Float64>', "an array"),
+    ],
+)
+def test_an_fmi3_variable_of_a_type_fmi2_lacks_is_refused_naming_the_fmu_and_variable(tmp_path, blocks, variable,
+                                                                                      what):  # fmt: skip
+    name = variable.split('name="')[1].split('"')[0]
+    output = '    <Output valueReference="20"/>\n' if 'causality="output"' in variable else ""
+    fmu = build_fmi3_block(tmp_path, "Odd", "    " + variable + "\n", output)
+    path = tmp_path / "odd.ssd"
+    write_ssd(path, "odd", {"block": str(fmu)}, [], stop_time=0.1, step_size=H)
+    with pytest.raises(FmuLoadError) as info:
+        simulate(path)
+    err = info.value
+    assert err.component == "block" and err.variable == name and err.file.endswith("Odd.fmu")
+    assert what in err.message and "Float64, Int32, Boolean and String" in err.message
