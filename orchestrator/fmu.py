@@ -482,6 +482,7 @@ class Fmi3Instance(FmuInstance):
         self._flags = (ctypes.byref(self._event), ctypes.byref(self._terminate), ctypes.byref(self._early),
                        ctypes.byref(self._last))  # fmt: skip
         self._asked_to_stop = False
+        self._stepper = self._make_stepper()
         return fmi3.instantiate(self.lib, self.name, self.md.guid, self.archive.unzip_dir / "resources",
                                 self._log_key, logging_on)  # fmt: skip
 
@@ -502,29 +503,37 @@ class Fmi3Instance(FmuInstance):
     def terminate(self) -> None:
         self.check("fmi3Terminate", self.lib.Terminate(self.handle))
 
-    def _step(self, handle, t: float, h: float, no_set_prior: int) -> int:
-        self._last.value = math.nan  # an FMU that does not say how far it got must not leave an old answer
-        status = self.lib.DoStep(handle, t, h, bool(no_set_prior), *self._flags)
-        if self._terminate.value:
-            self._asked_to_stop = True
-            return DISCARD if status in (OK, WARNING, DISCARD) else status
-        if self._early.value and status in (OK, WARNING):
-            self.time = t
-            raise FmuCallError(
-                f"fmi3DoStep returned early at t = {self._last.value:.9g} s, though it was instantiated with "
-                "earlyReturnAllowed = false",
-                function="fmi3DoStep", file=self.archive.path, component=self.name, time=t,
-            )  # fmt: skip
-        return status
+    def _make_stepper(self):
+        """fmi3DoStep in the FMI 2.0 convention (class docstring), as a closure over the raw function and the
+        result pointers: the stepping loop calls it once per step, so it looks nothing up."""
+        raw, flags, last, terminate, early = self.lib.DoStep, self._flags, self._last, self._terminate, self._early
+        nan = math.nan
+
+        def step(handle, t: float, h: float, no_set_prior: int) -> int:
+            last.value = nan  # an FMU that does not say how far it got must not leave an old answer
+            status = raw(handle, t, h, no_set_prior, *flags)
+            if terminate.value:
+                self._asked_to_stop = True
+                return DISCARD if status in (OK, WARNING, DISCARD) else status
+            if early.value and status in (OK, WARNING):
+                self.time = t
+                raise FmuCallError(
+                    f"fmi3DoStep returned early at t = {last.value:.9g} s, though it was instantiated with "
+                    "earlyReturnAllowed = false",
+                    function="fmi3DoStep", file=self.archive.path, component=self.name, time=t,
+                )  # fmt: skip
+            return status
+
+        return step
 
     def stepper(self):
         """fmi3DoStep as ``step(handle, t, h, noSetFMUStatePriorToCurrentPoint)`` -> status (see the class)."""
-        return self._step
+        return self._stepper
 
     def do_step(self, t: float, h: float) -> int:
         """fmi3DoStep; returns OK, Warning or Discard, raises on anything else."""
         self.time = t
-        status = self._step(self.handle, t, h, 1)
+        status = self._stepper(self.handle, t, h, 1)
         if status == DISCARD:
             return status
         return self.check("fmi3DoStep", status)
