@@ -78,6 +78,8 @@ def cmd_build(args: argparse.Namespace) -> int:
 def cmd_systems(args: argparse.Namespace) -> int:
     from .systems import write_all, write_parameter_sets
 
+    if not args.parameters_only:
+        _build(quiet=True)  # the system files declare the FMUs' connectors
     paths = write_parameter_sets(Path(args.dir) / "parameters") if args.parameters_only else write_all(Path(args.dir))
     for p in paths:
         print(f"wrote {p}")

@@ -1,9 +1,11 @@
 """The paper's block diagram as SSP files: ``systems/<controller>.ssd`` and ``systems/parameters/*.ssv``.
 
 The ``.ssd`` files are data that users edit (swap a block by changing a component's ``source``); this
-module wrote them once and rewrites them on request (``auv-cosim systems``). The controller presets'
-``.ssv`` files are generated from ``auv_core/data/controllers.toml``, their one source, and a test checks
-that the committed files are current.
+module wrote them once and rewrites them on request (``auv-cosim systems``, which builds the FMUs first).
+Every component declares its connectors (name, kind, type), read from its FMU's modelDescription
+(:func:`orchestrator.ssp_archive.fmu_connectors`), so that a file is complete on its own as other SSP tools
+(libcosim, pyssp-standard) need it. The controller presets' ``.ssv`` files are generated from
+``auv_core/data/controllers.toml``, their one source, and a test checks that the committed files are current.
 """
 
 from __future__ import annotations
@@ -12,7 +14,9 @@ from pathlib import Path
 
 from auv_core.names import AXES, COORDINATES
 from orchestrator.algorithms import DEFAULT_ALGORITHM
+from orchestrator.errors import SystemFileError
 from orchestrator.ssp import write_ssd, write_ssv
+from orchestrator.ssp_archive import fmu_connectors
 
 CONTROLLER_FMUS = {"dlismc": "DlismcController.fmu", "pid": "PidController.fmu", "dlpid": "DlpidController.fmu"}
 FMU_DIR = "../build/fmus"
@@ -26,6 +30,19 @@ def paper_connections() -> list[tuple[str, str, str, str]]:
     for suffix in ("", "_dot", "_ddot"):
         links += [("reference", f"{c}_d{suffix}", "controller", f"{c}_d{suffix}") for c in COORDINATES]
     return links
+
+
+def component_connectors(path: Path, components: dict[str, str]) -> dict[str, list[tuple[str, str, str]]]:
+    """Each component's connectors from its FMU (``components``: name -> source relative to ``path``'s folder);
+    the FMUs must be built."""
+    out = {}
+    for name, source in components.items():
+        fmu = (path.parent / source).resolve()
+        if not fmu.is_file():
+            raise SystemFileError(f"FMU {source} ({fmu}) not found: build the FMUs first (auv-cosim build)", file=path,
+                                  component=name)  # fmt: skip
+        out[name] = fmu_connectors(fmu)
+    return out
 
 
 def write_paper_system(
@@ -46,6 +63,7 @@ def write_paper_system(
         stop_time=100.0,
         step_size=0.01,
         algorithm=DEFAULT_ALGORITHM,
+        connectors=component_connectors(path, components),
     )
 
 

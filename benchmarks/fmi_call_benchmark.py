@@ -57,7 +57,8 @@ def main() -> None:
             clock = iter(range(10**9))
             figures[label] = (
                 per_call(lambda get=get, call=call: get(*call), args.calls, args.repeats),
-                per_call(lambda: step(handle, next(clock) * 1e-3, 1e-3, 1), args.calls, args.repeats),
+                per_call(lambda step=step, handle=handle, clock=clock: step(handle, next(clock) * 1e-3, 1e-3, 1),
+                         args.calls, args.repeats),  # fmt: skip
             )
             inst.terminate()
             inst.free()

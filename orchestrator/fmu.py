@@ -58,7 +58,11 @@ def sha256_file(path: Path) -> str:
     return h.hexdigest()
 
 
-def _check_entries(zf: zipfile.ZipFile, path: Path, component: str | None) -> list[zipfile.ZipInfo]:
+def check_entries(zf: zipfile.ZipFile, path: Path, component: str | None = None,
+                  required: str = "modelDescription.xml", what: str = "an FMU") -> list[zipfile.ZipInfo]:  # fmt: skip
+    """The entries of an untrusted archive, checked before anything is extracted: none escapes the
+    extraction folder or is a link, the count, sizes and compression ratios are sane, and the ``required``
+    entry (the file that makes the zip ``what`` it claims to be) is there."""
     infos = zf.infolist()
     if len(infos) > MAX_ENTRIES:
         raise FmuLoadError(f"archive has {len(infos)} entries (limit {MAX_ENTRIES})", file=path, component=component)
@@ -85,9 +89,24 @@ def _check_entries(zf: zipfile.ZipFile, path: Path, component: str | None) -> li
             file=path,
             component=component,
         )
-    if "modelDescription.xml" not in {i.filename for i in infos}:
-        raise FmuLoadError("archive has no modelDescription.xml: not an FMU", file=path, component=component)
+    if required not in {i.filename for i in infos}:
+        raise FmuLoadError(f"archive has no {required}: not {what}", file=path, component=component)
     return infos
+
+
+def extract_entries(zf: zipfile.ZipFile, infos: Iterable[zipfile.ZipInfo], root: Path, path: Path) -> None:
+    """Extract checked entries (:func:`check_entries`) into ``root``, refusing any that would land outside."""
+    root = root.resolve()
+    for info in infos:
+        target = (root / info.filename.replace("\\", "/")).resolve()
+        if root not in target.parents and target != root:
+            raise FmuLoadError(f"archive entry {info.filename!r} escapes the extraction folder", file=path)
+        if info.is_dir():
+            target.mkdir(parents=True, exist_ok=True)
+            continue
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with zf.open(info) as src, open(target, "wb") as dst:
+            shutil.copyfileobj(src, dst, 1 << 20)
 
 
 class FmuArchive:
@@ -103,8 +122,8 @@ class FmuArchive:
         self.unzip_dir = Path(tempfile.mkdtemp(prefix="auvcosim_fmu_", dir=workdir))
         try:
             with zipfile.ZipFile(self.path) as zf:
-                infos = _check_entries(zf, self.path, component)
-                self._extract(zf, infos)
+                infos = check_entries(zf, self.path, component)
+                extract_entries(zf, infos, self.unzip_dir, self.path)
             try:
                 self.md: ModelDescription = read_model_description(str(self.unzip_dir), validate=True)
             except Exception as exc:  # fmpy raises its ValidationError or lxml errors
@@ -163,19 +182,6 @@ class FmuArchive:
                     variable=var.name,
                 )
             var.type = FMI3_TYPES[var.type]
-
-    def _extract(self, zf: zipfile.ZipFile, infos: Iterable[zipfile.ZipInfo]) -> None:
-        root = self.unzip_dir.resolve()
-        for info in infos:
-            target = (root / info.filename.replace("\\", "/")).resolve()
-            if root not in target.parents and target != root:
-                raise FmuLoadError(f"archive entry {info.filename!r} escapes the extraction folder", file=self.path)
-            if info.is_dir():
-                target.mkdir(parents=True, exist_ok=True)
-                continue
-            target.parent.mkdir(parents=True, exist_ok=True)
-            with zf.open(info) as src, open(target, "wb") as dst:
-                shutil.copyfileobj(src, dst, 1 << 20)
 
     def enumeration_value(self, variable: str, item: str | int) -> int:
         """The integer of an Enumeration variable's item, given by name (as SSP writes it) or number."""

@@ -34,6 +34,7 @@ NS = {
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
 }
 MASTER_ANNOTATION = "org.auv-cosim.master"
+OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 VALUE_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
 
 
@@ -399,12 +400,17 @@ def write_ssd(
     step_size: float | None = None,
     algorithm: str | None = None,
     component_steps: dict[str, float] | None = None,
+    connectors: dict[str, list[tuple[str, str, str]]] | None = None,
 ) -> None:
     """Write a flat SSP 1.0 system: ``components`` name -> FMU source (relative to ``path``'s folder or
     absolute), ``connections`` (start element, start connector, end element, end connector),
     ``parameters`` component -> {variable: value} inline, ``parameter_sources`` component (or "" for the
     system) -> .ssv files bound there, ``component_steps`` component -> its own step (a multiple of
-    ``step_size``)."""
+    ``step_size``), ``connectors`` component -> its connectors (name, kind, type) as other SSP tools need
+    them (:func:`orchestrator.ssp_archive.fmu_connectors` reads them from an FMU).
+
+    The base step also goes where libcosim reads it (a ``com.opensimulationplatform`` annotation of the
+    DefaultExperiment), so that an OSP tool steps the system as the master does."""
     E = ElementMaker(namespace=NS["ssd"], nsmap={"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"]})
     V = ElementMaker(namespace=NS["ssv"])
     C = ElementMaker(namespace=NS["ssc"])
@@ -423,14 +429,27 @@ def write_ssd(
             )
         return [E.ParameterBindings(*items)] if items else []
 
-    elements = [E.Component(*bindings(comp), name=comp, source=source) for comp, source in components.items()]
+    def declared(comp: str):
+        items = []
+        for name_, kind, type_ in (connectors or {}).get(comp, []):
+            attrs = {"name": type_} if type_ == "Enumeration" else {}
+            items.append(E.Connector(getattr(C, type_)(**attrs), name=name_, kind=kind))
+        return [E.Connectors(*items)] if items else []
+
+    elements = [E.Component(*declared(comp), *bindings(comp), name=comp, source=source)
+                for comp, source in components.items()]  # fmt: skip
     links = [E.Connection(startElement=a, startConnector=b, endElement=c, endConnector=d) for a, b, c, d in connections]
     system = E.System(*bindings(""), E.Elements(*elements), *([E.Connections(*links)] if links else []), name=name)
     children = [system]
     experiment = {"startTime": repr(float(start_time))}
     if stop_time is not None:
         experiment["stopTime"] = repr(float(stop_time))
-    children.append(E.DefaultExperiment(**experiment))
+    osp = []
+    if step_size is not None:
+        P = ElementMaker(namespace=OSP_NS, nsmap={"osp": OSP_NS})
+        algorithm_el = P.Algorithm(P.FixedStepAlgorithm(baseStepSize=repr(float(step_size))))
+        osp = [E.Annotations(C.Annotation(algorithm_el, type="com.opensimulationplatform"))]
+    children.append(E.DefaultExperiment(*osp, **experiment))
     master = {}
     if step_size is not None:
         master["stepSize"] = repr(float(step_size))

@@ -1,6 +1,8 @@
 """Connections resolved against the FMUs' model descriptions, and their direct-feedthrough graph.
 
-Checks every connection (both ends exist, output to input, same type), every parameter binding (the
+Checks every connection (both ends exist, output to input, same type, and declared where a component
+declares its connectors), every declared connector (the variable exists with that type and causality),
+every parameter binding (the
 variable exists, may be set, and the value fits its type), notes every input that is neither connected nor
 given a value (it keeps its start value, as FMI 2.0 and SSP allow; ``strict`` refuses it), and derives
 from the FMUs' ``ModelStructure`` which inputs feed outputs through at the same instant. Nothing here
@@ -105,6 +107,16 @@ def resolve(
             (c.start_element, c.start_connector, "output"),
             (c.end_element, c.end_connector, "input"),
         ):
+            declared = system.components[element].connectors
+            if declared and connector not in declared:
+                raise SystemFileError(
+                    f"connection {c}: component {element!r} declares its connectors, but not {connector!r} (SSP "
+                    "tools such as libcosim refuse such a connection)",
+                    file=file,
+                    line=c.line,
+                    component=element,
+                    variable=connector,
+                )
             variables = archives[element].variables
             if connector not in variables:
                 raise SystemFileError(
@@ -149,6 +161,15 @@ def resolve(
             if connector.type is not None and connector.type != var.type:
                 raise SystemFileError(
                     f"connector {connector.name!r} is declared {connector.type} but the FMU variable is {var.type}",
+                    file=file,
+                    line=connector.line,
+                    component=name,
+                    variable=connector.name,
+                )
+            if connector.kind != var.causality:
+                raise SystemFileError(
+                    f"connector {connector.name!r} is declared of kind {connector.kind!r} but the FMU variable has "
+                    f"causality {var.causality!r}",
                     file=file,
                     line=connector.line,
                     component=name,
