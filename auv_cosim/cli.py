@@ -87,11 +87,20 @@ def cmd_systems(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    if Path(args.system).suffix.lower() == ".ssp":
+        from orchestrator.ssp_archive import SspArchive
+
+        with SspArchive(args.system) as archive:  # checked as untrusted input, removed after the run
+            return _run(args, archive.ssd)
+    if not args.no_build and _uses_project_fmus(args.system):
+        _build(quiet=True)
+    return _run(args, args.system)
+
+
+def _run(args: argparse.Namespace, system: str | Path) -> int:
     from orchestrator.execution import Execution, RunSettings, parameter_overrides
     from orchestrator.observers import ProgressBar, output_observers
 
-    if not args.no_build and _uses_project_fmus(args.system):
-        _build(quiet=True)
     out = Path(args.out) if args.out else Path("results") / Path(args.system).stem
     settings = RunSettings(
         args.start_time,
@@ -106,7 +115,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         component_steps=_component_steps(args.component_step or []),
     )
     execution = Execution(
-        args.system,
+        system,
         settings,
         parameter_overrides(args.parameter_set or (), _assignments(args.set or [])),
         parameter_sets=args.parameter_set or (),
@@ -121,6 +130,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         ended += f" by {who['component']} at t = {who['time']:g} s"
     print(f"{ended}: {summary.steps} steps to t = {summary.time:g} s in {summary.wall_time:.2f} s "
           f"({summary.steps / max(summary.wall_time, 1e-9):.0f} steps/s); results in {out}")  # fmt: skip
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from orchestrator.ssp_archive import export_ssp
+
+    if not args.no_build and _uses_project_fmus(args.system):
+        _build(quiet=True)
+    out = export_ssp(args.system, args.out, args.parameter_set or (), _assignments(args.set or []), args.set_name)
+    print(f"wrote {out}")
     return 0
 
 
@@ -235,8 +254,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="rebuild even if current")
     p.set_defaults(func=cmd_build)
 
-    p = sub.add_parser("run", help="run one system (.ssd)")
-    p.add_argument("system", help="the system structure file, e.g. systems/dlismc.ssd")
+    p = sub.add_parser("run", help="run one system (.ssd, or an .ssp archive)")
+    p.add_argument("system", help="the system structure file, e.g. systems/dlismc.ssd, or an .ssp archive")
     p.add_argument("--stop-time", type=float, help="stop time [s] (default: the system's DefaultExperiment)")
     p.add_argument("--start-time", type=float, help="start time [s]")
     p.add_argument("--step", type=float, help="communication step [s] (default: the system's, else 0.01)")
@@ -267,6 +286,19 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--inline-csv", action="store_true",
                    help="format results.csv in this process (default: a writer process on a spare core)")  # fmt: skip
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("export", help="a system as a standard SSP archive (.ssp) that other SSP tools run")
+    p.add_argument("system", help="the system structure file, e.g. systems/dlismc.ssd")
+    p.add_argument("-o", "--out", required=True, metavar="NAME.ssp", help="the archive to write")
+    p.add_argument("--parameter-set", "-p", action="append", metavar="FILE.ssv",
+                   help="system-level parameter set whose values go into the archive; repeatable, later ones "
+                        "win")  # fmt: skip
+    p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="one parameter; repeatable")
+    p.add_argument("--set-name", default="default",
+                   help="the name of every component's parameter set (Ecos applies it with --parameterSet "
+                        "NAME)")  # fmt: skip
+    p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")
+    p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("compare", help="the paper's matrix: scenes x controllers (x presets), in parallel")
     p.add_argument("--out", default="results", help="output folder (default: results)")

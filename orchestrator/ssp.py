@@ -35,6 +35,7 @@ NS = {
 }
 MASTER_ANNOTATION = "org.auv-cosim.master"
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+AUV_NS = "urn:auv-cosim:master"
 VALUE_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
 
 
@@ -411,7 +412,10 @@ def write_ssd(
 
     The base step also goes where libcosim reads it (a ``com.opensimulationplatform`` annotation of the
     DefaultExperiment), so that an OSP tool steps the system as the master does."""
-    E = ElementMaker(namespace=NS["ssd"], nsmap={"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"]})
+    # Every namespace on the root: libcosim reads an annotation's children as a property tree, where a namespace
+    # declared on the element itself would count as one more child ("Unknown algorithm: <xmlattr>").
+    E = ElementMaker(namespace=NS["ssd"], nsmap={"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"], "osp": OSP_NS,
+                                                 "auv": AUV_NS})  # fmt: skip
     V = ElementMaker(namespace=NS["ssv"])
     C = ElementMaker(namespace=NS["ssc"])
     parameters = parameters or {}
@@ -446,7 +450,7 @@ def write_ssd(
         experiment["stopTime"] = repr(float(stop_time))
     osp = []
     if step_size is not None:
-        P = ElementMaker(namespace=OSP_NS, nsmap={"osp": OSP_NS})
+        P = ElementMaker(namespace=OSP_NS)
         algorithm_el = P.Algorithm(P.FixedStepAlgorithm(baseStepSize=repr(float(step_size))))
         osp = [E.Annotations(C.Annotation(algorithm_el, type="com.opensimulationplatform"))]
     children.append(E.DefaultExperiment(*osp, **experiment))
@@ -456,7 +460,7 @@ def write_ssd(
     if algorithm is not None:
         master["algorithm"] = algorithm
     if master or component_steps:
-        M = ElementMaker(namespace="urn:auv-cosim:master", nsmap={"auv": "urn:auv-cosim:master"})
+        M = ElementMaker(namespace=AUV_NS)
         steps = [M.ComponentStep(component=c, stepSize=repr(float(s))) for c, s in (component_steps or {}).items()]
         children.append(E.Annotations(C.Annotation(M.Master(*steps, **master), type=MASTER_ANNOTATION)))
     root = E.SystemStructureDescription(*children, version="1.0", name=name)

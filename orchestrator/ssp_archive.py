@@ -138,7 +138,7 @@ def _step_size_hints(ssd: Path, steps: Mapping[str, float]) -> None:
             continue
         annotations = etree.SubElement(component, f"{{{NS['ssd']}}}Annotations")
         annotation = etree.SubElement(annotations, f"{{{NS['ssc']}}}Annotation", type="com.opensimulationplatform")
-        etree.SubElement(annotation, f"{{{OSP_NS}}}StepSizeHint", value=repr(float(step)), nsmap={"osp": OSP_NS})
+        etree.SubElement(annotation, f"{{{OSP_NS}}}StepSizeHint", value=repr(float(step)))
     tree.write(str(ssd), pretty_print=True, xml_declaration=True, encoding="UTF-8")
 
 
