@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: run test build benchmark clean
+.PHONY: run test build benchmark clean os-deps
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,8 +17,15 @@ run: $(STAMP)
 	$(BIN)/auv-cosim build
 	$(BIN)/auv-cosim compare --presets paper tuned --out results
 
+## os-deps: libtbb12, which Ecos's native library (ecospy, a test dependency) needs; with apt-get where it can
+os-deps:
+	@ldconfig -p | grep -q 'libtbb\.so\.12' || { command -v apt-get >/dev/null && \
+	  { apt-get install -y -q libtbb12 >/dev/null 2>&1 || \
+	    { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q libtbb12 >/dev/null 2>&1; }; }; } || \
+	  echo "warning: libtbb12 is not installed: the Ecos test will be skipped"
+
 ## test: the whole test suite
-test: $(STAMP)
+test: $(STAMP) os-deps
 	$(BIN)/python -m pytest -q
 
 build: $(STAMP)
