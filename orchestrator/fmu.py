@@ -338,10 +338,10 @@ class FmuInstance:
         self.check("fmi2EnterInitializationMode", self.lib.EnterInitializationMode(self.handle))
 
     def exit_initialization_mode(self) -> None:
-        self.check("fmi2ExitInitializationMode", self.lib.ExitInitializationMode(self.handle))
+        self.check(f"{self.fmi}ExitInitializationMode", self.lib.ExitInitializationMode(self.handle))
 
     def terminate(self) -> None:
-        self.check("fmi2Terminate", self.lib.Terminate(self.handle))
+        self.check(f"{self.fmi}Terminate", self.lib.Terminate(self.handle))
 
     def do_step(self, t: float, h: float) -> int:
         """fmi2DoStep; returns OK, Warning or Discard, raises on anything else."""
@@ -368,18 +368,23 @@ class FmuInstance:
         status = self.lib.GetRealStatus(self.handle, fmi2.STATUS_KINDS["lastSuccessfulTime"], ctypes.byref(value))
         return value.value if status in (OK, WARNING) and math.isfinite(value.value) else None
 
+    _fmu_state = "FMUstate"  # the spelling of the state functions: fmi2GetFMUstate, fmi3GetFMUState
+
     def get_state(self) -> ctypes.c_void_p:
         state = ctypes.c_void_p()
-        if self.lib.GetFMUstate is None:
-            raise FmuCallError("the FMU does not export fmi2GetFMUstate", file=self.archive.path, component=self.name)
-        self.check("fmi2GetFMUstate", self.lib.GetFMUstate(self.handle, ctypes.byref(state)))
+        get = getattr(self.lib, "Get" + self._fmu_state)
+        if get is None:
+            raise FmuCallError(f"the FMU does not export {self.fmi}Get{self._fmu_state}", file=self.archive.path,
+                               component=self.name)  # fmt: skip
+        self.check(f"{self.fmi}Get{self._fmu_state}", get(self.handle, ctypes.byref(state)))
         return state
 
     def set_state(self, state: ctypes.c_void_p) -> None:
-        self.check("fmi2SetFMUstate", self.lib.SetFMUstate(self.handle, state))
+        self.check(f"{self.fmi}Set{self._fmu_state}", getattr(self.lib, "Set" + self._fmu_state)(self.handle, state))
 
     def free_state(self, state: ctypes.c_void_p) -> None:
-        self.check("fmi2FreeFMUstate", self.lib.FreeFMUstate(self.handle, ctypes.byref(state)))
+        free = getattr(self.lib, "Free" + self._fmu_state)
+        self.check(f"{self.fmi}Free{self._fmu_state}", free(self.handle, ctypes.byref(state)))
 
     def free(self) -> None:
         """Free the instance and drop the library; after Fatal call nothing (FMI 2.0 section 2.1.3), not
@@ -476,6 +481,7 @@ class Fmi3Instance(FmuInstance):
 
     fmi = "fmi3"
     _ctypes = fmi3.CTYPES
+    _fmu_state = "FMUState"
 
     def _library(self, path: Path) -> fmi2.FmiLibrary:
         return fmi3.Fmi3Library(path)
@@ -502,12 +508,6 @@ class Fmi3Instance(FmuInstance):
         status = self.lib.EnterInitializationMode(self.handle, tolerance is not None, tolerance or 0.0, start,
                                                   stop is not None, stop if stop is not None else 0.0)  # fmt: skip
         self.check("fmi3EnterInitializationMode", status)
-
-    def exit_initialization_mode(self) -> None:
-        self.check("fmi3ExitInitializationMode", self.lib.ExitInitializationMode(self.handle))
-
-    def terminate(self) -> None:
-        self.check("fmi3Terminate", self.lib.Terminate(self.handle))
 
     def _make_stepper(self):
         """fmi3DoStep in the FMI 2.0 convention (class docstring), as a closure over the raw function and the
@@ -553,19 +553,9 @@ class Fmi3Instance(FmuInstance):
         value = self._last.value
         return value if math.isfinite(value) else None
 
-    def get_state(self) -> ctypes.c_void_p:
-        state = ctypes.c_void_p()
-        if self.lib.GetFMUState is None:
-            raise FmuCallError("the FMU does not export fmi3GetFMUState", file=self.archive.path, component=self.name)
-        self.check("fmi3GetFMUState", self.lib.GetFMUState(self.handle, ctypes.byref(state)))
-        return state
-
     def set_state(self, state: ctypes.c_void_p) -> None:
-        self.check("fmi3SetFMUState", self.lib.SetFMUState(self.handle, state))
+        super().set_state(state)
         self._asked_to_stop = False
-
-    def free_state(self, state: ctypes.c_void_p) -> None:
-        self.check("fmi3FreeFMUState", self.lib.FreeFMUState(self.handle, ctypes.byref(state)))
 
     # ----------------------------------------------------------------------------------- variables
     def getter(self, kind: str):

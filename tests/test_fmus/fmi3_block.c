@@ -124,16 +124,6 @@ fmi3Status fmi3GetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
     return fmi3OK;
 }
 
-fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Int32 v[], size_t nv) {
-    Instance *m = c;
-    if (n != nv) return fmi3Error;
-    for (size_t i = 0; i < n; i++) {
-        if (vr[i] != VR_I_IN) { say(m, fmi3Error, "fmi3SetInt32: not settable"); return fmi3Error; }
-        m->s.i_in = v[i];
-    }
-    return fmi3OK;
-}
-
 fmi3Status fmi3GetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Boolean v[], size_t nv) {
     Instance *m = c;
     if (n != nv) return fmi3Error;
@@ -145,16 +135,20 @@ fmi3Status fmi3GetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t 
     return fmi3OK;
 }
 
-fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Boolean v[],
-                          size_t nv) {
-    Instance *m = c;
-    if (n != nv) return fmi3Error;
-    for (size_t i = 0; i < n; i++) {
-        if (vr[i] != VR_B_IN) { say(m, fmi3Error, "fmi3SetBoolean: not settable"); return fmi3Error; }
-        m->s.b_in = v[i];
+/* The one settable scalar of a type: its own input. */
+#define SETTER(TYPE, VR, FIELD)                                                                                \
+    fmi3Status fmi3Set##TYPE(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3##TYPE v[],     \
+                             size_t nv) {                                                                      \
+        Instance *m = c;                                                                                       \
+        if (n != nv) return fmi3Error;                                                                         \
+        for (size_t i = 0; i < n; i++) {                                                                       \
+            if (vr[i] != VR) { say(m, fmi3Error, "fmi3Set" #TYPE ": not settable"); return fmi3Error; }        \
+            m->s.FIELD = v[i];                                                                                 \
+        }                                                                                                      \
+        return fmi3OK;                                                                                         \
     }
-    return fmi3OK;
-}
+SETTER(Int32, VR_I_IN, i_in)
+SETTER(Boolean, VR_B_IN, b_in)
 
 fmi3Status fmi3GetString(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3String v[], size_t nv) {
     Instance *m = c;
