@@ -39,10 +39,17 @@ STRUCTURE = """\
     <Output valueReference="12" dependencies="11"/>
     <Output valueReference="14" dependencies="13"/>
     <Output valueReference="15" dependencies=""/>
+    <InitialUnknown valueReference="7" dependencies="1"/>
+    <InitialUnknown valueReference="8" dependencies="1 2"/>
+    <InitialUnknown valueReference="10" dependencies="9"/>
+    <InitialUnknown valueReference="12" dependencies="11"/>
+    <InitialUnknown valueReference="14" dependencies="13"/>
+    <InitialUnknown valueReference="15" dependencies=""/>
 """
 
 
 def model_description(extra_variables: str = "", extra_outputs: str = "") -> str:
+    """modelDescription.xml; ``extra_outputs`` go after the Output elements (the schema orders Outputs first)."""
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="3.0" modelName="Fmi3Block" instantiationToken="{TOKEN}"
     description="The FMI 3.0 test block of the auv-cosim tests (tests/test_fmus/fmi3_block.c)"
@@ -54,9 +61,15 @@ def model_description(extra_variables: str = "", extra_outputs: str = "") -> str
   <ModelVariables>
 {VARIABLES}{extra_variables}  </ModelVariables>
   <ModelStructure>
-{STRUCTURE}{extra_outputs}  </ModelStructure>
+{_structure(extra_outputs)}  </ModelStructure>
 </fmiModelDescription>
 """
+
+
+def _structure(extra_outputs: str) -> str:
+    outputs = [line for line in STRUCTURE.splitlines(keepends=True) if "<Output " in line]
+    initial = [line for line in STRUCTURE.splitlines(keepends=True) if "<InitialUnknown " in line]
+    return "".join(outputs) + extra_outputs + "".join(initial)
 
 
 @functools.lru_cache(maxsize=1)

@@ -39,6 +39,12 @@ def mixed_loop(path, fmi3, blocks, tmp_path, stop=3.0, block=None, algorithm=Non
     return path
 
 
+def test_the_fmi3_test_block_is_a_valid_fmi3_fmu_by_fmpys_checks_and_validate(fmi3):
+    from orchestrator.validate import check_fmu
+
+    assert check_fmu(fmi3) == []  # fmpy's validate_fmu, our archive checks, instantiate and step once
+
+
 def test_an_fmi3_integrator_in_a_loop_with_an_fmi2_gain_follows_the_exact_recurrence(tmp_path, fmi3, blocks):
     path = mixed_loop(tmp_path / "gs.ssd", fmi3, blocks, tmp_path)
     result = simulate(path, record=["block.x", "gain.y", "block.steps"])
