@@ -34,6 +34,20 @@ def _assignments(items: list[str]) -> dict:
     return out
 
 
+def _component_steps(items: list[str]) -> dict[str, float]:
+    """--component-step COMPONENT=SECONDS values."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not name.strip():
+            raise CosimError(f"--component-step {item!r}: expected component=seconds, e.g. controller=0.05")
+    return out
+
+
 def _build(out: Path | None = None, force: bool = False, quiet: bool = False) -> list[Path]:
     from fmus.build import build_all
     from fmus.build_c import build_c_fmus
@@ -61,6 +75,8 @@ def cmd_build(args: argparse.Namespace) -> int:
 def cmd_systems(args: argparse.Namespace) -> int:
     from .systems import write_all, write_parameter_sets
 
+    if not args.parameters_only:
+        _build(quiet=True)  # the system files declare the FMUs' connectors
     paths = write_parameter_sets(Path(args.dir) / "parameters") if args.parameters_only else write_all(Path(args.dir))
     for p in paths:
         print(f"wrote {p}")
@@ -68,11 +84,20 @@ def cmd_systems(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    if Path(args.system).suffix.lower() == ".ssp":
+        from orchestrator.ssp_archive import SspArchive
+
+        with SspArchive(args.system) as archive:  # checked as untrusted input, removed after the run
+            return _run(args, archive.ssd)
+    if not args.no_build and _uses_project_fmus(args.system):
+        _build(quiet=True)
+    return _run(args, args.system)
+
+
+def _run(args: argparse.Namespace, system: str | Path) -> int:
     from orchestrator.execution import Execution, RunSettings, parameter_overrides
     from orchestrator.observers import ProgressBar, output_observers
 
-    if not args.no_build and _uses_project_fmus(args.system):
-        _build(quiet=True)
     out = Path(args.out) if args.out else Path("results") / Path(args.system).stem
     settings = RunSettings(
         args.start_time,
@@ -84,9 +109,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         on_discard=args.on_discard,
         step_timeout=args.step_timeout,
         strict=args.strict,
+        component_steps=_component_steps(args.component_step or []),
     )
     execution = Execution(
-        args.system,
+        system,
         settings,
         parameter_overrides(args.parameter_set or (), _assignments(args.set or [])),
         parameter_sets=args.parameter_set or (),
@@ -101,6 +127,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         ended += f" by {who['component']} at t = {who['time']:g} s"
     print(f"{ended}: {summary.steps} steps to t = {summary.time:g} s in {summary.wall_time:.2f} s "
           f"({summary.steps / max(summary.wall_time, 1e-9):.0f} steps/s); results in {out}")  # fmt: skip
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from orchestrator.ssp_archive import export_ssp
+
+    if not args.no_build and _uses_project_fmus(args.system):
+        _build(quiet=True)
+    out = export_ssp(args.system, args.out, args.parameter_set or (), _assignments(args.set or []), args.set_name)
+    print(f"wrote {out}")
     return 0
 
 
@@ -177,6 +213,19 @@ def cmd_report(args: argparse.Namespace) -> int:
     return run_from_args(args, "auv-cosim report")
 
 
+def cmd_multirate(args: argparse.Namespace) -> int:
+    from .multirate import multirate_study
+
+    if not args.no_build:
+        _build(quiet=True)
+    summary = multirate_study(args.out, args.controller_steps, args.stop_time)
+    for row in summary["runs"]:
+        print(f"controller every {row['controller_step'] * 1e3:g} ms: {row['status']}, position RMSE "
+              f"{row['position.rmse']:.4g} m, tau_u chattering {row['tau_u.chattering']:.4g} N")  # fmt: skip
+    print(f"wrote {Path(args.out) / summary['figure']}, multirate.csv and multirate.json")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="auv-cosim", description="Co-simulation of a 6-DOF AUV with DLISMC, PID and DLPID (FMI 2.0)."
@@ -188,12 +237,15 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="rebuild even if current")
     p.set_defaults(func=cmd_build)
 
-    p = sub.add_parser("run", help="run one system (.ssd)")
-    p.add_argument("system", help="the system structure file, e.g. systems/dlismc.ssd")
+    p = sub.add_parser("run", help="run one system (.ssd, or an .ssp archive)")
+    p.add_argument("system", help="the system structure file, e.g. systems/dlismc.ssd, or an .ssp archive")
     p.add_argument("--stop-time", type=float, help="stop time [s] (default: the system's DefaultExperiment)")
     p.add_argument("--start-time", type=float, help="start time [s]")
     p.add_argument("--step", type=float, help="communication step [s] (default: the system's, else 0.01)")
     p.add_argument("--algorithm", choices=tuple(ALGORITHMS), help="stepping algorithm")
+    p.add_argument("--component-step", action="append", metavar="COMPONENT=SECONDS",
+                   help="a component that steps slower than the others, a whole multiple of --step "
+                        "(e.g. controller=0.05); repeatable, over the system file's ComponentStep")  # fmt: skip
     p.add_argument("--parameter-set", "-p", action="append", metavar="FILE.ssv",
                    help="system-level parameter set (component.variable); repeatable, later ones win")  # fmt: skip
     p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="one parameter; repeatable")
@@ -217,6 +269,19 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--inline-csv", action="store_true",
                    help="format results.csv in this process (default: a writer process on a spare core)")  # fmt: skip
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("export", help="a system as a standard SSP archive (.ssp) that other SSP tools run")
+    p.add_argument("system", help="the system structure file, e.g. systems/dlismc.ssd")
+    p.add_argument("-o", "--out", required=True, metavar="NAME.ssp", help="the archive to write")
+    p.add_argument("--parameter-set", "-p", action="append", metavar="FILE.ssv",
+                   help="system-level parameter set whose values go into the archive; repeatable, later ones "
+                        "win")  # fmt: skip
+    p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="one parameter; repeatable")
+    p.add_argument("--set-name", default="default",
+                   help="the name of every component's parameter set (Ecos applies it with --parameterSet "
+                        "NAME)")  # fmt: skip
+    p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")
+    p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("compare", help="the paper's matrix: scenes x controllers (x presets), in parallel")
     p.add_argument("--out", default="results", help="output folder (default: results)")
@@ -267,6 +332,13 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="folder for the PNG and the summary (default: beside the results)")
     p.add_argument("--metrics", nargs="+", help="metrics to plot (default: the study's [plot] metrics)")
     p.set_defaults(func=cmd_sweep_plot)
+
+    p = sub.add_parser("multirate", help="DLISMC (tuned, Scene 1) with the controller slower than the plant")
+    p.add_argument("--out", default="docs/reproduction/multirate", help="folder of the figure and its data")
+    p.add_argument("--controller-steps", type=float, nargs="+", default=[0.01, 0.02, 0.05], metavar="SECONDS")
+    p.add_argument("--stop-time", type=float, default=100.0)
+    p.add_argument("--no-build", action="store_true")
+    p.set_defaults(func=cmd_multirate)
 
     p = sub.add_parser("report", help="the reproduction report from a fresh run, under results/report (--docs: over "
                        "the committed docs/REPRODUCTION.md)")
