@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Iterable
 from pathlib import Path
 
 
@@ -76,12 +78,30 @@ class ParameterError(CosimError):
 
 
 class FmuCallError(CosimError):
-    """An FMU function returned Error or Fatal (or raised inside the FMU)."""
+    """An FMU function returned Error or Fatal (or raised inside the FMU).
+
+    Shown as ``AuvPlant.fmu (component 'plant', t = 0 s): <message>``: the FMU by its file name (the full
+    path is in :attr:`file` and in ``run.json``), the message in the FMU's own words where it gave them;
+    :attr:`function` and :attr:`status` say which call failed and how.
+    """
 
     def __init__(self, message: str, *, status: int | None = None, function: str | None = None, **kw) -> None:
         self.status = status
         self.function = function
         super().__init__(message, **kw)
+
+    def describe(self) -> str:
+        if not self.file:
+            return super().describe()
+        where = [f"component '{self.component}'"] if self.component else []
+        if self.variable:
+            where.append(f"variable '{self.variable}'")
+        if self.time is not None:
+            where.append(f"t = {self.time:.9g} s")
+        return f"{Path(self.file).name}" + (f" ({', '.join(where)})" if where else "") + f": {self.message}"
+
+    def as_dict(self) -> dict:
+        return {**super().as_dict(), "function": self.function, "status": self.status}
 
 
 class DivergenceError(CosimError):
@@ -94,3 +114,20 @@ class StepTimeoutError(CosimError):
 
 class InterruptedRun(CosimError):
     """The run was interrupted (Ctrl-C, a termination signal) before its stop time."""
+
+
+def did_you_mean(name: str, candidates: Iterable[str], n: int = 3) -> str:
+    """``" (did you mean 'Kp_x'?)"`` with the candidates closest to ``name``, or ``""`` when none is close.
+
+    The one suggestion that every "unknown name" error appends (variables, components, parameters,
+    recorded patterns, a study's keys and metrics): a name that differs only in case comes first, then
+    :func:`difflib.get_close_matches` (similarity ratio >= 0.6), at most ``n`` in all.
+    """
+    pool = [c for c in dict.fromkeys(candidates) if c != name]
+    close = [c for c in pool if c.lower() == name.lower()]
+    close += [c for c in difflib.get_close_matches(name, pool, n=n) if c not in close]
+    close = [repr(c) for c in close[:n]]
+    if not close:
+        return ""
+    listed = close[0] if len(close) == 1 else ", ".join(close[:-1]) + " or " + close[-1]
+    return f" (did you mean {listed}?)"

@@ -254,6 +254,28 @@ class FmuInstance:
         if self._log_sink is not None:
             self._log_sink(self.name, status, category, text)
 
+    def own_error(self) -> str | None:
+        """The FMU's own account of why a call failed: the first message of status Error or Fatal it logged,
+        on one line, without a leading part that names this instance (or the model) and the FMI function,
+        which the master's error names already; None if it logged none.
+
+        The first, because a layer that wraps the model (pythonfmu's C++ around Python code, a tool's
+        runtime around generated code) catches the model's failure after the model has said what it was,
+        and logs its own, less specific, text after it.
+        """
+        text = next((m for s, m in self.messages if s in (ERROR, FATAL)), None)
+        if text is None:
+            return None
+        text = " ".join(text.split())
+        head, sep, rest = text.partition(": ")
+        names = (self.name, f"'{self.name}'", f'"{self.name}"', self.md.modelName)
+        if sep and rest and (head in names or f"'{self.name}'" in head or f'"{self.name}"' in head):
+            text = rest
+        function, sep, rest = text.partition(": ")
+        if sep and rest and function.startswith("fmi2") and function.isidentifier():
+            text = rest
+        return text
+
     def recent_messages(self, n: int = 3) -> str:
         """The FMU's last ``n`` messages (those of Warning or worse, if any), as ``": a | b"``, or ``""``."""
         relevant = [m for s, m in self.messages if s >= WARNING] or [m for _, m in self.messages]
@@ -261,14 +283,16 @@ class FmuInstance:
 
     # ----------------------------------------------------------------------------------- statuses
     def fail(self, function: str, status: int, variable: str | None = None) -> FmuCallError:
-        """The error for a call that returned ``status``; marks the instance after Fatal (or after a status
-        outside the enumeration, after which nothing the FMU says can be trusted)."""
+        """The error for a call that returned ``status``, in the FMU's own words where it gave them
+        (:meth:`own_error`; the function and status are attributes of the error); marks the instance after
+        Fatal (or after a status outside the enumeration, after which nothing the FMU says can be trusted)."""
         known = 0 <= status < len(STATUS)
         if status == FATAL or not known:
             self.fatal = True
         what = STATUS[status] if known else f"{status}, which is not an FMI 2.0 status"
+        own = self.own_error() if status in (ERROR, FATAL) else None
         return FmuCallError(
-            f"{function} returned {what}{self.recent_messages()}",
+            own or f"{function} returned {what}{self.recent_messages()}",
             status=status,
             function=function,
             file=self.archive.path,

@@ -4,13 +4,15 @@ A pattern is ``component.variable`` with shell wildcards (``plant.*``, ``control
 with a wildcard matches the outputs and the locals of a component (``*`` alone: every output); a name
 without one may name any variable of any causality, a parameter included (``plant.tau_max``), so that a
 constant a later analysis needs travels with the results. A pattern that matches nothing is an error, not
-an empty column set.
+an empty column set, and its message suggests the closest names (:func:`unmatched_text`).
 """
 
 from __future__ import annotations
 
 import fnmatch
 from collections.abc import Iterable, Mapping, Sequence
+
+from .errors import did_you_mean
 
 WILDCARDS = frozenset("*?[")
 RECORDED_TYPES = ("Real", "Integer", "Enumeration", "Boolean", "String")
@@ -53,3 +55,18 @@ def select_columns(
     unmatched = [p for p in unmatched if not (has_wildcard(p) and any(
         fnmatch.fnmatchcase(f"{c}.{v.name}", p) for c, v in chosen))]  # fmt: skip
     return chosen, unmatched
+
+
+def unmatched_text(variables: Mapping[str, Iterable], unmatched: Sequence[str]) -> str:
+    """The patterns that matched nothing, each with the closest names: ``"plant.xx (did you mean
+    'plant.x'?)"``; a pattern whose component is unknown gets the closest components."""
+    variables = {component: list(vs) for component, vs in variables.items()}
+    parts = []
+    for pattern in unmatched:
+        component, dot, rest = pattern.partition(".")
+        if dot and not has_wildcard(component) and component not in variables:
+            parts.append(pattern + did_you_mean(component, variables))
+            continue
+        names = [f"{c}.{v.name}" for c, vs in variables.items() for v in vs if v.type in RECORDED_TYPES]
+        parts.append(pattern + did_you_mean(pattern, names))
+    return ", ".join(parts)

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from .errors import ParameterError, SystemFileError
+from .errors import ParameterError, SystemFileError, did_you_mean
 from .fmu import FmuArchive, to_c
 from .ssp import Connection, ParameterValue, SystemDescription
 
@@ -107,8 +107,10 @@ def resolve(
         ):
             variables = archives[element].variables
             if connector not in variables:
+                same_causality = [v.name for v in variables.values() if v.causality == causality]
                 raise SystemFileError(
-                    f"connection {c}: {archives[element].path.name} has no variable {connector!r}",
+                    f"connection {c}: {archives[element].path.name} has no variable {connector!r}"
+                    + did_you_mean(connector, same_causality),
                     file=file,
                     line=c.line,
                     component=element,
@@ -140,7 +142,8 @@ def resolve(
             var = variables.get(connector.name)
             if var is None:
                 raise SystemFileError(
-                    f"connector {connector.name!r} is declared but {archives[name].path.name} has no such variable",
+                    f"connector {connector.name!r} is declared but {archives[name].path.name} has no such variable"
+                    + did_you_mean(connector.name, variables),
                     file=file,
                     line=connector.line,
                     component=name,
@@ -161,7 +164,8 @@ def resolve(
         if "." not in name or name.split(".", 1)[0] not in system.components:
             value = overrides[name]
             raise ParameterError(
-                f"parameter {name!r} must be named component.variable with a component of the system",
+                f"parameter {name!r} must be named component.variable with a component of the system"
+                + did_you_mean(name.split(".", 1)[0], system.components),
                 file=value.file,
                 line=value.line,
             )
@@ -174,7 +178,8 @@ def resolve(
             var = variables.get(var_name)
             if var is None:
                 raise ParameterError(
-                    f"{archives[name].path.name} has no variable {var_name!r} to set",
+                    f"{archives[name].path.name} has no variable {var_name!r} to set"
+                    + did_you_mean(var_name, [v.name for v in variables.values() if _settable(v)]),
                     file=value.file,
                     line=value.line,
                     component=name,

@@ -23,10 +23,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import CosimError
+from ..errors import CosimError, did_you_mean
 from ..execution import Execution, RunSettings, parameter_overrides
 from ..fmu import sha256_file
-from ..recording import select_columns
+from ..recording import select_columns, unmatched_text
 from ..ssp import ParameterValue, SystemDescription, preset_parameter_set, read_ssd
 from .analysis import COLUMN_STATISTICS, Analysis, resolve_analysis
 
@@ -296,7 +296,9 @@ class _Reader:
         unknown = sorted(set(data) - allowed)
         if unknown:
             raise self.fail(
-                f"{key}.{unknown[0]}", data[unknown[0]], f"unknown key (allowed: {', '.join(sorted(allowed))})"
+                f"{key}.{unknown[0]}",
+                data[unknown[0]],
+                f"unknown key{did_you_mean(unknown[0], sorted(allowed))} (allowed: {', '.join(sorted(allowed))})",
             )
         return data
 
@@ -380,13 +382,16 @@ class _Reader:
         if not dot or not variable:
             raise self.fail(key, value, f"{name!r} must be named component.variable")
         if component not in system.components:
-            raise self.fail(key, value, f"{system.path.name} has no component {component!r} "
+            raise self.fail(key, value, f"{system.path.name} has no component {component!r}"
+                                        f"{did_you_mean(component, system.components)} "
                                         f"(have: {', '.join(system.components)})")  # fmt: skip
         fmu = system.components[component].source
         md = self.model_description(fmu, key)
         var = next((v for v in md.modelVariables if v.name == variable), None)
         if var is None:
-            raise self.fail(key, value, f"{fmu.name} (component {component!r}) has no variable {variable!r}")
+            settable = [v.name for v in md.modelVariables if v.causality == "parameter" and v.variability != "constant"]
+            raise self.fail(key, value, f"{fmu.name} (component {component!r}) has no variable {variable!r}"
+                                        + did_you_mean(variable, settable))  # fmt: skip
         if var.causality != "parameter" or var.variability == "constant":
             raise self.fail(key, value, f"{component}.{variable} is not a settable parameter "
                                         f"(causality {var.causality}, variability {var.variability})")  # fmt: skip
@@ -440,7 +445,8 @@ def parse_study(
     r = _Reader(path)
     unknown = sorted(set(data) - TABLES)
     if unknown:
-        raise r.fail(unknown[0], data[unknown[0]], f"unknown table (allowed: {', '.join(sorted(TABLES))})")
+        hint = did_you_mean(unknown[0], sorted(TABLES))
+        raise r.fail(unknown[0], data[unknown[0]], f"unknown table{hint} (allowed: {', '.join(sorted(TABLES))})")
     if "study" not in data:
         raise r.fail("study", _MISSING, "the [study] table is required")
     study = r.table(data["study"], "study", STUDY_KEYS)
@@ -501,7 +507,8 @@ def parse_study(
             raise r.fail(key, entry, 'must be a table such as { distribution = "uniform", low = 0, high = 1 }')
         kind = entry.get("distribution", _MISSING)
         if kind not in DISTRIBUTIONS:
-            raise r.fail(f"{key}.distribution", kind, f"must be one of {', '.join(DISTRIBUTIONS)}")
+            hint = did_you_mean(kind, DISTRIBUTIONS) if isinstance(kind, str) else ""
+            raise r.fail(f"{key}.distribution", kind, f"must be one of {', '.join(DISTRIBUTIONS)}{hint}")
         required, optional = DISTRIBUTIONS[kind]
         extra = sorted(set(entry) - required - optional - {"distribution"})
         if extra:
@@ -636,7 +643,8 @@ def parse_study(
                      for c in system.components.values()}  # fmt: skip
         chosen, unmatched = select_columns(variables, analysis.record)
         if unmatched:
-            what = f"the analysis {analysis.name!r} records {', '.join(unmatched)}, which match nothing here"
+            what = f"the analysis {analysis.name!r} records {unmatched_text(variables, unmatched)}, which match nothing"
+            what += " here"
             raise r.fail(f"{where}.system", table["system"], what)
         known = analysis.metric_names([f"{c}.{v.name}" for c, v in chosen])
         if requested == ["*"]:
@@ -645,8 +653,8 @@ def parse_study(
             if m not in known:
                 groups = sorted({k.split(".")[0] for k in known})
                 raise r.fail("study.metrics", m, f"unknown metric of the analysis {analysis.name!r} for "
-                                                 f"{system_path.name} (names are <group>.<metric> with group in "
-                                                 f"{', '.join(groups)})")  # fmt: skip
+                                                 f"{system_path.name}{did_you_mean(m, known)} (names are "
+                                                 f"<group>.<metric> with group in {', '.join(groups)})")  # fmt: skip
         effective = {
             comp: {n: [v.type, v.value] for n, v in sorted(system.component_parameters(comp).items())}
             for comp in system.components

@@ -3,7 +3,12 @@
    Output y = time; parameter `mode` decides what doStep does once the step would end after
    `trigger_time`: 0 nothing, 1 return fmi2Error, 2 return fmi2Fatal, 3 return fmi2Discard,
    4 never return (sleep forever), 5 make y NaN, 6 return Discard only for steps longer than
-   `max_step`. It declares canGetAndSetFMUstate="false", so a master cannot roll it back. */
+   `max_step`. Mode 7 fails fmi2ExitInitializationMode the way a model inside a runtime layer does: the
+   model logs its own one-line reason (naming the instance and the function), then the layer logs a longer
+   wrapper text of its own, and the call returns fmi2Error. It declares canGetAndSetFMUstate="false", so a
+   master cannot roll it back. */
+
+#include <stdio.h>
 
 #include <math.h>
 #include <stdlib.h>
@@ -59,7 +64,18 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Rea
     return fmi2OK;
 }
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    Instance *m = c;
+    if (m->mode == 7) {
+        char text[256];
+        snprintf(text, sizeof text, "Hostile instance '%s': fmi2ExitInitializationMode: parameter mode = 7 "
+                 "must be < 7", m->name);
+        say(m, fmi2Error, text);
+        say(m, fmi2Error, "runtime: exception in model code:\n  model_exit_initialization() failed (see above)");
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
 fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
 fmi2Status fmi2Reset(fmi2Component c) { (void)c; return fmi2OK; }
 
