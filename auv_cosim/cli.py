@@ -1,9 +1,17 @@
-"""The ``auv-cosim`` command line: build, run, compare, plot, validate, systems."""
+"""The ``auv-cosim`` command line: build, run, compare, plot, animate, validate, systems, sweep, report.
+
+Every subcommand takes ``-q/--quiet`` (errors only) and ``-v/--verbose`` (``-vv``: debug), mapped to the
+levels of the ``logging`` module, configured once in :func:`main`; the engine logs its warnings to the
+``orchestrator`` logger.
+"""
 
 from __future__ import annotations
 
 import argparse
+import logging
+import shutil
 import sys
+import textwrap
 from pathlib import Path
 
 from orchestrator.algorithms import ALGORITHMS
@@ -24,13 +32,18 @@ def _value(text: str):
     return text
 
 
-def _assignments(items: list[str]) -> dict:
+def _assignments(items: list[str], component: str | None = None) -> dict:
+    """``--set`` items as ``{component.variable: value}``; with ``component`` (a run of one FMU) a bare
+    ``variable=value`` names a variable of that component."""
     out = {}
     for item in items:
         name, sep, value = item.partition("=")
+        name = name.strip()
+        if component is not None and sep and not name.startswith(component + "."):
+            name = f"{component}.{name}"
         if not sep or "." not in name:
             raise CosimError(f"--set {item!r}: expected component.variable=value")
-        out[name.strip()] = _value(value.strip())
+        out[name] = _value(value.strip())
     return out
 
 
@@ -49,34 +62,52 @@ def _build(out: Path | None = None, force: bool = False, quiet: bool = False) ->
 
 def _uses_project_fmus(system: str | Path) -> bool:
     """Whether a system file names FMUs this project builds (``build/fmus``): only then are they built
-    before a run; a foreign system runs as it is."""
+    before a run; a foreign system (or a single FMU file) runs as it is."""
     from orchestrator.ssp import read_ssd
 
+    if Path(system).suffix.lower() == ".fmu":
+        return False
     root = FMU_BUILD_DIR.resolve()
     return any(root in c.source.resolve().parents for c in read_ssd(system).components.values())
 
 
+def _say(args: argparse.Namespace, text: str) -> None:
+    """A result line on stdout, unless ``-q``."""
+    if not args.quiet:
+        print(text)
+
+
 def cmd_build(args: argparse.Namespace) -> int:
-    _build(args.out, args.force)
+    _build(args.out, args.force, quiet=args.quiet)
     return 0
 
 
 def cmd_systems(args: argparse.Namespace) -> int:
     from .systems import write_all, write_parameter_sets
 
-    paths = write_parameter_sets(Path(args.dir) / "parameters") if args.parameters_only else write_all(Path(args.dir))
+    if args.refresh and args.dir is not None:
+        raise CosimError("--refresh rewrites the committed systems/; it takes no --dir")
+    folder = SYSTEMS_DIR if args.refresh else Path(args.dir or DEFAULT_SYSTEMS_OUT)
+    paths = write_parameter_sets(folder / "parameters") if args.parameters_only else write_all(folder)
     for p in paths:
-        print(f"wrote {p}")
+        _say(args, f"wrote {p}")
     return 0
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from orchestrator.execution import Execution, RunSettings, parameter_overrides
-    from orchestrator.observers import ProgressBar, output_observers
+    from orchestrator.observers import FmuMessages, ProgressBar, output_observers
 
     if not args.no_build and _uses_project_fmus(args.system):
-        _build(quiet=True)
+        _build(quiet=args.verbose < 1)
     out = Path(args.out) if args.out else Path("results") / Path(args.system).stem
+    system = args.system
+    component = None
+    if Path(system).suffix.lower() == ".fmu":  # one FMU on its own, as a system of one component
+        from orchestrator.ssp import single_fmu_system
+
+        system = single_fmu_system(system)
+        component = next(iter(system.components))
     settings = RunSettings(
         args.start_time,
         args.stop_time,
@@ -89,21 +120,24 @@ def cmd_run(args: argparse.Namespace) -> int:
         strict=args.strict,
     )
     execution = Execution(
-        args.system,
+        system,
         settings,
-        parameter_overrides(args.parameter_set or (), _assignments(args.set or [])),
+        parameter_overrides(args.parameter_set or (), _assignments(args.set or [], component)),
         parameter_sets=args.parameter_set or (),
     )
     execution.observers = output_observers(out, csv_process=not args.inline_csv)
-    if not args.no_progress:
+    execution.observers.append(FmuMessages())
+    if not args.no_progress and not args.quiet:
         execution.observers.append(ProgressBar(execution.n_steps, label=execution.system.name))
+    log.info("%s: %s to t = %g s, step %g s, %s; results in %s", execution.system.path, execution.system.name,
+             execution.stop_time, execution.step_size, execution.algorithm_name, out)  # fmt: skip
     summary = execution.run()  # warnings (e.g. an input left at its start value) go to the "orchestrator" logger
     ended = summary.status
     if execution.terminated:
         who = execution.terminated
         ended += f" by {who['component']} at t = {who['time']:g} s"
-    print(f"{ended}: {summary.steps} steps to t = {summary.time:g} s in {summary.wall_time:.2f} s "
-          f"({summary.steps / max(summary.wall_time, 1e-9):.0f} steps/s); results in {out}")  # fmt: skip
+    _say(args, f"{ended}: {summary.steps} steps to t = {summary.time:g} s in {summary.wall_time:.2f} s "
+               f"({summary.steps / max(summary.wall_time, 1e-9):.0f} steps/s); results in {out}")  # fmt: skip
     return 0
 
 
@@ -111,7 +145,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .compare import compare
 
     if not args.no_build:
-        _build(quiet=True)
+        _build(quiet=args.verbose < 1)
     outcomes = compare(
         args.out,
         scenes=args.scenes,
@@ -122,7 +156,18 @@ def cmd_compare(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         systems_dir=Path(args.systems) if args.systems else SYSTEMS_DIR,
         plots=not args.no_plots,
+        log=None if args.quiet else print,
     )
+    if args.animate:
+        from .animate import animate_runs
+
+        scenes: dict[Path, list[Path]] = {}
+        for o in outcomes:
+            if o.status == "completed":
+                scenes.setdefault(Path(o.task.out_dir).parent, []).append(Path(o.task.out_dir))
+        for folder, runs in scenes.items():
+            for path in animate_runs(runs, folder / "animation", fps=args.fps, frames=args.frames):
+                _say(args, f"wrote {path}")
     return 0 if all(o.status == "completed" for o in outcomes) else 1
 
 
@@ -148,6 +193,16 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_animate(args: argparse.Namespace) -> int:
+    from .animate import animate_runs
+
+    runs = [Path(r) for r in args.runs]
+    out = Path(args.out) if args.out else (runs[0] if len(runs) == 1 else runs[0].parent) / "animation"
+    for path in animate_runs(runs, out, fps=args.fps, frames=args.frames, mp4=not args.no_mp4):
+        _say(args, f"wrote {path}")
+    return 0
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     from orchestrator.validate import validate_paths
 
@@ -155,8 +210,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
         *sorted(FMU_BUILD_DIR.glob("*.fmu")),
         *sorted(SYSTEMS_DIR.glob("*.ssd")),
     ]
-    problems = validate_paths(paths, log=print)
-    print(f"{len(paths)} file(s) checked, {problems} with problems")
+    problems = validate_paths(paths, log=None if args.quiet else print)
+    _say(args, f"{len(paths)} file(s) checked, {problems} with problems")
     return 1 if problems else 0
 
 
@@ -165,26 +220,27 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from orchestrator.sweeps import load_study, run_sweep
 
     if not args.no_build:
-        _build(quiet=True)
+        _build(quiet=args.verbose < 1)
     from .metrics import TRACKING
 
     study = load_study(args.spec, samples=args.samples, analysis=TRACKING)
     try:
         summary = run_sweep(study, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
-                            force=args.force, progress=not args.no_progress, quiet=not args.verbose)  # fmt: skip
+                            force=args.force, progress=not (args.no_progress or args.quiet), quiet=args.verbose < 1,
+                            log=None if args.quiet else print)  # fmt: skip
     except KeyboardInterrupt:
         return 130
     if summary.interrupted:
         return 130
     if args.plot and summary.completed + summary.skipped:
-        box_plots(summary.out)
+        box_plots(summary.out, log=None if args.quiet else print)
     return 0 if summary.finished else 1
 
 
 def cmd_sweep_plot(args: argparse.Namespace) -> int:
     from auv_cosim.sweep_plots import box_plots
 
-    box_plots(args.results, args.out, args.metrics)
+    box_plots(args.results, args.out, args.metrics, log=None if args.quiet else print)
     return 0
 
 
@@ -194,37 +250,146 @@ def cmd_report(args: argparse.Namespace) -> int:
     return run_from_args(args, "auv-cosim report")
 
 
+ABOUT = {
+    "build": (
+        "Build every FMU of the project into build/fmus: the Python FMUs with pythonfmu, the C disturbance "
+        "with gcc. The same sources give the same bytes, and an FMU whose sources have not changed is not "
+        "rebuilt; run, compare and sweep build what they need themselves.",
+        ["auv-cosim build", "auv-cosim build --force -o /tmp/fmus"],
+    ),
+    "run": (
+        "Run one co-simulation: a system structure file (.ssd) with its FMUs, or one FMU on its own (.fmu: "
+        "its inputs keep their start values unless --set gives them, like fmpy simulate; --set takes bare "
+        "variable names there). Writes results.csv (the recorded variables at every communication point), "
+        "run.json (what ran, with checksums and parameters, and how it ended) and fmu.log (the FMUs' "
+        "messages) into the output folder.",
+        [
+            "auv-cosim run systems/dlismc.ssd",
+            "auv-cosim run systems/pid.ssd -p systems/parameters/scene2.ssv --set controller.Kp_x=500 -o results/mine",
+            "auv-cosim run build/fmus/AuvPlant.fmu --set tau_u=50 --stop-time 10",
+        ],
+    ),
+    "compare": (
+        "The paper's comparison matrix: scenes x DLISMC, PID and DLPID (x gain presets), in parallel worker "
+        "processes; then metrics.csv, metrics.md and the paper's figure set for each scene (Figures 7-13 "
+        "for Scene 1, 14-20 for Scene 2), and with --animate the three controllers side by side as a GIF.",
+        ["auv-cosim compare --presets paper tuned",
+         "auv-cosim compare --scenes 2 --stop-time 20 --animate -o results/quick"],
+    ),
+    "plot": (
+        "The paper's figure set (trajectory, errors, control input, reaction torque) from saved results: "
+        "a run folder, or a folder of runs such as compare writes.",
+        ["auv-cosim plot results/paper/scene1"],
+    ),
+    "animate": (
+        "Animate saved runs: the vehicle drawn as a body whose attitude follows phi, theta and psi, moving "
+        "along the reference path, with the simulation time shown; several run folders are drawn side by "
+        "side. Writes a GIF (with Pillow) and, where ffmpeg is installed, an MP4.",
+        [
+            "auv-cosim animate results/dlismc",
+            "auv-cosim animate results/paper/scene1/dlismc results/paper/scene1/pid results/paper/scene1/dlpid",
+        ],
+    ),
+    "validate": (
+        "Check FMUs (the archive, modelDescription.xml against the FMI 2.0 schema, a binary for this "
+        "platform) and system files (schema, FMUs, connections, parameters) without running them.",
+        ["auv-cosim validate", "auv-cosim validate received/Foreign.fmu systems/mine.ssd"],
+    ),
+    "systems": (
+        "Write the paper's block diagram as SSP files: <controller>.ssd and the parameter sets generated "
+        "from auv_core/data/controllers.toml, into results/systems (ready to edit and run); --refresh "
+        "rewrites the committed systems/ instead (a test checks that they are current).",
+        ["auv-cosim systems", "auv-cosim systems --parameters-only --refresh"],
+    ),
+    "sweep": (
+        "A parameter sweep or Monte Carlo study (a TOML study file, docs/SWEEPS.md) on Dask: every sample "
+        "is one run, and its metrics one row of the results file, written as samples finish; --resume "
+        "goes on with an interrupted study.",
+        ["auv-cosim sweep studies/robustness.toml --plot",
+         "auv-cosim sweep studies/robustness.toml --samples 10 -o results/sweeps/quick.csv"],
+    ),
+    "sweep-plot": (
+        "Box plots (one box per case and grid point) and a median/IQR summary table per case from the results "
+        "file of a sweep, written beside it; `sweep --plot` draws the same at the end of a sweep.",
+        ["auv-cosim sweep-plot results/sweeps/robustness.csv"],
+    ),
+    "report": (
+        "The reproduction report: both scenes x three controllers with the paper's and the tuned gains, "
+        "plus an ablation, run afresh; then REPRODUCTION.md (see --docs), the paper's claims beside ours, "
+        "every number computed by the run.",
+        ["auv-cosim report", "auv-cosim report --stop-time 20 --jobs 2"],
+    ),
+}
+"""Each subcommand's description (one paragraph) and examples, shown by ``auv-cosim <command> --help``."""
+DEFAULT_SYSTEMS_OUT = Path("results") / "systems"
+log = logging.getLogger("auv_cosim")
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    from . import __version__
+
+    try:
+        fmpy = version("fmpy")
+    except PackageNotFoundError:
+        fmpy = "not installed"
+    return f"auv-cosim {__version__} (fmpy {fmpy}, Python {sys.version.split()[0]})"
+
+
+def _add_verbosity(p: argparse.ArgumentParser) -> None:
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="errors only: no warnings, progress or result lines (default: warnings, progress and "
+                        "results)")  # fmt: skip
+    p.add_argument("-v", "--verbose", action="count", default=0,
+                   help="more messages; -v: what is done, and the FMUs' warnings; -vv: every FMU message "
+                        "(default: warnings only)")  # fmt: skip
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="auv-cosim", description="Co-simulation of a 6-DOF AUV with DLISMC, PID and DLPID (FMI 2.0)."
+        prog="auv-cosim",
+        description="Co-simulation of a 6-DOF AUV with DLISMC, PID and DLPID (FMI 2.0).",
+        epilog="`auv-cosim COMMAND --help` describes each command, with examples.",
     )
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("-V", "--version", action="version", version=_version(),
+                        help="print the version (and fmpy's and Python's) and exit")  # fmt: skip
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("build", help="build every FMU into build/fmus (skips those that are current)")
-    p.add_argument("--out", help="destination folder (default: build/fmus of the project)")
-    p.add_argument("--force", action="store_true", help="rebuild even if current")
+    p.add_argument("-o", "--out", help="destination folder (default: build/fmus of the project)")
+    p.add_argument("--force", action="store_true", help="rebuild even if current (default: only missing or stale FMUs)")
     p.set_defaults(func=cmd_build)
 
-    p = sub.add_parser("run", help="run one system (.ssd)")
-    p.add_argument("system", help="the system structure file, e.g. systems/dlismc.ssd")
-    p.add_argument("--stop-time", type=float, help="stop time [s] (default: the system's DefaultExperiment)")
-    p.add_argument("--start-time", type=float, help="start time [s]")
+    p = sub.add_parser("run", help="run one system (.ssd) or one FMU (.fmu)")
+    p.add_argument("system", help="the system structure file, e.g. systems/dlismc.ssd, or one FMU file")
+    p.add_argument("--stop-time", type=float,
+                   help="stop time [s] (default: the system's DefaultExperiment; for an FMU its own, else 1)")
+    p.add_argument("--start-time", type=float, help="start time [s] (default: the system's DefaultExperiment, else 0)")
     p.add_argument("--step", type=float, help="communication step [s] (default: the system's, else 0.01)")
-    p.add_argument("--algorithm", choices=tuple(ALGORITHMS), help="stepping algorithm")
+    p.add_argument("--algorithm", choices=tuple(ALGORITHMS),
+                   help="stepping algorithm (default: the system's, else gauss-seidel)")  # fmt: skip
     p.add_argument("--parameter-set", "-p", action="append", metavar="FILE.ssv",
-                   help="system-level parameter set (component.variable); repeatable, later ones win")  # fmt: skip
-    p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="one parameter; repeatable")
+                   help="system-level parameter set (component.variable); repeatable, later ones win "
+                        "(default: only the system's own bindings)")  # fmt: skip
+    p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
+                   help="one parameter or input value; repeatable, applied last (default: none)")  # fmt: skip
     p.add_argument("--record", action="append", metavar="PATTERN",
-                   help="recorded variables, e.g. 'plant.*' or 'controller.tau_*' (default: every output)")  # fmt: skip
-    p.add_argument("--record-every", type=int, default=1, metavar="N", help="record every N-th step")
-    p.add_argument("--out", help="output folder (default: results/<system name>)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")
+                   help="recorded variables, e.g. 'plant.*' or 'controller.tau_*'; repeatable (default: every "
+                        "output)")  # fmt: skip
+    p.add_argument("--record-every", type=int, default=1, metavar="N",
+                   help="record every N-th communication point (default: %(default)s, every one)")  # fmt: skip
+    p.add_argument("-o", "--out", help="output folder (default: results/<system or FMU file name>)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on runs longer than 1 s)")
+    p.add_argument("--no-build", action="store_true",
+                   help="do not build missing or stale FMUs first (default: build them for the project's "
+                        "systems)")  # fmt: skip
     p.add_argument(
         "--on-discard",
         choices=("retry", "stop"),
         default="retry",
-        help="a step an FMU discards: roll back and retry in smaller steps (if every FMU can), or stop",
+        help="a step an FMU discards: roll back and retry in smaller steps (if every FMU can), or stop "
+        "(default: %(default)s)",
     )
     p.add_argument("--step-timeout", type=float, metavar="SECONDS",
                    help="wall-clock limit of one doStep (default: none)")  # fmt: skip
@@ -236,51 +401,76 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("compare", help="the paper's matrix: scenes x controllers (x presets), in parallel")
-    p.add_argument("--out", default="results", help="output folder (default: results)")
-    p.add_argument("--scenes", type=int, nargs="+", default=[1, 2])
-    p.add_argument("--controllers", nargs="+", default=["dlismc", "pid", "dlpid"], choices=["dlismc", "pid", "dlpid"])
+    p.add_argument("-o", "--out", default="results", help="output folder (default: %(default)s)")
+    p.add_argument("--scenes", type=int, nargs="+", default=[1, 2], help="paper scenes to run (default: 1 2)")
+    p.add_argument("--controllers", nargs="+", default=["dlismc", "pid", "dlpid"], choices=["dlismc", "pid", "dlpid"],
+                   help="controllers to run (default: dlismc pid dlpid)")  # fmt: skip
     p.add_argument("--presets", nargs="+", default=["paper"], choices=["paper", "tuned"],
-                   help="gain presets; a controller without a 'tuned' preset runs its 'paper' gains")  # fmt: skip
-    p.add_argument("--stop-time", type=float, default=100.0)
-    p.add_argument("--step", type=float, default=0.01)
+                   help="gain presets; a controller without a 'tuned' preset runs its 'paper' gains (default: "
+                        "paper)")  # fmt: skip
+    p.add_argument("--stop-time", type=float, default=100.0, help="length of every run [s] (default: %(default)g)")
+    p.add_argument("--step", type=float, default=0.01, help="communication step [s] (default: %(default)g)")
     p.add_argument("--jobs", type=int, help="worker processes (default: one per core)")
     p.add_argument("--systems", help="folder of the system files (default: the project's systems/)")
-    p.add_argument("--no-plots", action="store_true")
-    p.add_argument("--no-build", action="store_true")
+    p.add_argument("--no-plots", action="store_true", help="no figures (default: the figure set of every scene)")
+    p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first (default: build)")
+    p.add_argument("--animate", action="store_true",
+                   help="also animate the controllers of each scene side by side, OUT/<preset>/scene<k>/animation.gif "
+                        "(default: no animation)")  # fmt: skip
+    p.add_argument("--fps", type=float, default=10.0, help="frames per second of the animation (default: %(default)g)")
+    p.add_argument("--frames", type=int, default=120, help="frames of the animation (default: %(default)s)")
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("plot", help="the figure set from saved results (a compare or run folder)")
     p.add_argument("results", help="folder with run folders (each with results.csv and run.json)")
-    p.add_argument("--out", help="where to write the figures (default: beside the runs)")
+    p.add_argument("-o", "--out", help="where to write the figures (default: beside the runs)")
     p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("animate", help="a GIF (and MP4) of the vehicle along its path from saved runs")
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR",
+                   help="run folders (results.csv, run.json); several are drawn side by side")  # fmt: skip
+    p.add_argument("-o", "--out",
+                   help="the animation's path without suffix; .gif and .mp4 are added (default: RUN_DIR/animation, "
+                        "or beside the run folders for several)")  # fmt: skip
+    p.add_argument("--fps", type=float, default=10.0, help="frames per second (default: %(default)g)")
+    p.add_argument("--frames", type=int, default=120,
+                   help="frames, spread evenly over the run, at most one per recorded point (default: "
+                        "%(default)s)")  # fmt: skip
+    p.add_argument("--no-mp4", action="store_true", help="only the GIF (default: an MP4 too where ffmpeg exists)")
+    p.set_defaults(func=cmd_animate)
 
     p = sub.add_parser("validate", help="check FMUs and system files")
     p.add_argument("paths", nargs="*", help=".fmu and .ssd files (default: build/fmus/*.fmu and systems/*.ssd)")
     p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("systems", help="rewrite systems/*.ssd and the parameter sets from the data files")
-    p.add_argument("--dir", default=str(SYSTEMS_DIR))
-    p.add_argument("--parameters-only", action="store_true", help="only systems/parameters/*.ssv")
+    p = sub.add_parser("systems", help="write the paper's systems (.ssd) and parameter sets from the data files")
+    p.add_argument("--dir", help=f"output folder (default: {DEFAULT_SYSTEMS_OUT})")
+    p.add_argument("--refresh", action="store_true",
+                   help="rewrite the committed systems/ of the project (default: leave them alone)")  # fmt: skip
+    p.add_argument("--parameters-only", action="store_true",
+                   help="only the parameter sets, parameters/*.ssv (default: the .ssd files too)")  # fmt: skip
     p.set_defaults(func=cmd_systems)
 
     p = sub.add_parser("sweep", help="a parameter sweep or Monte Carlo study (TOML) on Dask; docs/SWEEPS.md")
     p.add_argument("spec", help="the study file, e.g. studies/robustness.toml")
-    p.add_argument("--out", help="results file: .csv (default) or .parquet (default: results/sweeps/<name>.csv)")
+    p.add_argument("-o", "--out", help="results file: .csv or .parquet (default: results/sweeps/<name>.csv)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler (default: a local "
                    "cluster of one worker process per core)")  # fmt: skip
     p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
-    p.add_argument("--samples", type=int, help="number of random draws, instead of the study's `samples`")
-    p.add_argument("--resume", action="store_true", help="keep the samples already done in --out, run the rest")
-    p.add_argument("--force", action="store_true", help="overwrite an existing results file")
-    p.add_argument("--plot", action="store_true", help="draw the box plots and the summary table at the end")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")
-    p.add_argument("--verbose", action="store_true", help="show the Dask cluster's warnings")
+    p.add_argument("--samples", type=int, help="number of random draws (default: the study's `samples`)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the samples already done in --out, run the rest (default: start afresh)")  # fmt: skip
+    p.add_argument("--force", action="store_true",
+                   help="overwrite an existing results file (default: refuse to)")  # fmt: skip
+    p.add_argument("--plot", action="store_true",
+                   help="draw the box plots and the summary table at the end (default: no plots)")  # fmt: skip
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (default: a progress bar)")
+    p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first (default: build)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("sweep-plot", help="box plots and median/IQR table per case of a sweep's results")
     p.add_argument("results", help="the results file of `auv-cosim sweep` (.csv or .parquet)")
-    p.add_argument("--out", help="folder for the PNG and the summary (default: beside the results)")
+    p.add_argument("-o", "--out", help="folder for the PNG and the summary (default: beside the results)")
     p.add_argument("--metrics", nargs="+", help="metrics to plot (default: the study's [plot] metrics)")
     p.set_defaults(func=cmd_sweep_plot)
 
@@ -289,11 +479,60 @@ def make_parser() -> argparse.ArgumentParser:
 
     add_report_arguments(p)
     p.set_defaults(func=cmd_report)
+
+    width = min(100, shutil.get_terminal_size().columns - 2)
+    for name, p in sub.choices.items():
+        description, examples = ABOUT[name]
+        p.description = textwrap.fill(description, width)
+        p.epilog = "examples:\n" + "\n".join(f"  {e}" for e in examples)
+        p.formatter_class = argparse.RawDescriptionHelpFormatter
+        _add_verbosity(p)
     return parser
+
+
+class _CommandFormatter(logging.Formatter):
+    """``auv-cosim run: warning: <message>``: log records in the shape of the command's error lines."""
+
+    def __init__(self, command: str) -> None:
+        super().__init__("%(message)s")
+        self.prefix = f"auv-cosim {command}: "
+
+    def format(self, record: logging.LogRecord) -> str:
+        return f"{self.prefix}{record.levelname.lower()}: {super().format(record)}"
+
+
+class _StderrHandler(logging.StreamHandler):
+    """A handler on whatever ``sys.stderr`` is when a record comes (a test's capture, a redirected stream)."""
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value) -> None:
+        pass
+
+
+def configure_logging(command: str, quiet: bool = False, verbose: int = 0) -> int:
+    """One handler on stderr for every logger; ``orchestrator`` and ``auv_cosim`` at the level -q/-v ask
+    for (ERROR, WARNING, INFO, DEBUG), other libraries at WARNING (ERROR with -q). Returns the level."""
+    level = logging.ERROR if quiet else (logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)]
+    root = logging.getLogger()
+    for handler in [h for h in root.handlers if h.get_name() == "auv-cosim"]:
+        root.removeHandler(handler)
+    handler = _StderrHandler()
+    handler.set_name("auv-cosim")
+    handler.setFormatter(_CommandFormatter(command))
+    root.addHandler(handler)
+    root.setLevel(max(level, logging.WARNING))
+    for name in ("orchestrator", "auv_cosim"):
+        logging.getLogger(name).setLevel(level)
+    return level
 
 
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
+    configure_logging(args.command, args.quiet, args.verbose)
     try:
         return args.func(args)
     except CosimError as exc:

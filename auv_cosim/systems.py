@@ -1,7 +1,8 @@
 """The paper's block diagram as SSP files: ``systems/<controller>.ssd`` and ``systems/parameters/*.ssv``.
 
 The ``.ssd`` files are data that users edit (swap a block by changing a component's ``source``); this
-module wrote them once and rewrites them on request (``auv-cosim systems``). The controller presets'
+module wrote them once and writes fresh copies on request (``auv-cosim systems``: into ``results/systems``;
+``--refresh`` rewrites the committed ones). The controller presets'
 ``.ssv`` files are generated from ``auv_core/data/controllers.toml``, their one source, and a test checks
 that the committed files are current.
 """
@@ -75,10 +76,20 @@ def write_parameter_sets(directory: Path) -> list[Path]:
 
 
 def write_all(systems_dir: Path) -> list[Path]:
+    """The three systems and their parameter sets into ``systems_dir``, each naming the project's
+    ``build/fmus``: relative to where it is written inside the project (``../build/fmus`` from
+    ``systems/``), by its absolute path outside it."""
+    import os
+
+    from .project import FMU_BUILD_DIR, PROJECT_ROOT
+
     systems_dir.mkdir(parents=True, exist_ok=True)
+    where = systems_dir.resolve()
+    inside = where == PROJECT_ROOT or PROJECT_ROOT in where.parents
+    fmu_dir = Path(os.path.relpath(FMU_BUILD_DIR, where) if inside else FMU_BUILD_DIR).as_posix()
     paths = []
     for controller in CONTROLLER_FMUS:
         path = systems_dir / f"{controller}.ssd"
-        write_paper_system(path, controller)
+        write_paper_system(path, controller, fmu_dir)
         paths.append(path)
     return paths + write_parameter_sets(systems_dir / "parameters")

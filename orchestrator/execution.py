@@ -33,8 +33,8 @@ from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
 from .faults import RetryOnDiscard, StepTimeoutInterrupt, Watchdog
 from .fmu import DISCARD, FmuArchive, FmuInstance
 from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
-from .recording import select_columns
-from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv, value_type
+from .recording import select_columns, unmatched_text
+from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv, single_fmu_system, value_type
 from .wiring import Wiring, resolve
 
 DEFAULT_STEP = 0.01
@@ -100,6 +100,8 @@ class Execution:
         parameter_sets: Sequence[str | Path] = (),
         archives: Mapping[Path, FmuArchive] | None = None,
     ) -> None:
+        if isinstance(system, str | Path) and Path(system).suffix.lower() == ".fmu":
+            system = single_fmu_system(system)  # one FMU on its own
         self.system = system if isinstance(system, SystemDescription) else read_ssd(system)
         # Pre-loaded FMU archives by resolved path (e.g. a worker's cache): used as they are, not closed here.
         self._shared_archives = dict(archives or {})
@@ -179,7 +181,7 @@ class Execution:
         variables = {name: self.archives[name].md.modelVariables for name in self.system.components}
         chosen, unmatched = select_columns(variables, self.settings.record)
         if unmatched:
-            raise CosimError(f"recorded variable pattern(s) match no variable: {', '.join(unmatched)}",
+            raise CosimError(f"recorded variable pattern(s) match no variable: {unmatched_text(variables, unmatched)}",
                              file=str(self.system.path))  # fmt: skip
         self.column_types = [v.type for _, v in chosen]
         return [(c, v.name) for c, v in chosen]

@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import logging
 import math
 import subprocess
 import sys
@@ -247,6 +248,18 @@ class MemoryRecorder(Observer):
                     out[c] = data[:, k]
             return out
         return structured(self.columns, self.kinds, self.times, self.rows)
+
+
+class FmuMessages(Observer):
+    """The FMUs' messages on the ``orchestrator.fmu`` logger (fmu.log keeps them all in any case):
+    Warning and worse at INFO, OK at DEBUG, so that ``-v`` shows an FMU's warnings and errors and ``-vv``
+    everything it says."""
+
+    def __init__(self, logger: logging.Logger | None = None) -> None:
+        self.logger = logger or logging.getLogger("orchestrator.fmu")
+
+    def log(self, component: str, status: int, category: str, message: str) -> None:
+        self.logger.log(logging.INFO if status else logging.DEBUG, "[%s] %s: %s", component, category, message)
 
 
 class ProgressBar(Observer):

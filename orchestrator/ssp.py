@@ -24,7 +24,7 @@ from urllib.parse import unquote, urlparse
 from lxml import etree
 from lxml.builder import ElementMaker
 
-from .errors import SystemFileError
+from .errors import SystemFileError, did_you_mean
 
 NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -294,7 +294,9 @@ def read_ssd(path: str | Path) -> SystemDescription:
         for element_name in (start, end):
             if element_name not in components:
                 raise SystemFileError(
-                    f"connection refers to unknown component {element_name!r}", file=path, line=c.sourceline
+                    f"connection refers to unknown component {element_name!r}" + did_you_mean(element_name, components),
+                    file=path,
+                    line=c.sourceline,
                 )
         if any(etree.QName(child).localname.endswith("Transformation") for child in c):
             raise SystemFileError("connection transformations are not supported", file=path, line=c.sourceline)
@@ -313,7 +315,8 @@ def read_ssd(path: str | Path) -> SystemDescription:
     for name, value in parameters.items():
         if name.split(".", 1)[0] not in components or "." not in name:
             raise SystemFileError(
-                f"system-level parameter {name!r} must be named component.variable with a known component",
+                f"system-level parameter {name!r} must be named component.variable with a known component"
+                + did_you_mean(name.split(".", 1)[0], components),
                 file=value.file,
                 line=value.line,
             )
@@ -325,6 +328,50 @@ def read_ssd(path: str | Path) -> SystemDescription:
         parameters=parameters,
         experiment=_experiment(root, path),
     )
+
+
+SINGLE_FMU_STOP_TIME = 1.0
+"""The stop time of a run of one FMU whose DefaultExperiment names none (fmpy's simulate_fmu takes 1 s too)."""
+
+
+def single_fmu_system(fmu: str | Path) -> SystemDescription:
+    """One FMU as a system of one component and no connections, built in memory (``auv-cosim run X.fmu``,
+    ``simulate("X.fmu")``), as fmpy's ``simulate_fmu`` runs one: every input is held at its start value
+    (bound explicitly, so run.json lists it) unless a later parameter gives it another.
+
+    The component is named after the file (``AuvPlant.fmu`` -> ``AuvPlant``, any ``.`` made ``_``), so
+    parameters are ``AuvPlant.m0``; the experiment is the FMU's ``DefaultExperiment`` (start, stop, step)
+    with :data:`SINGLE_FMU_STOP_TIME` when it names no stop time. The archive itself is checked when the
+    run loads it; an unreadable one gives the defaults here and its own error there.
+    """
+    import zipfile
+
+    path = Path(fmu)
+    name = path.stem.replace(".", "_") or "fmu"
+    experiment = Experiment(stop_time=SINGLE_FMU_STOP_TIME)
+    inputs: dict[str, ParameterValue] = {}
+    try:
+        with zipfile.ZipFile(path) as zf:
+            root = etree.fromstring(zf.read("modelDescription.xml"), etree.XMLParser(resolve_entities=False,
+                                                                                     no_network=True))  # fmt: skip
+        default = root.find("DefaultExperiment")
+        if default is not None:
+            number = {k: float(v) for k, v in default.attrib.items() if k in ("startTime", "stopTime", "stepSize")}
+            experiment = Experiment(
+                number.get("startTime", 0.0), number.get("stopTime", SINGLE_FMU_STOP_TIME), number.get("stepSize")
+            )
+        for var in root.iterfind("ModelVariables/ScalarVariable[@causality='input']"):
+            typed = next((c for c in var if c.tag in VALUE_TYPES and c.get("start") is not None), None)
+            if typed is not None:
+                key = f"{name}.{var.get('name')}"
+                text = typed.get("start")
+                value: Any = {"Real": float, "Integer": int, "Enumeration": int, "String": str}.get(
+                    typed.tag, lambda t: t.lower() in ("true", "1"))(text)  # fmt: skip
+                inputs[key] = ParameterValue(key, typed.tag, value, f"{path} (start value)", var.sourceline)
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile, etree.XMLSyntaxError):
+        pass
+    component = Component(name=name, source=path, source_text=str(path), line=None)
+    return SystemDescription(path, name, {name: component}, [], inputs, experiment)
 
 
 def preset_parameter_set(system: str | Path, preset: str) -> Path:

@@ -134,4 +134,5 @@ def _fmus_log_clean_errors() -> bool:
 @pytest.mark.skipif(not _fmus_log_clean_errors(), reason="needs the FMUs that log one clean error line (branch fmu)")
 def test_a_rejected_plant_parameter_reads_as_the_plants_own_sentence(tmp_path, fmu_paths, capsys):
     err = run_error(capsys, str(SYSTEMS / "pid.ssd"), "--set", "plant.m0=-1", "-o", str(tmp_path / "o"))
-    assert err.strip() == "auv-cosim run: error: AuvPlant.fmu (component 'plant', t = 0 s): parameter m0 = -1.0 must be > 0"
+    wanted = "AuvPlant.fmu (component 'plant', t = 0 s): parameter m0 = -1.0 must be > 0"
+    assert err.strip() == f"auv-cosim run: error: {wanted}"
