@@ -245,9 +245,14 @@ def cmd_sweep_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    import contextlib
+    import io
+
     from .verification.report import run_from_args
 
-    return run_from_args(args, "auv-cosim report")
+    # The report's generator prints its progress: -q silences it (errors still reach stderr).
+    with contextlib.redirect_stdout(io.StringIO()) if args.quiet else contextlib.nullcontext():
+        return run_from_args(args, "auv-cosim report")
 
 
 ABOUT = {

@@ -75,21 +75,25 @@ def write_parameter_sets(directory: Path) -> list[Path]:
     return paths
 
 
-def write_all(systems_dir: Path) -> list[Path]:
-    """The three systems and their parameter sets into ``systems_dir``, each naming the project's
-    ``build/fmus``: relative to where it is written inside the project (``../build/fmus`` from
-    ``systems/``), by its absolute path outside it."""
+def fmu_dir_for(folder: Path) -> str:
+    """The project's ``build/fmus`` as a system file in ``folder`` names it: relative inside the project
+    (``../build/fmus`` from ``systems/``), absolute outside it (``auv-cosim systems --dir /elsewhere``)."""
     import os
 
     from .project import FMU_BUILD_DIR, PROJECT_ROOT
 
-    systems_dir.mkdir(parents=True, exist_ok=True)
-    where = systems_dir.resolve()
+    where = folder.resolve()
     inside = where == PROJECT_ROOT or PROJECT_ROOT in where.parents
-    fmu_dir = Path(os.path.relpath(FMU_BUILD_DIR, where) if inside else FMU_BUILD_DIR).as_posix()
+    return Path(os.path.relpath(FMU_BUILD_DIR, where) if inside else FMU_BUILD_DIR).as_posix()
+
+
+def write_all(systems_dir: Path) -> list[Path]:
+    """The three systems and their parameter sets into ``systems_dir``; each names the FMUs by
+    :func:`fmu_dir_for`, so it runs from wherever it is written."""
+    systems_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     for controller in CONTROLLER_FMUS:
         path = systems_dir / f"{controller}.ssd"
-        write_paper_system(path, controller, fmu_dir)
+        write_paper_system(path, controller, fmu_dir_for(systems_dir))
         paths.append(path)
     return paths + write_parameter_sets(systems_dir / "parameters")

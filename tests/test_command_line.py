@@ -160,15 +160,17 @@ def test_systems_writes_runnable_files_into_results_and_refresh_is_the_only_way_
     assert not (tmp_path / "x").exists()
 
 
-def test_the_readme_lists_every_subcommand_and_option_of_the_command_line():
+def test_the_readme_lists_every_subcommand_with_its_options_as_help_does():
     readme = (ROOT / "README.md").read_text()
     section = readme.split("## The command line", 1)[1].split("\n## ", 1)[0]
     for name, parser in subcommands().items():
-        assert re.search(rf"`auv-cosim {re.escape(name)}\b", section), f"README: no `auv-cosim {name}`"
+        assert re.search(rf"`auv-cosim {re.escape(name)}\b", section), f"README: no `auv-cosim {name}` in the table"
+        bullet = re.search(rf"^- `{re.escape(name)}[ `].*?(?=^- |^$)", section, re.M | re.S)
+        assert bullet, f"README: no options line for {name}"
         for action in parser._actions:
             for option in action.option_strings:
                 if option.startswith("--") and option not in ("--help", "--quiet", "--verbose"):
-                    assert f"`{option}" in section or f" {option}" in section, f"README: {name} {option} missing"
+                    assert re.search(rf"[`/ ]{re.escape(option)}\b", bullet.group(0)), f"README: {name} {option}"
     assert "--version" in section and "-q/--quiet" in section and "-v/--verbose" in section
 
 

@@ -35,20 +35,14 @@ def run_error(capsys, *args: str) -> str:
     return capsys.readouterr().err
 
 
-def test_a_misspelt_parameter_or_component_on_the_command_line_suggests_the_name(tmp_path, fmu_paths, capsys):
-    pid = str(SYSTEMS / "pid.ssd")
-    err = run_error(capsys, pid, "--set", "controller.Kp_xx=1", "-o", str(tmp_path / "a"))
-    assert "no variable 'Kp_xx' to set (did you mean 'Kp_x'" in err
-    err = run_error(capsys, pid, "--set", "controler.Kp_x=1", "-o", str(tmp_path / "b"))
-    assert "(did you mean 'controller'?)" in err
-
-
-def test_a_recorded_pattern_that_matches_nothing_suggests_the_closest_variable(tmp_path, fmu_paths, capsys):
-    pid = str(SYSTEMS / "pid.ssd")
-    err = run_error(capsys, pid, "--record", "plant.psy", "-o", str(tmp_path / "a"))
-    assert "plant.psy (did you mean 'plant.psi'" in err
-    err = run_error(capsys, pid, "--record", "plnt.*", "-o", str(tmp_path / "b"))
-    assert "plnt.* (did you mean 'plant'?)" in err
+@pytest.mark.parametrize(("option", "value", "says"), [
+    ("--set", "controller.Kp_xx=1", "no variable 'Kp_xx' to set (did you mean 'Kp_x'"),
+    ("--set", "controler.Kp_x=1", "(did you mean 'controller'?)"),
+    ("--record", "plant.psy", "plant.psy (did you mean 'plant.psi'"),
+    ("--record", "plnt.*", "plnt.* (did you mean 'plant'?)"),
+])  # fmt: skip
+def test_a_misspelt_name_on_the_command_line_suggests_the_closest(tmp_path, fmu_paths, capsys, option, value, says):
+    assert says in run_error(capsys, str(SYSTEMS / "pid.ssd"), option, value, "-o", str(tmp_path / "o"))
 
 
 def test_a_connection_to_a_misspelt_variable_or_component_suggests_the_name(tmp_path, fmu_paths, capsys):
