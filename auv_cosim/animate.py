@@ -171,13 +171,16 @@ class Animation:
     def save(self, out: Path, fps: float = 10.0, mp4: bool = True) -> list[Path]:
         """``out``.gif, and ``out``.mp4 where ffmpeg is available; the paths written."""
         out.parent.mkdir(parents=True, exist_ok=True)
-        movie = animation.FuncAnimation(self.fig, self.draw, frames=len(self.times), blit=False)
-        paths = [out.with_suffix(".gif")]
-        movie.save(paths[0], writer=animation.PillowWriter(fps=fps))
+        writers = [(out.with_suffix(".gif"), animation.PillowWriter(fps=fps))]
         if mp4 and animation.writers.is_available("ffmpeg"):
-            paths.append(out.with_suffix(".mp4"))
-            movie.save(paths[1], writer=animation.FFMpegWriter(fps=fps))
-        return paths
+            writers.append((out.with_suffix(".mp4"), animation.FFMpegWriter(fps=fps)))
+        for path, writer in writers:
+            # The writer's own loop (FuncAnimation would draw every frame twice: once to show, once to grab).
+            with writer.saving(self.fig, str(path), self.fig.dpi):
+                for frame in range(len(self.times)):
+                    self.draw(frame)
+                    writer.grab_frame()
+        return [path for path, _ in writers]
 
     def close(self) -> None:
         plt.close(self.fig)

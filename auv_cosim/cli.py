@@ -189,7 +189,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
         groups.setdefault((run.parent, scene), {})[label] = read_results(run)
     for (folder, scene), group in groups.items():
         for path in scene_figures(group, scene, Path(args.out) if args.out else folder):
-            print(f"wrote {path}")
+            _say(args, f"wrote {path}")
     return 0
 
 
@@ -518,6 +518,21 @@ class _StderrHandler(logging.StreamHandler):
         pass
 
 
+OUR_LOGGERS = ("orchestrator", "auv_cosim")
+
+
+class _Threshold(logging.Filter):
+    """Our loggers' records from ``ours`` up, other libraries' (Dask logs at INFO) from ``others`` up."""
+
+    def __init__(self, ours: int, others: int) -> None:
+        super().__init__()
+        self.ours, self.others = ours, others
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        mine = record.name.split(".", 1)[0] in OUR_LOGGERS
+        return record.levelno >= (self.ours if mine else self.others)
+
+
 def configure_logging(command: str, quiet: bool = False, verbose: int = 0) -> int:
     """One handler on stderr for every logger; ``orchestrator`` and ``auv_cosim`` at the level -q/-v ask
     for (ERROR, WARNING, INFO, DEBUG), other libraries at WARNING (ERROR with -q). Returns the level."""
@@ -528,9 +543,10 @@ def configure_logging(command: str, quiet: bool = False, verbose: int = 0) -> in
     handler = _StderrHandler()
     handler.set_name("auv-cosim")
     handler.setFormatter(_CommandFormatter(command))
+    handler.addFilter(_Threshold(level, max(level, logging.WARNING)))
     root.addHandler(handler)
     root.setLevel(max(level, logging.WARNING))
-    for name in ("orchestrator", "auv_cosim"):
+    for name in OUR_LOGGERS:
         logging.getLogger(name).setLevel(level)
     return level
 

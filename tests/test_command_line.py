@@ -101,6 +101,27 @@ def test_quiet_and_verbose_set_what_reaches_stderr(tmp_path, fmu_paths, capsys):
     assert "auv-cosim run: info: " in capsys.readouterr().err
 
 
+def test_other_libraries_stay_at_warnings_whatever_our_level(capsys):
+    import logging
+
+    from auv_cosim.cli import configure_logging
+
+    try:
+        configure_logging("sweep", verbose=2)
+        logging.getLogger("distributed.scheduler").info("a Dask chatter line")
+        logging.getLogger("distributed.nanny").warning("a Dask warning")
+        logging.getLogger("orchestrator.fmu").debug("an FMU message")
+        err = capsys.readouterr().err
+        assert "Dask chatter" not in err and "auv-cosim sweep: warning: a Dask warning" in err
+        assert "auv-cosim sweep: debug: an FMU message" in err
+        configure_logging("sweep", quiet=True)
+        logging.getLogger("orchestrator").warning("an engine warning")
+        logging.getLogger("distributed").warning("a Dask warning")
+        assert capsys.readouterr().err == ""
+    finally:
+        configure_logging("test")
+
+
 def test_one_fmu_runs_on_its_own_with_the_outputs_of_a_system_run(tmp_path, fmu_paths, capsys):
     plant = fmu_paths["AuvPlant"]
     out = tmp_path / "alone"
