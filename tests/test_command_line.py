@@ -146,14 +146,12 @@ def test_one_fmu_runs_on_its_own_with_the_outputs_of_a_system_run(tmp_path, fmu_
 
 
 def test_one_fmu_takes_its_default_experiment_and_the_python_api_runs_it_too(tmp_path, fmu_paths):
+    import zipfile
+
     from hostile import rewrite
 
+    assert main(["build", "-q"]) == 0  # the C disturbance too
     source = ROOT / "build" / "fmus" / "DisturbanceC.fmu"
-    if not source.is_file():
-        from fmus.build_c import build_c_fmu
-
-        source, _ = build_c_fmu(ROOT / "build" / "fmus")
-    import zipfile
 
     md = zipfile.ZipFile(source).read("modelDescription.xml").decode()
     tag = "<ModelVariables>"

@@ -16,10 +16,10 @@ EXAMPLES = ROOT / "examples"
 
 @pytest.fixture(scope="module")
 def built(fmu_paths):
-    """Every FMU the examples use, the C disturbance included."""
-    from fmus.build_c import build_c_fmu
+    """Every FMU the examples use, the C disturbance included (by the command a user runs)."""
+    from auv_cosim.cli import main
 
-    build_c_fmu(ROOT / "build" / "fmus")
+    assert main(["build", "-q"]) == 0
     return fmu_paths
 
 
