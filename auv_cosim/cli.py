@@ -298,7 +298,7 @@ ABOUT = {
     "validate": (
         "Check FMUs (the archive, modelDescription.xml against the FMI 2.0 schema, a binary for this "
         "platform) and system files (schema, FMUs, connections, parameters) without running them.",
-        ["auv-cosim validate", "auv-cosim validate received/Foreign.fmu systems/mine.ssd"],
+        ["auv-cosim validate", "auv-cosim validate build/fmus/DisturbanceC.fmu systems/pid.ssd"],
     ),
     "systems": (
         "Write the paper's block diagram as SSP files: <controller>.ssd and the parameter sets generated "
