@@ -1,11 +1,12 @@
 """The paper's block diagram as SSP files: ``systems/<controller>.ssd`` and ``systems/parameters/*.ssv``.
 
 The ``.ssd`` files are data that users edit (swap a block by changing a component's ``source``); this
-module wrote them once and rewrites them on request (``auv-cosim systems``, which builds the FMUs first).
-Every component declares its connectors (name, kind, type), read from its FMU's modelDescription
-(:func:`orchestrator.ssp_archive.fmu_connectors`), so that a file is complete on its own as other SSP tools
-(libcosim, pyssp-standard) need it. The controller presets' ``.ssv`` files are generated from
-``auv_core/data/controllers.toml``, their one source, and a test checks that the committed files are current.
+module wrote them once and writes fresh copies on request (``auv-cosim systems``: into ``results/systems``;
+``--refresh`` rewrites the committed ones). The controller presets'
+``.ssv`` files are generated from ``auv_core/data/controllers.toml``, their one source, and a test checks
+that the committed files are current. Every component declares its connectors (name, kind, type), read from its
+FMU's modelDescription (:func:`orchestrator.ssp_archive.fmu_connectors`), so that a file is complete on its own
+as other SSP tools (libcosim, pyssp-standard) need it.
 
 ``systems/c/`` holds the same closed loops on the C twins of the FMUs (docs/C_FMU.md): ``<controller>.ssd``
 all in C, ``<controller>_c_plant.ssd`` a C plant under the Python controller and ``<controller>_c_controller.ssd``
@@ -100,27 +101,42 @@ def write_parameter_sets(directory: Path) -> list[Path]:
     return paths
 
 
-def write_c_systems(directory: Path) -> list[Path]:
+def fmu_dir_for(folder: Path) -> str:
+    """The project's ``build/fmus`` as a system file in ``folder`` names it: relative inside the project
+    (``../build/fmus`` from ``systems/``), absolute outside it (``auv-cosim systems --dir /elsewhere``)."""
+    import os
+
+    from .project import FMU_BUILD_DIR, PROJECT_ROOT
+
+    where = folder.resolve()
+    inside = where == PROJECT_ROOT or PROJECT_ROOT in where.parents
+    return Path(os.path.relpath(FMU_BUILD_DIR, where) if inside else FMU_BUILD_DIR).as_posix()
+
+
+def write_c_systems(directory: Path, fmu_dir: str | None = None) -> list[Path]:
     """``systems/c/``: every closed loop all in C, the mixed ones, and the parameter sets beside them."""
     directory.mkdir(parents=True, exist_ok=True)
+    fmu_dir = fmu_dir or fmu_dir_for(directory)
     paths = []
     for controller in CONTROLLER_FMUS:
         path = directory / f"{controller}.ssd"
-        write_paper_system(path, controller, f"../{FMU_DIR}", tuple(COMPONENT_FMUS) + ("controller",),
+        write_paper_system(path, controller, fmu_dir, tuple(COMPONENT_FMUS) + ("controller",),
                            f"auv_{controller}_c")  # fmt: skip
         paths.append(path)
         for suffix, in_c in MIXED_C_SYSTEMS.items():
             path = directory / f"{controller}_{suffix}.ssd"
-            write_paper_system(path, controller, f"../{FMU_DIR}", in_c, f"auv_{controller}_{suffix}")
+            write_paper_system(path, controller, fmu_dir, in_c, f"auv_{controller}_{suffix}")
             paths.append(path)
     return paths + write_parameter_sets(directory / "parameters")
 
 
 def write_all(systems_dir: Path) -> list[Path]:
+    """The three systems and their parameter sets into ``systems_dir``; each names the FMUs by
+    :func:`fmu_dir_for`, so it runs from wherever it is written."""
     systems_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     for controller in CONTROLLER_FMUS:
         path = systems_dir / f"{controller}.ssd"
-        write_paper_system(path, controller)
+        write_paper_system(path, controller, fmu_dir_for(systems_dir))
         paths.append(path)
     return paths + write_parameter_sets(systems_dir / "parameters") + write_c_systems(systems_dir / C_SYSTEMS)

@@ -14,7 +14,7 @@ DEFAULT_MONTE_CARLO = "results/sweeps/robustness.csv"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The generator's options on ``parser`` (``python -m auv_cosim.verification.report`` and ``auv-cosim report``)."""
-    parser.add_argument("--out", default=DEFAULT_OUT,
+    parser.add_argument("-o", "--out", default=DEFAULT_OUT,
                         help=f"folder for the runs and, without --docs, the report (default: {DEFAULT_OUT})")
     parser.add_argument("--docs", action="store_true",
                         help="write the report over the committed docs/REPRODUCTION.md and docs/reproduction/ "
@@ -22,11 +22,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--monte-carlo", default=DEFAULT_MONTE_CARLO, metavar="RESULTS.csv",
                         help="results of `auv-cosim sweep studies/robustness.toml` (default: "
                              f"{DEFAULT_MONTE_CARLO}); required with --docs")
-    parser.add_argument("--no-monte-carlo", action="store_true", help="leave the Monte Carlo study out")
+    parser.add_argument("--no-monte-carlo", action="store_true", help="leave the Monte Carlo study out (default: include it)")
     parser.add_argument("--stop-time", type=float, default=100.0, help="length of every run [s] (default: 100)")
     parser.add_argument("--step", type=float, default=0.01, help="communication step [s] (default: 0.01)")
     parser.add_argument("--jobs", type=int, help="worker processes (default: one per core)")
-    parser.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")  # fmt: skip
+    parser.add_argument("--no-build", action="store_true",
+                        help="do not build missing or stale FMUs first (default: build them)")  # fmt: skip
 
 
 def command_line(prog: str, args: argparse.Namespace) -> str:
