@@ -336,6 +336,19 @@ ABOUT = {
         "file of a sweep, written beside it; `sweep --plot` draws the same at the end of a sweep.",
         ["auv-cosim sweep-plot results/sweeps/robustness.csv"],
     ),
+    "export": (
+        "Write a system as a standard SSP archive (.ssp): SystemStructure.ssd at the root, each FMU once and "
+        "the parameter values under resources/, bound on each component where other SSP tools apply them "
+        "(libcosim, Ecos; FMPy's simulate_ssp ignores them, see the README). `auv-cosim run NAME.ssp` runs "
+        "the archive.",
+        ["auv-cosim export systems/dlismc.ssd -o dlismc.ssp",
+         "auv-cosim export systems/dlismc.ssd -p systems/parameters/dlismc_tuned.ssv --set-name tuned -o tuned.ssp"],
+    ),
+    "multirate": (
+        "DLISMC (tuned gains, Scene 1) with the controller sampling slower than the plant integrates (the "
+        "plant every 10 ms): one figure of the tracking error and a table of metrics per controller step.",
+        ["auv-cosim multirate", "auv-cosim multirate --controller-steps 0.01 0.1 -o results/multirate"],
+    ),
     "report": (
         "The reproduction report: both scenes x three controllers with the paper's and the tuned gains, "
         "plus an ablation, run afresh; then REPRODUCTION.md (see --docs), the paper's claims beside ours, "
@@ -373,12 +386,12 @@ def cmd_multirate(args: argparse.Namespace) -> int:
     from .multirate import multirate_study
 
     if not args.no_build:
-        _build(quiet=True)
+        _build(quiet=args.verbose < 1)
     summary = multirate_study(args.out, args.controller_steps, args.stop_time)
     for row in summary["runs"]:
-        print(f"controller every {row['controller_step'] * 1e3:g} ms: {row['status']}, position RMSE "
-              f"{row['position.rmse']:.4g} m, tau_u chattering {row['tau_u.chattering']:.4g} N")  # fmt: skip
-    print(f"wrote {Path(args.out) / summary['figure']}, multirate.csv and multirate.json")
+        _say(args, f"controller every {row['controller_step'] * 1e3:g} ms: {row['status']}, position RMSE "
+                   f"{row['position.rmse']:.4g} m, tau_u chattering {row['tau_u.chattering']:.4g} N")  # fmt: skip
+    _say(args, f"wrote {Path(args.out) / summary['figure']}, multirate.csv and multirate.json")
     return 0
 
 
@@ -398,7 +411,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_build)
 
     p = sub.add_parser("run", help="run one system (.ssd), an .ssp archive, or one FMU (.fmu)")
-    p.add_argument("system", help="the system structure file, e.g. systems/dlismc.ssd, an .ssp archive, or one FMU file")
+    p.add_argument("system",
+                   help="the system structure file, e.g. systems/dlismc.ssd, an .ssp archive, or one FMU file")
     p.add_argument("--stop-time", type=float,
                    help="stop time [s] (default: the system's DefaultExperiment; for an FMU its own, else 1)")
     p.add_argument("--start-time", type=float, help="start time [s] (default: the system's DefaultExperiment, else 0)")
@@ -442,15 +456,17 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("export", help="a system as a standard SSP archive (.ssp) that other SSP tools run")
     p.add_argument("system", help="the system structure file, e.g. systems/dlismc.ssd")
-    p.add_argument("-o", "--out", required=True, metavar="NAME.ssp", help="the archive to write")
+    p.add_argument("-o", "--out", required=True, metavar="NAME.ssp", help="the archive to write (required: no default)")
     p.add_argument("--parameter-set", "-p", action="append", metavar="FILE.ssv",
                    help="system-level parameter set whose values go into the archive; repeatable, later ones "
-                        "win")  # fmt: skip
-    p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="one parameter; repeatable")
+                        "win (default: the system's own bindings only)")  # fmt: skip
+    p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
+                   help="one parameter; repeatable (default: none)")  # fmt: skip
     p.add_argument("--set-name", default="default",
                    help="the name of every component's parameter set (Ecos applies it with --parameterSet "
-                        "NAME)")  # fmt: skip
-    p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")
+                        "NAME; default: %(default)s)")  # fmt: skip
+    p.add_argument("--no-build", action="store_true",
+                   help="do not build missing or stale FMUs first (default: build them)")  # fmt: skip
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("compare", help="the paper's matrix: scenes x controllers (x presets), in parallel")
@@ -532,10 +548,14 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_sweep_plot)
 
     p = sub.add_parser("multirate", help="DLISMC (tuned, Scene 1) with the controller slower than the plant")
-    p.add_argument("--out", default="docs/reproduction/multirate", help="folder of the figure and its data")
-    p.add_argument("--controller-steps", type=float, nargs="+", default=[0.01, 0.02, 0.05], metavar="SECONDS")
-    p.add_argument("--stop-time", type=float, default=100.0)
-    p.add_argument("--no-build", action="store_true")
+    p.add_argument("-o", "--out", default="results/multirate",
+                   help="folder of the figure and its data (default: %(default)s; the report's copy is "
+                        "docs/reproduction/multirate)")  # fmt: skip
+    p.add_argument("--controller-steps", type=float, nargs="+", default=[0.01, 0.02, 0.05], metavar="SECONDS",
+                   help="the controller's communication steps [s] (default: 0.01 0.02 0.05)")  # fmt: skip
+    p.add_argument("--stop-time", type=float, default=100.0, help="length of every run [s] (default: 100)")
+    p.add_argument("--no-build", action="store_true",
+                   help="do not build missing or stale FMUs first (default: build them)")  # fmt: skip
     p.set_defaults(func=cmd_multirate)
 
     p = sub.add_parser("report", help="the reproduction report from a fresh run, under results/report (--docs: over "

@@ -107,22 +107,22 @@ def resolve(
             (c.start_element, c.start_connector, "output"),
             (c.end_element, c.end_connector, "input"),
         ):
-            declared = system.components[element].connectors
-            if declared and connector not in declared:
-                raise SystemFileError(
-                    f"connection {c}: component {element!r} declares its connectors, but not {connector!r} (SSP "
-                    "tools such as libcosim refuse such a connection)",
-                    file=file,
-                    line=c.line,
-                    component=element,
-                    variable=connector,
-                )
             variables = archives[element].variables
             if connector not in variables:
                 same_causality = [v.name for v in variables.values() if v.causality == causality]
                 raise SystemFileError(
                     f"connection {c}: {archives[element].path.name} has no variable {connector!r}"
                     + did_you_mean(connector, same_causality),
+                    file=file,
+                    line=c.line,
+                    component=element,
+                    variable=connector,
+                )
+            declared = system.components[element].connectors
+            if declared and connector not in declared:
+                raise SystemFileError(
+                    f"connection {c}: component {element!r} declares its connectors, but not {connector!r} (SSP "
+                    "tools such as libcosim refuse such a connection)" + did_you_mean(connector, declared),
                     file=file,
                     line=c.line,
                     component=element,

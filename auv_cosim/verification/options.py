@@ -22,7 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--monte-carlo", default=DEFAULT_MONTE_CARLO, metavar="RESULTS.csv",
                         help="results of `auv-cosim sweep studies/robustness.toml` (default: "
                              f"{DEFAULT_MONTE_CARLO}); required with --docs")
-    parser.add_argument("--no-monte-carlo", action="store_true", help="leave the Monte Carlo study out (default: include it)")
+    parser.add_argument("--no-monte-carlo", action="store_true",
+                        help="leave the Monte Carlo study out (default: include it)")
     parser.add_argument("--stop-time", type=float, default=100.0, help="length of every run [s] (default: 100)")
     parser.add_argument("--step", type=float, default=0.01, help="communication step [s] (default: 0.01)")
     parser.add_argument("--jobs", type=int, help="worker processes (default: one per core)")
