@@ -306,12 +306,15 @@ def test_the_mixed_systems_run_and_follow_the_python_one(c_fmus, controller, suf
 
 
 def test_the_committed_c_systems_are_current(tmp_path):
-    generated = write_c_systems(tmp_path)
+    from auv_cosim.project import FMU_BUILD_DIR
+
+    generated = write_c_systems(tmp_path)  # outside the project the FMUs are named by absolute paths
     committed = sorted(p.relative_to(C_DIR).as_posix() for p in C_DIR.rglob("*.ss[dv]"))
     assert sorted(p.relative_to(tmp_path).as_posix() for p in generated) == committed
     for path in generated:
-        assert path.read_bytes() == (C_DIR / path.relative_to(tmp_path)).read_bytes(), (
-            f"systems/c/{path.relative_to(tmp_path)} is stale: run `auv-cosim systems`"
+        text = (C_DIR / path.relative_to(tmp_path)).read_text()
+        assert path.read_text() == text.replace('source="../../build/fmus/', f'source="{FMU_BUILD_DIR.as_posix()}/'), (
+            f"systems/c/{path.relative_to(tmp_path)} is stale: run `auv-cosim systems --refresh`"
         )
 
 

@@ -251,7 +251,7 @@ def test_the_committed_systems_declare_the_connectors_of_their_fmus(fmu_paths):
         system = read_ssd(path)
         for name, component in system.components.items():
             declared = [(c.name, c.kind, c.type) for c in component.connectors.values()]
-            assert declared == fmu_connectors(component.source), f"{path}: {name}: run `auv-cosim systems`"
+            assert declared == fmu_connectors(component.source), f"{path}: {name}: run `auv-cosim systems --refresh`"
 
 
 def test_export_refuses_a_parameter_of_no_component(tmp_path, blocks):

@@ -17,7 +17,7 @@ def test_parameter_sets_are_current_with_controllers_toml(tmp_path):
             return {k: (v.type, v.value) for k, v in read_ssv(p).items()}
 
         assert values(path) == values(SYSTEMS / "parameters" / path.name), (
-            f"{path.name} is stale: run `auv-cosim systems --parameters-only`"
+            f"{path.name} is stale: run `auv-cosim systems --refresh --parameters-only`"
         )
 
 
