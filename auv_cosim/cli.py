@@ -1,24 +1,87 @@
-"""The ``auv-cosim`` command line: build, run, compare, plot, validate, systems."""
+"""The ``auv-cosim`` command line: build, run, compare, plot, validate, systems.
+
+Every subcommand ends with one of the exit codes of :class:`Exit` (listed in ``auv-cosim --help`` and the
+README), and every failure the user can act on is one line naming the file, component, variable or
+option; a traceback only with ``--debug`` (or for a bug: a bug is not dressed up as a user error).
+"""
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
+import signal
 import sys
+import traceback
+from enum import IntEnum
 from pathlib import Path
 
 from orchestrator.algorithms import ALGORITHMS
-from orchestrator.errors import CosimError
+from orchestrator.errors import CosimError, InterruptedRun, StepTimeoutError
+from orchestrator.execution import DEFAULT_MAX_STEPS, EXIT_STUCK
 
 from .project import FMU_BUILD_DIR, SYSTEMS_DIR
 
 
+class Exit(IntEnum):
+    """The exit codes of every subcommand: the one table (``--help`` and the README list it)."""
+
+    DONE = 0
+    ERROR = 1
+    USAGE = 2  # argparse's own
+    STEP_TIMEOUT = EXIT_STUCK  # an FMI call exceeded --step-timeout (the engine's watchdog exits with it)
+    INTERRUPTED = 130  # Ctrl-C (SIGINT), 128 + 2 as a shell reports it
+    TERMINATED = 143  # SIGTERM, 128 + 15
+
+
+EXIT_MEANINGS = {
+    Exit.DONE: "done (a run completed, or an FMU ended it as terminated)",
+    Exit.ERROR: "error (a bad file, option or parameter, a failed or crashed run)",
+    Exit.USAGE: "usage error (unknown option, missing argument)",
+    Exit.STEP_TIMEOUT: "an FMI call exceeded --step-timeout",
+    Exit.INTERRUPTED: "interrupted (Ctrl-C, SIGINT); what finished is on disk",
+    Exit.TERMINATED: "terminated (SIGTERM); what finished is on disk",
+}
+
+
+def exit_codes_text() -> str:
+    return "exit codes:\n" + "\n".join(f"  {int(code):<4d} {text}" for code, text in EXIT_MEANINGS.items())
+
+
+def exit_for_signal(signum: int) -> Exit:
+    return Exit.TERMINATED if signum == signal.SIGTERM else Exit.INTERRUPTED
+
+
+def exit_for_error(exc: BaseException) -> Exit:
+    if isinstance(exc, InterruptedRun):
+        return exit_for_signal(exc.signal)
+    if isinstance(exc, StepTimeoutError):
+        return Exit.STEP_TIMEOUT
+    return Exit.ERROR
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM outside a run (which handles it itself): unwinds like Ctrl-C, exits 143."""
+
+
+def _raise_terminated(signum, frame) -> None:
+    raise Terminated
+
+
 def _value(text: str):
     """A --set value: int, float, true/false, or else a string."""
-    for convert in (int, float):
-        try:
-            return convert(text)
-        except ValueError:
-            pass
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        value = float(text)
+    except ValueError:
+        pass
+    else:
+        if value in (float("inf"), float("-inf")) and "inf" not in text.lower():
+            raise ValueError(f"{text} is outside the range of a Real (a 64-bit float: at most 1.8e308)")
+        return value
     if text.lower() in ("true", "false"):
         return text.lower() == "true"
     return text
@@ -30,7 +93,10 @@ def _assignments(items: list[str]) -> dict:
         name, sep, value = item.partition("=")
         if not sep or "." not in name:
             raise CosimError(f"--set {item!r}: expected component.variable=value")
-        out[name.strip()] = _value(value.strip())
+        try:
+            out[name.strip()] = _value(value.strip())
+        except ValueError as exc:
+            raise CosimError(f"--set {item!r}: {exc}") from None
     return out
 
 
@@ -70,13 +136,50 @@ def cmd_systems(args: argparse.Namespace) -> int:
     return 0
 
 
+def default_run_out(system: str | Path, parameter_sets, assignments) -> Path:
+    """``results/<system>``, or ``results/<system>_<digest>`` for a run with parameter sets or --set values:
+    runs of one system with different parameters do not share a folder."""
+    stem = Path(system).stem
+    if not parameter_sets and not assignments:
+        return Path("results") / stem
+    given = {"parameter_sets": [str(Path(p).resolve()) for p in parameter_sets], "set": sorted(assignments)}
+    digest = hashlib.sha256(json.dumps(given, sort_keys=True).encode()).hexdigest()[:8]
+    return Path("results") / f"{stem}_{digest}"
+
+
+def _simulate(system, settings, overrides, parameter_sets, out, csv_process, progress, quiet, heartbeat):
+    """The child side of ``auv-cosim run`` (see orchestrator.supervision): the run, and what to print."""
+    from orchestrator.execution import Execution
+    from orchestrator.observers import ProgressBar, output_observers
+
+    execution = Execution(system, settings, overrides, parameter_sets=parameter_sets)
+    execution.observers = [*output_observers(out, csv_process=csv_process), heartbeat]
+    if progress:
+        execution.observers.append(ProgressBar(execution.n_steps, label=execution.system.name, quiet=quiet))
+    try:
+        summary = execution.run()  # warnings (e.g. an input left at its start value) go to the "orchestrator" logger
+    except CosimError as exc:
+        return int(exit_for_error(exc)), {"error": str(exc), "code": int(exit_for_error(exc))}
+    ended = summary.status
+    if execution.terminated:
+        who = execution.terminated
+        ended += f" by {who['component']} at t = {who['time']:g} s"
+    line = (f"{ended}: {summary.steps} steps to t = {summary.time:g} s in {summary.wall_time:.2f} s "
+            f"({summary.steps / max(summary.wall_time, 1e-9):.0f} steps/s); results in {out}")  # fmt: skip
+    return int(Exit.DONE), {"out": line}
+
+
+class RunCrashed(CosimError):
+    """The simulating process died (a signal, or an exit inside an FMU) before it could say how it ended."""
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from orchestrator.execution import Execution, RunSettings, parameter_overrides
-    from orchestrator.observers import ProgressBar, output_observers
+    from orchestrator.outputs import prepare_folder
+    from orchestrator.supervision import Supervisor
 
     if not args.no_build and _uses_project_fmus(args.system):
         _build(quiet=True)
-    out = Path(args.out) if args.out else Path("results") / Path(args.system).stem
     settings = RunSettings(
         args.start_time,
         args.stop_time,
@@ -87,24 +190,35 @@ def cmd_run(args: argparse.Namespace) -> int:
         on_discard=args.on_discard,
         step_timeout=args.step_timeout,
         strict=args.strict,
+        max_steps=args.max_steps,
     )
-    execution = Execution(
-        args.system,
-        settings,
-        parameter_overrides(args.parameter_set or (), _assignments(args.set or [])),
-        parameter_sets=args.parameter_set or (),
-    )
-    execution.observers = output_observers(out, csv_process=not args.inline_csv)
-    if not args.no_progress:
-        execution.observers.append(ProgressBar(execution.n_steps, label=execution.system.name))
-    summary = execution.run()  # warnings (e.g. an input left at its start value) go to the "orchestrator" logger
-    ended = summary.status
-    if execution.terminated:
-        who = execution.terminated
-        ended += f" by {who['component']} at t = {who['time']:g} s"
-    print(f"{ended}: {summary.steps} steps to t = {summary.time:g} s in {summary.wall_time:.2f} s "
-          f"({summary.steps / max(summary.wall_time, 1e-9):.0f} steps/s); results in {out}")  # fmt: skip
-    return 0
+    assignments = _assignments(args.set or [])
+    sets = [str(p) for p in args.parameter_set or ()]
+    overrides = parameter_overrides(sets, assignments)
+    Execution(args.system, settings, overrides, parameter_sets=sets)  # the arguments, checked before any output
+    out = Path(args.out) if args.out else default_run_out(args.system, sets, assignments)
+    lock = prepare_folder(out, force=args.force)
+    try:
+        with Supervisor() as supervisor:
+            child = supervisor.start(
+                _simulate,
+                (str(args.system), settings, overrides, sets, str(out), not args.inline_csv, not args.no_progress,
+                 getattr(args, "quiet", False)),
+                out_dir=out,
+                record={"system": str(args.system), "parameter_sets": sets},
+            )  # fmt: skip
+            supervisor.wait_all()
+    finally:
+        lock.release()
+    if child.crash is not None:
+        raise RunCrashed(child.crash["message"], file=args.system)
+    payload = child.payload or {}
+    if payload.get("out"):
+        print(payload["out"])
+    if payload.get("error"):
+        interrupted = payload["code"] in (Exit.INTERRUPTED, Exit.TERMINATED)
+        print(f"auv-cosim run: {'' if interrupted else 'error: '}{payload['error']}; results in {out}", file=sys.stderr)
+    return child.exitcode
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -196,8 +310,12 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="auv-cosim", description="Co-simulation of a 6-DOF AUV with DLISMC, PID and DLPID (FMI 2.0)."
+        prog="auv-cosim",
+        description="Co-simulation of a 6-DOF AUV with DLISMC, PID and DLPID (FMI 2.0).",
+        epilog=exit_codes_text(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.add_argument("--debug", action="store_true", help="show the Python traceback of an error")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("build", help="build every FMU into build/fmus (skips those that are current)")
@@ -217,7 +335,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--record", action="append", metavar="PATTERN",
                    help="recorded variables, e.g. 'plant.*' or 'controller.tau_*' (default: every output)")  # fmt: skip
     p.add_argument("--record-every", type=int, default=1, metavar="N", help="record every N-th step")
-    p.add_argument("--out", help="output folder (default: results/<system name>)")
+    p.add_argument("--out", help="output folder (default: results/<system name>, with a digest of -p and --set "
+                   "when given); refused if it holds another run's results, unless --force")  # fmt: skip
+    p.add_argument("--force", action="store_true",
+                   help="replace a previous run's results in --out (only results.csv, run.json, fmu.log)")  # fmt: skip
+    p.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS, metavar="N",
+                   help=f"refuse a run of more communication steps (default: {DEFAULT_MAX_STEPS})")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")
     p.add_argument(
@@ -227,7 +350,8 @@ def make_parser() -> argparse.ArgumentParser:
         help="a step an FMU discards: roll back and retry in smaller steps (if every FMU can), or stop",
     )
     p.add_argument("--step-timeout", type=float, metavar="SECONDS",
-                   help="wall-clock limit of one doStep (default: none)")  # fmt: skip
+                   help="wall-clock limit of any one FMI call, from fmi2Instantiate to fmi2FreeInstance; exit status "
+                        "3 when exceeded (default: none)")  # fmt: skip
     p.add_argument("--strict", action="store_true",
                    help="refuse an input that is neither connected nor given a value (default: it keeps its start "
                         "value, with a warning)")  # fmt: skip
@@ -289,23 +413,37 @@ def make_parser() -> argparse.ArgumentParser:
 
     add_report_arguments(p)
     p.set_defaults(func=cmd_report)
+    for p in sub.choices.values():  # --debug after the subcommand too; SUPPRESS keeps a --debug given before it
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except CosimError as exc:
-        print(f"auv-cosim {args.command}: error: {exc}", file=sys.stderr)
-        return 1
-    except Exception as exc:  # the builders' and presets' own errors
-        from fmus.build import BuildError
+    import threading
 
-        if isinstance(exc, BuildError | KeyError | ValueError):
-            print(f"auv-cosim {args.command}: error: {exc}", file=sys.stderr)
-            return 1
-        raise
+    from fmus.build import BuildError
+
+    previous = signal.getsignal(signal.SIGTERM) if threading.current_thread() is threading.main_thread() else 0
+    if previous in (signal.SIG_DFL, None):
+        signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        return int(args.func(args))
+    except (CosimError, BuildError) as exc:  # our errors: one line; anything else is a bug and shows as one
+        if args.debug:
+            traceback.print_exc()
+        print(f"auv-cosim {args.command}: error: {exc}", file=sys.stderr)
+        return int(exit_for_error(exc))
+    except KeyboardInterrupt as exc:
+        if args.debug:
+            traceback.print_exc()
+        code = Exit.TERMINATED if isinstance(exc, Terminated) else Exit.INTERRUPTED
+        print(f"auv-cosim {args.command}: {'terminated' if code == Exit.TERMINATED else 'interrupted'}",
+              file=sys.stderr)  # fmt: skip
+        return int(code)
+    finally:
+        if previous in (signal.SIG_DFL, None):
+            signal.signal(signal.SIGTERM, previous or signal.SIG_DFL)
 
 
 if __name__ == "__main__":

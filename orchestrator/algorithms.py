@@ -86,7 +86,7 @@ class FixedStep:
     def __init__(self) -> None:
         self.plan: ExchangePlan | None = None
         self.row: list[Any] = []
-        self.watchdog = None  # set by the execution: a faults.Watchdog that watches each doStep
+        self.watchdog = None  # set by the execution before setup: a faults.Watchdog that watches each FMI call
 
     def exchange_plan(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file,
                       row: list | None = None) -> ExchangePlan:  # fmt: skip
@@ -95,6 +95,7 @@ class FixedStep:
     def setup(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record: Sequence[tuple[str, str]],
               file: str | None = None) -> None:  # fmt: skip
         self.plan = self.exchange_plan(wiring, instances, record, file)
+        self.plan.watchdog = self.watchdog
         self.row = self.plan.row
         self._setup = (wiring, instances, record, file)
         self._steppers = [(instances[c], instances[c].handle, instances[c].lib.DoStep) for c in wiring.components]
@@ -132,7 +133,7 @@ class FixedStep:
         last = inst.last_successful_time()
         position = next(k for k, (other, _, _) in enumerate(self._steppers) if other is inst)
         for other, handle, step in self._steppers[position + 1 :]:  # the others finish this step
-            status = step(handle, t, h, 1)
+            status = other.guard.call(other, "fmi2DoStep", step, handle, t, h, 1)
             if status & NOT_OK:
                 other.time = t
                 if status == DISCARD and other.terminated():
@@ -143,7 +144,9 @@ class FixedStep:
         wiring, instances, record, file = self._setup
         into_stopped = [link for link in wiring.links if link.dst == inst.name]
         final = replace(wiring, links=[link for link in wiring.links if link not in into_stopped])
-        self.exchange_plan(final, instances, record, file, row=self.row).exchange(t_next)
+        plan = self.exchange_plan(final, instances, record, file, row=self.row)
+        plan.watchdog = self.watchdog
+        plan.exchange(t_next)
         return StepRefused(inst, t, True, last, completed=True)
 
 

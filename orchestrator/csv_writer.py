@@ -2,13 +2,21 @@
 
 Formatting floats with ``repr`` costs about as much as a whole co-simulation step, so a single run hands
 its rows, as raw bytes, to this process, which formats them on another core. It imports nothing but the
-standard library (it starts with ``python -I -S``) and flushes every block it receives, so whatever
+standard library (it starts with ``python -I -S``) and writes every block it receives, so whatever
 reached it is on disk even if the simulating process dies; at end of input it exits.
 
-Usage: ``python -I -S csv_writer.py OUT.csv CODES``: one letter per column, the time column included:
-``r`` a Real (``repr``), ``i`` an Integer (a 32-bit integer, exact in a float64), ``b`` a Boolean (0/1).
+It runs in a session of its own and ignores SIGINT and SIGTERM: a Ctrl-C or a termination signal is for
+the simulating process, which then ends its input; the rows already sent are written all the same. If a
+write fails (a full disk), the file is cut back to its last whole row, ``errno:<n>`` goes to stderr, and
+the process exits with status 3.
+
+Usage: ``python -I -S csv_writer.py FD CODES``: FD is the open file descriptor of the CSV file (opened by
+the parent without following links); one letter per column, the time column included: ``r`` a Real
+(``repr``), ``i`` an Integer (a 32-bit integer, exact in a float64), ``b`` a Boolean (0/1).
 """
 
+import os
+import signal
 import sys
 from array import array
 
@@ -19,32 +27,50 @@ def _formatter(code):
     return lambda v: str(int(v))
 
 
+def _append(fd, data):
+    start = os.lseek(fd, 0, os.SEEK_END)
+    done = 0
+    view = memoryview(data)
+    try:
+        while done < len(data):
+            done += os.write(fd, view[done:])
+    except OSError as exc:
+        try:
+            os.ftruncate(fd, start + data.rfind(b"\n", 0, done) + 1)
+        except OSError:
+            pass
+        sys.stderr.write(f"errno:{exc.errno}\n")
+        sys.stderr.flush()
+        sys.exit(3)
+
+
 def main() -> int:
-    path, codes = sys.argv[1], sys.argv[2]
+    for number in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(number, signal.SIG_IGN)
+    fd, codes = int(sys.argv[1]), sys.argv[2]
     columns = len(codes)
     record = 8 * columns
     plain = set(codes) == {"r"}
     formats = [_formatter(c) for c in codes]
     stdin = sys.stdin.buffer
     pending = b""
-    with open(path, "a", newline="") as out:
-        while True:
-            chunk = stdin.read1(1 << 20)
-            if not chunk:
-                break
-            data = pending + chunk
-            whole = len(data) - len(data) % record
-            pending = data[whole:]
-            values = array("d")
-            values.frombytes(data[:whole])
-            rows = values.tolist()
-            starts = range(0, len(rows), columns)
-            if plain:
-                lines = (",".join(map(repr, rows[i : i + columns])) for i in starts)
-            else:
-                lines = (",".join(f(v) for f, v in zip(formats, rows[i : i + columns], strict=True)) for i in starts)
-            out.write("".join(line + "\n" for line in lines))
-            out.flush()
+    while True:
+        chunk = stdin.read1(1 << 20)
+        if not chunk:
+            break
+        data = pending + chunk
+        whole = len(data) - len(data) % record
+        pending = data[whole:]
+        values = array("d")
+        values.frombytes(data[:whole])
+        rows = values.tolist()
+        starts = range(0, len(rows), columns)
+        if plain:
+            lines = (",".join(map(repr, rows[i : i + columns])) for i in starts)
+        else:
+            lines = (",".join(f(v) for f, v in zip(formats, rows[i : i + columns], strict=True)) for i in starts)
+        _append(fd, "".join(line + "\n" for line in lines).encode())
+    os.close(fd)
     return 0
 
 

@@ -93,4 +93,8 @@ class StepTimeoutError(CosimError):
 
 
 class InterruptedRun(CosimError):
-    """The run was interrupted (Ctrl-C, a termination signal) before its stop time."""
+    """The run was interrupted (Ctrl-C, a termination signal) before its stop time; ``signal`` is its number."""
+
+    def __init__(self, message: str, *, signal: int = 2, **kw) -> None:
+        self.signal = signal  # SIGINT unless told otherwise
+        super().__init__(message, **kw)

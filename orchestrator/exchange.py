@@ -108,6 +108,7 @@ class ExchangePlan:
     ) -> None:
         self.order = list(order)
         self.instances = instances
+        self.watchdog = None  # a faults.Watchdog that watches each get and set call, if the run has a time limit
         self.record = list(record)
         self.row: list[Any] = row if row is not None else [None] * len(self.record)
 
@@ -170,15 +171,20 @@ class ExchangePlan:
     def exchange(self, time: float) -> None:
         """Move every connected value at communication point ``time`` and fill :attr:`row`."""
         row = self.row
+        arm = self.watchdog.arm if self.watchdog is not None else None
         try:
             # The FMI calls go to the raw ctypes functions: this loop runs at every communication point, and
             # a Python method frame per call would be a measurable part of it.
             for inst, handle, early, fetches in self._visits:
                 for _, set_values, vrs, n, array, buf in early:
+                    if arm is not None:
+                        arm(inst, time, f"fmi2Set{buf.kind}")
                     status = set_values(handle, vrs, n, array)
                     if status & NOT_OK:
                         raise inst.fail(f"fmi2Set{buf.kind}", status)
                 for get, vrs, n, array, copies, row_runs, convert, finite, buf in fetches:
+                    if arm is not None:
+                        arm(inst, time, f"fmi2Get{buf.kind}")
                     status = get(handle, vrs, n, array)
                     if status & NOT_OK:
                         raise inst.fail(f"fmi2Get{buf.kind}", status)
@@ -196,6 +202,8 @@ class ExchangePlan:
                         for src, dst, k in row_runs:
                             row[dst : dst + k] = values[src : src + k]
             for inst, set_values, vrs, n, array, buf in self._late:
+                if arm is not None:
+                    arm(inst, time, f"fmi2Set{buf.kind}")
                 status = set_values(inst.handle, vrs, n, array)
                 if status & NOT_OK:
                     raise inst.fail(f"fmi2Set{buf.kind}", status)
@@ -203,6 +211,9 @@ class ExchangePlan:
             exc.time = time  # every call of an exchange happens at this communication point
             exc.args = (exc.describe(),)
             raise
+        finally:
+            if arm is not None:
+                self.watchdog.disarm()
 
     @staticmethod
     def _diverged(inst: FmuInstance, names: Sequence[str], values: Sequence[float], time: float) -> None:

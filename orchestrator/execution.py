@@ -9,9 +9,14 @@ instantiates a component per use, and initializes in the order FMI 2.0 prescribe
 every value it set, so an FMU that ignored one is an error, not a silently different run. It steps at
 t_n = t0 + n h (never a sum of steps) to the stop time, or until an FMU asks to end the run.
 
-Whatever ends the run (the stop time, an FMU that terminates, an error, Ctrl-C), observers are finished,
-so recorded results stay on disk; instances are terminated and freed (except after fmi2Fatal, which
-allows no further call); extracted FMUs are removed; and the run record says how the run ended.
+Whatever ends the run (the stop time, an FMU that terminates, an error, Ctrl-C or SIGTERM), observers are
+finished, so recorded results stay on disk; instances are terminated and freed (except after fmi2Fatal,
+which allows no further call); extracted FMUs are removed; and the run record says how the run ended. A
+signal is not raised inside an FMU: it is noted and the run stops between two communication steps as
+``interrupted``, with the last step reached recorded (:class:`~orchestrator.faults.StopRequest`). With a
+``step_timeout`` every FMI call, from instantiation to freeing, is watched
+(:class:`~orchestrator.faults.Watchdog`). A run is refused before anything is loaded if its step count
+exceeds ``max_steps``.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import logging
 import math
 import os
 import platform
+import signal
 import sys
 import time as _time
 from collections.abc import Iterable, Mapping, Sequence
@@ -30,7 +36,7 @@ from typing import Any
 
 from .algorithms import ALGORITHMS, DEFAULT_ALGORITHM, StepRefused
 from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
-from .faults import RetryOnDiscard, StepTimeoutInterrupt, Watchdog
+from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, StopRequest, Watchdog
 from .fmu import DISCARD, FmuArchive, FmuInstance
 from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
 from .recording import select_columns
@@ -38,6 +44,9 @@ from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv, value_ty
 from .wiring import Wiring, resolve
 
 DEFAULT_STEP = 0.01
+DEFAULT_MAX_STEPS = 10_000_000
+"""Communication steps a run may have unless told otherwise (``max_steps``, ``--max-steps``): 1000 s of
+simulated time at 0.1 ms, hours of wall time; far more is a typo (``--step 1e-300``) that would fill the disk."""
 EXIT_STUCK = 3  # exit status of a process ended by the watchdog
 log = logging.getLogger("orchestrator")
 
@@ -55,8 +64,9 @@ class RunSettings:
     on_discard: str = "retry"  # "retry" (roll back and halve the step, when the FMUs allow it) or "stop"
     checkpoint_every: int = 100  # communication points between saved states, for a retry
     max_halvings: int = 4  # a discarded step is retried in 2, 4, ... 2**max_halvings sub-steps
-    step_timeout: float | None = None  # wall-clock limit (s) of one doStep; None: no limit
+    step_timeout: float | None = None  # wall-clock limit (s) of any one FMI call; None: no limit
     strict: bool = False  # an input neither connected nor given a value is an error, not a warning
+    max_steps: int | None = DEFAULT_MAX_STEPS  # refuse a run of more communication steps; None: no limit
 
 
 @dataclass
@@ -121,6 +131,8 @@ class Execution:
         self._initialized: set[str] = set()
         self._info: dict[str, Any] = {}
         self._wall0 = 0.0
+        self._guard = NO_GUARD
+        self._stop = StopRequest()
         exp = self.system.experiment
         s = self.settings
         self.start_time = s.start_time if s.start_time is not None else exp.start_time
@@ -140,7 +152,15 @@ class Execution:
                              file=file)  # fmt: skip
         if span < 0:
             raise CosimError(f"stop time {self.stop_time} is before start time {self.start_time}", file=file)
-        self.n_steps = round(span / self.step_size)
+        ratio = span / self.step_size
+        limit = self.settings.max_steps
+        if not math.isfinite(ratio) or (limit is not None and ratio > limit + 0.5):
+            raise CosimError(
+                f"{ratio:.3g} communication steps (stop time {self.stop_time:g} s, step {self.step_size:g} s) are more "
+                f"than the limit of {limit}: give a larger step, or raise the limit (--max-steps)",
+                file=file,
+            )  # fmt: skip
+        self.n_steps = round(ratio)
         if abs(self.n_steps * self.step_size - span) > 1e-9 * max(1.0, abs(self.stop_time)):
             raise CosimError(
                 f"step {self.step_size!r} does not divide the interval [{self.start_time}, {self.stop_time}] "
@@ -169,7 +189,7 @@ class Execution:
             self._warn(f"input {component}.{variable} is neither connected nor given a value: it keeps its start "
                        f"value {start!r}")  # fmt: skip
         for name in self.system.components:
-            self.instances[name] = FmuInstance(self.archives[name], name, log_sink=self._log)
+            self.instances[name] = FmuInstance(self.archives[name], name, log_sink=self._log, guard=self._guard)
 
     def _warn(self, text: str) -> None:
         self.warnings.append(text)
@@ -233,6 +253,7 @@ class Execution:
         for inst in self.instances.values():
             inst.exit_initialization_mode()
         self.check_parameters_held()
+        self._check_stop()
 
     # --------------------------------------------------------------------------------------- run
     def info(self) -> dict[str, Any]:
@@ -282,7 +303,18 @@ class Execution:
             "terminated": self.terminated,
             "retries": self.retries,
             "warnings": self.warnings,
+            "notes": [],
+            **({"signal": self._stop.name} if self._stop.signum else {}),
         }
+
+    def _interrupted(self) -> InterruptedRun:
+        number = self._stop.signum or signal.SIGINT
+        return InterruptedRun(f"interrupted by {signal.Signals(number).name}", time=self.time_reached,
+                              file=str(self.system.path), signal=number)  # fmt: skip
+
+    def _check_stop(self) -> None:
+        if self._stop.signum:
+            raise KeyboardInterrupt
 
     def run(self) -> RunSummary:
         """Run to the stop time (or until an FMU ends the run); on failure raise the CosimError after saving
@@ -293,48 +325,66 @@ class Execution:
         state = "running"
         info: dict[str, Any] = {}
         algorithm = None
-        try:
-            self.load()
-            record = self._record_columns()
-            self.columns = [f"{c}.{v}" for c, v in record]
-            algorithm = ALGORITHMS[self.algorithm_name]()
-            algorithm.setup(self.wiring, self.instances, record, str(self.system.path))
-            info = self._info = self.info()
-            info["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-            for obs in self.observers:
-                obs.start(self.columns, info)
-            self.initialize(algorithm)
-            self._loop(algorithm)
-            state = "terminated" if self.terminated else "completed"
-        except CosimError as exc:
-            error, state = exc, "failed"
-        except StepTimeoutInterrupt:  # the watchdog's interrupt landed outside the stepping loop
-            state = "failed"
-            error = CosimError(
-                "an FMI call exceeded the wall-clock limit", time=self.time_reached, file=str(self.system.path)
-            )
-        except KeyboardInterrupt:
-            state = "interrupted"
-            error = InterruptedRun("interrupted by the user", time=self.time_reached, file=str(self.system.path))
-        except Exception as exc:  # a bug of ours or of an observer: record it, then let it propagate
-            state, unexpected = "failed", exc
-            error = CosimError(f"internal error: {type(exc).__name__}: {exc}", time=self.time_reached,
-                               file=str(self.system.path))  # fmt: skip
-        finally:
-            status = self._status(state, error)
-            for obs in self.observers:
-                try:
-                    obs.finish(status)
-                except Exception as exc:  # a failing recorder must not hide the run's own error
-                    print(f"warning: observer {type(obs).__name__} failed to finish: {exc}", file=sys.stderr)
-                    if error is None:
-                        state = status["status"] = "failed"
-                        error = CosimError(f"recording failed: {exc}", file=str(self.system.path))
-                        status["error"] = error.as_dict()
-            if isinstance(algorithm, RetryOnDiscard):
-                algorithm.close()
-            self.close()
-            self.run_info = {**(info or {"system": str(self.system.path)}), **status}
+        s = self.settings
+        watchdog = None
+        if s.step_timeout is not None:
+            watchdog = Watchdog(s.step_timeout, self._abandon)
+            self._guard = watchdog
+            watchdog.start()
+        with self._stop:
+            try:
+                self.load()
+                self._check_stop()
+                record = self._record_columns()
+                self.columns = [f"{c}.{v}" for c, v in record]
+                algorithm = ALGORITHMS[self.algorithm_name]()
+                algorithm.watchdog = watchdog
+                algorithm.setup(self.wiring, self.instances, record, str(self.system.path))
+                info = self._info = self.info()
+                info["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+                for obs in self.observers:
+                    obs.start(self.columns, info)
+                self.initialize(algorithm)
+                self._loop(algorithm)
+                state = "terminated" if self.terminated else "completed"
+            except (CosimError, StepTimeoutInterrupt) as exc:
+                state = "failed"
+                if self._stop.signum and (watchdog is None or watchdog.fired is None):
+                    # The second signal landed inside an FMU's Python code, which reported it as a failure
+                    state, error = "interrupted", self._interrupted()
+                elif watchdog is not None and watchdog.fired is not None:
+                    error = watchdog.fired  # what a call that overran made the FMU or the master say after it
+                elif isinstance(exc, CosimError):
+                    error = exc
+                else:  # the watchdog's interrupt, raised after the call had come back
+                    error = CosimError("an FMI call exceeded the wall-clock limit", time=self.time_reached,
+                                       file=str(self.system.path))  # fmt: skip
+            except KeyboardInterrupt:
+                state, error = "interrupted", self._interrupted()
+            except Exception as exc:  # a bug of ours or of an observer: record it, then let it propagate
+                state, unexpected = "failed", exc
+                error = CosimError(f"internal error: {type(exc).__name__}: {exc}", time=self.time_reached,
+                                   file=str(self.system.path))  # fmt: skip
+            finally:
+                status = self._status(state, error)
+                for obs in self.observers:
+                    try:
+                        obs.finish(status)
+                    except Exception as exc:  # a failing recorder must not hide the run's own error
+                        text = exc.describe() if isinstance(exc, CosimError) else f"{type(exc).__name__}: {exc}"
+                        if error is None:
+                            state = status["status"] = "failed"
+                            error = exc if isinstance(exc, CosimError) else CosimError(
+                                f"recording failed: {text}", file=str(self.system.path))  # fmt: skip
+                            status["error"] = error.as_dict()
+                        else:
+                            status["notes"].append(f"{type(obs).__name__} could not finish: {text}")
+                if isinstance(algorithm, RetryOnDiscard):
+                    algorithm.close()
+                self.close()
+                if watchdog is not None:
+                    watchdog.stop()
+                self.run_info = {**(info or {"system": str(self.system.path)}), **status}
         summary = RunSummary(state, self.steps, self.time_reached, status["wall_time_s"], self.columns, error,
                              self.run_info)  # fmt: skip
         if unexpected is not None:
@@ -348,11 +398,6 @@ class Execution:
         s = self.settings
         every = s.record_every
         instances = [self.instances[c] for c in self.wiring.components]
-        watchdog = None
-        if s.step_timeout is not None:
-            watchdog = Watchdog(s.step_timeout, self._abandon)
-            algorithm.watchdog = watchdog
-            watchdog.start()
         step, no_retry = algorithm, "retrying is off (on_discard = 'stop')"
         if s.on_discard == "retry":
             no_retry = RetryOnDiscard.possible(instances)
@@ -362,12 +407,16 @@ class Execution:
         do_step = step.do_step
         row = algorithm.row
         samplers = [obs.sample for obs in self.observers]
+        stop = self._stop
         step.start(t0)
         self.time_reached = t0
         for sample in samplers:
             sample(0, t0, row)
+        sampled = 0
         try:
             for n in range(n_steps):
+                if stop.signum:
+                    break
                 t_next = t0 + (n + 1) * h
                 refused = do_step(t0 + n * h, h, t_next)
                 if refused is not None:
@@ -381,17 +430,15 @@ class Execution:
                 self.steps = n + 1
                 self.time_reached = t_next
                 if (n + 1) % every == 0 or n + 1 == n_steps:
+                    sampled = n + 1
                     for sample in samplers:
                         sample(n + 1, t_next, row)
-        except StepTimeoutInterrupt:
-            raise watchdog.fired from None
-        except FmuCallError as exc:
-            if watchdog is not None and watchdog.fired is not None:
-                raise watchdog.fired from exc
-            raise
+            if stop.signum:
+                if sampled != self.steps:  # the last step reached is recorded, whatever record_every says
+                    for sample in samplers:
+                        sample(self.steps, self.time_reached, row)
+                raise KeyboardInterrupt
         finally:
-            if watchdog is not None:
-                watchdog.stop()
             if step is not algorithm:
                 step.close()
 

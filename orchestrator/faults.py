@@ -1,5 +1,5 @@
-"""What the execution does when a step goes wrong: roll back and retry a discarded step, and watch for a
-doStep that never returns.
+"""What the execution does when a step goes wrong: roll back and retry a discarded step, watch for an FMI
+call that never returns, and stop cleanly on a signal.
 
 Retry (``fmi2Discard``: "I could not complete this step"), a wrapper around an algorithm
     When every FMU can get and set its state (``canGetAndSetFMUstate``) and handle a variable step, the
@@ -10,23 +10,43 @@ Retry (``fmi2Discard``: "I could not complete this step"), a wrapper around an a
     points are not recorded; everything in between and after is as without the failure. Otherwise the
     run stops cleanly with the Discard as its error.
 
-Watchdog (``step_timeout``)
-    A thread that notices a doStep running longer than the limit. It first raises an exception inside
-    the FMU's thread (that ends an FMU busy in Python code, which pythonfmu then reports as Fatal);
-    if the call still has not returned after a grace period (an FMU blocked in native code), it saves
-    what the run recorded, writes ``run.json`` and ends the process, since no API can take a thread
-    back from native code, and an FMU in the middle of a call cannot be freed.
+Watchdog (``step_timeout``): the guard of every FMI call
+    Every call into an FMU goes through a *call guard*: :data:`NO_GUARD` (calls run as they are) or a
+    :class:`Watchdog`, a thread that notices a call running longer than the limit. An instance class
+    (:class:`orchestrator.fmu.FmuInstance`, and any other FMI version's) takes the guard when it is made
+    and routes each lifecycle call through :meth:`CallGuard.call`, instantiation and freeing included::
+
+        status = self.guard.call(self, "fmi2Terminate", self.lib.Terminate, self.handle)
+
+    The hot paths (each doStep, the value exchange at each communication point) arm and disarm it
+    inline (:meth:`Watchdog.arm`, :meth:`Watchdog.disarm`: two attribute writes) instead of a call per
+    FMI function. When a call overruns, the watchdog first raises an exception inside the caller's
+    thread (that ends an FMU busy in Python code, which pythonfmu then reports as Fatal); if the call
+    still has not returned after a grace period (an FMU blocked in native code), it saves what the run
+    recorded, writes ``run.json`` and ends the process, since no API can take a thread back from native
+    code, and an FMU in the middle of a call cannot be freed.
+
+Stop requests (:class:`StopRequest`): SIGINT and SIGTERM
+    While a run goes, a signal handler only records the request; the execution checks it between two
+    communication steps (and between the phases of initialization) and ends the run there as
+    ``interrupted``, with everything recorded flushed. The FMU's own code is never interrupted (an
+    exception raised inside a Python FMU would surface as an fmi2Fatal blamed on the FMU). A second
+    signal raises :class:`KeyboardInterrupt` at once, for a call that does not come back.
 """
 
 from __future__ import annotations
 
 import ctypes
+import signal
 import threading
 import time
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 from .errors import FmuCallError, StepTimeoutError
-from .fmu import DISCARD, FmuInstance
+
+if TYPE_CHECKING:  # orchestrator.fmu imports the call guard from here
+    from .fmu import FmuInstance
 
 
 class StepTimeoutInterrupt(BaseException):
@@ -34,27 +54,55 @@ class StepTimeoutInterrupt(BaseException):
     ``except Exception`` must not swallow it)."""
 
 
-class Watchdog(threading.Thread):
-    """Watches the doStep in progress; see the module docstring."""
+class CallGuard:
+    """Runs FMI calls as they are: the guard of an instance when no time limit is set."""
+
+    fired = None
+
+    def call(self, inst, function: str, fn: Callable[..., Any], *args) -> Any:
+        """``fn(*args)``: the FMI call ``function`` of instance ``inst``."""
+        return fn(*args)
+
+    def arm(self, inst, t: float | None, function: str) -> None:
+        pass
+
+    def disarm(self) -> None:
+        pass
+
+
+NO_GUARD = CallGuard()
+
+
+class Watchdog(CallGuard, threading.Thread):
+    """Watches the FMI call in progress; see the module docstring."""
 
     def __init__(self, limit: float, on_stuck: Callable[[StepTimeoutError], None], grace: float | None = None) -> None:
-        super().__init__(name="auv-cosim-watchdog", daemon=True)
+        threading.Thread.__init__(self, name="auv-cosim-watchdog", daemon=True)
         self.limit = limit
         self.grace = grace if grace is not None else max(1.0, limit)
         self.on_stuck = on_stuck
         self.target = threading.get_ident()
-        self.current: tuple[FmuInstance, float, str] | None = None
+        self.current: tuple[Any, float | None, str] | None = None
         self.deadline = 0.0
         self.fired: StepTimeoutError | None = None
         self._halt = threading.Event()
 
-    def arm(self, inst: FmuInstance, t: float, function: str = "fmi2DoStep") -> None:
+    def arm(self, inst, t: float | None, function: str = "fmi2DoStep") -> None:
         # The deadline first: a poll between the two writes must not see a new call with an old deadline.
         self.deadline = time.monotonic() + self.limit
         self.current = (inst, t, function)
 
     def disarm(self) -> None:
         self.current = None
+
+    def call(self, inst, function: str, fn: Callable[..., Any], *args) -> Any:
+        if self.fired is not None:  # after a timeout, the clean-up's calls are not watched again
+            return fn(*args)
+        self.arm(inst, inst.time, function)
+        try:
+            return fn(*args)
+        finally:
+            self.current = None
 
     def stop(self) -> None:
         self._halt.set()
@@ -82,6 +130,44 @@ class Watchdog(threading.Thread):
                 time.sleep(0.01)
             self.on_stuck(self.fired)  # blocked in native code: save and end the process
             return
+
+
+class StopRequest:
+    """SIGINT and SIGTERM recorded, not raised, while installed (module docstring); ``signum`` is the
+    first signal received (0: none). Installs itself only in the main thread."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.signum = 0
+        self._previous: dict[int, Any] = {}
+
+    def _handle(self, signum, frame) -> None:
+        if self.signum:
+            raise KeyboardInterrupt  # the second signal: do not wait for the current call
+        self.signum = signum
+
+    def __enter__(self) -> StopRequest:
+        if threading.current_thread() is threading.main_thread():
+            for number in self.SIGNALS:
+                try:
+                    previous = signal.getsignal(number)
+                    if previous is signal.SIG_IGN:
+                        continue  # a process that ignores it (a worker told so) keeps ignoring it
+                    signal.signal(number, self._handle)
+                    self._previous[number] = previous
+                except (ValueError, OSError):
+                    pass
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for number, previous in self._previous.items():
+            signal.signal(number, previous if previous is not None else signal.SIG_DFL)
+        self._previous.clear()
+
+    @property
+    def name(self) -> str:
+        return signal.Signals(self.signum).name if self.signum else ""
 
 
 class RetryOnDiscard:
@@ -160,6 +246,8 @@ class RetryOnDiscard:
 
     def _retry(self, t_n: float, h: float, t_next: float, discarding: FmuInstance) -> int:
         """Bring every FMU from t_n to t_n + h after ``discarding`` refused the step; return the halvings used."""
+        from .fmu import DISCARD
+
         self._restore(self.checkpoint)
         for t, step, t_next in self.since:  # replay to t_n, exactly as it went the first time
             refused = self.inner.do_step(t, step, t_next)

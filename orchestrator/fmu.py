@@ -1,14 +1,16 @@
 """FMU archives and instances, with no assumption about who wrote the FMU.
 
 :class:`FmuArchive` treats an ``.fmu`` as untrusted input: it is checked before anything is extracted
-(a zip, no entry escaping the extraction folder, no links, a sane uncompressed size, a
-``modelDescription.xml`` that validates (fmpy's reader and schemas), co-simulation support, a plain model
+(a zip, no entry escaping the extraction folder, no links, no encrypted entry, only the stored and
+deflated methods FMI 2.0 allows, no name that is both a file and a folder, a sane uncompressed size, every
+entry's CRC, a ``modelDescription.xml`` that validates (fmpy's reader and schemas), co-simulation support, a plain model
 identifier and a binary for this platform inside the archive), extracted once into a private folder and
 removed by :meth:`FmuArchive.close`. :class:`FmuInstance` is one instance (a component) of an archive on
 the raw FMI functions of :mod:`orchestrator.fmi2`: variables by name and type, typed buffers for the
 master's hot path, the FMU's log captured, and every status other than OK and Warning (also one outside
 the FMI enumeration) turned into :class:`~orchestrator.errors.FmuCallError` naming the component, the
-function, the variable and the time, with the FMU's own last messages.
+function, the variable and the time, with the FMU's own last messages. Every FMI call of an instance goes
+through its call guard (:mod:`orchestrator.faults`: none, or the watchdog of ``--step-timeout``).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import shutil
 import stat
 import tempfile
 import zipfile
+import zlib
 from collections import deque
 from collections.abc import Iterable, Sequence
 from pathlib import Path, PurePosixPath
@@ -31,6 +34,7 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 
 from . import fmi2
 from .errors import FmuCallError, FmuLoadError
+from .faults import NO_GUARD, CallGuard
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
@@ -40,6 +44,7 @@ the one test the hot path makes."""
 MAX_UNCOMPRESSED = 1 << 30  # 1 GiB: far above any real FMU, far below a zip bomb's claim
 MAX_RATIO = 1000  # uncompressed / compressed per entry
 MAX_ENTRIES = 100_000
+COMPRESSIONS = (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED)  # FMI 2.0 section 2.3 allows these two
 instances_created = 0  # FMU instances this process has made (a process that loaded FMUs must not fork)
 
 
@@ -56,6 +61,8 @@ def _check_entries(zf: zipfile.ZipFile, path: Path, component: str | None) -> li
     if len(infos) > MAX_ENTRIES:
         raise FmuLoadError(f"archive has {len(infos)} entries (limit {MAX_ENTRIES})", file=path, component=component)
     total = 0
+    files: set[PurePosixPath] = set()
+    folders: set[PurePosixPath] = set()
     for info in infos:
         name = info.filename
         pure = PurePosixPath(name.replace("\\", "/"))
@@ -64,6 +71,22 @@ def _check_entries(zf: zipfile.ZipFile, path: Path, component: str | None) -> li
         mode = info.external_attr >> 16
         if stat.S_ISLNK(mode):
             raise FmuLoadError(f"archive entry {name!r} is a symbolic link", file=path, component=component)
+        if info.flag_bits & 0x1:
+            raise FmuLoadError(f"archive entry {name!r} is encrypted", file=path, component=component)
+        if info.compress_type not in COMPRESSIONS:
+            raise FmuLoadError(
+                f"archive entry {name!r} uses compression method {info.compress_type}; an FMU may use only "
+                "store (0) and deflate (8)",
+                file=path,
+                component=component,
+            )
+        folders.update(pure.parents)
+        if info.is_dir():
+            folders.add(pure)
+        elif pure in files:
+            raise FmuLoadError(f"archive entry {name!r} appears twice", file=path, component=component)
+        else:
+            files.add(pure)
         total += info.file_size
         if info.file_size > 1 << 20 and info.compress_size and info.file_size / info.compress_size > MAX_RATIO:
             raise FmuLoadError(
@@ -72,6 +95,10 @@ def _check_entries(zf: zipfile.ZipFile, path: Path, component: str | None) -> li
                 file=path,
                 component=component,
             )
+    clash = sorted(files & folders)
+    if clash:
+        raise FmuLoadError(f"archive entry {str(clash[0])!r} is both a file and a folder", file=path,
+                           component=component)  # fmt: skip
     if total > MAX_UNCOMPRESSED:
         raise FmuLoadError(
             f"archive would extract to {total / 2**20:.0f} MiB (limit {MAX_UNCOMPRESSED / 2**20:.0f} MiB)",
@@ -95,9 +122,15 @@ class FmuArchive:
         self.sha256 = sha256_file(self.path)
         self.unzip_dir = Path(tempfile.mkdtemp(prefix="auvcosim_fmu_", dir=workdir))
         try:
-            with zipfile.ZipFile(self.path) as zf:
-                infos = _check_entries(zf, self.path, component)
-                self._extract(zf, infos)
+            try:
+                with zipfile.ZipFile(self.path) as zf:
+                    infos = _check_entries(zf, self.path, component)
+                    self._extract(zf, infos)
+            except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError) as exc:
+                raise FmuLoadError(f"damaged archive: {exc}", file=self.path, component=component) from None
+            except OSError as exc:
+                raise FmuLoadError(f"cannot extract the archive into {self.unzip_dir}: {exc.strerror or exc}",
+                                   file=self.path, component=component) from None  # fmt: skip
             try:
                 self.md: ModelDescription = read_model_description(str(self.unzip_dir), validate=True)
             except Exception as exc:  # fmpy raises its ValidationError or lxml errors
@@ -222,8 +255,10 @@ class FmuInstance:
     functions, :class:`orchestrator.fmi2.Fmi2Library`), :attr:`handle` and :meth:`buffer`.
     """
 
-    def __init__(self, archive: FmuArchive, name: str, log_sink=None, logging_on: bool = True) -> None:
+    def __init__(self, archive: FmuArchive, name: str, log_sink=None, logging_on: bool = True,
+                 guard: CallGuard = NO_GUARD) -> None:  # fmt: skip
         self.archive = archive
+        self.guard = guard
         self.name = name
         self.md = archive.md
         self.variables = archive.variables
@@ -236,12 +271,13 @@ class FmuInstance:
         global instances_created
         instances_created += 1  # from here on the FMU's library may be loaded in this process
         try:
-            self.lib = fmi2.Fmi2Library(archive.binary)
+            self.lib = guard.call(self, "loading the binary", fmi2.Fmi2Library, archive.binary)
         except fmi2.LibraryError as exc:
             raise FmuLoadError(f"cannot load the FMU's binary: {exc}", file=archive.path, component=name) from None
         self._callbacks, self._log_key = fmi2.callbacks(self._log)
         resources = (archive.unzip_dir / "resources").as_uri()
-        self.handle = fmi2.instantiate(self.lib, name, self.md.guid, resources, self._callbacks, logging_on)
+        self.handle = guard.call(self, "fmi2Instantiate", fmi2.instantiate, self.lib, name, self.md.guid, resources,
+                                 self._callbacks, logging_on)  # fmt: skip
         if not self.handle:
             self.freed = True  # no instance to free
             self.lib.unload()
@@ -284,24 +320,28 @@ class FmuInstance:
         return status
 
     # ------------------------------------------------------------------------------------ lifecycle
+    # Every call goes through self.guard (orchestrator.faults): a hang in any of them is caught by the watchdog.
     def setup_experiment(self, start: float, stop: float | None = None, tolerance: float | None = None) -> None:
-        status = self.lib.SetupExperiment(self.handle, tolerance is not None, tolerance or 0.0, start,
-                                          stop is not None, stop if stop is not None else 0.0)  # fmt: skip
+        status = self.guard.call(self, "fmi2SetupExperiment", self.lib.SetupExperiment, self.handle,
+                                 tolerance is not None, tolerance or 0.0, start, stop is not None,
+                                 stop if stop is not None else 0.0)  # fmt: skip
         self.check("fmi2SetupExperiment", status)
 
     def enter_initialization_mode(self) -> None:
-        self.check("fmi2EnterInitializationMode", self.lib.EnterInitializationMode(self.handle))
+        name = "fmi2EnterInitializationMode"
+        self.check(name, self.guard.call(self, name, self.lib.EnterInitializationMode, self.handle))
 
     def exit_initialization_mode(self) -> None:
-        self.check("fmi2ExitInitializationMode", self.lib.ExitInitializationMode(self.handle))
+        name = "fmi2ExitInitializationMode"
+        self.check(name, self.guard.call(self, name, self.lib.ExitInitializationMode, self.handle))
 
     def terminate(self) -> None:
-        self.check("fmi2Terminate", self.lib.Terminate(self.handle))
+        self.check("fmi2Terminate", self.guard.call(self, "fmi2Terminate", self.lib.Terminate, self.handle))
 
     def do_step(self, t: float, h: float) -> int:
         """fmi2DoStep; returns OK, Warning or Discard, raises on anything else."""
         self.time = t
-        status = self.lib.DoStep(self.handle, t, h, 1)
+        status = self.guard.call(self, "fmi2DoStep", self.lib.DoStep, self.handle, t, h, 1)
         if status == DISCARD:
             return status
         return self.check("fmi2DoStep", status)
@@ -312,7 +352,8 @@ class FmuInstance:
         if self.lib.GetBooleanStatus is None:
             return False
         value = ctypes.c_int(0)
-        status = self.lib.GetBooleanStatus(self.handle, fmi2.STATUS_KINDS["terminated"], ctypes.byref(value))
+        status = self.guard.call(self, "fmi2GetBooleanStatus", self.lib.GetBooleanStatus, self.handle,
+                                 fmi2.STATUS_KINDS["terminated"], ctypes.byref(value))  # fmt: skip
         return status in (OK, WARNING) and bool(value.value)
 
     def last_successful_time(self) -> float | None:
@@ -320,21 +361,25 @@ class FmuInstance:
         if self.lib.GetRealStatus is None:
             return None
         value = ctypes.c_double(math.nan)
-        status = self.lib.GetRealStatus(self.handle, fmi2.STATUS_KINDS["lastSuccessfulTime"], ctypes.byref(value))
+        status = self.guard.call(self, "fmi2GetRealStatus", self.lib.GetRealStatus, self.handle,
+                                 fmi2.STATUS_KINDS["lastSuccessfulTime"], ctypes.byref(value))  # fmt: skip
         return value.value if status in (OK, WARNING) and math.isfinite(value.value) else None
 
     def get_state(self) -> ctypes.c_void_p:
         state = ctypes.c_void_p()
         if self.lib.GetFMUstate is None:
             raise FmuCallError("the FMU does not export fmi2GetFMUstate", file=self.archive.path, component=self.name)
-        self.check("fmi2GetFMUstate", self.lib.GetFMUstate(self.handle, ctypes.byref(state)))
+        name = "fmi2GetFMUstate"
+        self.check(name, self.guard.call(self, name, self.lib.GetFMUstate, self.handle, ctypes.byref(state)))
         return state
 
     def set_state(self, state: ctypes.c_void_p) -> None:
-        self.check("fmi2SetFMUstate", self.lib.SetFMUstate(self.handle, state))
+        name = "fmi2SetFMUstate"
+        self.check(name, self.guard.call(self, name, self.lib.SetFMUstate, self.handle, state))
 
     def free_state(self, state: ctypes.c_void_p) -> None:
-        self.check("fmi2FreeFMUstate", self.lib.FreeFMUstate(self.handle, ctypes.byref(state)))
+        name = "fmi2FreeFMUstate"
+        self.check(name, self.guard.call(self, name, self.lib.FreeFMUstate, self.handle, ctypes.byref(state)))
 
     def free(self) -> None:
         """Free the instance and drop the library; after Fatal call nothing (FMI 2.0 section 2.1.3), not
@@ -343,7 +388,7 @@ class FmuInstance:
             return
         self.freed = True
         if not self.fatal:
-            self.lib.FreeInstance(self.handle)
+            self.guard.call(self, "fmi2FreeInstance", self.lib.FreeInstance, self.handle)
             self.lib.unload()
         fmi2.release_callbacks(self._log_key)
 
@@ -368,14 +413,16 @@ class FmuInstance:
 
     def read(self, buffer: TypedBuffer) -> list[Any]:
         """The buffer's variables read from the FMU, as Python values."""
-        status = self.getter(buffer.kind)(self.handle, buffer.vrs, buffer.n, buffer.values)
-        self.check(f"fmi2Get{buffer.kind}", status, buffer.names[0] if buffer.n == 1 else None)
+        name = f"fmi2Get{buffer.kind}"
+        status = self.guard.call(self, name, self.getter(buffer.kind), self.handle, buffer.vrs, buffer.n, buffer.values)
+        self.check(name, status, buffer.names[0] if buffer.n == 1 else None)
         return [from_c(buffer.kind, v) for v in buffer.values[: buffer.n]]
 
     def write(self, buffer: TypedBuffer) -> None:
         """Set the buffer's current values in the FMU."""
-        status = self.setter(buffer.kind)(self.handle, buffer.vrs, buffer.n, buffer.values)
-        self.check(f"fmi2Set{buffer.kind}", status, buffer.names[0] if buffer.n == 1 else None)
+        name = f"fmi2Set{buffer.kind}"
+        status = self.guard.call(self, name, self.setter(buffer.kind), self.handle, buffer.vrs, buffer.n, buffer.values)
+        self.check(name, status, buffer.names[0] if buffer.n == 1 else None)
 
     def get_values(self, names: Sequence[str]) -> list[Any]:
         """The values of any variables, one call per type family."""

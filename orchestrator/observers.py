@@ -9,7 +9,13 @@ usual set for an output folder). An observer hears
   you keep; its values are floats, ints, bools and strs as the columns' FMI types say);
 - ``log(component, status, category, message)`` for every message an FMU logs;
 - ``finish(status)`` once, however the run ends, also when it failed before ``start`` (then ``columns`` are
-  unknown), so that whatever was recorded is on disk.
+  unknown), so that whatever was recorded is on disk. Observers finish in the order they were given; one
+  may add a line to ``status["notes"]`` (e.g. that fmu.log was cut at its size limit), so the run record
+  comes last (:func:`output_observers` puts it there). A recorder that cannot write (a full disk) raises
+  :class:`RecordingError` from ``sample`` or ``finish``, after leaving its file at a whole row.
+
+Output files are opened through :mod:`orchestrator.outputs`: never through a symbolic link planted in
+their place, run.json written to a private temporary file and renamed.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import csv
 import io
 import json
 import math
+import os
 import subprocess
 import sys
 import time as _time
@@ -27,6 +34,48 @@ from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
+
+from .errors import CosimError
+from .outputs import make_folder, open_new, open_text, os_error, reserve_space, write_atomic
+
+FMU_LOG_LIMIT = 100 * 2**20
+"""fmu.log stops growing at 100 MiB (an FMU that logs megabytes per step would fill a disk); run.json says so."""
+RUN_RECORD_RESERVE = 64 * 1024
+"""Bytes run.json holds from the start, so that its final version can be written on a full disk."""
+
+
+class RecordingError(CosimError):
+    """An observer could not write its file (a full disk, a file-size limit, an I/O error)."""
+
+
+def _hold(fd: int) -> None:
+    """An exclusive flock on results.csv while it is written (by this process or its writer process, which
+    inherits the open file): a supervising parent waits for it after a crash (orchestrator.supervision)."""
+    try:
+        import fcntl
+
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except (ImportError, OSError):
+        pass
+
+
+def _append(fd: int, data: bytes, path: Path) -> None:
+    """Write ``data`` (whole rows) at the end of ``fd``; on failure cut the file back to its last whole row,
+    so that what stays on disk is every row that was written completely, and raise :class:`RecordingError`."""
+    start = os.lseek(fd, 0, os.SEEK_END)
+    done = 0
+    view = memoryview(data)
+    try:
+        while done < len(data):
+            done += os.write(fd, view[done:])
+    except OSError as exc:
+        keep = data.rfind(b"\n", 0, done) + 1
+        try:
+            os.ftruncate(fd, start + keep)
+        except OSError:
+            pass
+        error = os_error(exc, path)
+        raise RecordingError(error.message, file=path) from None
 
 
 class Observer:
@@ -83,7 +132,7 @@ class CsvRecorder(Observer):
         self.flush_seconds = flush_seconds
         self.block = block
         self.process = process
-        self._file: TextIO | None = None
+        self._fd: int | None = None
         self._proc: subprocess.Popen | None = None
         self._lines: list[str] = []
         self._buffer = array("d")
@@ -97,18 +146,21 @@ class CsvRecorder(Observer):
         self._text = any(k not in NUMERIC for k in kinds)
         # repr is right for floats and ints and costs no Python frame per value; booleans need 0/1.
         self._format = format_value if "Boolean" in kinds else repr
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        with open(self.path, "w", newline="") as f:
-            f.write(csv_line(["time", *columns]))
+        make_folder(self.path.parent)
+        self._fd = open_new(self.path)
+        _hold(self._fd)
+        _append(self._fd, csv_line(["time", *columns]).encode("utf-8"), self.path)
         self._last_flush = _time.monotonic()
         if self.process and not self._text:
             writer = Path(__file__).with_name("csv_writer.py")
             codes = "r" + "".join(NUMERIC[k] for k in kinds)
+            # Its own session: a Ctrl-C at the terminal does not reach it; it writes until its input ends.
             self._proc = subprocess.Popen(
-                [sys.executable, "-I", "-S", str(writer), str(self.path), codes], stdin=subprocess.PIPE, bufsize=0
-            )
-        else:
-            self._file = open(self.path, "a", newline="", buffering=1 << 16)
+                [sys.executable, "-I", "-S", str(writer), str(self._fd), codes], stdin=subprocess.PIPE,
+                stderr=subprocess.PIPE, bufsize=0, pass_fds=(self._fd,), start_new_session=True,
+            )  # fmt: skip
+            os.close(self._fd)  # the writer holds the file now
+            self._fd = None
 
     def sample(self, n: int, t: float, row: Sequence[Any]) -> None:
         if self._proc is not None:
@@ -120,89 +172,147 @@ class CsvRecorder(Observer):
         else:
             self._lines.append(repr(t) + "," + ",".join(map(self._format, row)) + "\n")
         self._rows += 1
-        if self._rows >= self.block:
-            now = _time.monotonic()
-            if self._proc is not None or now - self._last_flush > self.flush_seconds:
-                self._send()
-                self._last_flush = now
-            elif len(self._lines) >= 4 * self.block:
-                self._send(flush=False)
+        # Rows reach the file (or the writer) every block, and at least every flush_seconds: a process that
+        # dies loses at most that much. The clock costs 50 ns, a step tens of microseconds.
+        now = _time.monotonic()
+        if now - self._last_flush > self.flush_seconds or (self._rows >= self.block and self._proc is not None):
+            self._send()
+            self._last_flush = now
+        elif len(self._lines) >= 4 * self.block:
+            self._send()
 
-    def _send(self, flush: bool = True) -> None:
+    def _send(self) -> None:
         self._rows = 0
         if self._proc is not None:
             if self._buffer:
                 data, self._buffer = self._buffer, array("d")
                 view = memoryview(data).cast("B")
-                while view:
-                    view = view[self._proc.stdin.write(view) :]
-                view.release()
+                try:
+                    while view:
+                        view = view[self._proc.stdin.write(view) :]
+                except BrokenPipeError:  # the writer stopped: it says why in finish
+                    self._writer_failed()
+                finally:
+                    view.release()
             return
-        self._file.write("".join(self._lines))
-        self._lines.clear()
-        if flush:
-            self._file.flush()
+        if self._lines and self._fd is not None:
+            data = "".join(self._lines).encode("utf-8")
+            self._lines.clear()
+            _append(self._fd, data, self.path)
+
+    def _writer_failed(self) -> None:
+        proc, self._proc = self._proc, None
+        try:
+            proc.stdin.close()
+        except OSError:
+            pass
+        code = proc.wait(timeout=120)
+        said = proc.stderr.read().decode("utf-8", "replace").strip()
+        proc.stderr.close()
+        if code == 0:
+            return
+        if said.startswith("errno:"):
+            number = int(said.split(":")[1])
+            raise RecordingError(os_error(OSError(number, os.strerror(number)), self.path).message, file=self.path)
+        raise RecordingError(f"the CSV writer process exited with status {code}: {said[-500:]}", file=self.path)
 
     def finish(self, status: dict[str, Any]) -> None:
         if self._proc is not None:
             try:
                 self._send()
             finally:
-                self._proc.stdin.close()
-                code = self._proc.wait(timeout=120)
-                self._proc = None
-            if code != 0:
-                raise RuntimeError(f"the CSV writer process for {self.path} exited with status {code}")
-        elif self._file is not None:
-            self._send()
-            self._file.close()
-            self._file = None
+                if self._proc is not None:
+                    self._writer_failed()
+        elif self._fd is not None:
+            try:
+                self._send()
+            finally:
+                os.close(self._fd)
+                self._fd = None
 
 
 class RunRecord(Observer):
     """``run.json``: what ran and how it ended, written when the run starts (status ``running``) and again,
-    atomically, when it ends."""
+    atomically, when it ends (in place if a full disk leaves no room for a new file: it holds
+    :data:`RUN_RECORD_RESERVE` bytes from the start for that)."""
 
     def __init__(self, path: str | Path, base: dict[str, Any] | None = None) -> None:
         self.path = Path(path)
         self.info: dict[str, Any] = dict(base or {})
 
     def _write(self, data: dict[str, Any]) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.with_name(self.path.name + ".part")
-        tmp.write_text(json.dumps(data, indent=2, default=str) + "\n")
-        tmp.replace(self.path)
+        make_folder(self.path.parent)
+        write_atomic(self.path, json.dumps(data, indent=2, default=str) + "\n")
 
     def start(self, columns: Sequence[str], info: dict[str, Any]) -> None:
         self.info.update(info)
-        self._write({**self.info, "status": "running"})
+        self._write({**self.info, "status": "running", "pid": os.getpid()})
+        reserve_space(self.path, RUN_RECORD_RESERVE)
 
     def finish(self, status: dict[str, Any]) -> None:
         self._write({**self.info, **status})
 
 
 class FmuLog(Observer):
-    """``fmu.log``: every message the FMUs log, one line each, as ``[component] status N (category): text``."""
+    """``fmu.log``: every message the FMUs log, one line each, as ``[component] status N (category): text``,
+    up to ``limit`` bytes; past it the messages are counted, not written, and the run record says so."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, limit: int = FMU_LOG_LIMIT) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file: TextIO | None = open(self.path, "w", buffering=1)
+        self.limit = limit
+        self._file: TextIO | None = None
+        self._size = 0
+        self._dropped = 0
+        self._failed: RecordingError | None = None
+
+    def _open(self) -> None:
+        make_folder(self.path.parent)
+        self._file = open_text(self.path, buffering=1)
+
+    def start(self, columns: Sequence[str], info: dict[str, Any]) -> None:
+        if self._file is None:
+            self._open()
 
     def log(self, component: str, status: int, category: str, message: str) -> None:
-        if self._file is not None:
-            self._file.write(f"[{component}] status {status} ({category}): {message}\n")
+        if self._failed is not None:
+            return
+        if self._size >= self.limit:
+            self._dropped += 1
+            return
+        line = f"[{component}] status {status} ({category}): {message}\n"
+        try:
+            if self._file is None:
+                self._open()
+            if self._size + len(line) > self.limit:
+                line = line[: max(0, self.limit - self._size)].rstrip("\n") + "\n"
+                self._dropped += 1
+            self._file.write(line)
+        except OSError as exc:  # an FMU's message is no reason to stop the run: finish reports it
+            self._failed = RecordingError(os_error(exc, self.path).message, file=self.path)
+        except CosimError as exc:
+            self._failed = RecordingError(exc.message, file=self.path)
+        self._size += len(line)
 
     def finish(self, status: dict[str, Any]) -> None:
         if self._file is not None:
-            self._file.close()
+            try:
+                self._file.close()
+            except OSError as exc:
+                self._failed = self._failed or RecordingError(os_error(exc, self.path).message, file=self.path)
             self._file = None
+        notes = status.setdefault("notes", [])
+        if self._size >= self.limit:
+            notes.append(f"fmu.log stopped at its limit of {self.limit / 2**20:g} MiB: {self._dropped} later "
+                         "message(s) were not written")  # fmt: skip
+        if self._failed is not None:
+            notes.append(f"fmu.log is incomplete: {self._failed}")
 
 
 def output_observers(out_dir: str | Path, csv_process: bool = False) -> list[Observer]:
-    """The observers of a run that writes an output folder: ``run.json``, ``fmu.log`` and ``results.csv``."""
+    """The observers of a run that writes an output folder: ``fmu.log``, ``results.csv`` and ``run.json``
+    (the run record last: it hears how the others finished). Nothing is created before the run starts."""
     out = Path(out_dir)
-    return [RunRecord(out / "run.json"), FmuLog(out / "fmu.log"), CsvRecorder(out / "results.csv", process=csv_process)]
+    return [FmuLog(out / "fmu.log"), CsvRecorder(out / "results.csv", process=csv_process), RunRecord(out / "run.json")]
 
 
 DTYPES = {"Real": np.float64, "Integer": np.int64, "Enumeration": np.int64, "Boolean": np.bool_, "String": object}
@@ -250,41 +360,58 @@ class MemoryRecorder(Observer):
 
 
 class ProgressBar(Observer):
-    """A one-line progress bar on stderr that appears only for runs longer than ``delay`` seconds."""
+    """Progress on stderr for runs longer than ``delay`` seconds: a bar redrawn in place on a terminal;
+    elsewhere (a log file, a pipe) a plain line every ``interval`` seconds; nothing when ``quiet``."""
 
-    def __init__(self, total_steps: int, label: str = "", stream: TextIO | None = None, delay: float = 1.0) -> None:
+    def __init__(self, total_steps: int, label: str = "", stream: TextIO | None = None, delay: float = 1.0,
+                 quiet: bool = False, interval: float = 5.0) -> None:  # fmt: skip
         self.total = max(1, total_steps)
         self.label = label
         self.stream = stream or sys.stderr
         self.delay = delay
+        self.quiet = quiet
+        self.terminal = _is_terminal(self.stream)
+        self.interval = 0.1 if self.terminal else interval
         self._t0 = 0.0
-        self._next = 0.0
+        self._next = math.inf if quiet else 0.0
         self._shown = False
 
     def start(self, columns: Sequence[str], info: dict[str, Any]) -> None:
         self._t0 = _time.monotonic()
-        self._next = self._t0 + self.delay
+        self._next = math.inf if self.quiet else self._t0 + max(self.delay, 0.0 if self.terminal else self.interval)
 
     def sample(self, n: int, t: float, row: Sequence[float]) -> None:
         now = _time.monotonic()
         if now < self._next:
             return
-        self._next = now + 0.1
+        self._next = now + self.interval
         self._shown = True
         self._draw(n, now)
 
-    def _draw(self, n: int, now: float) -> None:
+    def _draw(self, n: int, now: float, end: str = "") -> None:
         frac = min(1.0, n / self.total)
-        width = 30
-        filled = int(width * frac)
         elapsed = now - self._t0
         eta = elapsed * (1 - frac) / frac if frac > 0 else math.inf
-        bar = "#" * filled + "-" * (width - filled)
-        self.stream.write(f"\r{self.label} [{bar}] {100 * frac:5.1f}%  {elapsed:5.1f} s, ETA {eta:5.1f} s ")
-        self.stream.flush()
+        if self.terminal:
+            width = 30
+            filled = int(width * frac)
+            bar = "#" * filled + "-" * (width - filled)
+            text = f"\r{self.label} [{bar}] {100 * frac:5.1f}%  {elapsed:5.1f} s, ETA {eta:5.1f} s {end}"
+        else:
+            text = f"{self.label}: {100 * frac:.1f}% ({n}/{self.total} steps) in {elapsed:.1f} s, ETA {eta:.1f} s\n"
+        try:
+            self.stream.write(text)
+            self.stream.flush()
+        except (OSError, ValueError):  # a closed or broken stderr must not end the run
+            self.quiet, self._next = True, math.inf
 
     def finish(self, status: dict[str, Any]) -> None:
-        if self._shown:
-            self._draw(status.get("steps", self.total), _time.monotonic())
-            self.stream.write("\n")
-            self.stream.flush()
+        if self._shown and self.terminal and not self.quiet:
+            self._draw(status.get("steps", self.total), _time.monotonic(), end="\n")
+
+
+def _is_terminal(stream: TextIO) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError, OSError):
+        return False

@@ -3,9 +3,17 @@
    Output y = time; parameter `mode` decides what doStep does once the step would end after
    `trigger_time`: 0 nothing, 1 return fmi2Error, 2 return fmi2Fatal, 3 return fmi2Discard,
    4 never return (sleep forever), 5 make y NaN, 6 return Discard only for steps longer than
-   `max_step`. It declares canGetAndSetFMUstate="false", so a master cannot roll it back. */
+   `max_step`, 7 dereference NULL (a segfault), 8 abort(), 9 exit(1), 10 log a message of 64 KiB at
+   every step (from the start, whatever trigger_time says). It declares canGetAndSetFMUstate="false", so
+   a master cannot roll it back.
+
+   The environment variable HOSTILE_HANG names an FMI function that never returns (it sleeps forever):
+   fmi2Instantiate, fmi2SetupExperiment, fmi2ExitInitializationMode, fmi2GetReal (after initialization)
+   or fmi2Terminate; set before the master loads the FMU, as those come before any parameter. */
 
 #include <math.h>
+#include <signal.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -20,9 +28,15 @@
 typedef struct {
     const fmi2CallbackFunctions *cb;
     char name[128];
-    int mode;
+    int mode, initialized;
     double trigger, max_step, time, y;
 } Instance;
+
+/* Sleep forever if HOSTILE_HANG names this function. */
+static void maybe_hang(const char *function) {
+    const char *hang = getenv("HOSTILE_HANG");
+    if (hang && strcmp(hang, function) == 0) for (;;) sleep(1);
+}
 
 /* The logger is printf-like, but a host written with ctypes (fmpy) sees only the format string: pass the
    (percent-free) text as the format itself. */
@@ -39,6 +53,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean logging) {
     (void)guid; (void)resources; (void)visible; (void)logging;
+    maybe_hang("fmi2Instantiate");
     if (type != fmi2CoSimulation) return NULL;
     Instance *m = calloc(1, sizeof(Instance));
     if (!m) return NULL;
@@ -55,16 +70,22 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Rea
                                fmi2Boolean stop_defined, fmi2Real stop) {
     (void)tol_defined; (void)tol; (void)stop_defined; (void)stop;
     Instance *m = c;
+    maybe_hang("fmi2SetupExperiment");
     m->time = m->y = start;
     return fmi2OK;
 }
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    maybe_hang("fmi2ExitInitializationMode");
+    ((Instance *)c)->initialized = 1;
+    return fmi2OK;
+}
+fmi2Status fmi2Terminate(fmi2Component c) { (void)c; maybe_hang("fmi2Terminate"); return fmi2OK; }
 fmi2Status fmi2Reset(fmi2Component c) { (void)c; return fmi2OK; }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
     Instance *m = c;
+    if (m->initialized) maybe_hang("fmi2GetReal");
     for (size_t i = 0; i < n; i++) {
         switch (vr[i]) {
         case VR_TRIGGER: v[i] = m->trigger; break;
@@ -104,6 +125,11 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_set_prior) {
     (void)no_set_prior;
     Instance *m = c;
+    if (m->mode == 10) {
+        static char big[65536];
+        memset(big, 'x', sizeof big - 1);
+        say(m, fmi2OK, big);
+    }
     if (t + h > m->trigger) {
         switch (m->mode) {
         case 1: say(m, fmi2Error, "deliberate fmi2Error in doStep"); return fmi2Error;
@@ -114,6 +140,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
         case 6:
             if (h > m->max_step) { say(m, fmi2Discard, "step too long here"); return fmi2Discard; }
             break;
+        case 7: { volatile int *p = NULL; *p = 1; break; } /* a segfault */
+        case 8: abort();
+        case 9: exit(1);
         default: break;
         }
     }

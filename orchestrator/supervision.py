@@ -1,0 +1,320 @@
+"""Supervised runs: each simulation in a child process that its parent watches, so a crash is recorded.
+
+An FMU is native code in the simulating process: a segfault, an ``abort()``, an ``exit(1)`` inside
+``fmi2DoStep`` or a SIGKILL ends that process with no chance to write anything. So ``auv-cosim run`` and
+``compare`` start each simulation in a child process (:class:`Supervisor`) and wait for it. The child
+writes its outputs as usual; it also keeps the last recorded communication point (step and time) in a
+small block of shared memory (:class:`Heartbeat`), and extracts its FMUs into a private temporary
+folder its parent made. When a child ends without handing back its result, the parent
+
+- waits for results.csv to be released (its writer process, if any, writes what reached it: see
+  :mod:`orchestrator.csv_writer`), so the file ends at its last whole row;
+- rewrites run.json with status ``crashed``, the signal or exit status, the last step and time reached,
+  and the time of the last row on disk (:func:`record_crash`);
+- removes the child's extraction folders.
+
+Signals: the child runs in a process group of its own, so a Ctrl-C at the terminal reaches the parent
+only; the parent forwards each SIGINT or SIGTERM it receives to its children (the first makes a child
+stop between two steps as ``interrupted``, the second interrupts it at once), and a third kills them.
+A child whose parent dies (even by SIGKILL) receives SIGTERM (Linux ``PR_SET_PDEATHSIG``), so no
+simulation outlives its command.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import datetime as _dt
+import json
+import multiprocessing
+import multiprocessing.connection
+import os
+import shutil
+import signal
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .observers import Observer
+from .outputs import write_atomic
+
+RELEASE_WAIT = 30.0  # seconds to wait for a crashed child's CSV writer to release results.csv
+
+
+class Heartbeat(Observer):
+    """The last recorded communication point (step, time) in shared memory the parent reads after a crash."""
+
+    def __init__(self, shared) -> None:
+        self.shared = shared
+
+    def sample(self, n: int, t: float, row: Sequence[Any]) -> None:
+        shared = self.shared
+        shared[1] = t
+        shared[0] = n
+
+
+def process_context():
+    """fork where it is safe (POSIX, no FMU ever loaded in this process): it starts a child in
+    milliseconds; spawn otherwise, since a forked child of a process that holds FMU libraries (and, for
+    pythonfmu, their Python objects) inherits them half-alive."""
+    from . import fmu
+
+    if os.name == "posix" and sys.platform != "darwin" and fmu.instances_created == 0:
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
+
+
+def _die_with_parent() -> None:
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(Exception):
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    if os.getppid() == 1:  # the parent is already gone
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _child_main(target: Callable, args: tuple, shared, tmp: str, conn) -> None:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    with contextlib.suppress(OSError):
+        os.setpgid(0, 0)  # terminal signals go to the parent, which forwards them
+    _die_with_parent()
+    tempfile.tempdir = tmp
+    os.environ["TMPDIR"] = tmp
+    code = 1
+    try:
+        code, payload = target(*args, Heartbeat(shared))
+        conn.send(payload)
+    finally:
+        conn.close()
+        shutil.rmtree(tmp, ignore_errors=True)
+    sys.exit(code)
+
+
+@dataclass
+class Child:
+    """One supervised simulation."""
+
+    process: Any
+    conn: Any
+    shared: Any
+    tmp: str
+    out_dir: Path | None
+    record: dict[str, Any]  # what run.json says of the run if the child never wrote one
+    tag: Any = None
+    payload: Any = None
+    received: bool = False
+    exitcode: int | None = None
+    crash: dict[str, Any] | None = None  # how it crashed (None: it handed back its result)
+    started: float = field(default_factory=time.monotonic)
+
+    @property
+    def pid(self) -> int:
+        return self.process.pid
+
+
+def signal_name(number: int) -> str:
+    try:
+        return signal.Signals(number).name
+    except ValueError:
+        return f"signal {number}"
+
+
+class Supervisor:
+    """Starts, watches and, on a signal, stops supervised simulations (module docstring). A context
+    manager: it installs the parent's SIGINT and SIGTERM handlers (in the main thread) while open, and
+    kills whatever still runs when it closes."""
+
+    def __init__(self, context=None) -> None:
+        self.context = context or process_context()
+        self.running: list[Child] = []
+        self.signals: list[int] = []  # the signals received, in order
+        self._previous: dict[int, Any] = {}
+
+    # ----------------------------------------------------------------------------------- signals
+    def _handle(self, signum, frame) -> None:
+        self.signals.append(signum)
+        if len(self.signals) >= 3:
+            self.kill_all()
+        else:
+            self.signal_all(signum)
+
+    def __enter__(self) -> Supervisor:
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for number in (signal.SIGINT, signal.SIGTERM):
+                self._previous[number] = signal.getsignal(number)
+                signal.signal(number, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.kill_all()
+        for child in list(self.running):
+            self._finish(child)
+        for number, previous in self._previous.items():
+            signal.signal(number, previous if previous is not None else signal.SIG_DFL)
+        self._previous.clear()
+
+    @property
+    def signum(self) -> int:
+        """The first signal received (0: none)."""
+        return self.signals[0] if self.signals else 0
+
+    def signal_all(self, signum: int) -> None:
+        for child in self.running:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(child.pid, signum)
+
+    def kill_all(self) -> None:
+        for child in self.running:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(child.pid, signal.SIGKILL)
+
+    # ------------------------------------------------------------------------------------ children
+    def start(self, target: Callable, args: tuple, out_dir: str | Path | None = None,
+              record: dict[str, Any] | None = None, tag: Any = None) -> Child:  # fmt: skip
+        """Run ``target(*args, heartbeat)`` in a child; it returns ``(exit_code, payload)``; ``heartbeat``
+        is an observer to add to its run. ``record``: what the parent writes into run.json after a crash
+        that came before the child wrote one."""
+        shared = self.context.Array("d", 2, lock=False)
+        shared[0], shared[1] = -1.0, float("nan")
+        tmp = tempfile.mkdtemp(prefix="auvcosim_run_")
+        receive, send = self.context.Pipe(duplex=False)
+        process = self.context.Process(target=_child_main, args=(target, args, shared, tmp, send), daemon=False)
+        process.start()
+        send.close()
+        child = Child(process, receive, shared, tmp, Path(out_dir) if out_dir is not None else None,
+                      dict(record or {}), tag)  # fmt: skip
+        self.running.append(child)
+        return child
+
+    def wait(self, timeout: float | None = None) -> list[Child]:
+        """Wait until at least one child ends (or ``timeout``); the children that ended, their crashes
+        recorded."""
+        if not self.running:
+            return []
+        waitables = [c.process.sentinel for c in self.running] + [c.conn for c in self.running if not c.received]
+        ready = multiprocessing.connection.wait(waitables, timeout)
+        for child in self.running:
+            if not child.received and child.conn in ready:
+                try:
+                    child.payload, child.received = child.conn.recv(), True
+                except (EOFError, OSError):
+                    child.received = None  # it ended without a result
+        ended = [c for c in self.running if c.process.sentinel in ready or not c.process.is_alive()]
+        for child in ended:
+            self._finish(child)
+        return ended
+
+    def wait_all(self) -> None:
+        while self.running:
+            self.wait()
+
+    def _finish(self, child: Child) -> None:
+        if not child.received and child.received is not None:
+            with contextlib.suppress(EOFError, OSError):
+                if child.conn.poll():
+                    child.payload, child.received = child.conn.recv(), True
+        child.process.join()
+        child.exitcode = child.process.exitcode
+        child.conn.close()
+        if child in self.running:
+            self.running.remove(child)
+        if not child.received:
+            child.crash = record_crash(child)
+        shutil.rmtree(child.tmp, ignore_errors=True)
+
+
+def _how(exitcode: int) -> tuple[dict[str, Any], str]:
+    if exitcode < 0:
+        name = signal_name(-exitcode)
+        return {"signal": name}, f"killed by {name}"
+    return {"exit_status": exitcode}, f"exited with status {exitcode}"
+
+
+def _wait_released(path: Path, timeout: float = RELEASE_WAIT) -> None:
+    """Wait until no process holds results.csv (the CSV writer of a crashed child writing its last rows)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover
+        return
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    except OSError:
+        return
+    try:
+        end = time.monotonic() + timeout
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                return
+            except BlockingIOError:
+                if time.monotonic() > end:
+                    return
+                time.sleep(0.02)
+    finally:
+        os.close(fd)
+
+
+def last_row_time(path: Path) -> float | None:
+    """The time of the last whole row of a results.csv (None if it has none)."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            size = f.tell()
+            f.seek(max(0, size - 65536))
+            tail = f.read()
+    except OSError:
+        return None
+    lines = tail.split(b"\n")
+    for line in reversed(lines[:-1]):  # the part after the last line break is not a whole row
+        try:
+            return float(line.split(b",", 1)[0])
+        except ValueError:
+            continue
+    return None
+
+
+def record_crash(child: Child) -> dict[str, Any] | None:
+    """run.json of a child that ended without its result: status ``crashed`` with how and when, unless the
+    child wrote a final status itself before ending (the watchdog's exit after a stuck call)."""
+    how, text = _how(child.exitcode if child.exitcode is not None else -signal.SIGKILL)
+    steps, time_reached = int(child.shared[0]), child.shared[1]
+    crash: dict[str, Any] = {**how, "message": f"the simulating process (pid {child.pid}) {text}"}
+    if steps >= 0:
+        crash.update(steps=steps, time_reached=time_reached)
+        crash["message"] += f" after t = {time_reached:.9g} s (step {steps})"
+    if child.out_dir is None:
+        return crash
+    path = child.out_dir / "run.json"
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError):
+        record = dict(child.record)
+    if record.get("status") not in (None, "running"):
+        return None  # it said how it ended
+    results = child.out_dir / "results.csv"
+    if results.exists():
+        _wait_released(results)
+        saved = last_row_time(results)
+        crash["time_saved"] = saved
+        if saved is not None:
+            crash["message"] += f"; results.csv holds the rows up to t = {saved:.9g} s"
+    record.update(
+        status="crashed",
+        steps=steps if steps >= 0 else 0,
+        time_reached=time_reached if steps >= 0 else None,
+        crash=crash,
+        error={"type": "Crashed", "message": crash["message"], "file": record.get("system"), "line": None,
+               "component": None, "variable": None, "time": time_reached if steps >= 0 else None,
+               "text": crash["message"]},  # fmt: skip
+        finished=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+    )
+    with contextlib.suppress(OSError, Exception):
+        child.out_dir.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, json.dumps(record, indent=2, default=str) + "\n")
+    return crash
