@@ -8,6 +8,7 @@ option; a traceback only with ``--debug`` (or for a bug: a bug is not dressed up
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import json
 import signal
@@ -434,10 +435,12 @@ def main(argv: list[str] | None = None) -> int:
             traceback.print_exc()
         print(f"auv-cosim {args.command}: error: {exc}", file=sys.stderr)
         return int(exit_for_error(exc))
-    except KeyboardInterrupt as exc:
+    except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM (Terminated), or an interrupted compare or sweep
         if args.debug:
             traceback.print_exc()
-        code = Exit.TERMINATED if isinstance(exc, Terminated) else Exit.INTERRUPTED
+        code = exit_for_signal(signal.SIGTERM if isinstance(exc, Terminated) else getattr(exc, "signum", signal.SIGINT))
+        with contextlib.suppress(ValueError):  # a late Ctrl-C while the interpreter exits must not change the code
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
         print(f"auv-cosim {args.command}: {'terminated' if code == Exit.TERMINATED else 'interrupted'}",
               file=sys.stderr)  # fmt: skip
         return int(code)

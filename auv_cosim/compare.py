@@ -12,12 +12,10 @@ from __future__ import annotations
 
 import csv
 import json
-import multiprocessing
 import os
 import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -77,7 +75,7 @@ def make_tasks(
     return tasks
 
 
-def run_task(task: Task) -> Outcome:
+def run_task(task: Task, observers: Sequence = ()) -> Outcome:
     """One co-simulation (in a worker process); never raises for a failing run: it is reported in the outcome."""
     from orchestrator.execution import RunSettings, run_system
 
@@ -86,6 +84,7 @@ def run_task(task: Task) -> Outcome:
         settings=RunSettings(stop_time=task.stop_time, step_size=task.step_size),
         parameter_sets=task.parameter_sets,
         out_dir=task.out_dir,
+        observers=observers,
     )
     outcome = Outcome(task, run.status, run.wall_time, run.steps, str(run.error) if run.error else None)
     if run.results is not None and len(run.results) >= 2:  # here, in the worker: the parent's share stays small
@@ -93,35 +92,67 @@ def run_task(task: Task) -> Outcome:
     return outcome
 
 
-def _pool_context():
-    """fork where it is safe (POSIX, no FMU ever loaded in this process): it starts workers in
-    milliseconds; spawn otherwise, since a forked child of a process that holds FMU libraries (and,
-    for pythonfmu, their Python objects) inherits them half-alive."""
-    from orchestrator import fmu
+def _supervised_task(task: Task, heartbeat) -> tuple[int, Outcome]:
+    """The child side of one task of :func:`run_matrix`."""
+    outcome = run_task(task, observers=[heartbeat])
+    return (130 if outcome.status == "interrupted" else 0), outcome
 
-    if os.name == "posix" and sys.platform != "darwin" and fmu.instances_created == 0:
-        return multiprocessing.get_context("fork")
-    return multiprocessing.get_context("spawn")
+
+class MatrixInterrupted(KeyboardInterrupt):
+    """The matrix was interrupted (``signum``); ``outcomes``: every task's, in order (``not run`` for those that
+    never started)."""
+
+    def __init__(self, signum: int, outcomes: list[Outcome]) -> None:
+        super().__init__(signum)
+        self.signum = signum
+        self.outcomes = outcomes
+
+
+GRACE_SECONDS = 10.0
+"""After Ctrl-C, how long the runs under way have to stop cleanly before they are killed."""
 
 
 def run_matrix(tasks: Sequence[Task], jobs: int | None = None, log=print) -> list[Outcome]:
-    """Run the tasks in ``jobs`` worker processes (default: one per core); the outcomes in the order of the tasks."""
-    jobs = jobs or os.cpu_count() or 1
-    outcomes: list[Outcome] = []
-    if jobs == 1:
-        for k, task in enumerate(tasks, start=1):
-            outcomes.append(run_task(task))
-            _report(log, k, len(tasks), outcomes[-1])
-        return outcomes
-    context = _pool_context()
+    """Run the tasks in at most ``jobs`` supervised processes (default: one per core), one process per task
+    (:mod:`orchestrator.supervision`: a task whose process crashes is recorded as ``crashed``); the outcomes in
+    the order of the tasks. On Ctrl-C or SIGTERM no task is started any more, the runs under way stop as
+    ``interrupted`` (and are killed if they do not within :data:`GRACE_SECONDS`, or at a third signal), the
+    tasks not started are reported ``not run``, and :class:`MatrixInterrupted` is raised once every process
+    has ended."""
+    from orchestrator.supervision import Supervisor
+
+    jobs = max(1, jobs or os.cpu_count() or 1)
     done: dict[int, Outcome] = {}
-    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
-        index = {pool.submit(run_task, task): i for i, task in enumerate(tasks)}
-        for k, future in enumerate(as_completed(index), start=1):
-            done[index[future]] = future.result()
-            _report(log, k, len(tasks), done[index[future]])
+    pending = list(enumerate(tasks))
+    with Supervisor() as supervisor:
+        deadline = None
+        while (pending and not supervisor.signum) or supervisor.running:
+            while pending and len(supervisor.running) < jobs and not supervisor.signum:
+                index, task = pending.pop(0)
+                supervisor.start(_supervised_task, (task,), out_dir=task.out_dir, tag=index,
+                                 record={"system": task.system, "parameter_sets": task.parameter_sets})  # fmt: skip
+            if supervisor.signum and deadline is None:
+                deadline = time.monotonic() + GRACE_SECONDS
+            timeout = None if deadline is None else max(0.0, deadline - time.monotonic())
+            for child in supervisor.wait(timeout=timeout if timeout is not None else 1.0):
+                task = tasks[child.tag]
+                outcome = child.payload
+                if outcome is None:  # killed, crashed, or interrupted after its run had ended
+                    status = "interrupted" if supervisor.signum else "crashed"
+                    crash = child.crash or {"message": f"the task's process ended with status {child.exitcode}"}
+                    outcome = Outcome(task, status, time.monotonic() - child.started, int(crash.get("steps", 0)),
+                                      crash["message"])  # fmt: skip
+                done[child.tag] = outcome
+                _report(log, len(done), len(tasks), outcome)
+            if deadline is not None and time.monotonic() >= deadline:
+                supervisor.kill_all()
+        for index, task in pending:
+            done[index] = Outcome(task, "not run", 0.0, 0, "interrupted before it started")
     # In the order of the tasks (each outcome carries a copy of its task from the worker: match by index).
-    return [done[i] for i in range(len(tasks))]
+    outcomes = [done[i] for i in range(len(tasks))]
+    if supervisor.signum:
+        raise MatrixInterrupted(supervisor.signum, outcomes)
+    return outcomes
 
 
 def _report(log, k: int, n: int, outcome: Outcome) -> None:
@@ -152,14 +183,16 @@ def metric_rows(outcomes: Sequence[Outcome]) -> list[dict]:
 
 
 def write_metrics(rows: Sequence[dict], out: Path) -> tuple[Path, Path]:
+    from orchestrator.outputs import open_text, write_atomic
+
     csv_path, md_path = out / "metrics.csv", out / "metrics.md"
     fields = ["preset", "scene", "controller", "status", "quantity", *METRIC_COLUMNS]
-    with open(csv_path, "w", newline="") as f:
+    with open_text(csv_path) as f:
         writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()
         for row in rows:
             writer.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
-    md_path.write_text(summary_markdown(rows))
+    write_atomic(md_path, summary_markdown(rows))
     return csv_path, md_path
 
 
@@ -233,24 +266,41 @@ def compare(
     plots: bool = True,
     log=print,
 ) -> list[Outcome]:
-    """Run the matrix, then write metrics and figures; return the outcomes."""
+    """Run the matrix, then write metrics and figures; return the outcomes. ``out`` is locked while the matrix
+    runs (a second compare into it is refused); on Ctrl-C the metrics and compare.json of what finished are
+    written, then :class:`MatrixInterrupted` propagates."""
+    from orchestrator.outputs import prepare_folder, write_atomic
+
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    tasks = make_tasks(out, scenes, controllers, presets, stop_time, step_size, systems_dir)
-    outcomes = run_matrix(tasks, jobs, log)
-    wall = time.perf_counter() - t0
-    rows = metric_rows(outcomes)
-    csv_path, md_path = write_metrics(rows, out)
-    figure_paths = figures(outcomes, out) if plots else []
-    summary = {
-        "wall_time_s": wall,
-        "jobs": jobs or os.cpu_count(),
-        "runs": [asdict(o) for o in outcomes],
-        "metrics": [str(csv_path), str(md_path)],
-        "figures": [str(p) for p in figure_paths],
-    }
-    (out / "compare.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    lock = prepare_folder(out, force=True, files=("metrics.csv", "metrics.md", "compare.json"), what="compare")
+    try:
+        t0 = time.perf_counter()
+        tasks = make_tasks(out, scenes, controllers, presets, stop_time, step_size, systems_dir)
+        interrupted = None
+        try:
+            outcomes = run_matrix(tasks, jobs, log)
+        except MatrixInterrupted as exc:
+            interrupted, outcomes = exc, exc.outcomes
+        wall = time.perf_counter() - t0
+        rows = metric_rows(outcomes)
+        csv_path, md_path = write_metrics(rows, out)
+        figure_paths = figures(outcomes, out) if plots and interrupted is None else []
+        summary = {
+            "wall_time_s": wall,
+            "jobs": jobs or os.cpu_count(),
+            "interrupted": interrupted is not None,
+            "runs": [asdict(o) for o in outcomes],
+            "metrics": [str(csv_path), str(md_path)],
+            "figures": [str(p) for p in figure_paths],
+        }
+        write_atomic(out / "compare.json", json.dumps(summary, indent=2, default=str) + "\n")
+    finally:
+        lock.release()
+    if interrupted is not None:
+        if log is not None:
+            done = sum(o.status == "completed" for o in outcomes)
+            log(f"compare interrupted: {done} of {len(outcomes)} runs completed; metrics of those in {md_path}")
+        raise interrupted
     if log is not None:
         failed = [o for o in outcomes if o.status != "completed"]
         log(f"{len(outcomes)} runs in {wall:.1f} s ({len(failed)} not completed); metrics: {md_path}; "

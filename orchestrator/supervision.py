@@ -88,6 +88,8 @@ def _child_main(target: Callable, args: tuple, shared, tmp: str, conn) -> None:
     try:
         code, payload = target(*args, Heartbeat(shared))
         conn.send(payload)
+    except KeyboardInterrupt:  # a signal after the run had ended (it handles those during the run itself)
+        code = 130
     finally:
         conn.close()
         shutil.rmtree(tmp, ignore_errors=True)

@@ -165,3 +165,43 @@ def test_the_step_timeout_covers_every_fmi_call(tmp_path, hostile, function):
     info = run_json(out)
     assert info["status"] == "failed" and info["error"]["type"] == "StepTimeoutError"
     assert not list((tmp_path / "scratch").iterdir())
+
+
+def alive(pids: list[int]) -> list[int]:
+    out = []
+    for p in pids:
+        try:
+            state = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != "Z":
+            out.append(p)
+    return out
+
+
+@pytest.mark.parametrize("presses", [1, 2], ids=["one-ctrl-c", "two-ctrl-c"])
+def test_ctrl_c_on_compare_stops_every_worker_and_exits_130(tmp_path, fmu_paths, presses):
+    out = tmp_path / "cmp"
+    proc = start(["compare", "--out", str(out), "--scenes", "1", "2", "--controllers", "dlismc", "pid",
+                  "--stop-time", "2000", "--jobs", "2", "--no-build", "--no-plots"], tmp_path)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        runs = list(out.glob("paper/scene*/*/results.csv"))
+        if len(runs) == 2 and all(r.read_text().count("\n") > 3 for r in runs):
+            break
+        time.sleep(0.1)
+    workers = descendants(proc.pid)
+    assert len(alive(workers)) >= 2
+    for _ in range(presses):
+        os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == Exit.INTERRUPTED, stderr
+    assert "Traceback" not in stderr and "auv-cosim compare: interrupted" in stderr
+    assert not alive(workers)  # no worker outlives the command
+    summary = json.loads((out / "compare.json").read_text())
+    assert summary["interrupted"] and {r["status"] for r in summary["runs"]} <= {"interrupted", "not run", "completed"}
+    started = [r for r in summary["runs"] if r["status"] == "interrupted"]
+    assert len(started) == 2
+    for run in started:  # each stopped run says so in its own run.json
+        assert run_json(Path(run["task"]["out_dir"]))["status"] == "interrupted"
