@@ -20,6 +20,7 @@ from pathlib import Path
 from orchestrator.algorithms import ALGORITHMS
 from orchestrator.errors import CosimError, InterruptedRun, StepTimeoutError
 from orchestrator.execution import DEFAULT_MAX_STEPS, EXIT_STUCK
+from orchestrator.sweeps.spec import MAX_SAMPLES
 
 from .project import FMU_BUILD_DIR, SYSTEMS_DIR
 
@@ -63,6 +64,8 @@ def exit_for_error(exc: BaseException) -> Exit:
 
 class Terminated(KeyboardInterrupt):
     """SIGTERM outside a run (which handles it itself): unwinds like Ctrl-C, exits 143."""
+
+    signum = signal.SIGTERM
 
 
 def _raise_terminated(signum, frame) -> None:
@@ -283,14 +286,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         _build(quiet=True)
     from .metrics import TRACKING
 
-    study = load_study(args.spec, samples=args.samples, analysis=TRACKING)
-    try:
-        summary = run_sweep(study, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
-                            force=args.force, progress=not args.no_progress, quiet=not args.verbose)  # fmt: skip
-    except KeyboardInterrupt:
-        return 130
-    if summary.interrupted:
-        return 130
+    study = load_study(args.spec, samples=args.samples, analysis=TRACKING, max_samples=args.max_samples)
+    summary = run_sweep(study, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
+                        force=args.force, progress=not args.no_progress, quiet=not args.verbose,
+                        quiet_progress=getattr(args, "quiet", False))  # fmt: skip
+    if summary.interrupted:  # it said so in one line
+        return int(exit_for_signal(summary.signal))
     if args.plot and summary.completed + summary.skipped:
         box_plots(summary.out)
     return 0 if summary.finished else 1
@@ -391,12 +392,17 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sweep", help="a parameter sweep or Monte Carlo study (TOML) on Dask; docs/SWEEPS.md")
     p.add_argument("spec", help="the study file, e.g. studies/robustness.toml")
     p.add_argument("--out", help="results file: .csv (default) or .parquet (default: results/sweeps/<name>.csv)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler (default: a local "
-                   "cluster of one worker process per core)")  # fmt: skip
+    p.add_argument("--scheduler", metavar="tls://HOST:PORT", help="an existing Dask scheduler; its TLS credentials "
+                   "from Dask's configuration, docs/SWEEPS.md (default: a local cluster of one worker process per "
+                   "core, on TLS with temporary credentials)")  # fmt: skip
     p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--samples", type=int, help="number of random draws, instead of the study's `samples`")
     p.add_argument("--resume", action="store_true", help="keep the samples already done in --out, run the rest")
-    p.add_argument("--force", action="store_true", help="overwrite an existing results file")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing results file (a .csv file and its .study.json, or the part files of a "
+                        ".parquet folder; never anything else)")  # fmt: skip
+    p.add_argument("--max-samples", type=int, default=MAX_SAMPLES, metavar="N",
+                   help=f"refuse a study of more samples (default: {MAX_SAMPLES})")  # fmt: skip
     p.add_argument("--plot", action="store_true", help="draw the box plots and the summary table at the end")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")

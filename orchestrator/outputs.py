@@ -120,6 +120,20 @@ def open_text(path: str | Path, append: bool = False, buffering: int = -1):
     return open(open_new(path, append), "w", encoding="utf-8", newline="", buffering=buffering)
 
 
+def open_exclusive(path: str | Path):
+    """A new binary file at ``path``, created exclusively (never through a link, never over a file)."""
+    try:
+        return open(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _BINARY, 0o644), "wb")
+    except OSError as exc:
+        raise os_error(exc, path) from None
+
+
+def private_name(path: str | Path) -> Path:
+    """A temporary name beside ``path`` that no one can have planted (random)."""
+    path = Path(path)
+    return path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
+
+
 def write_atomic(path: str | Path, text: str, reserve: int = 0) -> None:
     """Write ``text`` to ``path`` through a private temporary file renamed over it.
 
@@ -129,7 +143,7 @@ def write_atomic(path: str | Path, text: str, reserve: int = 0) -> None:
     """
     path = Path(path)
     data = text.encode("utf-8")
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
+    tmp = private_name(path)
     try:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _BINARY, 0o644)
         try:
@@ -191,9 +205,9 @@ class FolderLock:
     """An exclusive lock on an output folder for the life of this process (and of the children that
     inherit the descriptor): ``flock`` on ``<folder>/.auv-cosim.lock``, which holds the owner's pid."""
 
-    def __init__(self, folder: str | Path, what: str = "run") -> None:
+    def __init__(self, folder: str | Path, what: str = "run", name: str = LOCK_NAME) -> None:
         self.folder = Path(folder)
-        self.path = self.folder / LOCK_NAME
+        self.path = self.folder / name
         self.what = what
         self.fd: int | None = None
 

@@ -10,6 +10,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -91,12 +92,14 @@ def test_small_sweep_on_two_workers_gives_one_row_per_sample_and_extracts_each_f
     direct = flatten(run_metrics(simulate(systems / "dlismc.ssd", stop_time=1.0, step_size=0.01,
                                           parameters={n: v.value for n, v in task.overrides.items()})))  # fmt: skip
     assert rows[5]["position.iae"] == direct["position.iae"] and rows[5]["phi.rmse"] == direct["phi.rmse"]
-    # Both workers ran samples; each checked and extracted each of the system's four FMUs once for all its tasks
-    assert len({r["worker"] for r in rows}) == 2
+    # Each worker that ran samples (which ones did is Dask's choice) checked and extracted each of the system's
+    # four FMUs once for all its tasks
     after = client.run(cache_stats)
     assert sum(after[w]["tasks"] - before[w]["tasks"] for w in after) == 8
-    for stats in after.values():  # 8 tasks, 2 x 4 extractions: loaded per worker, not per task
-        assert stats["tasks"] >= 1 and stats["extractions"] == 4
+    ran = [stats for stats in after.values() if stats["tasks"] > 0]
+    assert ran and {r["worker"].rsplit(":", 1)[1] for r in rows} <= {str(stats["pid"]) for stats in ran}
+    for stats in ran:  # 8 tasks, 4 extractions per worker that ran any: loaded per worker, not per task
+        assert stats["extractions"] == 4
         assert sorted(a.split(".fmu@")[0] for a in stats["archives"]) == [
             "AuvPlant", "Disturbance", "DlismcController", "Reference"]  # fmt: skip
     assert meta["sessions"][-1]["completed"] == 8
@@ -145,7 +148,8 @@ def test_a_killed_worker_s_tasks_rerun_on_the_other_workers(tmp_path, systems):
     _, rows = read_rows(tmp_path / "r.csv")
     assert sorted(r["sample"] for r in rows) == list(range(16))  # every sample exactly once
     assert all(r["status"] == "completed" for r in rows) and summary.finished and summary.lost == 0
-    lost = [r for r in rows if f"auv-cosim-{study.name}-{r['sample']}-{r['key']}" in killed["keys"]]
+    prefix = f"auv-cosim-{study.name}-"
+    lost = [r for r in rows if any(k.startswith(f"{prefix}{r['sample']}-{r['key']}-") for k in killed["keys"])]
     assert len(lost) == len(killed["keys"])
     # Rerun by another worker (one the victim finished in the instant before the kill may keep its pid)
     assert any(not r["worker"].endswith(f":{killed['pid']}") for r in lost)
@@ -216,6 +220,38 @@ def test_cli_sweep_on_an_existing_scheduler_then_sweep_plot(tmp_path, systems, c
     out = tmp_path / "cli.csv"
     args = ["sweep", str(spec), "--scheduler", client.scheduler.address, "--out", str(out), "--no-build",
             "--no-progress", "--plot"]  # fmt: skip
+    assert client.scheduler.address.startswith("tls://")
+    assert main(args) == 1  # no credentials for the cluster: refused, in one line
+    assert "cannot reach the Dask scheduler" in capsys.readouterr().err
+    assert not out.exists() and not list(tmp_path.glob("cli.study.json"))  # and it left no empty results
+    sec = client.cluster.security  # the credentials, as a user gives them in Dask's configuration (docs/SWEEPS.md)
+    with tls_credentials(sec):
+        run_cli_sweep_then_plot(args, tmp_path, out, capsys)
+
+
+@contextmanager
+def tls_credentials(sec):
+    import dask
+
+    with dask.config.set({"distributed.comm.tls.ca-file": sec.tls_ca_file,
+                          "distributed.comm.tls.client.cert": sec.tls_client_cert,
+                          "distributed.comm.tls.client.key": sec.tls_client_key}):  # fmt: skip
+        yield
+
+
+def test_the_local_cluster_refuses_a_client_without_its_credentials(client):
+    from distributed.security import Security
+
+    address = client.scheduler.address
+    for intruder in ({}, {"security": Security.temporary()}):  # no certificate; a certificate of another CA
+        with pytest.raises((OSError, TypeError)):
+            distributed.Client(address, timeout="3s", **intruder)
+    with pytest.raises(OSError):
+        distributed.Client(address.replace("tls://", "tcp://"), timeout="3s")
+    assert client.submit(sum, [1, 2]).result() == 3  # while the sweep's own client works
+
+
+def run_cli_sweep_then_plot(args, tmp_path, out, capsys):
     assert main(args) == 0
     text = capsys.readouterr().out
     assert "6 samples (1 case(s) x 2 grid point(s) x 3 draw(s)); 0 already done, 6 to run on 2 worker(s)" in text

@@ -2,8 +2,14 @@
 
 By default the sweep starts a :class:`distributed.LocalCluster` on 127.0.0.1 with one worker process per
 core and one thread each (the FMUs run Python inside: processes, not threads, give parallelism), without
-a dashboard. ``scheduler="tcp://host:port"`` runs it on an existing cluster instead, whose workers must have
-this package installed and see the system and FMU files at the same paths.
+a dashboard. Its scheduler, workers and client speak TLS with credentials made for this cluster alone
+(``Security.temporary()``: a fresh CA and certificate, in memory, that every member must present), so
+another local user who finds the port can neither connect nor run code in the workers.
+``scheduler="tls://host:port"`` (or ``tcp://``) runs it on an existing cluster instead, whose workers must
+have this package installed and see the system and FMU files at the same paths; the client's TLS
+credentials for it come from Dask's configuration (``distributed.comm.tls.*``, e.g. the environment
+variables ``DASK_DISTRIBUTED__COMM__TLS__CA_FILE``, ``..._CLIENT__CERT``, ``..._CLIENT__KEY``;
+docs/SWEEPS.md).
 
 At most a window of tasks (twice the cluster's threads, plus a few) is submitted at a time, and more as
 tasks finish: a study of a million samples does not sit in the scheduler's memory, and an interrupted
@@ -17,8 +23,10 @@ from __future__ import annotations
 import datetime as _dt
 import logging
 import os
+import signal
 import sys
 import time
+import uuid
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
@@ -46,6 +54,7 @@ class SweepSummary:
     workers: int = 0
     scheduler: str = ""
     interrupted: bool = False
+    signal: int = 0  # the signal that interrupted it
     worker_caches: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -63,19 +72,35 @@ def default_out(study: Study) -> Path:
 
 
 def local_cluster(workers: int | None = None, quiet: bool = True):
-    """A LocalCluster on loopback: ``workers`` processes (default: one per core), one thread each, no dashboard."""
-    from distributed import LocalCluster
+    """A LocalCluster on loopback: ``workers`` processes (default: one per core), one thread each, no dashboard,
+    TLS with temporary credentials (module docstring). The worker processes ignore SIGINT: a Ctrl-C at the
+    terminal reaches every process of its group, and it is the sweep's to handle (it stops the sweep with
+    one line), not each worker's (each would print its own tracebacks)."""
+    import threading
 
-    return LocalCluster(
-        n_workers=workers or os.cpu_count() or 1,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        # No dashboard; the scheduler's small HTTP server (health routes) on a free loopback port, not 8787
-        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
-        silence_logs=logging.ERROR if quiet else logging.WARNING,
-    )
+    from distributed import LocalCluster
+    from distributed.security import Security
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.getsignal(signal.SIGINT) if main else None
+    if main:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # inherited by the worker processes started now
+    try:
+        return LocalCluster(
+            security=Security.temporary(),
+            protocol="tls://",
+            n_workers=workers or os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            # No dashboard; the scheduler's small HTTP server (health routes) on a free loopback port, not 8787
+            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+            silence_logs=logging.CRITICAL if quiet else logging.WARNING,
+        )
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
 
 
 @contextmanager
@@ -89,8 +114,9 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
     if scheduler is not None:
         try:
             c = Client(scheduler, timeout="20s")
-        except OSError as exc:
-            raise CosimError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+        except (OSError, TypeError) as exc:  # TypeError: a tls:// address without TLS credentials
+            raise CosimError(f"cannot reach the Dask scheduler at {scheduler}: {exc} (for tls://, give the "
+                             "credentials in Dask's configuration: docs/SWEEPS.md)") from None  # fmt: skip
         try:
             yield c
         finally:
@@ -103,6 +129,43 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
     finally:
         c.close()
         cluster.close()
+
+
+def task_key(study: Study, sample: Sample, session: str) -> str:
+    """The Dask key of a sample's task in one session of a sweep."""
+    return f"auv-cosim-{study.name}-{sample.index}-{sample.key}-{session}"
+
+
+class SweepProgress:
+    """The sweep's progress on stderr: a tqdm bar on a terminal; elsewhere a plain line every ``interval``
+    seconds; nothing when disabled or ``quiet``."""
+
+    def __init__(self, total: int, initial: int, label: str, enabled: bool = True, quiet: bool = False,
+                 interval: float = 10.0) -> None:  # fmt: skip
+        from tqdm import tqdm
+
+        self.total, self.n, self.label, self.failed = total, initial, label, 0
+        self.terminal = sys.stderr.isatty()
+        self.plain = enabled and not quiet and not self.terminal
+        self.interval = interval
+        self._t0 = self._last = time.monotonic()
+        self.bar = tqdm(total=total, initial=initial, desc=label, unit="run", file=sys.stderr, dynamic_ncols=True,
+                        smoothing=0.05, disable=not (enabled and not quiet and self.terminal))  # fmt: skip
+
+    def update(self, failed: int) -> None:
+        self.n += 1
+        self.bar.update(1)
+        if failed != self.failed:
+            self.failed = failed
+            self.bar.set_postfix(failed=failed, refresh=False)
+        now = time.monotonic()
+        if self.plain and now - self._last >= self.interval:
+            self._last = now
+            print(f"{self.label}: {self.n}/{self.total} runs ({self.failed} failed) in {now - self._t0:.0f} s",
+                  file=sys.stderr, flush=True)  # fmt: skip
+
+    def close(self) -> None:
+        self.bar.close()
 
 
 def _row(sample: Sample, outcome: dict[str, Any]) -> dict[str, Any]:
@@ -128,6 +191,7 @@ def run_sweep(
     flush_seconds: float = 5.0,
     max_in_flight: int | None = None,
     quiet: bool = True,
+    quiet_progress: bool = False,
 ) -> SweepSummary:
     """Run every sample of ``study`` not yet done in ``out`` and return what happened.
 
@@ -137,15 +201,18 @@ def run_sweep(
     disk; the summary then has ``interrupted`` set.
     """
     from distributed import as_completed
-    from tqdm import tqdm
 
     out = Path(out) if out is not None else default_out(study)
-    samples = study.all_samples()
-    keys = {s.index: s.key for s in samples}
-    store, done = ResultsFile.open(out, study.columns(), study.describe(), keys, resume=resume, force=force,
+    total = study.n_samples
+
+    def key_of(index: int) -> str | None:
+        return study.sample(index).key if 0 <= index < total else None
+
+    created = not os.path.lexists(out)
+    store, done = ResultsFile.open(out, study.columns(), study.describe(), key_of, resume=resume, force=force,
                                    flush_rows=flush_rows, flush_seconds=flush_seconds)  # fmt: skip
-    todo = [s for s in samples if s.index not in done]
-    summary = SweepSummary(out, len(samples), skipped=len(done))
+    todo = study.iter_samples(skip=done)  # made as they are submitted, not as a list
+    summary = SweepSummary(out, total, skipped=len(done))
     started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     t_connect = t0 = time.perf_counter()
     bar = None
@@ -161,12 +228,11 @@ def run_sweep(
             t0 = time.perf_counter()
             summary.startup_s = t0 - t_connect
             if log is not None:
-                log(f"sweep {study.name!r}: {len(samples)} samples ({len(study.cases)} case(s) x "
+                log(f"sweep {study.name!r}: {total} samples ({len(study.cases)} case(s) x "
                     f"{study.n_points} grid point(s) x {study.samples} draw(s)); {len(done)} already done, "
-                    f"{len(todo)} to run on {summary.workers} worker(s) at {summary.scheduler}; "
+                    f"{total - len(done)} to run on {summary.workers} worker(s) at {summary.scheduler}; "
                     f"results: {out}")  # fmt: skip
-            bar = tqdm(total=len(samples), initial=len(done), desc=study.name, unit="run", disable=not progress,
-                       file=sys.stderr, dynamic_ncols=True, smoothing=0.05)  # fmt: skip
+            bar = SweepProgress(total, len(done), study.name, enabled=progress, quiet=quiet_progress)
             try:
                 _drive(c, study, todo, store, summary, bar, on_row, max_in_flight, as_completed)
             finally:
@@ -175,8 +241,13 @@ def run_sweep(
                 summary.worker_caches = c.run(cache_stats)
             except Exception:  # statistics only; a worker may be going away
                 summary.worker_caches = {}
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C, or a SIGTERM the caller turned into one (with a signum)
         summary.interrupted = True
+        summary.signal = getattr(exc, "signum", signal.SIGINT)
+    except CosimError:
+        if created and store.written == 0:  # e.g. no cluster to run on: leave no empty results behind
+            store.discard()
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -196,6 +267,7 @@ def _drive(client, study, todo, store, summary, bar, on_row, max_in_flight, as_c
     from distributed import KilledWorker
 
     pending = iter(todo)
+    session = uuid.uuid4().hex[:8]  # task keys of one session: a resubmitted sample never meets its cancelled twin
     running: dict[str, Sample] = {}
     futures: dict[str, Any] = {}
     queue = as_completed()
@@ -212,7 +284,7 @@ def _drive(client, study, todo, store, summary, bar, on_row, max_in_flight, as_c
             sample = next(pending, None)
             if sample is None:
                 return
-            key = f"auv-cosim-{study.name}-{sample.index}-{sample.key}"
+            key = task_key(study, sample, session)
             future = client.submit(run_sample, study.task(sample), key=key, pure=False)
             running[future.key] = sample
             futures[future.key] = future
@@ -242,9 +314,7 @@ def _drive(client, study, todo, store, summary, bar, on_row, max_in_flight, as_c
                 summary.lost += 1
             else:
                 summary.errors += 1
-            bar.update(1)
-            if summary.failed + summary.errors + summary.lost:
-                bar.set_postfix(failed=summary.failed + summary.errors + summary.lost, refresh=False)
+            bar.update(summary.failed + summary.errors + summary.lost)
             if on_row is not None:
                 on_row(row)
             refill()

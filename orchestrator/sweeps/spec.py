@@ -45,8 +45,20 @@ FIXED_KEYS = {"parameter_sets", "values"}
 PLOT_KEYS = {"metrics", "title"}
 # The columns that describe a sample in a results file; inputs and metrics follow.
 ROW_COLUMNS = ("sample", "case", "draw", "point", "key", "status", "error", "wall_time_s", "worker")
+MAX_SAMPLES = 1_000_000
+"""Samples a study may have unless told otherwise (``max_samples``, ``--max-samples``): a million runs are days
+on a cluster; 10^9 is a typo in ``samples`` or a grid."""
+
+
 class StudyError(CosimError):
     """A study file that is malformed or names something that does not exist."""
+
+
+def _plain_name(name: str) -> bool:
+    return (
+        bool(name) and name not in (".", "..") and not name.startswith(".")
+        and not any(c in name for c in "/\\:") and all(c.isprintable() for c in name)
+    )  # fmt: skip
 
 
 def _scalar_type(value: Any) -> str | None:
@@ -218,7 +230,14 @@ class Study:
         return Sample(index, case.name, draw, point, inputs, key)
 
     def all_samples(self) -> list[Sample]:
-        return [self.sample(i) for i in range(self.n_samples)]
+        return list(self.iter_samples())
+
+    def iter_samples(self, skip=()):
+        """The samples in index order, made one at a time (a study of a million samples is not a list in
+        memory), leaving out the indices in ``skip``."""
+        for i in range(self.n_samples):
+            if i not in skip:
+                yield self.sample(i)
 
     def task(self, sample: Sample) -> SampleTask:
         case = next(c for c in self.cases if c.name == sample.case)
@@ -421,17 +440,30 @@ def _preset_file(reader: _Reader, system_path: Path, preset: str, where: str) ->
     return path
 
 
-def load_study(path: str | Path, samples: int | None = None, analysis: Analysis | None = None) -> Study:
+def load_study(path: str | Path, samples: int | None = None, analysis: Analysis | None = None,
+               max_samples: int | None = MAX_SAMPLES) -> Study:  # fmt: skip
     """Read and check a study file; ``samples`` overrides its ``study.samples``; ``analysis`` is the one used
-    when the file names none (default: :data:`~orchestrator.sweeps.analysis.COLUMN_STATISTICS`)."""
+    when the file names none (default: :data:`~orchestrator.sweeps.analysis.COLUMN_STATISTICS`); a study of
+    more than ``max_samples`` samples is refused (None: no limit)."""
     path = Path(path)
     if not path.is_file():
         raise StudyError("study file not found", file=path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise StudyError(f"not valid TOML: {exc}", file=path) from None
-    return parse_study(data, path, samples, analysis)
+    except UnicodeDecodeError as exc:
+        raise StudyError(f"not UTF-8 text (byte {exc.start}: {exc.reason})", file=path) from None
+    except OSError as exc:
+        raise StudyError(f"cannot be read: {exc.strerror or exc}", file=path) from None
+    study = parse_study(data, path, samples, analysis)
+    if max_samples is not None and study.n_samples > max_samples:
+        raise StudyError(
+            f"{study.n_samples} samples ({len(study.cases)} case(s) x {study.n_points} grid point(s) x {study.samples} "
+            f"draw(s)) are more than the limit of {max_samples}: split the study, or raise the limit (--max-samples)",
+            file=path,
+        )  # fmt: skip
+    return study
 
 
 def parse_study(
@@ -445,6 +477,9 @@ def parse_study(
         raise r.fail("study", _MISSING, "the [study] table is required")
     study = r.table(data["study"], "study", STUDY_KEYS)
     name = r.string(study, "name", "study", default=path.stem)
+    if not _plain_name(name):
+        raise r.fail("study.name", name, "must be a plain file name (it names the results file): no folder, no "
+                                          "path separator, no '..', no control character")  # fmt: skip
     description = r.string(study, "description", "study", default="") or ""
     n_draws = r.integer(study, "samples", "study", default=1, minimum=1)
     if samples is not None:

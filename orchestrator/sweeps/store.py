@@ -24,12 +24,12 @@ import datetime as _dt
 import io
 import json
 import os
-import shutil
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..outputs import FolderLock, check_destination, make_folder, open_exclusive, open_text, private_name, write_atomic
 from .spec import StudyError
 
 DONE = ("completed", "failed")
@@ -54,9 +54,29 @@ def read_meta(path: str | Path) -> dict[str, Any]:
 
 
 def _write_json(path: Path, data: Mapping[str, Any]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=str) + "\n")
-    os.replace(tmp, path)
+    write_atomic(path, json.dumps(data, indent=2, default=str) + "\n")
+
+
+def _remove_previous(path: Path) -> None:
+    """What ``--force`` removes: a results file and its study.json, or the part files and _study.json of a
+    Parquet folder; never a folder tree, never a file the sweep did not write."""
+    if path.is_symlink() or path.is_file():
+        if is_parquet(path):
+            raise StudyError("is a file, not a Parquet results folder: --force does not replace it", file=path)
+        path.unlink()
+    elif path.is_dir():
+        if not is_parquet(path):
+            raise StudyError("is a folder: --force replaces a results file, never a folder (name a .csv file, or "
+                             "a .parquet folder)", file=path)  # fmt: skip
+        ours = [p for p in path.iterdir() if p.name == "_study.json" or (p.name.startswith(("part-", ".part-"))
+                and p.suffix in (".parquet", ".tmp"))]  # fmt: skip
+        others = sorted(p.name for p in path.iterdir() if p not in ours and not p.name.endswith(".lock"))
+        if others:
+            raise StudyError(f"holds files a sweep did not write ({', '.join(others[:3])}): --force removes only "
+                             "a sweep's own files: remove them, or choose another --out", file=path)  # fmt: skip
+        for part in ours:
+            part.unlink()
+    meta_path(path).unlink(missing_ok=True)
 
 
 # ---------------------------------------------------------------------------------------------- CSV
@@ -181,6 +201,8 @@ class ResultsFile:
         self._file = None
         self._seq = 0
         self.written = 0
+        self._lock: FolderLock | None = None
+        self._discarded = False
 
     @classmethod
     def open(
@@ -188,17 +210,37 @@ class ResultsFile:
         path: str | Path,
         columns: Mapping[str, str],
         study: Mapping[str, Any],
-        keys: Mapping[int, str],
+        keys: Mapping[int, str] | Callable[[int], str | None],
         resume: bool = False,
         force: bool = False,
         **kw,
     ) -> tuple[ResultsFile, dict[int, dict[str, Any]]]:
         """Open for writing; with ``resume``, return the rows already done (by sample index).
 
-        ``keys`` maps each sample index of the study to its key: a row is done only if its key matches.
+        ``keys`` maps each sample index of the study to its key (or is a function that gives it, None for an
+        index the study does not have): a row is done only if its key matches. The results' folder is locked
+        (``.<name>.lock``) until :meth:`close`: a second sweep writing the same results is refused.
         """
         path = Path(path)
-        exists = path.exists()
+        check_destination(path.parent)
+        if path.name in ("", ".", "..") or path.name.startswith("."):
+            raise StudyError("not a file name for results: name a .csv file or a .parquet folder", file=path)
+        make_folder(path.parent)
+        lock = FolderLock(path.parent, "sweep", name=f".{path.name}.lock").acquire()
+        try:
+            self, done = cls._open(path, columns, study, keys, resume, force, **kw)
+        except BaseException:
+            lock.release()
+            raise
+        self._lock = lock
+        return self, done
+
+    @classmethod
+    def _open(cls, path, columns, study, keys, resume, force, **kw):
+        exists = os.path.lexists(path)
+        if exists and path.is_dir() != is_parquet(path):
+            kind = "folder" if path.is_dir() else "file"
+            raise StudyError(f"is a {kind}: a .csv results file is a file, a .parquet one a folder", file=path)
         if exists and not (resume or force):
             raise StudyError("the results already exist: --resume to continue the sweep, --force to overwrite it",
                              file=path)  # fmt: skip
@@ -215,27 +257,28 @@ class ResultsFile:
                 )
             sessions = old.get("sessions", [])
             rows = _read_parquet(path, columns) if is_parquet(path) else _read_csv(path, columns)
+            key_of = keys if callable(keys) else keys.get
             for row in _last_per_sample(rows):
                 i = row["sample"]
-                if row["status"] in DONE and keys.get(i) == row["key"]:
+                if row["status"] in DONE and key_of(i) == row["key"]:
                     done[i] = row
         elif exists and force:
-            if path.is_dir():
-                shutil.rmtree(path)
-            else:
-                path.unlink()
-            meta_path(path).unlink(missing_ok=True)
+            _remove_previous(path)
         meta = {"format": FORMAT, "created": now, "study": dict(study), "columns": dict(columns),
                 "sessions": sessions}  # fmt: skip
         self = cls(path, columns, meta, **kw)
-        self._start(list(done.values()))
-        _write_json(meta_path(path), meta)
+        try:
+            self._start(list(done.values()))
+            _write_json(meta_path(path), meta)
+        except BaseException:
+            self.close()
+            raise
         return self, done
 
     def _start(self, keep: list[dict[str, Any]]) -> None:
         """A fresh file holding only ``keep`` (the compaction of a resumed sweep)."""
         if self.parquet:
-            self.path.mkdir(parents=True, exist_ok=True)
+            make_folder(self.path)
             old = _parts(self.path)
             self._seq = int(old[-1].stem.split("-")[1]) + 1 if old else 0
             if keep:
@@ -243,14 +286,10 @@ class ResultsFile:
             for part in old:  # the kept rows are safely in the new part first
                 part.unlink()
             return
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        with open(tmp, "w", newline="") as f:
-            f.write(_csv_line(list(self.columns)))
-            for row in keep:
-                f.write(_csv_line([row.get(c) for c in self.columns]))
-        os.replace(tmp, self.path)
-        self._file = open(self.path, "a", newline="")
+        make_folder(self.path.parent)
+        write_atomic(self.path, "".join([_csv_line(list(self.columns))]
+                                        + [_csv_line([row.get(c) for c in self.columns]) for row in keep]))  # fmt: skip
+        self._file = open_text(self.path, append=True)
 
     def _write_part(self, rows: list[dict[str, Any]]) -> None:
         import pyarrow as pa
@@ -259,8 +298,9 @@ class ResultsFile:
         table = pa.Table.from_pylist([{c: row.get(c) for c in self.columns} for row in rows],
                                      schema=_schema(self.columns))  # fmt: skip
         final = self.path / f"part-{self._seq:06d}.parquet"
-        tmp = self.path / f".part-{self._seq:06d}.tmp"
-        pq.write_table(table, tmp)
+        tmp = private_name(self.path / f"part-{self._seq:06d}")
+        with open_exclusive(tmp) as f:
+            pq.write_table(table, f)
         os.replace(tmp, final)
         self._seq += 1
 
@@ -282,11 +322,26 @@ class ResultsFile:
             self._file.flush()
         self._last_flush = time.monotonic()
 
+    def discard(self) -> None:
+        """Close and remove what this (new, still empty) results file wrote."""
+        self.close()
+        self._discarded = True
+        _remove_previous(self.path)
+        if self.parquet and self.path.is_dir() and not any(self.path.iterdir()):
+            self.path.rmdir()
+
     def close(self, session: Mapping[str, Any] | None = None) -> None:
-        self.flush()
-        if self._file is not None:
-            self._file.close()
-            self._file = None
-        if session is not None:
-            self.meta["sessions"].append(dict(session))
-            _write_json(meta_path(self.path), self.meta)
+        if self._discarded:
+            return
+        try:
+            self.flush()
+            if self._file is not None:
+                self._file.close()
+                self._file = None
+            if session is not None:
+                self.meta["sessions"].append(dict(session))
+                _write_json(meta_path(self.path), self.meta)
+        finally:
+            if self._lock is not None:
+                self._lock.release()
+                self._lock = None
