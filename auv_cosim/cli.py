@@ -146,7 +146,8 @@ def default_run_out(system: str | Path, parameter_sets, assignments) -> Path:
     stem = Path(system).stem
     if not parameter_sets and not assignments:
         return Path("results") / stem
-    given = {"parameter_sets": [str(Path(p).resolve()) for p in parameter_sets], "set": sorted(assignments)}
+    given = {"parameter_sets": [str(Path(p).resolve()) for p in parameter_sets],
+             "set": sorted((k, repr(v)) for k, v in assignments.items())}
     digest = hashlib.sha256(json.dumps(given, sort_keys=True).encode()).hexdigest()[:8]
     return Path("results") / f"{stem}_{digest}"
 

@@ -276,22 +276,25 @@ class FmuLog(Observer):
     def log(self, component: str, status: int, category: str, message: str) -> None:
         if self._failed is not None:
             return
-        if self._size >= self.limit:
+        if self._size >= self.limit - 1:
             self._dropped += 1
             return
         line = f"[{component}] status {status} ({category}): {message}\n"
+        size = len(line.encode("utf-8"))
         try:
             if self._file is None:
                 self._open()
-            if self._size + len(line) > self.limit:
-                line = line[: max(0, self.limit - self._size)].rstrip("\n") + "\n"
+            if self._size + size > self.limit:  # the last line that fits, cut (by bytes) to the limit
+                cut = line.encode("utf-8")[: max(0, self.limit - self._size - 1)]
+                line = cut.decode("utf-8", "ignore") + "\n"
+                size = len(line.encode("utf-8"))
                 self._dropped += 1
             self._file.write(line)
         except OSError as exc:  # an FMU's message is no reason to stop the run: finish reports it
             self._failed = RecordingError(os_error(exc, self.path).message, file=self.path)
         except CosimError as exc:
             self._failed = RecordingError(exc.message, file=self.path)
-        self._size += len(line)
+        self._size += size
 
     def finish(self, status: dict[str, Any]) -> None:
         if self._file is not None:
@@ -301,9 +304,9 @@ class FmuLog(Observer):
                 self._failed = self._failed or RecordingError(os_error(exc, self.path).message, file=self.path)
             self._file = None
         notes = status.setdefault("notes", [])
-        if self._size >= self.limit:
+        if self._dropped:
             notes.append(f"fmu.log stopped at its limit of {self.limit / 2**20:g} MiB: {self._dropped} later "
-                         "message(s) were not written")  # fmt: skip
+                         "message(s) were cut or not written")  # fmt: skip
         if self._failed is not None:
             notes.append(f"fmu.log is incomplete: {self._failed}")
 

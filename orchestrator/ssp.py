@@ -16,6 +16,7 @@ be silently dropped.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -124,6 +125,9 @@ def _parse(path: Path, schema: str, what: str) -> etree._Element:
         tree = etree.parse(str(path), etree.XMLParser(remove_blank_text=True, resolve_entities=False, no_network=True))
     except etree.XMLSyntaxError as exc:
         raise SystemFileError(f"malformed XML: {exc.msg}", file=path, line=exc.lineno) from None
+    except OSError as exc:  # lxml reports bytes that are not in the declared encoding (invalid UTF-8) so
+        raise SystemFileError(f"cannot be read: {str(exc).removeprefix(f'Error reading file {str(path)!r}: ')}",
+                              file=path) from None  # fmt: skip
     validator = _schema(schema)
     if not validator.validate(tree):
         err = validator.error_log[0]
@@ -149,6 +153,9 @@ def _typed_value(element: etree._Element, name: str, file: Path) -> ParameterVal
         try:
             if kind == "Real":
                 value: Any = float(text)
+                if math.isinf(value) and "inf" not in text.lower():
+                    raise SystemFileError(f"parameter {name!r}: {text} is outside the range of a Real (a 64-bit "
+                                          "float: at most 1.8e308)", file=file, line=child.sourceline)  # fmt: skip
             elif kind in ("Integer",):
                 value = int(text)
             elif kind == "Boolean":

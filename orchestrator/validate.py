@@ -3,6 +3,7 @@ files (every connection resolves, types and causalities match, no algebraic loop
 
 from __future__ import annotations
 
+import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -18,7 +19,10 @@ def check_fmu(path: Path, step: float | None = None) -> list[str]:
         archive = FmuArchive(path)
     except CosimError as exc:
         return [exc.message]
-    problems = list(validate_fmu(str(path)))
+    try:
+        problems = list(validate_fmu(str(path)))
+    except Exception as exc:  # fmpy's validator on an archive ours accepted; its own failure is a finding too
+        problems = [f"fmpy's validation failed: {type(exc).__name__}: {exc}"]
     try:
         inputs = {v.name for v in archive.md.modelVariables if v.causality == "input"}
         undeclared = [u.variable.name for u in archive.md.outputs if u.dependencies is None and inputs]
@@ -70,13 +74,18 @@ def check_system(path: Path) -> list[str]:
 def validate_paths(paths: Sequence[Path], log=print) -> int:
     """Check each file; return how many have problems."""
     bad = 0
-    for path in paths:
-        if path.suffix == ".fmu":
-            problems = check_fmu(path)
-        elif path.suffix == ".ssd":
-            problems = check_system(path)
-        else:
-            problems = ["not an .fmu or .ssd file"]
+    for path in paths:  # each file is checked and reported, whatever the files before it held
+        try:
+            if path.suffix == ".fmu":
+                problems = check_fmu(path)
+            elif path.suffix == ".ssd":
+                problems = check_system(path)
+            else:
+                problems = ["not an .fmu or .ssd file"]
+        except CosimError as exc:
+            problems = [str(exc)]
+        except (OSError, zipfile.BadZipFile) as exc:  # an unreadable file (fmpy's own checks open it again)
+            problems = [f"cannot be read: {exc}"]
         if problems:
             bad += 1
         if log:

@@ -143,3 +143,61 @@ def claims_huge_size(source: Path, dest: Path, entries: int = 1100) -> Path:
         at = data.find(b"PK\x01\x02", at + 4)
     dest.write_bytes(bytes(data))
     return dest
+
+
+def hostile_system(path: Path, fmu: Path, mode: int = 0, trigger: float = 0.25, stop: float = 1.0, step: float = 0.1,
+                   **extra) -> Path:  # fmt: skip
+    """A system of one Hostile instance ``h`` in the given mode (see tests/test_fmus/hostile.c)."""
+    from orchestrator.ssp import write_ssd
+
+    write_ssd(path, "hostile", {"h": str(fmu)}, [], {"h": {"mode": mode, "trigger_time": trigger, **extra}},
+              stop_time=stop, step_size=step)  # fmt: skip
+    return path
+
+
+def _patch_headers(path: Path, name: str, edit) -> Path:
+    """Apply ``edit(data, offset, header_kind)`` to the local and central headers of entry ``name``."""
+    data = bytearray(path.read_bytes())
+    encoded = name.encode()
+    for signature, kind, name_at in ((b"PK\x03\x04", "local", 30), (b"PK\x01\x02", "central", 46)):
+        at = data.find(signature)
+        while at != -1:
+            n_at = at + (26 if kind == "local" else 28)
+            length = int.from_bytes(data[n_at : n_at + 2], "little")
+            if bytes(data[at + name_at : at + name_at + length]) == encoded:
+                edit(data, at, kind)
+            at = data.find(signature, at + 4)
+    path.write_bytes(bytes(data))
+    return path
+
+
+def with_bad_crc(source: Path, dest: Path, name: str = "modelDescription.xml") -> Path:
+    """A copy whose entry ``name`` has a wrong CRC-32 in both headers (its data is intact)."""
+    shutil.copy(source, dest)
+
+    def edit(data, at, kind):
+        field = at + (14 if kind == "local" else 16)
+        data[field] ^= 0xFF
+
+    return _patch_headers(dest, name, edit)
+
+
+def with_method(source: Path, dest: Path, method: int, name: str = "modelDescription.xml") -> Path:
+    """A copy whose entry ``name`` claims compression method ``method`` (e.g. 99, AES; 14, LZMA)."""
+    shutil.copy(source, dest)
+
+    def edit(data, at, kind):
+        field = at + (8 if kind == "local" else 10)
+        data[field : field + 2] = method.to_bytes(2, "little")
+
+    return _patch_headers(dest, name, edit)
+
+
+def encrypted(source: Path, dest: Path, name: str = "modelDescription.xml") -> Path:
+    """A copy whose entry ``name`` has the "encrypted" flag set (zipfile then asks for a password)."""
+    shutil.copy(source, dest)
+
+    def edit(data, at, kind):
+        data[at + (6 if kind == "local" else 8)] |= 0x01
+
+    return _patch_headers(dest, name, edit)

@@ -13,7 +13,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hostile import build_hostile_c_fmu, claims_huge_size, rewrite, with_symlink, zip_bomb
+from hostile import (
+    build_hostile_c_fmu,
+    claims_huge_size,
+    encrypted,
+    hostile_system,
+    rewrite,
+    with_bad_crc,
+    with_method,
+    with_symlink,
+    zip_bomb,
+)
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from systems_for_tests import loop_system
@@ -21,7 +31,7 @@ from systems_for_tests import loop_system
 from orchestrator.errors import CosimError, FmuCallError, FmuLoadError, StepTimeoutError, SystemFileError
 from orchestrator.execution import EXIT_STUCK, Execution, RunSettings, simulate
 from orchestrator.observers import output_observers
-from orchestrator.ssp import read_ssd, write_ssd
+from orchestrator.ssp import read_ssd
 
 ROOT = Path(__file__).resolve().parent.parent
 SYSTEMS = ROOT / "systems"
@@ -30,12 +40,6 @@ SYSTEMS = ROOT / "systems"
 @pytest.fixture(scope="module")
 def hostile(tmp_path_factory) -> Path:
     return build_hostile_c_fmu(tmp_path_factory.mktemp("hostile"))
-
-
-def hostile_system(path: Path, fmu: Path, mode: int, trigger: float = 0.25, stop: float = 1.0, **extra) -> Path:
-    write_ssd(path, "hostile", {"h": str(fmu)}, [], {"h": {"mode": mode, "trigger_time": trigger, **extra}},
-              stop_time=stop, step_size=0.1)  # fmt: skip
-    return path
 
 
 def recorded_times(out: Path) -> list[float]:
@@ -48,18 +52,17 @@ def test_the_c_disturbance_swapped_in_by_its_source_gives_the_same_trajectory(tm
 
     build_c_fmu(ROOT / "build" / "fmus")
     python_ssd = SYSTEMS / "dlismc.ssd"
-    c_ssd = SYSTEMS / "_swap_test_dlismc_c.ssd"  # beside the original, so its relative paths still resolve
+    c_ssd = tmp_path / "dlismc_c.ssd"  # in the test's folder (never in the repository), its sources made absolute
     text = python_ssd.read_text()
     assert text.count('source="../build/fmus/Disturbance.fmu"') == 1
-    c_ssd.write_text(text.replace('source="../build/fmus/Disturbance.fmu"', 'source="../build/fmus/DisturbanceC.fmu"'))
-    try:
-        runs = [simulate(path, record=["plant.*", "disturbance.*"]) for path in (python_ssd, c_ssd)]
-        info = Execution(c_ssd)
-        info.load()
-        assert info.archives["disturbance"].model_identifier == "DisturbanceC"
-        info.close()
-    finally:
-        c_ssd.unlink()
+    text = text.replace('source="../build/fmus/Disturbance.fmu"', 'source="../build/fmus/DisturbanceC.fmu"')
+    c_ssd.write_text(text.replace('source="../', f'source="{ROOT}/').replace('source="parameters/',
+                                                                             f'source="{SYSTEMS}/parameters/'))
+    runs = [simulate(path, record=["plant.*", "disturbance.*"]) for path in (python_ssd, c_ssd)]
+    info = Execution(c_ssd)
+    info.load()
+    assert info.archives["disturbance"].model_identifier == "DisturbanceC"
+    info.close()
     py, c = runs
     assert len(py) == len(c) == 10001
     for name in ("plant.x", "plant.y", "plant.z", "plant.phi", "plant.theta", "plant.psi", "disturbance.tau_d_u"):
@@ -72,6 +75,7 @@ def hostile_archives(tmp: Path, good: Path) -> dict[str, tuple[Path, str]]:
     text = tmp / "text.fmu"
     text.write_text("not an FMU")
     schema_invalid = md.replace(b'fmiVersion="2.0"', b'fmiVersion="2.0" bogus="1"')
+    evil = md.replace(b'modelIdentifier="MasterTestGain"', b'modelIdentifier="../../../../tmp/Evil"')
     slip, absolute = {"resources/../../evil.txt": b"x"}, {"/tmp/auvcosim_evil.txt": b"x"}
     return {
         "zip-slip": (rewrite(good, tmp / "slip.fmu", add=slip), "escapes the extraction folder"),
@@ -85,13 +89,22 @@ def hostile_archives(tmp: Path, good: Path) -> dict[str, tuple[Path, str]]:
         "no-binary": (rewrite(good, tmp / "nobin.fmu", drop="binaries/"), "no binary for this platform"),
         "zip-bomb": (zip_bomb(good, tmp / "bomb.fmu"), "compression ratio"),
         "huge-claim": (claims_huge_size(good, tmp / "huge.fmu"), "would extract to"),
+        "bad-crc": (with_bad_crc(good, tmp / "crc.fmu"), "damaged archive: Bad CRC-32"),
+        "unknown-method": (with_method(good, tmp / "method.fmu", 99), "uses compression method 99"),
+        "lzma": (with_method(good, tmp / "lzma.fmu", zipfile.ZIP_LZMA), "uses compression method 14"),
+        "encrypted": (encrypted(good, tmp / "enc.fmu"), "'modelDescription.xml' is encrypted"),
+        "file-folder-clash": (rewrite(good, tmp / "clash.fmu", add={"resources/a": b"x", "resources/a/b": b"y"}),
+                              "'resources/a' is both a file and a folder"),
+        "evil-identifier": (rewrite(good, tmp / "evil.fmu", drop="binaries/", replace={"modelDescription.xml": evil}),
+                            "is not a plain file name"),
     }  # fmt: skip
 
 
 @pytest.mark.parametrize(
     "kind",
     ["zip-slip", "absolute", "symlink", "not-a-zip", "no-model-description", "malformed-md", "schema-invalid-md",
-     "no-binary", "zip-bomb", "huge-claim"],
+     "no-binary", "zip-bomb", "huge-claim", "bad-crc", "unknown-method", "lzma", "encrypted", "file-folder-clash",
+     "evil-identifier"],
 )  # fmt: skip
 def test_a_hostile_archive_is_refused_before_extraction_and_nothing_is_left(tmp_path, blocks, kind, monkeypatch):
     archives = hostile_archives(tmp_path, blocks["MasterTestGain"])
@@ -270,7 +283,11 @@ def test_validate_accepts_a_foreign_c_fmu_and_flags_hostile_archives(tmp_path, h
     assert main(["validate", str(hostile)]) == 0
     assert f"ok: {hostile}" in capsys.readouterr().out
     archives = hostile_archives(tmp_path, blocks["MasterTestGain"])
-    bad = [archives[k][0] for k in ("zip-slip", "no-binary", "schema-invalid-md")]
-    assert main(["validate", *map(str, bad)]) == 1
+    kinds = ("zip-slip", "no-binary", "schema-invalid-md", "bad-crc", "encrypted", "file-folder-clash",
+             "evil-identifier")  # fmt: skip
+    bad = [archives[k][0] for k in kinds]
+    assert main(["validate", *map(str, bad), str(hostile)]) == 1  # every file reported, not only the first
     out = capsys.readouterr().out
-    assert out.count("PROBLEMS:") == 3 and "escapes the extraction folder" in out and "3 with problems" in out
+    assert out.count("PROBLEMS:") == len(kinds) and f"{len(kinds)} with problems" in out and f"ok: {hostile}" in out
+    for kind in kinds:
+        assert archives[kind][1] in out, kind

@@ -12,11 +12,10 @@ import time
 from pathlib import Path
 
 import pytest
-from hostile import build_hostile_c_fmu
+from hostile import build_hostile_c_fmu, hostile_system
 
 from auv_cosim.cli import Exit
 from orchestrator.results import read_results
-from orchestrator.ssp import write_ssd
 
 CLI = Path(sys.executable).parent / "auv-cosim"
 ROOT = Path(__file__).resolve().parent.parent
@@ -25,13 +24,6 @@ ROOT = Path(__file__).resolve().parent.parent
 @pytest.fixture(scope="module")
 def hostile(tmp_path_factory) -> Path:
     return build_hostile_c_fmu(tmp_path_factory.mktemp("hostile"))
-
-
-def hostile_system(path: Path, fmu: Path, mode: int = 0, trigger: float = 0.25, stop: float = 1.0,
-                   step: float = 0.1) -> Path:  # fmt: skip
-    write_ssd(path, "hostile", {"h": str(fmu)}, [], {"h": {"mode": mode, "trigger_time": trigger}},
-              stop_time=stop, step_size=step)  # fmt: skip
-    return path
 
 
 def start(args: list[str], tmp: Path, **env) -> subprocess.Popen:
