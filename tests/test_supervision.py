@@ -197,3 +197,32 @@ def test_ctrl_c_on_compare_stops_every_worker_and_exits_130(tmp_path, fmu_paths,
     assert len(started) == 2
     for run in started:  # each stopped run says so in its own run.json
         assert run_json(Path(run["task"]["out_dir"]))["status"] == "interrupted"
+
+
+def test_ctrl_c_on_a_sweep_is_one_line_not_the_workers_tracebacks(tmp_path, fmu_paths):
+    spec = tmp_path / "s.toml"
+    spec.write_text(f"""
+[study]
+name = "cc"
+analysis = "auv_cosim.metrics:TRACKING"
+system = "{ROOT / "systems" / "pid.ssd"}"
+samples = 40
+seed = 1
+stop_time = 20.0
+metrics = ["position.iae"]
+[random]
+"disturbance.phase_u" = {{ distribution = "uniform", low = 0.0, high = 1.0 }}
+""")
+    out = tmp_path / "cc.csv"
+    proc = start(["sweep", str(spec), "--out", str(out), "--workers", "2", "--no-build"], tmp_path)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (out.is_file() and out.read_text().count("\n") >= 2):
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.1)
+    below = descendants(proc.pid)
+    os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C reaches the sweep and its cluster's processes
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == Exit.INTERRUPTED, stderr
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr[-3000:]
+    assert [line for line in stdout.splitlines() if line.startswith("sweep interrupted: ")]
+    assert not alive(below)
