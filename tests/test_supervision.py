@@ -26,13 +26,29 @@ def hostile(tmp_path_factory) -> Path:
     return build_hostile_c_fmu(tmp_path_factory.mktemp("hostile"))
 
 
+STARTED: list[subprocess.Popen] = []
+
+
+@pytest.fixture(autouse=True)
+def no_leftovers():
+    """A test that fails half-way leaves no command running (its simulations follow it: PR_SET_PDEATHSIG)."""
+    yield
+    while STARTED:
+        proc = STARTED.pop()
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate(timeout=30)
+
+
 def start(args: list[str], tmp: Path, **env) -> subprocess.Popen:
     """`auv-cosim ARGS` in a session of its own (as a shell starts a job: a terminal's Ctrl-C reaches its
     process group), with TMPDIR in the test's folder, so leaked extraction folders show."""
     scratch = tmp / "scratch"
     scratch.mkdir(exist_ok=True)
-    return subprocess.Popen([str(CLI), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    proc = subprocess.Popen([str(CLI), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, env={**os.environ, "TMPDIR": str(scratch), **env})  # fmt: skip
+    STARTED.append(proc)
+    return proc
 
 
 def run_json(out: Path) -> dict:

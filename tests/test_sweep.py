@@ -239,15 +239,33 @@ def tls_credentials(sec):
         yield
 
 
-def test_the_local_cluster_refuses_a_client_without_its_credentials(client):
-    from distributed.security import Security
+INTRUDER = """
+import asyncio, sys
+from distributed.comm import connect
+from distributed.security import Security
 
-    address = client.scheduler.address
-    for intruder in ({}, {"security": Security.temporary()}):  # no certificate; a certificate of another CA
-        with pytest.raises((OSError, TypeError)):
-            distributed.Client(address, timeout="3s", **intruder)
-    with pytest.raises(OSError):
-        distributed.Client(address.replace("tls://", "tcp://"), timeout="3s")
+async def attempt(address, **kw):
+    comm = await asyncio.wait_for(connect(address, timeout=5, **kw), 10)
+    await asyncio.wait_for(comm.write({"op": "identity"}), 10)
+    return await asyncio.wait_for(comm.read(), 10)
+
+address = sys.argv[1]
+for label, addr, kw in [("no certificate", address, {}),
+                        ("another CA", address, Security.temporary().get_connection_args("client")),
+                        ("plain tcp", address.replace("tls://", "tcp://"), {})]:
+    try:
+        asyncio.run(attempt(addr, **kw))
+        print(label, "CONNECTED")
+    except BaseException as exc:
+        print(label, "refused", type(exc).__name__)
+"""
+
+
+def test_the_local_cluster_refuses_a_client_without_its_credentials(client):
+    proc = subprocess.run([sys.executable, "-c", INTRUDER, client.scheduler.address], capture_output=True, text=True,
+                          timeout=120)  # fmt: skip
+    lines = proc.stdout.strip().splitlines()
+    assert len(lines) == 3 and all(" refused " in line for line in lines), proc.stdout + proc.stderr
     assert client.submit(sum, [1, 2]).result() == 3  # while the sweep's own client works
 
 
