@@ -27,7 +27,10 @@ def _formatter(code):
     return lambda v: str(int(v))
 
 
-def _append(fd, data):
+def append_rows(fd, data):
+    """Write ``data`` (whole rows) at the end of ``fd``. If a write fails (a full disk), cut the file back to
+    its last whole row, so that it holds every row written completely and no partial one, and return the
+    OSError; None when all was written. (Also used by the in-process recorder, orchestrator.observers.)"""
     start = os.lseek(fd, 0, os.SEEK_END)
     done = 0
     view = memoryview(data)
@@ -39,7 +42,14 @@ def _append(fd, data):
             os.ftruncate(fd, start + data.rfind(b"\n", 0, done) + 1)
         except OSError:
             pass
-        sys.stderr.write(f"errno:{exc.errno}\n")
+        return exc
+    return None
+
+
+def _append(fd, data):
+    error = append_rows(fd, data)
+    if error is not None:
+        sys.stderr.write(f"errno:{error.errno}\n")
         sys.stderr.flush()
         sys.exit(3)
 

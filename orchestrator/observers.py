@@ -35,6 +35,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from .csv_writer import append_rows
 from .errors import CosimError
 from .outputs import make_folder, open_new, open_text, os_error, reserve_space, write_atomic
 
@@ -60,22 +61,11 @@ def _hold(fd: int) -> None:
 
 
 def _append(fd: int, data: bytes, path: Path) -> None:
-    """Write ``data`` (whole rows) at the end of ``fd``; on failure cut the file back to its last whole row,
-    so that what stays on disk is every row that was written completely, and raise :class:`RecordingError`."""
-    start = os.lseek(fd, 0, os.SEEK_END)
-    done = 0
-    view = memoryview(data)
-    try:
-        while done < len(data):
-            done += os.write(fd, view[done:])
-    except OSError as exc:
-        keep = data.rfind(b"\n", 0, done) + 1
-        try:
-            os.ftruncate(fd, start + keep)
-        except OSError:
-            pass
-        error = os_error(exc, path)
-        raise RecordingError(error.message, file=path) from None
+    """Write whole rows at the end of ``fd``; on failure the file keeps every whole row (see
+    :func:`orchestrator.csv_writer.append_rows`) and :class:`RecordingError` is raised."""
+    error = append_rows(fd, data)
+    if error is not None:
+        raise RecordingError(os_error(error, path).message, file=path)
 
 
 class Observer:

@@ -195,6 +195,7 @@ def test_results_file_survives_a_kill_and_resume_keeps_only_the_samples_done(tmp
     else:  # a batch is written at once: a kill loses the batch not yet flushed, or leaves a torn temporary file
         store.write({**_rows()[0], "sample": 4, "key": "k4"})
         (out / ".part-000099.tmp").write_bytes(b"PAR1 torn")
+    store._lock.release()  # the kill ends the process, and its lock on the results with it
     _, rows = read_rows(out)
     assert [r["sample"] for r in rows] == [0, 1, 2, 3]
     assert rows[0]["a.b"] == 0.1 + 0.2 and rows[0]["position.iae"] == 1 / 3 and rows[0]["flag.f"] is True
