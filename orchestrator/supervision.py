@@ -93,7 +93,12 @@ def _child_main(target: Callable, args: tuple, shared, tmp: str, conn) -> None:
     finally:
         conn.close()
         shutil.rmtree(tmp, ignore_errors=True)
-    sys.exit(code)
+    # The work is done and handed back: end here, without the interpreter's finalization, in which
+    # pythonfmu 0.7's prebuilt library can abort (issue 13, case 12) after everything went well.
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
+        sys.stderr.flush()
+    os._exit(code)
 
 
 @dataclass

@@ -175,7 +175,17 @@ def test_the_step_timeout_covers_every_fmi_call(tmp_path, hostile, function):
     assert not list((tmp_path / "scratch").iterdir())
 
 
-def alive(pids: list[int]) -> list[int]:
+def alive(pids: list[int], wait: float = 30.0) -> list[int]:
+    """Those of ``pids`` still running after up to ``wait`` seconds (processes end asynchronously)."""
+    deadline = time.monotonic() + wait
+    while True:
+        running = _running(pids)
+        if not running or time.monotonic() > deadline:
+            return running
+        time.sleep(0.05)
+
+
+def _running(pids: list[int]) -> list[int]:
     out = []
     for p in pids:
         try:
@@ -200,7 +210,7 @@ def test_ctrl_c_on_compare_stops_every_worker_and_exits_130(tmp_path, fmu_paths,
             break
         time.sleep(0.1)
     workers = descendants(proc.pid)
-    assert len(alive(workers)) >= 2
+    assert len(_running(workers)) >= 2
     for _ in range(presses):
         os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C
     stdout, stderr = proc.communicate(timeout=60)
