@@ -125,7 +125,7 @@ class FixedStep:
         self.step_size = step_size
         self.plan: ExchangePlan | None = None
         self.row: list[Any] = []
-        self.watchdog = None  # set by the execution: a faults.Watchdog that watches each doStep
+        self.watchdog = None  # set by the execution before setup: a faults.Watchdog that watches each FMI call
         self._t0 = 0.0
 
     def exchange_plan(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file,
@@ -135,6 +135,7 @@ class FixedStep:
     def setup(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record: Sequence[tuple[str, str]],
               file: str | None = None) -> None:  # fmt: skip
         self.plan = self.exchange_plan(wiring, instances, record, file)
+        self.plan.watchdog = self.watchdog
         self.row = self.plan.row
         self._setup = (wiring, instances, record, file)
         self._steppers = [Stepper(instances[c], instances[c].handle, instances[c].stepper())
@@ -243,7 +244,7 @@ class FixedStep:
         last = inst.last_successful_time()
         position = next(k for k, other in enumerate(steppers) if other.inst is inst)
         for other, handle, step, span in steppers[position + 1 :]:  # the others finish this step
-            status = step(handle, t, h if span is None else span, 1)
+            status = other.guard.call(other, other.fmi + "DoStep", step, handle, t, h if span is None else span, 1)
             if status & NOT_OK:
                 other.time = t
                 if status == DISCARD and other.terminated():
@@ -255,6 +256,7 @@ class FixedStep:
         into_stopped = [link for link in wiring.links if link.dst == inst.name]
         final = replace(wiring, links=[link for link in wiring.links if link not in into_stopped])
         plan = self.exchange_plan(final, instances, record, file, row=self.row)
+        plan.watchdog = self.watchdog
         active = self.active_at(t_next)
         (plan if active is None else plan.restricted(active)).exchange(t_next)
         return StepRefused(inst, t, True, last, completed=True)

@@ -1,8 +1,9 @@
 """FMU archives and instances, with no assumption about who wrote the FMU.
 
 :class:`FmuArchive` treats an ``.fmu`` as untrusted input: it is checked before anything is extracted
-(a zip, no entry escaping the extraction folder, no links, a sane uncompressed size, a
-``modelDescription.xml`` that validates (fmpy's reader and schemas), co-simulation support, a plain model
+(a zip, no entry escaping the extraction folder, no links, no encrypted entry, only the stored and
+deflated methods FMI 2.0 allows, no name that is both a file and a folder, a sane uncompressed size, every
+entry's CRC, a ``modelDescription.xml`` that validates (fmpy's reader and schemas), co-simulation support, a plain model
 identifier and a binary for this platform inside the archive), extracted once into a private folder and
 removed by :meth:`FmuArchive.close`. :class:`FmuInstance` is one instance (a component) of an archive on
 the raw FMI functions of :mod:`orchestrator.fmi2`: variables by name and type, typed buffers for the
@@ -17,6 +18,8 @@ input, output or parameter of any other FMI 3.0 type (``Float32``, ``Int8`` ... 
 ``Clock``, an enumeration, which FMI 3.0 carries as Int64) or with array dimensions is refused when the
 archive is opened, naming the FMU and the variable. :func:`open_instance` makes the instance of either
 version: :class:`FmuInstance` (FMI 2.0) or :class:`Fmi3Instance`, with the same methods.
+Every FMI call of an instance goes through its call guard (:mod:`orchestrator.faults`: none, or the
+watchdog of ``--step-timeout``).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import shutil
 import stat
 import tempfile
 import zipfile
+import zlib
 from collections import deque
 from collections.abc import Iterable, Sequence
 from pathlib import Path, PurePosixPath
@@ -38,6 +42,7 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 
 from . import fmi2, fmi3
 from .errors import FmuCallError, FmuLoadError
+from .faults import NO_GUARD, CallGuard
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
@@ -47,6 +52,7 @@ the one test the hot path makes."""
 MAX_UNCOMPRESSED = 1 << 30  # 1 GiB: far above any real FMU, far below a zip bomb's claim
 MAX_RATIO = 1000  # uncompressed / compressed per entry
 MAX_ENTRIES = 100_000
+COMPRESSIONS = (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED)  # FMI 2.0 section 2.3 allows these two
 instances_created = 0  # FMU instances this process has made (a process that loaded FMUs must not fork)
 
 
@@ -67,6 +73,8 @@ def check_entries(zf: zipfile.ZipFile, path: Path, component: str | None = None,
     if len(infos) > MAX_ENTRIES:
         raise FmuLoadError(f"archive has {len(infos)} entries (limit {MAX_ENTRIES})", file=path, component=component)
     total = 0
+    files: set[PurePosixPath] = set()
+    folders: set[PurePosixPath] = set()
     for info in infos:
         name = info.filename
         pure = PurePosixPath(name.replace("\\", "/"))
@@ -75,6 +83,22 @@ def check_entries(zf: zipfile.ZipFile, path: Path, component: str | None = None,
         mode = info.external_attr >> 16
         if stat.S_ISLNK(mode):
             raise FmuLoadError(f"archive entry {name!r} is a symbolic link", file=path, component=component)
+        if info.flag_bits & 0x1:
+            raise FmuLoadError(f"archive entry {name!r} is encrypted", file=path, component=component)
+        if info.compress_type not in COMPRESSIONS:
+            raise FmuLoadError(
+                f"archive entry {name!r} uses compression method {info.compress_type}; an FMU may use only "
+                "store (0) and deflate (8)",
+                file=path,
+                component=component,
+            )
+        folders.update(pure.parents)
+        if info.is_dir():
+            folders.add(pure)
+        elif pure in files:
+            raise FmuLoadError(f"archive entry {name!r} appears twice", file=path, component=component)
+        else:
+            files.add(pure)
         total += info.file_size
         if info.file_size > 1 << 20 and info.compress_size and info.file_size / info.compress_size > MAX_RATIO:
             raise FmuLoadError(
@@ -83,6 +107,10 @@ def check_entries(zf: zipfile.ZipFile, path: Path, component: str | None = None,
                 file=path,
                 component=component,
             )
+    clash = sorted(files & folders)
+    if clash:
+        raise FmuLoadError(f"archive entry {str(clash[0])!r} is both a file and a folder", file=path,
+                           component=component)  # fmt: skip
     if total > MAX_UNCOMPRESSED:
         raise FmuLoadError(
             f"archive would extract to {total / 2**20:.0f} MiB (limit {MAX_UNCOMPRESSED / 2**20:.0f} MiB)",
@@ -121,9 +149,15 @@ class FmuArchive:
         self.sha256 = sha256_file(self.path)
         self.unzip_dir = Path(tempfile.mkdtemp(prefix="auvcosim_fmu_", dir=workdir))
         try:
-            with zipfile.ZipFile(self.path) as zf:
-                infos = check_entries(zf, self.path, component)
-                extract_entries(zf, infos, self.unzip_dir, self.path)
+            try:
+                with zipfile.ZipFile(self.path) as zf:
+                    infos = check_entries(zf, self.path, component)
+                    extract_entries(zf, infos, self.unzip_dir, self.path)
+            except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError) as exc:
+                raise FmuLoadError(f"damaged archive: {exc}", file=self.path, component=component) from None
+            except OSError as exc:
+                raise FmuLoadError(f"cannot extract the archive into {self.unzip_dir}: {exc.strerror or exc}",
+                                   file=self.path, component=component) from None  # fmt: skip
             try:
                 self.md: ModelDescription = read_model_description(str(self.unzip_dir), validate=True)
             except Exception as exc:  # fmpy raises its ValidationError or lxml errors
@@ -260,8 +294,10 @@ class FmuInstance:
 
     fmi = "fmi2"  # the prefix of the FMI functions, for messages
 
-    def __init__(self, archive: FmuArchive, name: str, log_sink=None, logging_on: bool = True) -> None:
+    def __init__(self, archive: FmuArchive, name: str, log_sink=None, logging_on: bool = True,
+                 guard: CallGuard = NO_GUARD) -> None:  # fmt: skip
         self.archive = archive
+        self.guard = guard
         self.name = name
         self.md = archive.md
         self.variables = archive.variables
@@ -274,10 +310,10 @@ class FmuInstance:
         global instances_created
         instances_created += 1  # from here on the FMU's library may be loaded in this process
         try:
-            self.lib = self._library(archive.binary)
+            self.lib = guard.call(self, "loading the binary", self._library, archive.binary)
         except fmi2.LibraryError as exc:
             raise FmuLoadError(f"cannot load the FMU's binary: {exc}", file=archive.path, component=name) from None
-        self.handle = self._instantiate(logging_on)
+        self.handle = guard.call(self, f"{self.fmi}Instantiate", self._instantiate, logging_on)
         if not self.handle:
             self.freed = True  # no instance to free
             self.lib.unload()
@@ -353,27 +389,32 @@ class FmuInstance:
         return status
 
     # ------------------------------------------------------------------------------------ lifecycle
+    # Every call goes through self.guard (orchestrator.faults): a hang in any of them is caught by the watchdog.
     def setup_experiment(self, start: float, stop: float | None = None, tolerance: float | None = None) -> None:
-        status = self.lib.SetupExperiment(self.handle, tolerance is not None, tolerance or 0.0, start,
-                                          stop is not None, stop if stop is not None else 0.0)  # fmt: skip
-        self.check("fmi2SetupExperiment", status)
+        status = self.guard.call(self, f"{self.fmi}SetupExperiment", self.lib.SetupExperiment, self.handle,
+                                 tolerance is not None, tolerance or 0.0, start, stop is not None,
+                                 stop if stop is not None else 0.0)  # fmt: skip
+        self.check(f"{self.fmi}SetupExperiment", status)
 
     def enter_initialization_mode(self) -> None:
-        self.check("fmi2EnterInitializationMode", self.lib.EnterInitializationMode(self.handle))
+        name = f"{self.fmi}EnterInitializationMode"
+        self.check(name, self.guard.call(self, name, self.lib.EnterInitializationMode, self.handle))
 
     def exit_initialization_mode(self) -> None:
-        self.check(f"{self.fmi}ExitInitializationMode", self.lib.ExitInitializationMode(self.handle))
+        name = f"{self.fmi}ExitInitializationMode"
+        self.check(name, self.guard.call(self, name, self.lib.ExitInitializationMode, self.handle))
 
     def terminate(self) -> None:
-        self.check(f"{self.fmi}Terminate", self.lib.Terminate(self.handle))
+        name = f"{self.fmi}Terminate"
+        self.check(name, self.guard.call(self, name, self.lib.Terminate, self.handle))
 
     def do_step(self, t: float, h: float) -> int:
         """fmi2DoStep; returns OK, Warning or Discard, raises on anything else."""
         self.time = t
-        status = self.lib.DoStep(self.handle, t, h, 1)
+        status = self.guard.call(self, f"{self.fmi}DoStep", self.stepper(), self.handle, t, h, 1)
         if status == DISCARD:
             return status
-        return self.check("fmi2DoStep", status)
+        return self.check(f"{self.fmi}DoStep", status)
 
     def terminated(self) -> bool:
         """Whether the FMU asks to end the simulation (fmi2GetBooleanStatus(fmi2Terminated)); False if it
@@ -381,7 +422,8 @@ class FmuInstance:
         if self.lib.GetBooleanStatus is None:
             return False
         value = ctypes.c_int(0)
-        status = self.lib.GetBooleanStatus(self.handle, fmi2.STATUS_KINDS["terminated"], ctypes.byref(value))
+        status = self.guard.call(self, "fmi2GetBooleanStatus", self.lib.GetBooleanStatus, self.handle,
+                                 fmi2.STATUS_KINDS["terminated"], ctypes.byref(value))  # fmt: skip
         return status in (OK, WARNING) and bool(value.value)
 
     def last_successful_time(self) -> float | None:
@@ -389,7 +431,8 @@ class FmuInstance:
         if self.lib.GetRealStatus is None:
             return None
         value = ctypes.c_double(math.nan)
-        status = self.lib.GetRealStatus(self.handle, fmi2.STATUS_KINDS["lastSuccessfulTime"], ctypes.byref(value))
+        status = self.guard.call(self, "fmi2GetRealStatus", self.lib.GetRealStatus, self.handle,
+                                 fmi2.STATUS_KINDS["lastSuccessfulTime"], ctypes.byref(value))  # fmt: skip
         return value.value if status in (OK, WARNING) and math.isfinite(value.value) else None
 
     _fmu_state = "FMUstate"  # the spelling of the state functions: fmi2GetFMUstate, fmi3GetFMUState
@@ -397,18 +440,20 @@ class FmuInstance:
     def get_state(self) -> ctypes.c_void_p:
         state = ctypes.c_void_p()
         get = getattr(self.lib, "Get" + self._fmu_state)
+        name = f"{self.fmi}Get{self._fmu_state}"
         if get is None:
-            raise FmuCallError(f"the FMU does not export {self.fmi}Get{self._fmu_state}", file=self.archive.path,
-                               component=self.name)  # fmt: skip
-        self.check(f"{self.fmi}Get{self._fmu_state}", get(self.handle, ctypes.byref(state)))
+            raise FmuCallError(f"the FMU does not export {name}", file=self.archive.path, component=self.name)
+        self.check(name, self.guard.call(self, name, get, self.handle, ctypes.byref(state)))
         return state
 
     def set_state(self, state: ctypes.c_void_p) -> None:
-        self.check(f"{self.fmi}Set{self._fmu_state}", getattr(self.lib, "Set" + self._fmu_state)(self.handle, state))
+        name = f"{self.fmi}Set{self._fmu_state}"
+        self.check(name, self.guard.call(self, name, getattr(self.lib, "Set" + self._fmu_state), self.handle, state))
 
     def free_state(self, state: ctypes.c_void_p) -> None:
+        name = f"{self.fmi}Free{self._fmu_state}"
         free = getattr(self.lib, "Free" + self._fmu_state)
-        self.check(f"{self.fmi}Free{self._fmu_state}", free(self.handle, ctypes.byref(state)))
+        self.check(name, self.guard.call(self, name, free, self.handle, ctypes.byref(state)))
 
     def free(self) -> None:
         """Free the instance and drop the library; after Fatal call nothing (FMI 2.0 section 2.1.3), not
@@ -417,7 +462,7 @@ class FmuInstance:
             return
         self.freed = True
         if not self.fatal:
-            self.lib.FreeInstance(self.handle)
+            self.guard.call(self, f"{self.fmi}FreeInstance", self.lib.FreeInstance, self.handle)
             self.lib.unload()
         fmi2.release_callbacks(self._log_key)
 
@@ -463,13 +508,15 @@ class FmuInstance:
     def read(self, buffer: TypedBuffer) -> list[Any]:
         """The buffer's variables read from the FMU, as Python values."""
         get, args = self.get_call(buffer)
-        self.check(self.function_name("Get", buffer.kind), get(*args), buffer.names[0] if buffer.n == 1 else None)
+        name = self.function_name("Get", buffer.kind)
+        self.check(name, self.guard.call(self, name, get, *args), buffer.names[0] if buffer.n == 1 else None)
         return [from_c(buffer.kind, v) for v in buffer.values[: buffer.n]]
 
     def write(self, buffer: TypedBuffer) -> None:
         """Set the buffer's current values in the FMU."""
         put, args = self.set_call(buffer)
-        self.check(self.function_name("Set", buffer.kind), put(*args), buffer.names[0] if buffer.n == 1 else None)
+        name = self.function_name("Set", buffer.kind)
+        self.check(name, self.guard.call(self, name, put, *args), buffer.names[0] if buffer.n == 1 else None)
 
     def get_values(self, names: Sequence[str]) -> list[Any]:
         """The values of any variables, one call per type family."""
@@ -529,9 +576,10 @@ class Fmi3Instance(FmuInstance):
 
     def enter_initialization_mode(self) -> None:
         tolerance, start, stop = self._experiment
-        status = self.lib.EnterInitializationMode(self.handle, tolerance is not None, tolerance or 0.0, start,
-                                                  stop is not None, stop if stop is not None else 0.0)  # fmt: skip
-        self.check("fmi3EnterInitializationMode", status)
+        name = "fmi3EnterInitializationMode"
+        status = self.guard.call(self, name, self.lib.EnterInitializationMode, self.handle, tolerance is not None,
+                                 tolerance or 0.0, start, stop is not None, stop if stop is not None else 0.0)  # fmt: skip
+        self.check(name, status)
 
     def _make_stepper(self):
         """fmi3DoStep in the FMI 2.0 convention (class docstring), as a closure over the raw function and the
@@ -559,14 +607,6 @@ class Fmi3Instance(FmuInstance):
     def stepper(self):
         """fmi3DoStep as ``step(handle, t, h, noSetFMUStatePriorToCurrentPoint)`` -> status (see the class)."""
         return self._stepper
-
-    def do_step(self, t: float, h: float) -> int:
-        """fmi3DoStep; returns OK, Warning or Discard, raises on anything else."""
-        self.time = t
-        status = self._stepper(self.handle, t, h, 1)
-        if status == DISCARD:
-            return status
-        return self.check("fmi3DoStep", status)
 
     def terminated(self) -> bool:
         """Whether the last fmi3DoStep asked to end the simulation (``terminateSimulation``)."""
@@ -598,10 +638,11 @@ class Fmi3Instance(FmuInstance):
         return f"fmi3{operation}{fmi3.TYPES[kind]}"
 
 
-def open_instance(archive: FmuArchive, name: str, log_sink=None, logging_on: bool = True) -> FmuInstance:
+def open_instance(archive: FmuArchive, name: str, log_sink=None, logging_on: bool = True,
+                  guard: CallGuard = NO_GUARD) -> FmuInstance:  # fmt: skip
     """An instance of the archive's FMI version: :class:`FmuInstance` (2.0) or :class:`Fmi3Instance` (3.0)."""
     kind = Fmi3Instance if archive.fmi_version == "3.0" else FmuInstance
-    return kind(archive, name, log_sink=log_sink, logging_on=logging_on)
+    return kind(archive, name, log_sink=log_sink, logging_on=logging_on, guard=guard)
 
 
 def _plain_name(name: str) -> bool:

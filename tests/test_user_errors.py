@@ -93,15 +93,15 @@ def hostile(tmp_path_factory) -> Path:
 
 
 def test_an_fmu_error_is_shown_in_the_fmus_own_words_not_its_runtimes_wrapping(tmp_path, hostile):
-    # Mode 7: the model logs "Hostile instance 'h': fmi2ExitInitializationMode: parameter mode = 7 must be
-    # < 7", then its runtime logs a wrapper text of its own, and the call returns fmi2Error.
-    write_ssd(tmp_path / "h.ssd", "h", {"h": str(hostile)}, [], {"h": {"mode": 7}}, stop_time=0.2, step_size=0.1)
+    # Mode 11: the model logs "Hostile instance 'h': fmi2ExitInitializationMode: parameter mode = 11 must be
+    # < 11", then its runtime logs a wrapper text of its own, and the call returns fmi2Error.
+    write_ssd(tmp_path / "h.ssd", "h", {"h": str(hostile)}, [], {"h": {"mode": 11}}, stop_time=0.2, step_size=0.1)
     out = tmp_path / "out"
     with pytest.raises(FmuCallError) as info:
         Execution(tmp_path / "h.ssd", observers=output_observers(out)).run()
     error = info.value
-    assert error.message == "parameter mode = 7 must be < 7"
-    assert str(error) == "Hostile.fmu (component 'h', t = 0 s): parameter mode = 7 must be < 7"
+    assert error.message == "parameter mode = 11 must be < 11"
+    assert str(error) == "Hostile.fmu (component 'h', t = 0 s): parameter mode = 11 must be < 11"
     assert (error.function, error.status, error.file) == ("fmi2ExitInitializationMode", 3, str(hostile))
     record = json.loads((out / "run.json").read_text())["error"]
     assert record["function"] == "fmi2ExitInitializationMode" and record["message"] == error.message
