@@ -67,7 +67,8 @@ from dataclasses import replace
 from typing import Any, NamedTuple, Protocol
 
 from .exchange import ExchangePlan
-from .fmu import DISCARD, NOT_OK, FmuInstance
+from .fmu import FmuInstance
+from .status import DISCARD, NOT_OK
 from .wiring import Wiring
 
 

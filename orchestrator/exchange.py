@@ -25,7 +25,8 @@ from collections.abc import Collection, Mapping, Sequence
 from typing import Any, NamedTuple
 
 from .errors import CosimError, DivergenceError
-from .fmu import KIND, NOT_OK, FmuInstance, TypedBuffer, from_c
+from .fmu import KIND, FmuInstance, TypedBuffer, from_c
+from .status import NOT_OK
 from .wiring import Wiring
 
 KINDS = ("Real", "Integer", "Boolean", "String")

@@ -37,10 +37,11 @@ from typing import Any
 from .algorithms import ALGORITHMS, DEFAULT_ALGORITHM, StepRefused
 from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
 from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, StopRequest, Watchdog
-from .fmu import DISCARD, FmuArchive, FmuInstance, open_instance
+from .fmu import FmuArchive, FmuInstance, open_instance
 from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
 from .recording import select_columns, unmatched_text
 from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv, single_fmu_system, value_type
+from .status import DISCARD
 from .wiring import Wiring, resolve
 
 DEFAULT_STEP = 0.01

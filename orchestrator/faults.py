@@ -44,6 +44,7 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 from .errors import FmuCallError, StepTimeoutError
+from .status import DISCARD
 
 if TYPE_CHECKING:  # orchestrator.fmu imports the call guard from here
     from .fmu import FmuInstance
@@ -255,8 +256,6 @@ class RetryOnDiscard:
 
     def _retry(self, t_n: float, h: float, t_next: float, discarding: FmuInstance) -> int:
         """Bring every FMU from t_n to t_n + h after ``discarding`` refused the step; return the halvings used."""
-        from .fmu import DISCARD
-
         self._restore(self.checkpoint)
         for t, step, t_next in self.since:  # replay to t_n, exactly as it went the first time
             refused = self.inner.do_step(t, step, t_next)

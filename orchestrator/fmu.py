@@ -43,12 +43,8 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 from . import fmi2, fmi3
 from .errors import FmuCallError, FmuLoadError
 from .faults import NO_GUARD, CallGuard
+from .status import DISCARD, ERROR, FATAL, NOT_OK, OK, STATUS, WARNING  # noqa: F401 (re-exported)
 
-STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
-OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
-NOT_OK = -2
-"""``status & NOT_OK`` is nonzero for every status but OK (0) and Warning (1), negative ones included:
-the one test the hot path makes."""
 MAX_UNCOMPRESSED = 1 << 30  # 1 GiB: far above any real FMU, far below a zip bomb's claim
 MAX_RATIO = 1000  # uncompressed / compressed per entry
 MAX_ENTRIES = 100_000
@@ -578,7 +574,8 @@ class Fmi3Instance(FmuInstance):
         tolerance, start, stop = self._experiment
         name = "fmi3EnterInitializationMode"
         status = self.guard.call(self, name, self.lib.EnterInitializationMode, self.handle, tolerance is not None,
-                                 tolerance or 0.0, start, stop is not None, stop if stop is not None else 0.0)  # fmt: skip
+                                 tolerance or 0.0, start, stop is not None,
+                                 stop if stop is not None else 0.0)  # fmt: skip
         self.check(name, status)
 
     def _make_stepper(self):

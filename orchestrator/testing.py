@@ -36,8 +36,9 @@ from typing import Any
 import numpy as np
 
 from .errors import CosimError, did_you_mean
-from .fmu import DISCARD, FmuArchive, FmuInstance
+from .fmu import FmuArchive, FmuInstance
 from .observers import structured
+from .status import DISCARD
 
 __all__ = ["FmuUnderTest", "Mismatch", "Snapshot", "assert_matches_reference", "compare_with_reference", "read_csv",
            "write_csv"]
