@@ -188,13 +188,15 @@ def default_run_out(system: str | Path, parameter_sets, assignments) -> Path:
     return Path("results") / f"{stem}_{digest}"
 
 
-def _simulate(system, settings, overrides, parameter_sets, out, csv_process, progress, quiet, heartbeat):
-    """The child side of ``auv-cosim run`` (see orchestrator.supervision): the run, and what to print."""
+def _simulate(system, settings, overrides, parameter_sets, out, csv_process, progress, quiet, log_setup, heartbeat):
+    """The child side of ``auv-cosim run`` (see orchestrator.supervision): the run, and what to print. The
+    child logs to the stderr it shares with its parent, at the parent's levels (``log_setup``)."""
     from orchestrator.execution import Execution
-    from orchestrator.observers import ProgressBar, output_observers
+    from orchestrator.observers import FmuMessages, ProgressBar, output_observers
 
+    configure_logging(*log_setup)
     execution = Execution(system, settings, overrides, parameter_sets=parameter_sets)
-    execution.observers = [*output_observers(out, csv_process=csv_process), heartbeat]
+    execution.observers = [*output_observers(out, csv_process=csv_process), FmuMessages(), heartbeat]
     if progress:
         execution.observers.append(ProgressBar(execution.n_steps, label=execution.system.name, quiet=quiet))
     try:
@@ -264,7 +266,8 @@ def _run(args: argparse.Namespace, system: str | Path) -> int:
             child = supervisor.start(
                 _simulate,
                 (system if component is not None else str(system), settings, overrides, sets, str(out),
-                 not args.inline_csv, not args.no_progress and not args.quiet, args.quiet),
+                 not args.inline_csv, not args.no_progress and not args.quiet, args.quiet,
+                 (args.command, args.quiet, args.verbose)),
                 out_dir=out,
                 record={"system": str(args.system), "parameter_sets": sets},
             )  # fmt: skip

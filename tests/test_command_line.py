@@ -45,8 +45,8 @@ def test_every_option_of_every_subcommand_has_a_help_text_with_its_default(name)
     parser = subcommands()[name]
     formatter = parser._get_formatter()
     for action in parser._actions:
-        if isinstance(action, NO_DEFAULT_NEEDED):
-            continue
+        if isinstance(action, NO_DEFAULT_NEEDED) or action.help == argparse.SUPPRESS:
+            continue  # a hidden option (--debug after the subcommand; the top-level one says it all)
         label = "/".join(action.option_strings) or action.dest
         assert action.help, f"{name} {label} has no help text"
         text = formatter._expand_help(action)
@@ -88,17 +88,18 @@ def plant_alone(tmp_path: Path, plant: Path) -> Path:
     return path
 
 
-def test_quiet_and_verbose_set_what_reaches_stderr(tmp_path, fmu_paths, capsys):
+def test_quiet_and_verbose_set_what_reaches_stderr(tmp_path, fmu_paths, capfd):
+    # capfd: the run simulates in a supervised child process that writes to the same stderr
     system = str(plant_alone(tmp_path, fmu_paths["AuvPlant"]))
     assert main(["run", system, "-o", str(tmp_path / "a"), "--no-build"]) == 0
-    captured = capsys.readouterr()
+    captured = capfd.readouterr()
     assert "auv-cosim run: warning: " in captured.err and "plant.tau_u is neither connected" in captured.err
     assert "completed: 10 steps" in captured.out and "info:" not in captured.err
     assert main(["run", system, "-o", str(tmp_path / "b"), "--no-build", "-q"]) == 0
-    captured = capsys.readouterr()
+    captured = capfd.readouterr()
     assert captured.out == "" and captured.err == ""
     assert main(["run", system, "-o", str(tmp_path / "c"), "--no-build", "-v"]) == 0
-    assert "auv-cosim run: info: " in capsys.readouterr().err
+    assert "auv-cosim run: info: " in capfd.readouterr().err
 
 
 def test_other_libraries_stay_at_warnings_whatever_our_level(capsys):
@@ -187,10 +188,12 @@ def test_the_readme_lists_every_subcommand_with_its_options_as_help_does():
         bullet = re.search(rf"^- `{re.escape(name)}[ `].*?(?=^- |^$)", section, re.M | re.S)
         assert bullet, f"README: no options line for {name}"
         for action in parser._actions:
+            if action.help == argparse.SUPPRESS:
+                continue  # hidden (--debug after the subcommand: the README states the top-level one)
             for option in action.option_strings:
                 if option.startswith("--") and option not in ("--help", "--quiet", "--verbose"):
                     assert re.search(rf"[`/ ]{re.escape(option)}\b", bullet.group(0)), f"README: {name} {option}"
-    assert "--version" in section and "-q/--quiet" in section and "-v/--verbose" in section
+    assert "--version" in section and "-q/--quiet" in section and "-v/--verbose" in section and "--debug" in section
 
 
 def test_help_works_from_any_folder(tmp_path, monkeypatch, capsys):

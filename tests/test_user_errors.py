@@ -129,4 +129,4 @@ def _fmus_log_clean_errors() -> bool:
 def test_a_rejected_plant_parameter_reads_as_the_plants_own_sentence(tmp_path, fmu_paths, capsys):
     err = run_error(capsys, str(SYSTEMS / "pid.ssd"), "--set", "plant.m0=-1", "-o", str(tmp_path / "o"))
     wanted = "AuvPlant.fmu (component 'plant', t = 0 s): parameter m0 = -1.0 must be > 0"
-    assert err.strip() == f"auv-cosim run: error: {wanted}"
+    assert err.strip() == f"auv-cosim run: error: {wanted}; results in {tmp_path / 'o'}"  # what ran is on disk
