@@ -27,20 +27,15 @@ def nonlinear_terms(eta: Sequence[float], nu: Sequence[float], params: VehiclePa
     """
     u, v, w, p, q, r = nu
     phi, theta = eta[3], eta[4]
-    m0, zG, c = params.m0, params.zG, params.c_cor
-    dt1, dt2, d1, d2 = params.dt1, params.dt2, params.d1, params.d2
-    mzg = m0 * zG
-    wzg = mzg * params.g
+    m0, zG, c, dt1, dt2, d1, d2, mzg, wzg, izz_iyy, ixx_izz, iyy_ixx = params.nonlinear_coefficients
     return (
         m0 * (zG * r * p + c * (w * q - v * r)) + (dt1 * abs(u) + dt2) * u,
         m0 * (zG * q * r + c * (u * r - w * p)) + (dt1 * abs(v) + dt2) * v,
         m0 * (-zG * (p * p + q * q) + c * (v * p - u * q)) + (dt1 * abs(w) + dt2) * w,
-        -mzg * (u * r - w * p) + (params.Izz - params.Iyy) * q * r + (d1 * abs(p) + d2) * p
-        + wzg * math.cos(theta) * math.sin(phi),
-        mzg * (w * q - v * r) + (params.Ixx - params.Izz) * r * p + (d1 * abs(q) + d2) * q
-        + wzg * math.sin(theta),
-        (params.Iyy - params.Ixx) * p * q + (d1 * abs(r) + d2) * r,
-    )  # fmt: skip
+        -mzg * (u * r - w * p) + izz_iyy * q * r + (d1 * abs(p) + d2) * p + wzg * math.cos(theta) * math.sin(phi),
+        mzg * (w * q - v * r) + ixx_izz * r * p + (d1 * abs(q) + d2) * q + wzg * math.sin(theta),
+        iyy_ixx * p * q + (d1 * abs(r) + d2) * r,
+    )
 
 
 def inertia_terms(params: VehicleParams) -> tuple[tuple[float, ...], float]:
@@ -61,18 +56,15 @@ def mass_matrix(params: VehicleParams) -> list[list[float]]:
 
 def solve_mass(rhs: Sequence[float], params: VehicleParams) -> tuple[float, ...]:
     """nu_dot = M^-1 rhs, using M's structure: two 2x2 blocks, (u, q) and (v, p), and w, r alone."""
-    m0, Ixx, Iyy = params.m0, params.Ixx, params.Iyy
-    mzg = m0 * params.zG
+    m0, Ixx, Iyy, Izz, mzg, det_uq, det_vp = params.mass_coefficients
     fu, fv, fw, fp, fq, fr = rhs
-    det_uq = m0 * Iyy - mzg * mzg
-    det_vp = m0 * Ixx - mzg * mzg
     return (
         (Iyy * fu - mzg * fq) / det_uq,
         (Ixx * fv + mzg * fp) / det_vp,
         fw / m0,
         (m0 * fp + mzg * fv) / det_vp,
         (m0 * fq - mzg * fu) / det_uq,
-        fr / params.Izz,
+        fr / Izz,
     )
 
 

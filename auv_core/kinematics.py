@@ -69,13 +69,14 @@ def eta_dot(eta: Sequence[float], nu: Sequence[float]) -> tuple[float, ...]:
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
     cp, sp = math.cos(psi), math.sin(psi)
+    qr = q * sf + r * cf
     return (
         u * cp * ct + v * (-sp * cf + cp * st * sf) + w * (sp * sf + cp * cf * st),
         u * sp * ct + v * (cp * cf + sp * st * sf) + w * (-cp * sf + sp * st * cf),
         -u * st + v * ct * sf + w * ct * cf,
-        p + (q * sf + r * cf) * st / ct,
+        p + qr * st / ct,
         q * cf - r * sf,
-        (q * sf + r * cf) / ct,
+        qr / ct,
     )
 
 

@@ -10,6 +10,7 @@ import copy
 import math
 import tomllib
 from dataclasses import dataclass, fields, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -110,10 +111,29 @@ class VehicleParams:
     c_cor: int = 1
     reaction_torque_mode: str = "propeller"
 
-    @property
+    # Derived numbers, each computed once per (frozen) parameter set: the equations read them at every
+    # evaluation. Each is the very expression the equations would write in place, so the result is the
+    # same double (the C core, fmus/c_core, computes them in place and matches bit for bit).
+    @cached_property
     def torque_ratio(self) -> float:
         """K_Q / K_T, the torque-to-thrust coefficient ratio of paper Eq. 8."""
         return self.K_Q / self.K_T
+
+    @cached_property
+    def nonlinear_coefficients(self) -> tuple[float, ...]:
+        """What n(nu, eta) of Eq. 10 multiplies by (:func:`auv_core.dynamics.nonlinear_terms`): m0, zG,
+        c_cor, dt1, dt2, d1, d2, m0 zG, (m0 zG) g, Izz - Iyy, Ixx - Izz, Iyy - Ixx."""
+        mzg = self.m0 * self.zG
+        return (self.m0, self.zG, self.c_cor, self.dt1, self.dt2, self.d1, self.d2, mzg, mzg * self.g,
+                self.Izz - self.Iyy, self.Ixx - self.Izz, self.Iyy - self.Ixx)  # fmt: skip
+
+    @cached_property
+    def mass_coefficients(self) -> tuple[float, ...]:
+        """What M^-1 of Eq. 10 needs (:func:`auv_core.dynamics.solve_mass`): m0, Ixx, Iyy, Izz, m0 zG and the
+        determinants m0 Iyy - (m0 zG)^2, m0 Ixx - (m0 zG)^2 of its (u, q) and (v, p) blocks."""
+        m0, Ixx, Iyy = self.m0, self.Ixx, self.Iyy
+        mzg = m0 * self.zG
+        return m0, Ixx, Iyy, self.Izz, mzg, m0 * Iyy - mzg * mzg, m0 * Ixx - mzg * mzg
 
     @property
     def weight_zG(self) -> float:

@@ -39,13 +39,21 @@ def state_derivative(state: Sequence[float], force: Sequence[float], params: Veh
     return eta_dot(state, nu) + solve_mass(rhs, params)
 
 
+def _stage(x: Sequence[float], a: float, k: Sequence[float]) -> list[float]:
+    """x + a k for the 12 states: an RK4 stage's argument, written out (a comprehension costs twice as much)."""
+    return [
+        x[0] + a * k[0], x[1] + a * k[1], x[2] + a * k[2], x[3] + a * k[3], x[4] + a * k[4], x[5] + a * k[5],
+        x[6] + a * k[6], x[7] + a * k[7], x[8] + a * k[8], x[9] + a * k[9], x[10] + a * k[10], x[11] + a * k[11],
+    ]  # fmt: skip
+
+
 def rk4_step(state: Sequence[float], force: Sequence[float], h: float, params: VehicleParams) -> list[float]:
     """One classical fourth-order Runge-Kutta step of :func:`state_derivative` (autonomous under a held force)."""
     half = 0.5 * h
     k1 = state_derivative(state, force, params)
-    k2 = state_derivative([x + half * k for x, k in zip(state, k1, strict=True)], force, params)
-    k3 = state_derivative([x + half * k for x, k in zip(state, k2, strict=True)], force, params)
-    k4 = state_derivative([x + h * k for x, k in zip(state, k3, strict=True)], force, params)
+    k2 = state_derivative(_stage(state, half, k1), force, params)
+    k3 = state_derivative(_stage(state, half, k2), force, params)
+    k4 = state_derivative(_stage(state, h, k3), force, params)
     h6 = h / 6.0
     return [x + h6 * (a + 2.0 * (b + c) + d) for x, a, b, c, d in zip(state, k1, k2, k3, k4, strict=True)]
 
@@ -99,7 +107,12 @@ class Plant:
 
 
 def check_finite(state: Sequence[float], time: float) -> None:
-    """Raise :class:`NonFiniteStateError` naming the first NaN or infinite state."""
+    """Raise :class:`NonFiniteStateError` naming the first NaN or infinite state.
+
+    One sum detects it (a NaN or an infinity makes the sum non-finite); the culprit is searched only then.
+    """
+    if math.isfinite(sum(state)):
+        return
     for name, value in zip(STATE_NAMES, state, strict=True):
         if not math.isfinite(value):
             raise NonFiniteStateError(name, value, time)

@@ -28,6 +28,7 @@ __all__ = [
     "ParameterSpec",
     "PidBank",
     "clip",
+    "coordinate_error",
     "filter_coefficient",
     "limit_thrust",
     "sat",
@@ -89,6 +90,13 @@ def wrap_angle(a: float) -> float:
     return math.pi if r == -math.pi else r
 
 
+def coordinate_error(a: Sequence[float], b: Sequence[float]) -> list[float]:
+    """a - b for the six coordinates of eta (the first six values of each), angle differences wrapped to
+    (-pi, pi]: the position loops' errors."""
+    return [a[0] - b[0], a[1] - b[1], a[2] - b[2], wrap_angle(a[3] - b[3]), wrap_angle(a[4] - b[4]),
+            wrap_angle(a[5] - b[5])]  # fmt: skip
+
+
 def filter_coefficient(h: float, time_constant: float) -> float:
     """Pole a = exp(-h/T) of the first-order low pass y_n = a y_{n-1} + (1 - a) x_n; 0 (no filter) for T = 0.
 
@@ -99,22 +107,22 @@ def filter_coefficient(h: float, time_constant: float) -> float:
 
 
 def limit_thrust(
-    tau: list[float], model: VehicleParams, compensate: bool
-) -> tuple[tuple[float, ...], tuple[bool, ...], float]:
+    tau: list[float], model: VehicleParams, compensate: bool, flags: bool = True
+) -> tuple[tuple[float, ...], tuple[bool, ...] | None, float]:
     """Clip a commanded thrust vector to +-tau_max, with optional static reaction-torque compensation.
 
     MODEL.md section 3 and 7.1: tau_u is clipped first, the controller's model of the reaction torque
     T^_f = reaction_torque(clip(tau_u), tau_p) is subtracted from tau_p, and then every component is
-    clipped. Returns (clipped thrust, which components were clipped, T^_f (0 when not compensating)).
-    ``tau`` is modified in place.
+    clipped. Returns (clipped thrust, which components were clipped (None unless ``flags``: only anti-windup
+    asks), T^_f (0 when not compensating)). ``tau`` is modified in place.
     """
     limit = model.tau_max
     t_f = 0.0
     if compensate:
         t_f = reaction_torque(clip(tau[0], limit), tau[3], model)
         tau[3] -= t_f
-    out = tuple(clip(t, limit) for t in tau)
-    return out, tuple(o != t for o, t in zip(out, tau, strict=True)), t_f
+    out = tuple([clip(t, limit) for t in tau])  # a list comprehension: a generator costs twice as much here
+    return out, tuple([o != t for o, t in zip(out, tau, strict=True)]) if flags else None, t_f
 
 
 class SampledController:

@@ -33,6 +33,7 @@ from .common import (
     SampledController,
     check_inputs,
     clip,
+    coordinate_error,
     filter_coefficient,
     gain,
     limit_thrust,
@@ -40,7 +41,6 @@ from .common import (
     option,
     ordered_inputs,
     sat,
-    wrap_angle,
 )
 
 KIND = "dlismc"
@@ -115,8 +115,8 @@ class DlismcSample(NamedTuple):
     nu_d_dot: list[float]  # its filtered derivative
     nu: list[float]  # measured velocity
     nu_dot: list[float]  # filtered measured acceleration
-    frozen_pos: tuple[bool, ...]  # which nu_d components the clip limited (anti-windup)
-    frozen_vel: tuple[bool, ...]  # which thrust components the limit clipped (anti-windup)
+    frozen_pos: tuple[bool, ...] | None  # which nu_d components the clip limited (with anti-windup only)
+    frozen_vel: tuple[bool, ...] | None  # which thrust components the limit clipped (with anti-windup only)
 
 
 class Dlismc(SampledController):
@@ -209,10 +209,7 @@ class Dlismc(SampledController):
         started = self.started
 
         # Position loop (Eqs. 11-13), then nu_d = J^-1 eta_dot_r (MODEL.md 7.1).
-        e = [measured[k] - reference[k] for k in range(6)]
-        e[3] = wrap_angle(e[3])
-        e[4] = wrap_angle(e[4])
-        e[5] = wrap_angle(e[5])
+        e = coordinate_error(measured, reference)
         a1, k2, ke = self._a1, self._k2, self._ke
         hp = self.h_pos if started else [-a1[k] * e[k] for k in range(6)]
         rate = [reference[6 + k] - k2[k] * e[k] - ke[k] * sat(a1[k] * e[k] + hp[k]) for k in range(6)]
@@ -252,8 +249,8 @@ class Dlismc(SampledController):
             d[4] * acc[4] + mzg * nu_dot[0] + n[4],
             d[5] * acc[5] + n[5],
         ]
-        out, clipped, _ = limit_thrust(tau, self.model, self.compensate)
-        frozen_pos = tuple(raw[k] != nud[k] for k in range(6))
+        out, clipped, _ = limit_thrust(tau, self.model, self.compensate, self.anti_windup)
+        frozen_pos = tuple([raw[k] != nud[k] for k in range(6)]) if self.anti_windup else None
         self._sample = DlismcSample(e, hp, et, hv, nud, nud_dot, nu, nu_dot, frozen_pos, clipped)
         return out
 
@@ -261,9 +258,12 @@ class Dlismc(SampledController):
         """Advance the state over the step h from the last sample (forward Euler; filters to that sample)."""
         e, hp, et, hv, nud, nud_dot, nu, nu_dot, frozen_pos, frozen_vel = self._take_sample()
         a2, a2v = self._a2, self._a2v
-        aw = self.anti_windup
-        self.h_pos = [hp[k] if aw and frozen_pos[k] else hp[k] + h * a2[k] * e[k] for k in range(6)]
-        self.h_vel = [hv[j] if aw and frozen_vel[j] else hv[j] + h * a2v[j] * et[j] for j in range(6)]
+        if self.anti_windup:  # an integrator feeding a clipped output keeps its value
+            self.h_pos = [hp[k] if frozen_pos[k] else hp[k] + h * a2[k] * e[k] for k in range(6)]
+            self.h_vel = [hv[j] if frozen_vel[j] else hv[j] + h * a2v[j] * et[j] for j in range(6)]
+        else:
+            self.h_pos = [hp[k] + h * a2[k] * e[k] for k in range(6)]
+            self.h_vel = [hv[j] + h * a2v[j] * et[j] for j in range(6)]
         self.nu_prev = list(nu)
         self.nu_dot = nu_dot
         self.nu_d_prev = nud

@@ -23,12 +23,12 @@ from .common import (
     SampledController,
     check_inputs,
     clip,
+    coordinate_error,
     filter_coefficient,
     limit_thrust,
     model_specs,
     option,
     ordered_inputs,
-    wrap_angle,
 )
 from .pid import COMMON_OPTIONS, REACTION_MODEL, pid_gains
 
@@ -69,8 +69,8 @@ class DlpidSample(NamedTuple):
     nu: list[float]  # measured nu
     y_nu: list[float]  # inner-loop filtered derivative of nu
     nu_d: list[float]  # virtual velocity, clipped
-    frozen_outer: tuple[bool, ...]  # which nu_d components the clip limited (anti-windup)
-    clipped: tuple[bool, ...]  # which thrust components the limit clipped (anti-windup)
+    frozen_outer: tuple[bool, ...] | None  # which nu_d components the clip limited (with anti-windup only)
+    clipped: tuple[bool, ...] | None  # which thrust components the limit clipped (with anti-windup only)
 
 
 class Dlpid(SampledController):
@@ -109,10 +109,7 @@ class Dlpid(SampledController):
         check_inputs(time, measured, 12, reference, 12)
         eta = measured[:6]
         nu = measured[6:12]
-        e = [reference[k] - measured[k] for k in range(6)]
-        e[3] = wrap_angle(e[3])
-        e[4] = wrap_angle(e[4])
-        e[5] = wrap_angle(e[5])
+        e = coordinate_error(reference, measured)
         h_prev, a = self.h_prev, self._a
         outer, inner = self.outer, self.inner
         y_eta = outer.derivative_estimate(eta, h_prev, a)
@@ -122,8 +119,8 @@ class Dlpid(SampledController):
         nud = [clip(raw[k], lim[k]) for k in range(6)]
         e_nu = [nud[j] - nu[j] for j in range(6)]
         y_nu = inner.derivative_estimate(nu, h_prev, a)
-        out, clipped, _ = limit_thrust(inner.evaluate(e_nu, y_nu), self.model, self.compensate)
-        frozen_outer = tuple(raw[k] != nud[k] for k in range(6))
+        out, clipped, _ = limit_thrust(inner.evaluate(e_nu, y_nu), self.model, self.compensate, self.anti_windup)
+        frozen_outer = tuple([raw[k] != nud[k] for k in range(6)]) if self.anti_windup else None
         self._sample = DlpidSample(e, eta, y_eta, e_nu, nu, y_nu, nud, frozen_outer, clipped)
         return out
 

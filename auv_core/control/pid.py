@@ -20,13 +20,13 @@ from .common import (
     PidBank,
     SampledController,
     check_inputs,
+    coordinate_error,
     filter_coefficient,
     gain,
     limit_thrust,
     model_specs,
     option,
     ordered_inputs,
-    wrap_angle,
 )
 
 KIND = "pid"
@@ -71,14 +71,14 @@ OUTPUT_DEPENDENCIES = {f"tau_{a}": ordered_inputs(_DEPS[a]) for a in AXES}
 """FMU output name -> the inputs it depends on at the same communication point (ModelStructure)."""
 
 
-
 class PidSample(NamedTuple):
     """What :meth:`Pid.output` computed at a sample and :meth:`Pid.commit` advances the state from."""
 
     e: list[float]  # error eta_d - eta (angles wrapped)
     eta: list[float]  # measured eta (the derivative acts on it)
     y: list[float]  # filtered derivative of eta
-    clipped: tuple[bool, ...]  # which thrust components the limit clipped (anti-windup)
+    clipped: tuple[bool, ...] | None  # which thrust components the limit clipped (with anti-windup only)
+
 
 class Pid(SampledController):
     """The single-loop PID of MODEL.md 7.2 as a sampled-data controller (see :class:`Dlismc` for the API)."""
@@ -110,10 +110,7 @@ class Pid(SampledController):
         """Thrust tau (6, clipped) for the sample at ``time`` from eta and eta_d; does not change the state."""
         check_inputs(time, measured, 6, reference, 6)
         eta = measured[:6]
-        e = [reference[k] - measured[k] for k in range(6)]
-        e[3] = wrap_angle(e[3])
-        e[4] = wrap_angle(e[4])
-        e[5] = wrap_angle(e[5])
+        e = coordinate_error(reference, measured)
         bank = self.bank
         y = bank.derivative_estimate(eta, self.h_prev, self._a)
         f = bank.evaluate(e, y)
@@ -126,7 +123,7 @@ class Pid(SampledController):
             f[4],
             f[5],
         ]
-        out, clipped, _ = limit_thrust(tau, self.model, self.compensate)
+        out, clipped, _ = limit_thrust(tau, self.model, self.compensate, self.anti_windup)
         self._sample = PidSample(e, eta, y, clipped)
         return out
 
