@@ -6,10 +6,30 @@ import argparse
 import sys
 from pathlib import Path
 
-from orchestrator.algorithms import ALGORITHMS
 from orchestrator.errors import CosimError
 
 from .project import FMU_BUILD_DIR, SYSTEMS_DIR
+
+# Every command imports what it needs inside its function: importing the engine (fmpy, numpy, lxml) or the
+# builders (pythonfmu) is a good part of a short command's start-up, and most commands need only some of it.
+
+
+class _AlgorithmNames:
+    """``--algorithm``'s choices, the engine's own list (orchestrator.algorithms.ALGORITHMS), read only when
+    argparse checks a given value or prints the help (so the option has a metavar: argparse would list the
+    choices to make one)."""
+
+    @staticmethod
+    def _names() -> tuple[str, ...]:
+        from orchestrator.algorithms import ALGORITHMS
+
+        return tuple(ALGORITHMS)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._names()
+
+    def __iter__(self):
+        return iter(self._names())
 
 
 def _value(text: str):
@@ -207,7 +227,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--stop-time", type=float, help="stop time [s] (default: the system's DefaultExperiment)")
     p.add_argument("--start-time", type=float, help="start time [s]")
     p.add_argument("--step", type=float, help="communication step [s] (default: the system's, else 0.01)")
-    p.add_argument("--algorithm", choices=tuple(ALGORITHMS), help="stepping algorithm")
+    p.add_argument("--algorithm", choices=_AlgorithmNames(), metavar="NAME",
+                   help="stepping algorithm: %(choices)s (default: the system file's, else the first)")  # fmt: skip
     p.add_argument("--parameter-set", "-p", action="append", metavar="FILE.ssv",
                    help="system-level parameter set (component.variable); repeatable, later ones win")  # fmt: skip
     p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE", help="one parameter; repeatable")
