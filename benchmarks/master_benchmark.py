@@ -9,7 +9,8 @@ of a step does not depend on the gains.) Measured in one run:
 1. **Whole processes against a plain numpy script** (``benchmarks/numpy_closed_loop.py``: numpy arrays, RK4
    in the loop, every signal logged into a preallocated array and saved): medians of ``--repeats``
    alternating rounds, wall and CPU time (user + system of the process and its children), the load
-   average before and after. ``auv-cosim run`` records every output to results.csv, as by default.
+   average before and after. ``auv-cosim run`` records every output to results.csv, as by default;
+   ``simulate()`` in a script keeps every output in memory and saves it as .npy, as the numpy script does.
    a. the Python-FMU system (``systems/dlismc.ssd``), 100 s: the ratio script / co-simulation (goal >= 2.0);
    b. the all-C system (``systems/c/dlismc.ssd``), 1000 s (goal >= 10);
    c. start-up: the same commands for one step, with ``--no-build`` (the runs above) and without (the
@@ -110,6 +111,21 @@ def run_command(system: Path, stop: float, out: Path, build: bool = False) -> li
             *(() if build else ("--no-build",))]  # fmt: skip
 
 
+SIMULATE = """
+import sys
+import numpy as np
+from orchestrator.execution import simulate
+system, out, stop, *sets = sys.argv[1:]
+np.save(out, simulate(system, parameter_sets=sets, stop_time=float(stop)))
+"""
+
+
+def simulate_command(system: Path, stop: float, out: Path) -> list[str]:
+    """A user's script on our Python API: ``simulate()`` keeps every output in memory, like the numpy script's
+    log, and saves it as .npy (no CSV text)."""
+    return [sys.executable, "-c", SIMULATE, str(system), str(out), str(stop), *map(str, parameter_sets(system))]
+
+
 def numpy_command(stop: float, out: Path) -> list[str]:
     return [sys.executable, str(NUMPY_SCRIPT), "--stop-time", str(stop), "--preset", PRESET, "--out", str(out)]
 
@@ -121,7 +137,8 @@ def agreement(log: Path, run: Path) -> float:
     sys.path.insert(0, str(NUMPY_SCRIPT.parent))
     from numpy_closed_loop import COLUMNS
 
-    script, cosim = np.load(log), read_results(run)
+    script = np.load(log)
+    cosim = np.load(run) if run.suffix == ".npy" else read_results(run)
     if len(script) != len(cosim) or np.any(script[:, 0] != cosim["time"]):
         raise RuntimeError(f"{log} and {run} do not hold the same time points")
     return max(float(np.max(np.abs(script[:, COLUMNS.index(s)] - cosim[f"plant.{s}"]))) for s in STATES)
@@ -133,8 +150,10 @@ def versus_numpy(stop: float, long_stop: float, repeats: int, tmp: Path, figures
     commands = {
         "numpy": numpy_command(stop, tmp / "numpy.npy"),
         "python": run_command(PY_SYSTEM, stop, tmp / "python"),
+        "python_simulate": simulate_command(PY_SYSTEM, stop, tmp / "python_simulate.npy"),
         "numpy_long": numpy_command(long_stop, tmp / "numpy_long.npy"),
         "c_long": run_command(C_SYSTEM, long_stop, tmp / "c_long"),
+        "c_long_simulate": simulate_command(C_SYSTEM, long_stop, tmp / "c_long_simulate.npy"),
     }
     startup = {
         "python": run_command(PY_SYSTEM, H, tmp / "s_python"),
@@ -153,16 +172,23 @@ def versus_numpy(stop: float, long_stop: float, repeats: int, tmp: Path, figures
         wall, cpu = source[key]
         print(f"   {label:60s} {wall:7.2f} s  ({cpu:6.2f} s CPU)")
 
-    line(f"numpy script, {stop:g} s", "numpy", runs)
-    line(f"auv-cosim run systems/dlismc.ssd (Python FMUs), {stop:g} s", "python", runs)
-    ratio_py = runs["numpy"][0] / runs["python"][0]
-    print(f"   a. ratio script / Python-FMU co-simulation: {ratio_py:.2f} wall, "
-          f"{runs['numpy'][1] / runs['python'][1]:.2f} CPU   (goal >= 2.0)")  # fmt: skip
-    line(f"numpy script, {long_stop:g} s", "numpy_long", runs)
-    line(f"auv-cosim run systems/c/dlismc.ssd (C FMUs), {long_stop:g} s", "c_long", runs)
-    ratio_c = runs["numpy_long"][0] / runs["c_long"][0]
-    print(f"   b. ratio script / all-C co-simulation: {ratio_c:.2f} wall, "
-          f"{runs['numpy_long'][1] / runs['c_long'][1]:.2f} CPU   (goal >= 10)")  # fmt: skip
+    def ratio(base: str, key: str, label: str, goal: str) -> float:
+        wall = runs[base][0] / runs[key][0]
+        print(f"      ratio script / {label}: {wall:.2f} wall, {runs[base][1] / runs[key][1]:.2f} CPU   (goal {goal})")
+        return wall
+
+    print(f"   a. the Python-FMU system (systems/dlismc.ssd), {stop:g} s")
+    line("numpy script", "numpy", runs)
+    line("auv-cosim run (every output to results.csv)", "python", runs)
+    ratio_py = ratio("numpy", "python", "auv-cosim run", ">= 2.0")
+    line("simulate() in a script (every output in memory, to .npy)", "python_simulate", runs)
+    ratio("numpy", "python_simulate", "simulate()", ">= 2.0")
+    print(f"   b. the all-C system (systems/c/dlismc.ssd), {long_stop:g} s")
+    line("numpy script", "numpy_long", runs)
+    line("auv-cosim run (every output to results.csv)", "c_long", runs)
+    ratio_c = ratio("numpy_long", "c_long", "auv-cosim run", ">= 10")
+    line("simulate() in a script (every output in memory, to .npy)", "c_long_simulate", runs)
+    ratio("numpy_long", "c_long_simulate", "simulate()", ">= 10")
     print("   c. start-up (the same commands for one step):")
     line("numpy script", "numpy", starts)
     for key, label in (("python", "Python FMUs"), ("c", "C FMUs")):
@@ -171,9 +197,12 @@ def versus_numpy(stop: float, long_stop: float, repeats: int, tmp: Path, figures
         print(f"   {'  + the build check of auv-cosim run without --no-build':60s} {check:+7.2f} s")
     with_check = runs["numpy"][0] / (runs["python"][0] + starts["python_build_check"][0] - starts["python"][0])
     print(f"   the ratio of a. with the build check: {with_check:.2f}")
-    errors = {k: agreement(tmp / f"{n}.npy", tmp / k) for k, n in (("python", "numpy"), ("c_long", "numpy_long"))}
+    pairs = {"python": "numpy", "python_simulate.npy": "numpy", "c_long": "numpy_long",
+             "c_long_simulate.npy": "numpy_long"}  # fmt: skip
+    errors = {k: agreement(tmp / f"{n}.npy", tmp / k) for k, n in pairs.items()}
     print(f"   d. agreement of the script with the co-simulation, max |difference| of the 12 states: "
-          f"{errors['python']:.1e} (Python FMUs), {errors['c_long']:.1e} (C FMUs, {long_stop:g} s); tolerance "
+          f"{max(errors['python'], errors['python_simulate.npy']):.1e} (Python FMUs), "
+          f"{max(errors['c_long'], errors['c_long_simulate.npy']):.1e} (C FMUs, {long_stop:g} s); tolerance "
           f"{AGREEMENT:g}: {'met' if max(errors.values()) <= AGREEMENT else 'NOT MET'}\n")  # fmt: skip
     figures["whole_process"] = {"load": [load[0], load_after[0]], "runs": runs, "startup": starts,
                                 "ratio_python": ratio_py, "ratio_c": ratio_c, "ratio_python_with_build_check":
