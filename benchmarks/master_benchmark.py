@@ -372,7 +372,7 @@ def robustness_study(draws: int | None, python_draws: int, tmp: Path, figures: d
     for row in rows_py:
         other = by_sample[row["sample"]]
         assert other["case"] == row["case"]
-        for metric in meta["metrics"]:
+        for metric in meta["study"]["metrics"]:
             a, b = row[metric], other[metric]
             if a is None or b is None or a != a or b != b:  # a metric with no value (NaN) must match one
                 worst = max(worst, 0.0 if (a is None or a != a) and (b is None or b != b) else float("inf"))
