@@ -292,32 +292,60 @@ def in_process(stop: float, repeats: int, figures: dict) -> None:
     print()
 
 
+def _timer(spent: dict[str, float], calls: dict[str, int], label: str, fn):
+    """``fn`` wrapped so that the time inside each call and the number of calls add up under ``label``."""
+    clock = time.perf_counter
+
+    def timed_call(*args):
+        t0 = clock()
+        status = fn(*args)
+        spent[label] = spent.get(label, 0.0) + clock() - t0
+        calls[label] = calls.get(label, 0) + 1
+        return status
+
+    return timed_call
+
+
+def timer_overhead(n: int = 200_000) -> tuple[float, float]:
+    """(seconds the timer adds outside the timed region per call, seconds it adds inside), from a C function
+    that does nothing (libc's labs through a ctypes prototype, as the FMI functions are called)."""
+    import ctypes
+
+    labs = ctypes.CFUNCTYPE(ctypes.c_long, ctypes.c_long)(ctypes.cast(ctypes.CDLL(None).labs, ctypes.c_void_p).value)
+    spent: dict[str, float] = {}
+    wrapped = _timer(spent, {}, "labs", labs)
+    best = (float("inf"), 0.0, float("inf"))
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            labs(1)
+        direct = time.perf_counter() - t0
+        spent.clear()
+        t0 = time.perf_counter()
+        for _ in range(n):
+            wrapped(1)
+        total = time.perf_counter() - t0
+        best = min(best, (total, spent["labs"], direct))
+    total, inside, direct = best
+    return (total - inside) / n, max(0.0, inside - direct) / n
+
+
 def split_times(system: Path, stop: float) -> tuple[float, dict[str, float], dict[str, float]]:
     """Loop seconds per step, and seconds and calls per step inside fmi2DoStep (per FMU) and fmi2Get/SetReal,
     from an instrumented run: every raw FMI function of each instance's library (orchestrator.fmi2) wrapped
-    in a timer (each timed call then includes about one perf_counter call, some 0.05 us)."""
+    in a timer."""
     timer = LoopTimer()
     execution = Execution(system, RunSettings(stop_time=stop, record=()), parameter_overrides(parameter_sets(system)),
                           [timer])  # fmt: skip
     spent: dict[str, float] = {}
     calls: dict[str, int] = {}
-    clock = time.perf_counter
     original_load = execution.load
 
     def load():
         original_load()
         for inst in execution.instances.values():
             for attr, label in (("DoStep", f"doStep {inst.name}"), ("GetReal", "getReal"), ("SetReal", "setReal")):
-                fn = getattr(inst.lib, attr)
-
-                def timed_call(*args, _fn=fn, _label=label):
-                    t0 = clock()
-                    status = _fn(*args)
-                    spent[_label] = spent.get(_label, 0.0) + clock() - t0
-                    calls[_label] = calls.get(_label, 0) + 1
-                    return status
-
-                setattr(inst.lib, attr, timed_call)
+                setattr(inst.lib, attr, _timer(spent, calls, label, getattr(inst.lib, attr)))
 
     execution.load = load
     execution.run()
@@ -326,29 +354,30 @@ def split_times(system: Path, stop: float) -> tuple[float, dict[str, float], dic
 
 
 def step_profile(stop: float, long_stop: float, repeats: int, figures: dict) -> None:
-    print(f"3. where a macro step goes (no recording): the loop uninstrumented and instrumented, {repeats} runs of "
-          "each, alternating; the least disturbed (minimum) of each:")  # fmt: skip
+    outside, inside = timer_overhead()
+    print(f"3. where a macro step goes (no recording): {repeats} instrumented runs, the least disturbed; the "
+          f"timer's own cost is taken out ({outside * 1e9:.0f} ns per call outside the timed call, "
+          f"{inside * 1e9:.0f} ns inside):")  # fmt: skip
     for label, system, horizon in (("Python FMUs", PY_SYSTEM, stop), ("C FMUs", C_SYSTEM, long_stop / 5)):
         with tempfile.TemporaryDirectory() as tmp:
             cosim(1.0, "none", Path(tmp), system)
-            plain, instrumented = [], []
-            for _ in range(repeats):
-                plain.append(cosim(horizon, "none", Path(tmp), system)[0] / round(horizon / H))
-                instrumented.append(split_times(system, horizon))
-        total = min(plain)
-        _, spent, calls = min(instrumented, key=lambda r: sum(r[1].values()))
-        inside = sum(spent.values())
-        master = total - inside
-        print(f"   {label} ({horizon:g} s): {total * 1e6:.1f} us per step in all")
+            plain = min(cosim(horizon, "none", Path(tmp), system)[0] for _ in range(repeats)) / round(horizon / H)
+            total, spent, calls = min((split_times(system, horizon) for _ in range(repeats)), key=lambda r: r[0])
+        n_calls = sum(calls.values())
+        spent = {k: v - calls[k] * inside for k, v in spent.items()}
+        master = total - sum(spent.values()) - n_calls * (outside + inside)
+        step = total - n_calls * (outside + inside)  # the step as it is without the timers
+        print(f"   {label} ({horizon:g} s): {step * 1e6:.1f} us per step in all ({plain * 1e6:.1f} us measured in "
+              "runs without the timers)")  # fmt: skip
         for key, seconds in spent.items():
             per_call = seconds / calls[key]
-            print(f"     {key:26s} {seconds * 1e6:7.1f} us  {100 * seconds / total:5.1f} %  "
+            print(f"     {key:26s} {seconds * 1e6:7.1f} us  {100 * seconds / step:5.1f} %  "
                   f"({calls[key]:.0f} calls, {per_call * 1e6:.2f} us each)")  # fmt: skip
-        print(f"     {'master (the rest)':26s} {master * 1e6:7.1f} us  {100 * master / total:5.1f} %  "
-              f"({sum(calls.values()):.0f} FMI calls per step)")  # fmt: skip
+        print(f"     {'master (the rest)':26s} {master * 1e6:7.1f} us  {100 * master / step:5.1f} %  "
+              f"({n_calls:.0f} FMI calls per step)")  # fmt: skip
         figures[f"per_step_us_{label.split()[0].lower()}"] = {
-            **{k: v * 1e6 for k, v in spent.items()}, "master": master * 1e6, "total": total * 1e6,
-            "calls": calls}  # fmt: skip
+            **{k: v * 1e6 for k, v in spent.items()}, "master": master * 1e6, "total": step * 1e6,
+            "uninstrumented": plain * 1e6, "calls": calls}  # fmt: skip
     print()
 
 
