@@ -172,23 +172,23 @@ def versus_numpy(stop: float, long_stop: float, repeats: int, tmp: Path, figures
         wall, cpu = source[key]
         print(f"   {label:60s} {wall:7.2f} s  ({cpu:6.2f} s CPU)")
 
-    def ratio(base: str, key: str, label: str, goal: str) -> float:
-        wall = runs[base][0] / runs[key][0]
-        print(f"      ratio script / {label}: {wall:.2f} wall, {runs[base][1] / runs[key][1]:.2f} CPU   (goal {goal})")
-        return wall
-
-    print(f"   a. the Python-FMU system (systems/dlismc.ssd), {stop:g} s")
-    line("numpy script", "numpy", runs)
-    line("auv-cosim run (every output to results.csv)", "python", runs)
-    ratio_py = ratio("numpy", "python", "auv-cosim run", ">= 2.0")
-    line("simulate() in a script (every output in memory, to .npy)", "python_simulate", runs)
-    ratio("numpy", "python_simulate", "simulate()", ">= 2.0")
-    print(f"   b. the all-C system (systems/c/dlismc.ssd), {long_stop:g} s")
-    line("numpy script", "numpy_long", runs)
-    line("auv-cosim run (every output to results.csv)", "c_long", runs)
-    ratio_c = ratio("numpy_long", "c_long", "auv-cosim run", ">= 10")
-    line("simulate() in a script (every output in memory, to .npy)", "c_long_simulate", runs)
-    ratio("numpy_long", "c_long_simulate", "simulate()", ">= 10")
+    ratios = {}
+    for part, system, horizon, key, goal in (
+        ("a", "the Python-FMU system (systems/dlismc.ssd)", stop, "python", 2),
+        ("b", "the all-C system (systems/c/dlismc.ssd)", long_stop, "c_long", 10),
+    ):
+        base = "numpy" if key == "python" else "numpy_long"
+        print(f"   {part}. {system}, {horizon:g} s")
+        line("numpy script", base, runs)
+        for variant, label in (
+            ("", "auv-cosim run (every output to results.csv)"),
+            ("_simulate", "simulate() in a script (every output in memory, to .npy)"),
+        ):
+            line(label, key + variant, runs)
+            wall, cpu = (runs[base][k] / runs[key + variant][k] for k in (0, 1))
+            ratios[key + variant] = wall
+            print(f"      ratio script / {label.split(' (')[0]}: {wall:.2f} wall, {cpu:.2f} CPU   (goal >= {goal})")
+    ratio_py, ratio_c = ratios["python"], ratios["c_long"]
     print("   c. start-up (the same commands for one step):")
     line("numpy script", "numpy", starts)
     for key, label in (("python", "Python FMUs"), ("c", "C FMUs")):
