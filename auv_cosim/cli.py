@@ -24,12 +24,31 @@ import traceback
 from enum import IntEnum
 from pathlib import Path
 
-from orchestrator.algorithms import ALGORITHMS
 from orchestrator.errors import CosimError, InterruptedRun, StepTimeoutError
-from orchestrator.execution import DEFAULT_MAX_STEPS, EXIT_STUCK
-from orchestrator.sweeps.spec import MAX_SAMPLES
+from orchestrator.limits import DEFAULT_MAX_STEPS, EXIT_STUCK, MAX_SAMPLES
 
 from .project import FMU_BUILD_DIR, SYSTEMS_DIR
+
+# Every command imports what it needs inside its function: importing the engine (fmpy, numpy, lxml) or the
+# builders (pythonfmu) is a good part of a short command's start-up, and most commands need only some of it.
+
+
+class _AlgorithmNames:
+    """``--algorithm``'s choices, the engine's own list (orchestrator.algorithms.ALGORITHMS), read only when
+    argparse checks a given value or prints the help (so the option has a metavar: argparse would list the
+    choices to make one)."""
+
+    @staticmethod
+    def _names() -> tuple[str, ...]:
+        from orchestrator.algorithms import ALGORITHMS
+
+        return tuple(ALGORITHMS)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._names()
+
+    def __iter__(self):
+        return iter(self._names())
 
 
 class Exit(IntEnum):
@@ -539,8 +558,8 @@ def make_parser() -> argparse.ArgumentParser:
                    help="stop time [s] (default: the system's DefaultExperiment; for an FMU its own, else 1)")
     p.add_argument("--start-time", type=float, help="start time [s] (default: the system's DefaultExperiment, else 0)")
     p.add_argument("--step", type=float, help="communication step [s] (default: the system's, else 0.01)")
-    p.add_argument("--algorithm", choices=tuple(ALGORITHMS),
-                   help="stepping algorithm (default: the system's, else gauss-seidel)")  # fmt: skip
+    p.add_argument("--algorithm", choices=_AlgorithmNames(), metavar="NAME",
+                   help="stepping algorithm: %(choices)s (default: the system file's, else the first)")  # fmt: skip
     p.add_argument("--component-step", action="append", metavar="COMPONENT=SECONDS",
                    help="a component that steps slower than the others, a whole multiple of --step "
                         "(e.g. controller=0.05); repeatable, over the system file's ComponentStep (default: "

@@ -38,6 +38,7 @@ from .algorithms import ALGORITHMS, DEFAULT_ALGORITHM, StepRefused
 from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
 from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, StopRequest, Watchdog
 from .fmu import FmuArchive, FmuInstance, open_instance
+from .limits import DEFAULT_MAX_STEPS, EXIT_STUCK  # noqa: F401 (EXIT_STUCK re-exported)
 from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
 from .recording import select_columns, unmatched_text
 from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv, single_fmu_system, value_type
@@ -45,10 +46,6 @@ from .status import DISCARD
 from .wiring import Wiring, resolve
 
 DEFAULT_STEP = 0.01
-DEFAULT_MAX_STEPS = 10_000_000
-"""Communication steps a run may have unless told otherwise (``max_steps``, ``--max-steps``): 1000 s of
-simulated time at 0.1 ms, hours of wall time; far more is a typo (``--step 1e-300``) that would fill the disk."""
-EXIT_STUCK = 3  # exit status of a process ended by the watchdog
 log = logging.getLogger("orchestrator")
 
 

@@ -26,6 +26,7 @@ from typing import Any
 from ..errors import CosimError, did_you_mean
 from ..execution import Execution, RunSettings, parameter_overrides
 from ..fmu import sha256_file
+from ..limits import MAX_SAMPLES
 from ..recording import select_columns, unmatched_text
 from ..ssp import ParameterValue, SystemDescription, preset_parameter_set, read_ssd
 from .analysis import COLUMN_STATISTICS, Analysis, resolve_analysis
@@ -45,9 +46,6 @@ FIXED_KEYS = {"parameter_sets", "values"}
 PLOT_KEYS = {"metrics", "title"}
 # The columns that describe a sample in a results file; inputs and metrics follow.
 ROW_COLUMNS = ("sample", "case", "draw", "point", "key", "status", "error", "wall_time_s", "worker")
-MAX_SAMPLES = 1_000_000
-"""Samples a study may have unless told otherwise (``max_samples``, ``--max-samples``): a million runs are days
-on a cluster; 10^9 is a typo in ``samples`` or a grid."""
 
 
 class StudyError(CosimError):
