@@ -107,8 +107,8 @@ def alternating(commands: dict[str, list[str]], repeats: int, env: dict[str, str
 
 def run_command(system: Path, stop: float, out: Path, build: bool = False) -> list[str]:
     sets = [a for p in parameter_sets(system) for a in ("-p", str(p))]
-    return [CLI, "run", str(system), *sets, "--stop-time", str(stop), "--no-progress", "--out", str(out),
-            *(() if build else ("--no-build",))]  # fmt: skip
+    return [CLI, "run", str(system), *sets, "--stop-time", str(stop), "--no-progress", "--force",
+            "--out", str(out), *(() if build else ("--no-build",))]  # fmt: skip
 
 
 SIMULATE = """
@@ -527,7 +527,7 @@ def compare_and_memory(stop: float, repeats: int, figures: dict) -> None:
               f"speed-up of {ceiling:.2f} (each copy's CPU time grows when all cores are busy)\n")  # fmt: skip
         figures["hardware_speedup_ceiling"] = ceiling
 
-        run = [CLI, "run", str(PY_SYSTEM), "--no-build", "--no-progress"]
+        run = [CLI, "run", str(PY_SYSTEM), "--no-build", "--no-progress", "--force"]
         one = statistics.median(peak_memory([*run, "--stop-time", str(stop), "--out", f"{tmp}/m"])[0] for _ in range(3))
         longer = statistics.median(
             peak_memory([*run, "--stop-time", str(4 * stop), "--out", f"{tmp}/m4"])[0] for _ in range(3)
