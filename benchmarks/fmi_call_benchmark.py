@@ -3,7 +3,7 @@
 Two C test FMUs with the same integrator (tests/test_fmus/integrator.c, FMI 2.0; tests/test_fmus/fmi3_block.c,
 FMI 3.0): nanoseconds per get of one Float64/Real output as the exchange makes it (``get(*args)``, one raw
 call; FMI 3.0's extra nValues argument is in the prebuilt tuple), and per doStep as the stepping loop makes
-it (FMI 2.0: the raw function; FMI 3.0: :meth:`orchestrator.fmu.Fmi3Instance.stepper`, a Python wrapper that
+it (FMI 2.0: the bare function; FMI 3.0: :meth:`orchestrator.fmu.Fmi3Instance.step_call`, a Python wrapper that
 passes the four result pointers and reads terminateSimulation). Medians of ``--repeats`` rounds.
 
 Usage: ``.venv/bin/python benchmarks/fmi_call_benchmark.py [--calls 200000] [--repeats 5]``
@@ -12,6 +12,7 @@ Usage: ``.venv/bin/python benchmarks/fmi_call_benchmark.py [--calls 200000] [--r
 from __future__ import annotations
 
 import argparse
+import ctypes
 import statistics
 import sys
 import tempfile
@@ -53,12 +54,17 @@ def main() -> None:
             inst.enter_initialization_mode()
             inst.exit_initialization_mode()
             get, call = inst.get_call(inst.buffer(["x"]))
-            step, handle = inst.stepper(), inst.handle
+            t, h = ctypes.c_double(), ctypes.c_double(1e-3)
+            step, step_args = inst.step_call(t, h)
             clock = iter(range(10**9))
+
+            def do_step(step=step, step_args=step_args, t=t, clock=clock):
+                t.value = next(clock) * 1e-3  # as the algorithms set the communication point once per step
+                return step(*step_args)
+
             figures[label] = (
                 per_call(lambda get=get, call=call: get(*call), args.calls, args.repeats),
-                per_call(lambda step=step, handle=handle, clock=clock: step(handle, next(clock) * 1e-3, 1e-3, 1),
-                         args.calls, args.repeats),  # fmt: skip
+                per_call(do_step, args.calls, args.repeats),
             )
             inst.terminate()
             inst.free()

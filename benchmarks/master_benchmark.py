@@ -308,22 +308,23 @@ def _timer(spent: dict[str, float], calls: dict[str, int], label: str, fn):
 
 def timer_overhead(n: int = 200_000) -> tuple[float, float]:
     """(seconds the timer adds outside the timed region per call, seconds it adds inside), from a C function
-    that does nothing (libc's labs through a ctypes prototype, as the FMI functions are called)."""
+    that does nothing (libc's labs through a prototype without argument types, as the hot FMI calls are made)."""
     import ctypes
 
-    labs = ctypes.CFUNCTYPE(ctypes.c_long, ctypes.c_long)(ctypes.cast(ctypes.CDLL(None).labs, ctypes.c_void_p).value)
+    labs = ctypes.CFUNCTYPE(ctypes.c_long)(ctypes.cast(ctypes.CDLL(None).labs, ctypes.c_void_p).value)
+    one = ctypes.c_long(1)
     spent: dict[str, float] = {}
     wrapped = _timer(spent, {}, "labs", labs)
     best = (float("inf"), 0.0, float("inf"))
     for _ in range(5):
         t0 = time.perf_counter()
         for _ in range(n):
-            labs(1)
+            labs(one)
         direct = time.perf_counter() - t0
         spent.clear()
         t0 = time.perf_counter()
         for _ in range(n):
-            wrapped(1)
+            wrapped(one)
         total = time.perf_counter() - t0
         best = min(best, (total, spent["labs"], direct))
     total, inside, direct = best
@@ -332,7 +333,7 @@ def timer_overhead(n: int = 200_000) -> tuple[float, float]:
 
 def split_times(system: Path, stop: float) -> tuple[float, dict[str, float], dict[str, float]]:
     """Loop seconds per step, and seconds and calls per step inside fmi2DoStep (per FMU) and fmi2Get/SetReal,
-    from an instrumented run: every raw FMI function of each instance's library (orchestrator.fmi2) wrapped
+    from an instrumented run: every bare FMI function of each instance's library (orchestrator.fmi2) wrapped
     in a timer."""
     timer = LoopTimer()
     execution = Execution(system, RunSettings(stop_time=stop, record=()), parameter_overrides(parameter_sets(system)),
@@ -345,7 +346,7 @@ def split_times(system: Path, stop: float) -> tuple[float, dict[str, float], dic
         original_load()
         for inst in execution.instances.values():
             for attr, label in (("DoStep", f"doStep {inst.name}"), ("GetReal", "getReal"), ("SetReal", "setReal")):
-                setattr(inst.lib, attr, _timer(spent, calls, label, getattr(inst.lib, attr)))
+                setattr(inst.lib.bare, attr, _timer(spent, calls, label, getattr(inst.lib.bare, attr)))
 
     execution.load = load
     execution.run()

@@ -61,6 +61,7 @@ Retrying a discarded step is a wrapper around an algorithm (:class:`orchestrator
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
@@ -98,12 +99,12 @@ class Algorithm(Protocol):
 
 
 class Stepper(NamedTuple):
-    """One FMU's doStep as the stepping loop calls it; ``span`` is its own step when it steps slower than the
-    base step (multirate), else None (it takes the step it is given)."""
+    """One FMU's doStep as the stepping loop calls it: ``step(*args)``; ``span`` is its own step when it
+    steps slower than the base step (multirate), else None (it takes the step it is given)."""
 
     inst: FmuInstance
-    handle: Any
-    step: Any  # raw fmi2DoStep (or the FMI 3.0 instance's wrapper with the same signature)
+    step: Any  # bare fmi2DoStep (or the FMI 3.0 instance's wrapper with the same signature)
+    args: tuple  # ctypes objects (FmuInstance.step_call): the handle, the algorithm's t and h, fmi2True
     span: float | None = None
 
 
@@ -128,6 +129,9 @@ class FixedStep:
         self.row: list[Any] = []
         self.watchdog = None  # set by the execution before setup: a faults.Watchdog that watches each FMI call
         self._t0 = 0.0
+        # The communication point and step as every stepper's arguments hold them: do_step sets their values
+        # once for all FMUs (the bare doStep takes ctypes objects, not floats).
+        self._t, self._h = ctypes.c_double(), ctypes.c_double()
 
     def exchange_plan(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file,
                       row: list | None = None) -> ExchangePlan:  # fmt: skip
@@ -139,8 +143,7 @@ class FixedStep:
         self.plan.watchdog = self.watchdog
         self.row = self.plan.row
         self._setup = (wiring, instances, record, file)
-        self._steppers = [Stepper(instances[c], instances[c].handle, instances[c].stepper())
-                          for c in wiring.components]  # fmt: skip
+        self._steppers = [Stepper(instances[c], *instances[c].step_call(self._t, self._h)) for c in wiring.components]
         if self.decimation:
             self._setup_multirate(wiring)
 
@@ -153,17 +156,19 @@ class FixedStep:
         self.plan.exchange(t0)
 
     def do_step(self, t: float, h: float, t_next: float) -> StepRefused | None:
+        self._t.value = t
+        self._h.value = h
         watchdog = self.watchdog
         if watchdog is None:
-            for inst, handle, step, _ in self._steppers:
-                status = step(handle, t, h, 1)
+            for inst, step, args, _ in self._steppers:
+                status = step(*args)
                 if status & NOT_OK:
                     return self._refused(inst, t, h, t_next, status, self._steppers)
             self.plan.exchange(t_next)
             return None
-        for inst, handle, step, _ in self._steppers:
+        for inst, step, args, _ in self._steppers:
             watchdog.arm(inst, t, inst.fmi + "DoStep")
-            status = step(handle, t, h, 1)
+            status = step(*args)
             watchdog.disarm()
             if status & NOT_OK:
                 return self._refused(inst, t, h, t_next, status, self._steppers)
@@ -188,7 +193,7 @@ class FixedStep:
             return frozenset(c for c in wiring.components if r % factor[c] == 0)
 
         h = self.step_size
-        steppers = {s.inst.name: s._replace(span=factor[s.inst.name] * h if factor[s.inst.name] > 1 else None)
+        steppers = {s.inst.name: self._slow(s, factor[s.inst.name] * h) if factor[s.inst.name] > 1 else s
                     for s in self._steppers}  # fmt: skip
         self._active = [at(r) for r in range(self.period)]
         self._due = [[steppers[c] for c in wiring.components if c in self._active[r]] for r in range(self.period)]
@@ -200,6 +205,12 @@ class FixedStep:
         # The loop calls do_step once per base step: an instance attribute, so that a single-rate run pays
         # nothing for multirate (not even a test per step).
         self.do_step = self._do_step_multirate
+
+    @staticmethod
+    def _slow(stepper: Stepper, span: float) -> Stepper:
+        """A stepper that always takes its own step ``span`` (a c_double of its own in its arguments)."""
+        step, args = stepper.inst.step_call(stepper.args[1], ctypes.c_double(span))
+        return Stepper(stepper.inst, step, args, span)
 
     def _index(self, t: float) -> int | None:
         """n if ``t`` is the base point t0 + n h, else None (a sub-step point of a retried step)."""
@@ -220,12 +231,13 @@ class FixedStep:
         # a step of their own. Then the values at t_next move from the components that reached it.
         n = self._index(t)
         due = self._fast if n is None else self._due[n % self.period]
+        self._t.value = t
+        self._h.value = h
         watchdog = self.watchdog
-        for stepper in due:
-            inst, handle, step, span = stepper
+        for inst, step, args, _ in due:
             if watchdog is not None:
                 watchdog.arm(inst, t, inst.fmi + "DoStep")
-            status = step(handle, t, h if span is None else span, 1)
+            status = step(*args)
             if watchdog is not None:
                 watchdog.disarm()
             if status & NOT_OK:
@@ -244,8 +256,8 @@ class FixedStep:
             return StepRefused(inst, t, False, None)
         last = inst.last_successful_time()
         position = next(k for k, other in enumerate(steppers) if other.inst is inst)
-        for other, handle, step, span in steppers[position + 1 :]:  # the others finish this step
-            status = other.guard.call(other, other.fmi + "DoStep", step, handle, t, h if span is None else span, 1)
+        for other, step, args, _ in steppers[position + 1 :]:  # the others finish this step (t and h are set)
+            status = other.guard.call(other, other.fmi + "DoStep", step, *args)
             if status & NOT_OK:
                 other.time = t
                 if status == DISCARD and other.terminated():

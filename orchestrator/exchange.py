@@ -13,14 +13,21 @@ recorded values of the others stay as they were at their last point.
 
 Every link is exchanged whatever its type: Real, Integer (and Enumeration), Boolean and String values travel
 through preallocated buffers of their FMI type, one get and one set call per component and type. Real
-values are checked to be finite; :attr:`ExchangePlan.row` holds the recorded values after each exchange
-as Python floats, ints, bools and strs.
+values are checked to be finite; :attr:`ExchangePlan.row` holds the recorded values after each exchange:
+an ``array('d')`` when every recorded column is Real, else a list of Python floats, ints, bools and strs.
+
+Real values never become Python objects on their way (this runs at every communication point; with C
+FMUs the master's own work is most of a step): they are copied between the buffers' memory with
+``memoryview`` slice assignments (a memcpy), and where a source's outputs map in order onto consecutive
+inputs of one destination buffer, the get call reads them straight into that buffer (no copy at all).
 """
 
 from __future__ import annotations
 
 import copy
+import ctypes
 import math
+from array import array
 from collections.abc import Collection, Mapping, Sequence
 from typing import Any, NamedTuple
 
@@ -44,10 +51,26 @@ def _runs(pairs: list[tuple[int, int]]) -> list[tuple[int, int, int]]:
     return [tuple(r) for r in runs]
 
 
+def _doubles(values: ctypes.Array) -> memoryview:
+    """A ctypes double array as a memoryview of format 'd' (ctypes exports '<d', which a slice assignment
+    from another view does not take as the same format)."""
+    return memoryview(values).cast("B").cast("d")
+
+
+def _onto(runs: list[tuple[TypedBuffer, list[tuple[int, int, int]]]], n: int) -> int | None:
+    """Where in its one destination buffer a fetch of ``n`` values lands, if all of them go there in order
+    to consecutive inputs (one run from source position 0 of length n); else None."""
+    if len(runs) == 1 and len(runs[0][1]) == 1:
+        src, dst, k = runs[0][1][0]
+        if src == 0 and k == n:
+            return dst
+    return None
+
+
 class Copy(NamedTuple):
     """Slices of a fetched value list copied into one destination buffer's values."""
 
-    values: Any  # the destination ctypes array
+    values: Any  # the destination: a 'd' memoryview of its ctypes array (Real), else the ctypes array
     runs: list[tuple[int, int, int]]  # (source start, destination start, length)
 
 
@@ -55,27 +78,27 @@ class Fetch(NamedTuple):
     """One get call: the outputs of one type of one component, where they go, and which are recorded.
     The buffer's fields are spread out so that the hot loop unpacks them without attribute lookups."""
 
-    get: Any  # raw fmi2Get<kind> or fmi3Get<type>
+    get: Any  # bare fmi2Get<kind> or fmi3Get<type>
     args: tuple  # its arguments (FmuInstance.get_call): one call, whatever the FMI version
-    values: Any
+    view: memoryview | None  # Real: the values as a 'd' memoryview; other types: None (copied as Python values)
     copies: list[Copy]
     row_runs: list[tuple[int, int, int]]
     convert: bool  # Boolean and String values are converted to bool and str for the row
-    finite: bool  # Real values: check that none is NaN or infinite
     buffer: TypedBuffer
+    function: str  # fmi2GetReal ..., for the watchdog and errors
 
 
 class Put(NamedTuple):
     """One set call: inputs of one type of one component, from a buffer that fetches fill."""
 
     inst: FmuInstance
-    set: Any  # raw fmi2Set<kind> or fmi3Set<type>
+    set: Any  # bare fmi2Set<kind> or fmi3Set<type>
     args: tuple  # its arguments (FmuInstance.set_call)
-    buffer: TypedBuffer
+    function: str
 
 
 def _put(inst: FmuInstance, buffer: TypedBuffer) -> Put:
-    return Put(inst, *inst.set_call(buffer), buffer)
+    return Put(inst, *inst.set_call(buffer), inst.function_name("Set", buffer.kind))
 
 
 class Visit(NamedTuple):
@@ -97,7 +120,8 @@ class ExchangePlan:
     early : (component, input) pairs set right before that component's outputs are read; every other
         connected input is set after every output was read
     record : (component, variable) pairs whose values :attr:`row` carries after an exchange
-    row : the list to fill (another plan's, to continue its record); a new one by default
+    row : the row to fill (another plan's, to continue its record); a new one by default: an ``array('d')``
+        if every recorded variable is Real, else a list
     """
 
     def __init__(
@@ -113,8 +137,6 @@ class ExchangePlan:
         self.instances = instances
         self.watchdog = None  # a faults.Watchdog that watches each get and set call, if the run has a time limit
         self.record = list(record)
-        self.row: list[Any] = row if row is not None else [None] * len(self.record)
-
         kinds: dict[tuple[str, str], str] = {}
 
         def kind_of(component: str, variable: str) -> str:
@@ -130,6 +152,12 @@ class ExchangePlan:
             fetch.setdefault((link.src, kind_of(link.src, link.src_var)), {}).setdefault(link.src_var, 0)
         for comp, var in self.record:
             fetch.setdefault((comp, kind_of(comp, var)), {}).setdefault(var, 0)
+        if row is None:
+            real = all(kind_of(c, v) == "Real" for c, v in self.record)
+            row = array("d", bytes(8 * len(self.record))) if real else [None] * len(self.record)
+        self.row: array | list[Any] = row
+        # What the row runs assign to: a memoryview of an array (a memcpy from a fetch's view), or the list.
+        self._row_target = _doubles(row) if isinstance(row, array) else row
         for names in fetch.values():
             for k, name in enumerate(names):
                 names[name] = k
@@ -154,19 +182,30 @@ class ExchangePlan:
                 names = fetch.get((comp, kind))
                 if not names:
                     continue
-                pairs: dict[int, tuple[Any, list[tuple[int, int]]]] = {}
+                pairs: dict[int, tuple[TypedBuffer, list[tuple[int, int]]]] = {}
                 for link in wiring.links:
                     if link.src != comp or kind_of(comp, link.src_var) != kind:
                         continue
                     key = (link.dst, kind, (link.dst, link.dst_var) in early)
                     buf = buffers[key]
-                    entry = pairs.setdefault(id(buf), (buf.values, []))
+                    entry = pairs.setdefault(id(buf), (buf, []))
                     entry[1].append((names[link.src_var], puts[key][link.dst_var]))
-                copies = [Copy(values, _runs(p)) for values, p in pairs.values()]
                 row_runs = _runs([(names[v], row_index[comp, v]) for v in recorded.get((comp, kind), ())])
                 buf = inst.buffer(list(names), kind)
-                fetches.append(Fetch(*inst.get_call(buf), buf.values, copies, row_runs, kind in ("Boolean", "String"),
-                                     kind == "Real", buf))  # fmt: skip
+                runs = [(dst, _runs(p)) for dst, p in pairs.values()]
+                if kind == "Real":
+                    start = _onto(runs, len(names))
+                    if start is not None:  # the get reads straight into the destination buffer
+                        offset = start * ctypes.sizeof(ctypes.c_double)
+                        buf = buf._replace(values=(ctypes.c_double * buf.n).from_buffer(runs[0][0].values, offset))
+                        runs = []
+                    copies = [Copy(_doubles(dst.values), r) for dst, r in runs]
+                    view = _doubles(buf.values)
+                else:
+                    copies = [Copy(dst.values, r) for dst, r in runs]
+                    view = None
+                fetches.append(Fetch(*inst.get_call(buf), view, copies, row_runs, kind in ("Boolean", "String"), buf,
+                                     inst.function_name("Get", kind)))  # fmt: skip
             self._visits.append(Visit(inst, early_puts, fetches))
         self._late = [_put(instances[c], buffers[c, kind, False])
                       for c in self.order for kind in KINDS if (c, kind, False) in buffers]  # fmt: skip
@@ -182,29 +221,31 @@ class ExchangePlan:
 
     def exchange(self, time: float) -> None:
         """Move every connected value at communication point ``time`` and fill :attr:`row`."""
-        row = self.row
+        row = self._row_target
         arm = self.watchdog.arm if self.watchdog is not None else None
         try:
-            # The FMI calls go to the raw ctypes functions: this loop runs at every communication point, and
-            # a Python method frame per call would be a measurable part of it.
+            # The FMI calls go to the bare ctypes functions with prebuilt arguments: this loop runs at every
+            # communication point, and a Python method frame or an argument conversion per call would be a
+            # measurable part of it.
             for inst, early, fetches in self._visits:
-                for _, set_values, args, buf in early:
+                for _, set_values, args, function in early:
                     if arm is not None:
-                        arm(inst, time, inst.function_name("Set", buf.kind))
+                        arm(inst, time, function)
                     status = set_values(*args)
                     if status & NOT_OK:
-                        raise inst.fail(inst.function_name("Set", buf.kind), status)
-                for get, args, array, copies, row_runs, convert, finite, buf in fetches:
+                        raise inst.fail(function, status)
+                for get, args, values, copies, row_runs, convert, buf, function in fetches:
                     if arm is not None:
-                        arm(inst, time, inst.function_name("Get", buf.kind))
+                        arm(inst, time, function)
                     status = get(*args)
                     if status & NOT_OK:
-                        raise inst.fail(inst.function_name("Get", buf.kind), status)
-                    values = array[:]
-                    if finite:
+                        raise inst.fail(function, status)
+                    if values is not None:  # Real: slices of memoryviews, no Python float made but by sum
                         total = sum(values)
                         if total - total != 0.0:  # NaN or infinite somewhere (inf - inf is NaN)
                             self._diverged(inst, buf.names, values, time)
+                    else:
+                        values = buf.values[:]
                     for target, runs in copies:
                         for src, dst, k in runs:
                             target[dst : dst + k] = values[src : src + k]
@@ -213,12 +254,12 @@ class ExchangePlan:
                             values = [from_c(buf.kind, v) for v in values]
                         for src, dst, k in row_runs:
                             row[dst : dst + k] = values[src : src + k]
-            for inst, set_values, args, buf in self._late:
+            for inst, set_values, args, function in self._late:
                 if arm is not None:
-                    arm(inst, time, inst.function_name("Set", buf.kind))
+                    arm(inst, time, function)
                 status = set_values(*args)
                 if status & NOT_OK:
-                    raise inst.fail(inst.function_name("Set", buf.kind), status)
+                    raise inst.fail(function, status)
         except CosimError as exc:
             exc.time = time  # every call of an exchange happens at this communication point
             exc.args = (exc.describe(),)

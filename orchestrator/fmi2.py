@@ -2,8 +2,18 @@
 
 This module is the only place that calls into an FMU's shared library. Each function returns the FMI
 status as the FMU returned it (an ``int``, possibly outside the enumeration) and raises nothing: the
-caller (:class:`orchestrator.fmu.FmuInstance`) decides what a status means. The master's hot path calls
-these bound functions directly, without a Python method frame per call.
+caller (:class:`orchestrator.fmu.FmuInstance`) decides what a status means.
+
+Each function exists twice. ``lib.DoStep`` (and every other name) is a prototype with argument types:
+ctypes checks and converts each argument (a Python int handle, a float time), which is safe and what the
+lifecycle calls use. ``lib.bare.DoStep`` (only the functions of :data:`HOT`: doStep and the getters and
+setters) is the same symbol with no argument types: ctypes converts nothing, so a call costs about a
+quarter (0.4 us instead of 1.7 us on this project's reference machine, measured by
+``benchmarks/fmi_call_benchmark.py``), but every argument must already be a ctypes object of the exact C
+type (a ``c_void_p`` handle, ``c_size_t`` counts, ``c_double`` times, ctypes arrays for pointers): a plain
+Python int would be passed as a C ``int`` and a float refused. The master's hot path calls the bare
+functions with argument tuples built once (:meth:`orchestrator.fmu.FmuInstance.get_call`, ``set_call``,
+``step_call``), without a Python method frame per call.
 
 The library is loaded with :mod:`ctypes` from ``binaries/<platform>/<modelIdentifier><ext>`` of an
 extracted archive (the working directory is the library's folder while it loads, as some FMUs resolve
@@ -22,6 +32,7 @@ import threading
 from collections.abc import Callable
 from ctypes import POINTER, byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import fmpy
@@ -60,6 +71,8 @@ SIGNATURES: dict[str, tuple] = {
     "fmi2GetRealStatus": (Component, c_int, POINTER(c_double)),
 }
 RESTYPES = {"fmi2Instantiate": c_void_p, "fmi2FreeInstance": None}
+HOT = ("fmi2DoStep", *(f"fmi2{op}{kind}" for op in ("Get", "Set") for kind in ("Real", "Integer", "Boolean", "String")))
+"""The functions called at every step, which :attr:`FmiLibrary.bare` has without argument types."""
 REQUIRED = ("fmi2Instantiate", "fmi2FreeInstance", "fmi2SetupExperiment", "fmi2EnterInitializationMode",
             "fmi2ExitInitializationMode", "fmi2Terminate", "fmi2GetReal", "fmi2SetReal", "fmi2DoStep")  # fmt: skip
 
@@ -79,11 +92,15 @@ _load_lock = threading.Lock()
 class FmiLibrary:
     """The functions of one loaded library listed in :attr:`SIGNATURES`, as attributes named without the
     prefix (``lib.DoStep(c, t, h, True)``); a function the library lacks is ``None``. Subclasses give the
-    tables of one FMI version (:class:`Fmi2Library` here, :class:`orchestrator.fmi3.Fmi3Library`)."""
+    tables of one FMI version (:class:`Fmi2Library` here, :class:`orchestrator.fmi3.Fmi3Library`).
+
+    :attr:`bare` holds the functions of :attr:`HOT` again without argument types (module docstring):
+    ``lib.bare.GetReal(c_handle, vrs, c_size_t(n), values)``, every argument a ctypes object."""
 
     SIGNATURES: dict[str, tuple] = {}
     RESTYPES: dict[str, Any] = {}
     REQUIRED: tuple[str, ...] = ()
+    HOT: tuple[str, ...] = ()
     PREFIX = ""
 
     def __init__(self, path: str | Path) -> None:
@@ -98,18 +115,27 @@ class FmiLibrary:
             finally:
                 os.chdir(cwd)
         self.path = path
+        self.bare = SimpleNamespace()
         for name, argtypes in self.SIGNATURES.items():
+            short = name[len(self.PREFIX) :]
             try:
                 function = getattr(self.dll, name)
             except AttributeError:
                 if name in self.REQUIRED:
                     raise LibraryError(f"{path.name} does not export {name}") from None
-                setattr(self, name[len(self.PREFIX) :], None)
+                setattr(self, short, None)
+                if name in self.HOT:
+                    setattr(self.bare, short, None)
                 continue
             # A prototype of our own over the symbol: argument and result types set here, not on ctypes'
             # shared attribute of the library (another user of the same library keeps its own).
-            prototype = ctypes.CFUNCTYPE(self.RESTYPES.get(name, c_int), *argtypes)
-            setattr(self, name[len(self.PREFIX) :], prototype(ctypes.cast(function, c_void_p).value))
+            address = ctypes.cast(function, c_void_p).value
+            restype = self.RESTYPES.get(name, c_int)
+            setattr(self, short, ctypes.CFUNCTYPE(restype, *argtypes)(address))
+            if name in self.HOT:
+                # No argument types (an empty tuple: a cdecl prototype takes any further arguments as they
+                # come), so ctypes calls no from_param per argument: see the module docstring.
+                setattr(self.bare, short, ctypes.CFUNCTYPE(restype)(address))
 
     def unload(self) -> None:
         """Drop this handle on the library (dlclose); the library stays loaded while other handles hold it."""
@@ -125,6 +151,7 @@ class Fmi2Library(FmiLibrary):
     SIGNATURES = SIGNATURES
     RESTYPES = RESTYPES
     REQUIRED = REQUIRED
+    HOT = HOT
     PREFIX = "fmi2"
 
 

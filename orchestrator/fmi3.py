@@ -56,6 +56,8 @@ SIGNATURES: dict[str, tuple] = {
                    POINTER(c_double)),  # fmt: skip
 }
 RESTYPES = {"fmi3InstantiateCoSimulation": c_void_p, "fmi3FreeInstance": None}
+HOT = ("fmi3DoStep", *(f"fmi3{op}{TYPES[k]}" for op in ("Get", "Set") for k in TYPES))
+"""The functions :attr:`FmiLibrary.bare` has without argument types (see :mod:`orchestrator.fmi2`)."""
 REQUIRED = ("fmi3InstantiateCoSimulation", "fmi3FreeInstance", "fmi3EnterInitializationMode",
             "fmi3ExitInitializationMode", "fmi3Terminate", "fmi3GetFloat64", "fmi3SetFloat64",
             "fmi3DoStep")  # fmt: skip
@@ -67,6 +69,7 @@ class Fmi3Library(FmiLibrary):
     SIGNATURES = SIGNATURES
     RESTYPES = RESTYPES
     REQUIRED = REQUIRED
+    HOT = HOT
     PREFIX = "fmi3"
 
 

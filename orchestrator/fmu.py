@@ -246,6 +246,7 @@ class TypedBuffer(NamedTuple):
     n: int
 
 
+_C_TRUE = ctypes.c_int(1)  # fmi2True as the bare functions take it
 _CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int, "String": ctypes.c_char_p}
 KIND = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
 """The FMI 2.0 function family that carries each variable type."""
@@ -283,9 +284,10 @@ FMI3_TYPES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean", "Stri
 class FmuInstance:
     """One instance of an FMI 2.0 FMU archive, named after its component, on the raw FMI functions.
 
-    ``time`` is kept by the caller for error messages. The hot path uses :attr:`lib` (the bound raw
-    functions, :class:`orchestrator.fmi2.Fmi2Library`), :attr:`handle`, :meth:`buffer`, :meth:`get_call`,
-    :meth:`set_call` and :meth:`stepper`; :class:`Fmi3Instance` has the same methods for FMI 3.0.
+    ``time`` is kept by the caller for error messages. The hot path uses :meth:`buffer`, :meth:`get_call`,
+    :meth:`set_call` and :meth:`step_call`: each gives a bare function of the library (no argument
+    conversion, :mod:`orchestrator.fmi2`) and the tuple of ctypes objects to call it with (:attr:`c_handle`,
+    the buffer's arrays and count); :class:`Fmi3Instance` has the same methods for FMI 3.0.
     """
 
     fmi = "fmi2"  # the prefix of the FMI functions, for messages
@@ -303,6 +305,7 @@ class FmuInstance:
         self.fatal = False
         self.freed = False
         self.handle = None
+        self.c_handle = ctypes.c_void_p()  # the handle as the bare functions take it
         global instances_created
         instances_created += 1  # from here on the FMU's library may be loaded in this process
         try:
@@ -316,6 +319,7 @@ class FmuInstance:
             fmi2.release_callbacks(self._log_key)
             raise FmuLoadError(f"{self.fmi}Instantiate failed" + self.recent_messages(), file=archive.path,
                                component=name)  # fmt: skip
+        self.c_handle.value = self.handle
 
     def _library(self, path: Path) -> fmi2.FmiLibrary:
         return fmi2.Fmi2Library(path)
@@ -407,7 +411,8 @@ class FmuInstance:
     def do_step(self, t: float, h: float) -> int:
         """fmi2DoStep; returns OK, Warning or Discard, raises on anything else."""
         self.time = t
-        status = self.guard.call(self, f"{self.fmi}DoStep", self.stepper(), self.handle, t, h, 1)
+        step, args = self.step_call(ctypes.c_double(t), ctypes.c_double(h))
+        status = self.guard.call(self, f"{self.fmi}DoStep", step, *args)
         if status == DISCARD:
             return status
         return self.check(f"{self.fmi}DoStep", status)
@@ -476,30 +481,31 @@ class FmuInstance:
         return TypedBuffer(kind, tuple(names), vrs, (self._ctypes[kind] * n)(), n)
 
     def getter(self, kind: str):
-        return {"Real": self.lib.GetReal, "Integer": self.lib.GetInteger, "Boolean": self.lib.GetBoolean,
-                "String": self.lib.GetString}[kind]  # fmt: skip
+        """The bare get function of the FMI type family ``kind`` (no argument conversion)."""
+        return getattr(self.lib.bare, "Get" + kind)
 
     def setter(self, kind: str):
-        return {"Real": self.lib.SetReal, "Integer": self.lib.SetInteger, "Boolean": self.lib.SetBoolean,
-                "String": self.lib.SetString}[kind]  # fmt: skip
+        return getattr(self.lib.bare, "Set" + kind)
 
     def get_call(self, buffer: TypedBuffer) -> tuple[Any, tuple]:
-        """The raw get function of the buffer's type and its arguments: ``function(*arguments)`` reads the
-        buffer's variables into its values in one call (the exchange's hot path)."""
-        return self.getter(buffer.kind), (self.handle, buffer.vrs, buffer.n, buffer.values)
+        """The bare get function of the buffer's type and its arguments, all ctypes objects:
+        ``function(*arguments)`` reads the buffer's variables into its values in one call (the exchange's
+        hot path). The tuple holds the buffer's arrays, so it stays valid as long as it is kept."""
+        return self.getter(buffer.kind), (self.c_handle, buffer.vrs, ctypes.c_size_t(buffer.n), buffer.values)
 
     def set_call(self, buffer: TypedBuffer) -> tuple[Any, tuple]:
-        """The raw set function of the buffer's type and its arguments, as :meth:`get_call`."""
-        return self.setter(buffer.kind), (self.handle, buffer.vrs, buffer.n, buffer.values)
+        """The bare set function of the buffer's type and its arguments, as :meth:`get_call`."""
+        return self.setter(buffer.kind), (self.c_handle, buffer.vrs, ctypes.c_size_t(buffer.n), buffer.values)
 
     def function_name(self, operation: str, kind: str) -> str:
         """The FMI function that gets or sets ``kind`` (``fmi2GetReal``), for messages."""
         return f"fmi2{operation}{kind}"
 
-    def stepper(self):
-        """doStep as the stepping loop calls it: ``step(handle, t, h, noSetFMUStatePriorToCurrentPoint)`` ->
-        status (raw fmi2DoStep)."""
-        return self.lib.DoStep
+    def step_call(self, t: ctypes.c_double, h: ctypes.c_double) -> tuple[Any, tuple]:
+        """doStep as the stepping loop calls it: ``step(*arguments)`` -> status, with ``t`` and ``h`` the
+        caller's ``c_double`` objects, whose values it sets before each call (the bare fmi2DoStep, with
+        noSetFMUStatePriorToCurrentPoint true)."""
+        return self.lib.bare.DoStep, (self.c_handle, t, h, _C_TRUE)
 
     def read(self, buffer: TypedBuffer) -> list[Any]:
         """The buffer's variables read from the FMU, as Python values."""
@@ -538,7 +544,7 @@ class Fmi3Instance(FmuInstance):
     Where FMI 3.0 differs (:mod:`orchestrator.fmi3`): :meth:`setup_experiment` only keeps the tolerance,
     start and stop time, which :meth:`enter_initialization_mode` passes to fmi3EnterInitializationMode; the
     getters and setters take the number of values too, which :meth:`get_call` and :meth:`set_call` put in
-    their argument tuples, so the exchange still makes one raw call per buffer; and :meth:`stepper` wraps
+    their argument tuples, so the exchange still makes one bare call per buffer; and :meth:`step_call` wraps
     fmi3DoStep in the FMI 2.0 convention of the algorithms: an FMU that asks to end the simulation
     (``terminateSimulation``) answers Discard with :meth:`terminated` true and :meth:`last_successful_time`
     where it stopped, as an FMI 2.0 FMU does with fmi2Discard and fmi2Terminated. The FMU is instantiated
@@ -562,6 +568,7 @@ class Fmi3Instance(FmuInstance):
                        ctypes.byref(self._last))  # fmt: skip
         self._asked_to_stop = False
         self._stepper = self._make_stepper()
+        self._c_true = ctypes.c_bool(True)
         return fmi3.instantiate(self.lib, self.name, self.md.guid, self.archive.unzip_dir / "resources",
                                 self._log_key, logging_on)  # fmt: skip
 
@@ -579,19 +586,19 @@ class Fmi3Instance(FmuInstance):
         self.check(name, status)
 
     def _make_stepper(self):
-        """fmi3DoStep in the FMI 2.0 convention (class docstring), as a closure over the raw function and the
+        """fmi3DoStep in the FMI 2.0 convention (class docstring), as a closure over the bare function and the
         result pointers: the stepping loop calls it once per step, so it looks nothing up."""
-        raw, flags, last, terminate, early = self.lib.DoStep, self._flags, self._last, self._terminate, self._early
+        raw, flags, last, terminate, early = self.lib.bare.DoStep, self._flags, self._last, self._terminate, self._early
         nan = math.nan
 
-        def step(handle, t: float, h: float, no_set_prior: int) -> int:
+        def step(handle, t: ctypes.c_double, h: ctypes.c_double, no_set_prior: ctypes.c_bool) -> int:
             last.value = nan  # an FMU that does not say how far it got must not leave an old answer
             status = raw(handle, t, h, no_set_prior, *flags)
             if terminate.value:
                 self._asked_to_stop = True
                 return DISCARD if status in (OK, WARNING, DISCARD) else status
             if early.value and status in (OK, WARNING):
-                self.time = t
+                self.time = t = t.value
                 raise FmuCallError(
                     f"fmi3DoStep returned early at t = {last.value:.9g} s, though it was instantiated with "
                     "earlyReturnAllowed = false",
@@ -601,9 +608,9 @@ class Fmi3Instance(FmuInstance):
 
         return step
 
-    def stepper(self):
-        """fmi3DoStep as ``step(handle, t, h, noSetFMUStatePriorToCurrentPoint)`` -> status (see the class)."""
-        return self._stepper
+    def step_call(self, t: ctypes.c_double, h: ctypes.c_double) -> tuple[Any, tuple]:
+        """fmi3DoStep as ``step(*arguments)`` -> status in the FMI 2.0 convention (see the class)."""
+        return self._stepper, (self.c_handle, t, h, self._c_true)
 
     def terminated(self) -> bool:
         """Whether the last fmi3DoStep asked to end the simulation (``terminateSimulation``)."""
@@ -620,16 +627,18 @@ class Fmi3Instance(FmuInstance):
 
     # ----------------------------------------------------------------------------------- variables
     def getter(self, kind: str):
-        return getattr(self.lib, "Get" + fmi3.TYPES[kind])
+        return getattr(self.lib.bare, "Get" + fmi3.TYPES[kind])
 
     def setter(self, kind: str):
-        return getattr(self.lib, "Set" + fmi3.TYPES[kind])
+        return getattr(self.lib.bare, "Set" + fmi3.TYPES[kind])
 
     def get_call(self, buffer: TypedBuffer) -> tuple[Any, tuple]:
-        return self.getter(buffer.kind), (self.handle, buffer.vrs, buffer.n, buffer.values, buffer.n)
+        n = ctypes.c_size_t(buffer.n)  # nValueReferences and nValues: scalars only
+        return self.getter(buffer.kind), (self.c_handle, buffer.vrs, n, buffer.values, n)
 
     def set_call(self, buffer: TypedBuffer) -> tuple[Any, tuple]:
-        return self.setter(buffer.kind), (self.handle, buffer.vrs, buffer.n, buffer.values, buffer.n)
+        n = ctypes.c_size_t(buffer.n)
+        return self.setter(buffer.kind), (self.c_handle, buffer.vrs, n, buffer.values, n)
 
     def function_name(self, operation: str, kind: str) -> str:
         return f"fmi3{operation}{fmi3.TYPES[kind]}"
