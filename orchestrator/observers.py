@@ -325,31 +325,38 @@ def structured(columns: Sequence[str], kinds: Sequence[str], times: Sequence[flo
 
 
 class MemoryRecorder(Observer):
-    """Keeps the recorded rows in memory; :meth:`result` gives a structured numpy array (like fmpy's)."""
+    """Keeps the recorded rows in memory; :meth:`result` gives a structured numpy array (like fmpy's).
+
+    When every column is Real (the common case) the rows go into one flat ``array('d')``, time first, each
+    sample one memcpy of the row (the exchange's row is an ``array('d')`` then) instead of a list of Python
+    floats per row; the result is that memory read as the structured array, whose fields of float64 lie
+    exactly so. Other rows are kept as lists."""
 
     def __init__(self) -> None:
         self.columns: list[str] = []
         self.kinds: list[str] = []
         self.times: list[float] = []
         self.rows: list[list[Any]] = []
+        self._flat: array | None = None  # time and row after row, when every column is Real
 
     def start(self, columns: Sequence[str], info: dict[str, Any]) -> None:
         self.columns = list(columns)
         self.kinds = list(info.get("column_types") or ["Real"] * len(columns))
+        self._flat = array("d") if all(k == "Real" for k in self.kinds) else None
 
     def sample(self, n: int, t: float, row: Sequence[Any]) -> None:
+        flat = self._flat
+        if flat is not None:
+            flat.append(t)
+            flat.extend(row)
+            return
         self.times.append(t)
         self.rows.append(list(row))
 
     def result(self) -> np.ndarray:
-        if all(k == "Real" for k in self.kinds):  # the common case, in one conversion
-            out = np.empty(len(self.times), dtype=[("time", float)] + [(c, float) for c in self.columns])
-            out["time"] = self.times
-            if self.rows:
-                data = np.array(self.rows, dtype=float)
-                for k, c in enumerate(self.columns):
-                    out[c] = data[:, k]
-            return out
+        if self._flat is not None:
+            dtype = np.dtype([("time", np.float64)] + [(c, np.float64) for c in self.columns])
+            return np.frombuffer(self._flat, dtype=dtype).copy()  # a copy: the array's memory stays its own
         return structured(self.columns, self.kinds, self.times, self.rows)
 
 
