@@ -110,7 +110,8 @@ def tracking_errors(results: Mapping[str, np.ndarray] | np.ndarray, plant: str =
     for k, c in enumerate(COORDINATES):
         if c in ANGLES:
             e[:, k] = wrap(e[:, k])
-    nu_ref = np.array([body_velocity(eta[i], eta_d_dot[i]) for i in range(len(t))])
+    # On rows of Python floats: the same IEEE operations as on numpy's scalars, at a third of the cost.
+    nu_ref = np.array([body_velocity(a, b) for a, b in zip(eta.tolist(), eta_d_dot.tolist(), strict=True)])
     e_nu = nu - nu_ref if len(t) else nu
     tau = {a: np.asarray(col(f"{controller}.tau_{a}")) for a in AXES}
     rt = np.asarray(col(f"{plant}.reaction_torque")) if f"{plant}.reaction_torque" in names else None
