@@ -4,8 +4,10 @@
 (a zip, no entry escaping the extraction folder, no links, no encrypted entry, only the stored and
 deflated methods FMI 2.0 allows, no name that is both a file and a folder, a sane uncompressed size, every
 entry's CRC, a ``modelDescription.xml`` that validates (fmpy's reader and schemas), co-simulation support, a plain model
-identifier and a binary for this platform inside the archive), extracted once into a private folder and
-removed by :meth:`FmuArchive.close`. :class:`FmuInstance` is one instance (a component) of an archive on
+identifier and a binary for this platform inside the archive), and its files are taken from the user's
+extraction cache (:mod:`orchestrator.fmu_cache`: extracted there once per archive content, checked
+against the archive at every use), or, with the cache off, extracted into a private folder that
+:meth:`FmuArchive.close` removes. :class:`FmuInstance` is one instance (a component) of an archive on
 the raw FMI functions of :mod:`orchestrator.fmi2`: variables by name and type, typed buffers for the
 master's hot path, the FMU's log captured, and every status other than OK and Warning (also one outside
 the FMI enumeration) turned into :class:`~orchestrator.errors.FmuCallError` naming the component, the
@@ -40,7 +42,7 @@ from typing import Any, NamedTuple
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ScalarVariable
 
-from . import fmi2, fmi3
+from . import fmi2, fmi3, fmu_cache
 from .errors import FmuCallError, FmuLoadError
 from .faults import NO_GUARD, CallGuard
 from .status import DISCARD, ERROR, FATAL, NOT_OK, OK, STATUS, WARNING  # noqa: F401 (re-exported)
@@ -136,23 +138,45 @@ def extract_entries(zf: zipfile.ZipFile, infos: Iterable[zipfile.ZipInfo], root:
 class FmuArchive:
     """One FMU file, checked, extracted once and shared by all its instances."""
 
-    def __init__(self, path: str | Path, component: str | None = None, workdir: str | Path | None = None) -> None:
+    def __init__(self, path: str | Path, component: str | None = None, workdir: str | Path | None = None,
+                 cache: bool = True) -> None:  # fmt: skip
+        """``workdir``: where a private extraction goes (default: the temporary folder); ``cache``: use the
+        extraction cache when it is on (:mod:`orchestrator.fmu_cache`)."""
         self.path = Path(path)
         if not self.path.is_file():
             raise FmuLoadError("FMU file not found", file=self.path, component=component)
         if not zipfile.is_zipfile(self.path):
             raise FmuLoadError("not a zip archive: not an FMU", file=self.path, component=component)
         self.sha256 = sha256_file(self.path)
-        self.unzip_dir = Path(tempfile.mkdtemp(prefix="auvcosim_fmu_", dir=workdir))
+        self.cached = False  # the files are the cache's (close leaves them), not a private folder's
+        self.unzip_dir = Path()
+        root = fmu_cache.usable_root() if cache else None
         try:
             try:
                 with zipfile.ZipFile(self.path) as zf:
                     infos = check_entries(zf, self.path, component)
-                    extract_entries(zf, infos, self.unzip_dir, self.path)
+                    where = workdir or tempfile.gettempdir()
+
+                    def extract(folder: Path) -> None:
+                        nonlocal where
+                        where = folder
+                        extract_entries(zf, infos, folder, self.path)
+
+                    entry = None
+                    if root is not None:
+                        try:
+                            entry = fmu_cache.cached_extraction(root, self.sha256, infos, extract)
+                        except OSError as exc:  # a full or broken cache: extract privately, as without it
+                            fmu_cache.log.debug("no FMU cache for %s: %s", self.path, exc)
+                    if entry is not None:
+                        self.unzip_dir, self.cached = entry, True
+                    else:
+                        self.unzip_dir = Path(tempfile.mkdtemp(prefix="auvcosim_fmu_", dir=workdir))
+                        extract(self.unzip_dir)
             except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError) as exc:
                 raise FmuLoadError(f"damaged archive: {exc}", file=self.path, component=component) from None
             except OSError as exc:
-                raise FmuLoadError(f"cannot extract the archive into {self.unzip_dir}: {exc.strerror or exc}",
+                raise FmuLoadError(f"cannot extract the archive into {where}: {exc.strerror or exc}",
                                    file=self.path, component=component) from None  # fmt: skip
             try:
                 self.md: ModelDescription = read_model_description(str(self.unzip_dir), validate=True)
@@ -231,8 +255,9 @@ class FmuArchive:
         return self.enumeration_value(variable, number)
 
     def close(self) -> None:
-        """Remove the extraction folder."""
-        shutil.rmtree(self.unzip_dir, ignore_errors=True)
+        """Remove a private extraction folder (a cached one stays for the next run)."""
+        if not self.cached and self.unzip_dir != Path():
+            shutil.rmtree(self.unzip_dir, ignore_errors=True)
 
 
 

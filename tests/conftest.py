@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -10,6 +11,20 @@ import pytest
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
 sys.path.insert(0, str(TESTS))
+
+
+@pytest.fixture(scope="session", autouse=True)
+def fmu_cache(tmp_path_factory) -> Path:
+    """The FMU extraction cache (orchestrator.fmu_cache) of the whole session, in a temporary folder: the
+    tests never write into the user's own cache; the commands they start inherit it."""
+    root = tmp_path_factory.mktemp("fmu_cache") / "cache"  # not made here: the engine makes it private
+    previous = os.environ.get("AUV_COSIM_FMU_CACHE")
+    os.environ["AUV_COSIM_FMU_CACHE"] = str(root)
+    yield root
+    if previous is None:
+        os.environ.pop("AUV_COSIM_FMU_CACHE", None)
+    else:
+        os.environ["AUV_COSIM_FMU_CACHE"] = previous
 
 
 @pytest.fixture(scope="session")

@@ -101,7 +101,8 @@ def test_communication_times_are_n_times_h_and_results_stream_to_disk(tmp_path, 
     assert info["parameters"]["gain1"]["k"] == -0.5
 
 
-def test_extracted_fmus_are_removed_after_the_run(tmp_path, blocks):
+def test_extracted_fmus_are_removed_after_the_run_without_the_cache(tmp_path, blocks, monkeypatch):
+    monkeypatch.setenv("AUV_COSIM_FMU_CACHE", "off")  # with it, tests/test_fmu_cache.py
     execution = Execution(loop_system(tmp_path / "loop.ssd", blocks, stop=0.2))
     execution.run()
     dirs = {a.unzip_dir for a in execution.archives.values()}
