@@ -6,6 +6,13 @@ Layers (README.md, Layout): ``auv_core`` and ``orchestrator`` import nothing of 
 ``fmus`` imports only ``auv_core``.
 """
 
-from orchestrator import __version__
-
 __all__ = ["__version__"]
+
+
+def __getattr__(name: str) -> str:
+    """``__version__``, the engine's (looked up lazily, :mod:`orchestrator`)."""
+    if name != "__version__":
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import orchestrator
+
+    return orchestrator.__version__

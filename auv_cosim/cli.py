@@ -159,15 +159,37 @@ def _build(out: Path | None = None, force: bool = False, quiet: bool = False) ->
     return [*paths, *build_c_fmus(dest, force=force, log=log)]
 
 
-def _uses_project_fmus(system: str | Path) -> bool:
-    """Whether a system file names FMUs this project builds (``build/fmus``): only then are they built
-    before a run; a foreign system (or a single FMU file) runs as it is."""
+def _build_for(system: str | Path, quiet: bool = False) -> list[Path]:
+    """Build the project's FMUs a system file names (in ``build/fmus``) if they are missing or stale, and
+    only those (a C twin brings its Python twin, whose interface it copies); a foreign system (or a
+    single FMU file) runs as it is. Checking all eleven FMUs before every run would cost more than a
+    short run."""
     from orchestrator.ssp import read_ssd
 
     if Path(system).suffix.lower() == ".fmu":
-        return False
+        return []
     root = FMU_BUILD_DIR.resolve()
-    return any(root in c.source.resolve().parents for c in read_ssd(system).components.values())
+    named = {c.source.resolve() for c in read_ssd(system).components.values()}
+    named = sorted(p.name for p in named if p.parent == root)
+    if not named:
+        return []
+    from fmus.build import build_fmu, discover
+    from fmus.build_c import build_c_fmu, c_twins
+
+    python = {s.filename: s for s in discover()}
+    twins = {t.filename: t for t in c_twins().values()}
+    paths = []
+    for name in named:
+        if name in python:
+            path, rebuilt = build_fmu(python[name], FMU_BUILD_DIR)
+        elif name in twins:
+            path, rebuilt = build_c_fmu(twins[name], FMU_BUILD_DIR)
+        else:  # not one of ours (a file someone put there): the run says if it is missing
+            continue
+        if not quiet:
+            print(f"{'built' if rebuilt else 'up to date'}: {path}")
+        paths.append(path)
+    return paths
 
 
 def _say(args: argparse.Namespace, text: str) -> None:
@@ -241,8 +263,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         with SspArchive(args.system) as archive:  # checked as untrusted input, removed after the run
             return _run(args, archive.ssd)
-    if not args.no_build and _uses_project_fmus(args.system):
-        _build(quiet=args.verbose < 1)
+    if not args.no_build:
+        _build_for(args.system, quiet=args.verbose < 1)
     return _run(args, args.system)
 
 
@@ -307,8 +329,8 @@ def _run(args: argparse.Namespace, system: str | Path) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     from orchestrator.ssp_archive import export_ssp
 
-    if not args.no_build and _uses_project_fmus(args.system):
-        _build(quiet=args.verbose < 1)
+    if not args.no_build:
+        _build_for(args.system, quiet=args.verbose < 1)
     out = export_ssp(args.system, args.out, args.parameter_set or (), _assignments(args.set or []), args.set_name)
     _say(args, f"wrote {out}")
     return 0
@@ -499,6 +521,15 @@ DEFAULT_SYSTEMS_OUT = Path("results") / "systems"
 log = logging.getLogger("auv_cosim")
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: the versions are looked up (importlib.metadata: tens of milliseconds) only when asked
+    for, not each time the parser is made."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(_version())  # to stdout, as argparse's own version action
+        parser.exit()
+
+
 def _version() -> str:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -540,7 +571,7 @@ def make_parser() -> argparse.ArgumentParser:
         epilog="`auv-cosim COMMAND --help` describes each command, with examples.\n\n" + exit_codes_text(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("-V", "--version", action="version", version=_version(),
+    parser.add_argument("-V", "--version", action=_VersionAction, nargs=0,
                         help="print the version (and fmpy's and Python's) and exit")  # fmt: skip
     parser.add_argument("--debug", action="store_true",
                         help="show the Python traceback of an error (default: one line)")

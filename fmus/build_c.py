@@ -31,6 +31,7 @@ import tempfile
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from xml.etree import ElementTree
 from xml.etree.ElementTree import Element, SubElement
@@ -417,6 +418,15 @@ def fmi_headers_dir() -> Path:
     return headers
 
 
+@lru_cache(maxsize=8)
+def _ask_compiler(path: str) -> tuple[str, str]:
+    """(``--version`` output, ``-dumpmachine`` target) of a compiler, asked once per process: every twin's
+    staleness check needs the identity, and two processes per twin were most of ``auv-cosim run``'s check."""
+    version = subprocess.run([path, "--version"], capture_output=True, text=True, check=True).stdout
+    target = subprocess.run([path, "-dumpmachine"], capture_output=True, text=True, check=True).stdout
+    return version, target.strip()
+
+
 def compiler_identity(compiler: str = "gcc", what: str = "the C twins") -> str:
     """``<first line of --version> / <target triple>`` of the compiler; BuildError if it is missing."""
     path = shutil.which(compiler)
@@ -426,11 +436,9 @@ def compiler_identity(compiler: str = "gcc", what: str = "the C twins") -> str:
             "install it (e.g. `apt-get install gcc`) or skip the C FMUs"
         )
     try:
-        version = subprocess.run([path, "--version"], capture_output=True, text=True, check=True).stdout
-        target = subprocess.run([path, "-dumpmachine"], capture_output=True, text=True, check=True).stdout
+        version, target = _ask_compiler(path)
     except (OSError, subprocess.CalledProcessError) as exc:
         raise BuildError(f"C compiler {path} does not run: {exc}") from exc
-    target = target.strip()
     if "linux" not in target or struct.calcsize("P") != 8:
         raise BuildError(f"{what} are built for {PLATFORM} only; compiler {path} targets {target!r}")
     return f"{version.splitlines()[0].strip()} / {target}"

@@ -8,9 +8,18 @@ them: the paper's comparison matrix (:mod:`.compare`), metrics and figures (:mod
 :mod:`.plots`), and parameter sweeps on Dask (:mod:`.sweeps`).
 """
 
-from importlib.metadata import PackageNotFoundError, version
 
-try:
-    __version__ = version("auv-cosim")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0+unknown"
+
+def __getattr__(name: str) -> str:
+    """``__version__``, looked up when first asked for: importing importlib.metadata and reading the
+    installed distribution costs tens of milliseconds, which every command would pay at start-up."""
+    if name != "__version__":
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        value = version("auv-cosim")
+    except PackageNotFoundError:  # running from a source tree that is not installed
+        value = "0+unknown"
+    globals()["__version__"] = value
+    return value
