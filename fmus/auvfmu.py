@@ -162,7 +162,9 @@ the C FMUs and of the FMUs' FMI library (which omits the time)."""
 
 
 def _reported(function: str):
-    """Decorate an FMI callback: an exception leaving it is first logged as one line (see ERROR_FORMAT)."""
+    """Decorate an FMI callback: an exception leaving it is first logged as one line (see ERROR_FORMAT).
+    (The three callbacks of every step, get_real, set_real and do_step, do the same inline, without the
+    wrapper's Python frame.)"""
 
     def decorate(method):
         @functools.wraps(method)
@@ -176,6 +178,19 @@ def _reported(function: str):
         return call
 
     return decorate
+
+
+class Group(list):
+    """Value references of variables a slave reads or writes together (:meth:`AuvSlave.group`), with the
+    slice of the value table they are, when they are consecutive (``block``), found once at declaration."""
+
+    __slots__ = ("block", "n")
+
+    def __init__(self, vrs) -> None:
+        super().__init__(vrs)
+        self.n = len(self)
+        consecutive = bool(self) and list(self) == list(range(self[0], self[0] + self.n))
+        self.block = slice(self[0], self[0] + self.n) if consecutive else None
 
 
 # pythonfmu 0.7's findClass re-executes the slave script in the script module's globals at every
@@ -226,7 +241,6 @@ class AuvSlave(Fmi2Slave):
         self._ft_inputs: set[int] | None = None
         self._real_getters: dict[tuple[int, ...], Any] = {}
         self._real_setters: dict[tuple[int, ...], Any] = {}
-        self._blocks: dict[int, tuple[list[int], slice | None]] = {}
         self._last_get: tuple[list[int] | None, Any] = (None, None)
         self._last_set: tuple[list[int] | None, Any] = (None, None)
         self._mode = "instantiated"  # -> "initialization" -> "step"
@@ -333,28 +347,23 @@ class AuvSlave(Fmi2Slave):
     def value(self, name: str) -> Any:
         return self.values[self._names[name]]
 
-    def _block(self, vrs: list[int]) -> slice | None:
-        """The slice of the value table that ``vrs`` covers, if its references are consecutive (cached per list)."""
-        entry = self._blocks.get(id(vrs))
-        if entry is None:
-            consecutive = bool(vrs) and list(vrs) == list(range(vrs[0], vrs[0] + len(vrs)))
-            entry = (vrs, slice(vrs[0], vrs[0] + len(vrs)) if consecutive else None)  # vrs kept: its id stays valid
-            self._blocks[id(vrs)] = entry
-        return entry[1]
+    @staticmethod
+    def group(vrs) -> Group:
+        """Variables read or written together (e.g. the inputs of one vector), as :meth:`read` and
+        :meth:`write` take them: a consecutive group is one slice of the value table."""
+        return Group(vrs)
 
     def read(self, vrs: list[int]) -> list[Any]:
-        """The values of ``vrs`` (e.g. a group of inputs) as a new list."""
-        block = self._block(vrs)
-        if block is not None:
-            return self.values[block]
+        """The values of ``vrs`` (a :meth:`group`, or any list of value references) as a new list."""
+        if vrs.__class__ is Group and vrs.block is not None:
+            return self.values[vrs.block]
         v = self.values
         return [v[vr] for vr in vrs]
 
     def write(self, vrs: list[int], values: Any) -> None:
-        """Write output values (a sequence matching ``vrs``)."""
-        block = self._block(vrs)
-        if block is not None and len(values) == block.stop - block.start:
-            self.values[block] = values
+        """Write output values (a sequence matching ``vrs``, a :meth:`group` or any list)."""
+        if vrs.__class__ is Group and vrs.block is not None and len(values) == vrs.n:
+            self.values[vrs.block] = values
             return
         table = self.values
         for vr, value in zip(vrs, values, strict=True):
@@ -439,9 +448,16 @@ class AuvSlave(Fmi2Slave):
         return [v[vr] for vr in vrs]
 
     # The two calls a master makes every step: validated once per list of value references, then an
-    # itemgetter (get) or a plain store (set), with no per-variable Python work beyond that.
-    @_reported("fmi2GetReal")
+    # itemgetter (get) or a plain store (set), with no per-variable Python work beyond that; errors are
+    # reported as _reported does, inline (no wrapper frame per call).
     def get_real(self, vrs: list[int]) -> list[float]:
+        try:
+            return self._get_real(vrs)
+        except BaseException as exc:
+            self._report("fmi2GetReal", exc)
+            raise
+
+    def _get_real(self, vrs: list[int]) -> list[float]:
         last_vrs, reader = self._last_get
         if vrs != last_vrs:  # a master asks for the same list every step: then one list comparison
             key = tuple(vrs)
@@ -468,26 +484,29 @@ class AuvSlave(Fmi2Slave):
             self._refresh()
         return reader(self.values)
 
-    @_reported("fmi2SetReal")
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        if vrs == self._last_set[0]:
-            plan = self._last_set[1]
-        else:
-            plan = self._setter_plan(vrs)
-            self._last_set = (list(vrs), plan)
-        if plan:
-            stale, block = plan
-            if block is not None and len(values) == block.stop - block.start:
-                self.values[block] = values
+        try:
+            if vrs == self._last_set[0]:
+                plan = self._last_set[1]
             else:
-                v = self.values
+                plan = self._setter_plan(vrs)
+                self._last_set = (list(vrs), plan)
+            if plan:
+                stale, block = plan
+                if block is not None and len(values) == block.stop - block.start:
+                    self.values[block] = values
+                else:
+                    v = self.values
+                    for vr, value in zip(vrs, values, strict=True):
+                        v[vr] = value
+                if stale:
+                    self._stale = True
+            else:
                 for vr, value in zip(vrs, values, strict=True):
-                    v[vr] = value
-            if stale:
-                self._stale = True
-        else:
-            for vr, value in zip(vrs, values, strict=True):
-                self._set(vr, value)
+                    self._set(vr, value)
+        except BaseException as exc:
+            self._report("fmi2SetReal", exc)
+            raise
 
     def _setter_plan(self, vrs: list[int]) -> Any:
         """(marks outputs stale, slice or None) for a list of inputs; False if it holds anything else."""
@@ -580,8 +599,14 @@ class AuvSlave(Fmi2Slave):
         self._mode = "step"
         self._stale = self._feedthrough
 
-    @_reported("fmi2DoStep")
     def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            return self._do_step(current_time, step_size)
+        except BaseException as exc:
+            self._report("fmi2DoStep", exc)
+            raise
+
+    def _do_step(self, current_time: float, step_size: float) -> bool:
         now = self.time
         if (
             self._mode != "step"
@@ -726,19 +751,19 @@ class ControllerSlave(AuvSlave):
             base = name.split("_d")[0]
             return derivative_unit(UNITS[base], 2 if name.endswith("_ddot") else 1 if name.endswith("_dot") else 0)
 
-        self._in_measured = [self.input(n, 0.0, doc(n), unit(n)) for n in MEASURED]
-        self._in_reference = [self.input(n, 0.0, doc(n), unit(n)) for n in REFERENCE]
-        self._out_tau = [
+        self._in_measured = self.group(self.input(n, 0.0, doc(n), unit(n)) for n in MEASURED)
+        self._in_reference = self.group(self.input(n, 0.0, doc(n), unit(n)) for n in REFERENCE)
+        self._out_tau = self.group(
             self.output(f"tau_{a}", f"commanded generalised force, {a} axis, clipped to +-tau_max",
                         depends_on=dependencies[f"tau_{a}"], discrete=True, unit=FORCE_UNITS[a])
             for a in AXES
-        ]  # fmt: skip
-        self._out_nud = [
+        )  # fmt: skip
+        self._out_nud = self.group(
             self.output(f"{a}_d", f"virtual velocity {a}_d of the position loop, clipped",
                         depends_on=dependencies[f"{a}_d"], discrete=True, unit=UNITS[a])
             for a in AXES
             if f"{a}_d" in dependencies
-        ]  # fmt: skip
+        )  # fmt: skip
         self.controller = None
 
     def initialize_model(self) -> None:

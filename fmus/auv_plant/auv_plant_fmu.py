@@ -48,17 +48,19 @@ class AuvPlant(AuvSlave):
         for name, value in zip(STATE_NAMES, initial_state(), strict=True):
             self.parameter(f"{name}0", value, f"initial {STATE_DOC[name]}", unit=UNITS[name])
         self.parameter("substeps", 1, "RK4 steps per communication step", bounds=(MIN_SUBSTEPS, None))
-        self._in_tau = [
+        self._in_tau = self.group(
             self.input(f"tau_{a}", 0.0, f"commanded generalised force, {a} axis", FORCE_UNITS[a]) for a in AXES
-        ]
-        self._in_dist = [self.input(f"tau_d_{a}", 0.0, f"disturbance, {a} axis", FORCE_UNITS[a]) for a in AXES]
-        self._out_state = [self.output(n, STATE_DOC[n], unit=UNITS[n]) for n in STATE_NAMES]
-        self._out_applied = [
+        )
+        self._in_dist = self.group(
+            self.input(f"tau_d_{a}", 0.0, f"disturbance, {a} axis", FORCE_UNITS[a]) for a in AXES
+        )
+        self._out_state = self.group(self.output(n, STATE_DOC[n], unit=UNITS[n]) for n in STATE_NAMES)
+        self._out_applied = self.group(
             self.output(
                 f"tau_applied_{a}", f"thrust applied over the last step (after the limit), {a}", unit=FORCE_UNITS[a]
             )
             for a in AXES
-        ]
+        )
         self._out_tf = self.output(
             "reaction_torque", "reaction torque T_f applied over the last step", unit=FORCE_UNITS["p"]
         )

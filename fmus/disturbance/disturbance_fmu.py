@@ -42,7 +42,9 @@ class Disturbance(AuvSlave):
             "noise_components", preset.noise_components, "sinusoids in the noise sum", bounds=bounds["noise_components"]
         )
         self.parameter("seed", preset.seed, "seed of the noise phases")
-        self._out = [self.output(f"tau_d_{a}", f"disturbance, {a} axis", unit=FORCE_UNITS[a]) for a in core.AXES]
+        self._out = self.group(
+            self.output(f"tau_d_{a}", f"disturbance, {a} axis", unit=FORCE_UNITS[a]) for a in core.AXES
+        )
         self.model = None
 
     def initialize_model(self):

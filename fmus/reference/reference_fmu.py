@@ -48,9 +48,9 @@ class Reference(AuvSlave):
                 for n in core.COORDINATES
             ]
 
-        self._out_pos = outputs("", "reference ", 0)
-        self._out_vel = outputs("_dot", "first derivative of ", 1)
-        self._out_acc = outputs("_ddot", "second derivative of ", 2)
+        # eta_d, eta_d_dot, eta_d_ddot: 18 outputs written in one go at every step
+        self._outputs = self.group(outputs("", "reference ", 0) + outputs("_dot", "first derivative of ", 1)
+                                   + outputs("_ddot", "second derivative of ", 2))  # fmt: skip
         self.trajectory = None
 
     def initialize_model(self):
@@ -78,9 +78,7 @@ class Reference(AuvSlave):
 
     def _publish(self, t):
         pos, vel, acc = self.trajectory(t)
-        self.write(self._out_pos, pos)
-        self.write(self._out_vel, vel)
-        self.write(self._out_acc, acc)
+        self.write(self._outputs, (*pos, *vel, *acc))
 
     def advance(self, time, step):
         self._publish(time + step)
