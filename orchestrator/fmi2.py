@@ -116,6 +116,12 @@ class FmiLibrary:
                 os.chdir(cwd)
         self.path = path
         self.bare = SimpleNamespace()
+        # A library that runs Python code in this interpreter (it links libpython, as a Python FMU's does)
+        # takes the GIL in every call anyway: its functions are called without releasing it (PYFUNCTYPE),
+        # which saves two hand-overs of the GIL per call. Python code still lets other threads (the
+        # watchdog) run at its switch interval. Any other library is called with the GIL released.
+        self.runs_python = _links_python(self.dll)
+        prototype = ctypes.PYFUNCTYPE if self.runs_python else ctypes.CFUNCTYPE
         for name, argtypes in self.SIGNATURES.items():
             short = name[len(self.PREFIX) :]
             try:
@@ -131,11 +137,11 @@ class FmiLibrary:
             # shared attribute of the library (another user of the same library keeps its own).
             address = ctypes.cast(function, c_void_p).value
             restype = self.RESTYPES.get(name, c_int)
-            setattr(self, short, ctypes.CFUNCTYPE(restype, *argtypes)(address))
+            setattr(self, short, prototype(restype, *argtypes)(address))
             if name in self.HOT:
                 # No argument types (an empty tuple: a cdecl prototype takes any further arguments as they
                 # come), so ctypes calls no from_param per argument: see the module docstring.
-                setattr(self.bare, short, ctypes.CFUNCTYPE(restype)(address))
+                setattr(self.bare, short, prototype(restype)(address))
 
     def unload(self) -> None:
         """Drop this handle on the library (dlclose); the library stays loaded while other handles hold it."""
@@ -143,6 +149,11 @@ class FmiLibrary:
             import _ctypes
 
             _ctypes.dlclose(self.dll._handle)
+
+
+def _links_python(dll: ctypes.CDLL) -> bool:
+    """Whether a loaded library sees libpython's API (looked up in the library and its dependencies)."""
+    return hasattr(dll, "PyGILState_Ensure")
 
 
 class Fmi2Library(FmiLibrary):
