@@ -1,9 +1,18 @@
-"""A CSV writer process: reads rows of float64 from stdin, appends them to a CSV file as text.
+"""A CSV writer process: reads blocks of rows from stdin, appends them to a CSV file as text.
 
-Formatting floats with ``repr`` costs about as much as a whole co-simulation step, so a single run hands
-its rows, as raw bytes, to this process, which formats them on another core. It imports nothing but the
-standard library (it starts with ``python -I -S``) and writes every block it receives, so whatever
-reached it is on disk even if the simulating process dies; at end of input it exits.
+Formatting floats with ``repr`` (the shortest text that reads back bit for bit) costs about half a
+microsecond per value, about as much as a whole co-simulation step with C FMUs, so a single run hands its
+rows to this process, which formats them on another core. It imports nothing but the standard library (it
+starts with ``python -I -S``) and writes every block it receives, so whatever reached it is on disk even if
+the simulating process dies; at end of input it exits.
+
+Its input is a sequence of messages, each a kind byte, the payload's length (8 bytes, little-endian) and
+the payload: ``r`` rows as raw float64 values, which it formats; ``t`` rows the simulating process
+formatted itself (UTF-8 text, whole lines), which it appends as they are. The simulating process formats
+a block itself when this process is still busy with the previous ones (its pipe is not empty): when the
+steps are faster than the formatting, the two share it, on two cores. Both format with :func:`format_rows`,
+so the file is the same whoever formatted which block. A message cut short by the end of input (a
+simulating process that died) is dropped whole.
 
 It runs in a session of its own and ignores SIGINT and SIGTERM: a Ctrl-C or a termination signal is for
 the simulating process, which then ends its input; the rows already sent are written all the same. If a
@@ -20,11 +29,34 @@ import signal
 import sys
 from array import array
 
+HEADER = 9  # the kind byte and the payload's length
+RAW, TEXT = b"r", b"t"
+
 
 def _formatter(code):
     if code == "r":
         return repr
     return lambda v: str(int(v))
+
+
+def formatters(codes):
+    """The formatting of each column (None: every one is a Real, formatted with repr)."""
+    return None if set(codes) == {"r"} else [_formatter(c) for c in codes]
+
+
+def format_rows(values, columns, formats=None):
+    """Rows of ``columns`` values each (a flat list of floats) as CSV lines; ``formats`` from :func:`formatters`."""
+    starts = range(0, len(values), columns)
+    if formats is None:
+        lines = (",".join(map(repr, values[i : i + columns])) for i in starts)
+    else:
+        lines = (",".join(f(v) for f, v in zip(formats, values[i : i + columns], strict=True)) for i in starts)
+    return "".join(line + "\n" for line in lines)
+
+
+def header(kind, size):
+    """The head of one message of the input (module docstring): its kind, its payload's length."""
+    return kind + size.to_bytes(8, "little")
 
 
 def append_rows(fd, data):
@@ -59,27 +91,32 @@ def main() -> int:
         signal.signal(number, signal.SIG_IGN)
     fd, codes = int(sys.argv[1]), sys.argv[2]
     columns = len(codes)
-    record = 8 * columns
-    plain = set(codes) == {"r"}
-    formats = [_formatter(c) for c in codes]
+    formats = formatters(codes)
     stdin = sys.stdin.buffer
-    pending = b""
+    pending = bytearray()
     while True:
         chunk = stdin.read1(1 << 20)
         if not chunk:
             break
-        data = pending + chunk
-        whole = len(data) - len(data) % record
-        pending = data[whole:]
-        values = array("d")
-        values.frombytes(data[:whole])
-        rows = values.tolist()
-        starts = range(0, len(rows), columns)
-        if plain:
-            lines = (",".join(map(repr, rows[i : i + columns])) for i in starts)
-        else:
-            lines = (",".join(f(v) for f, v in zip(formats, rows[i : i + columns], strict=True)) for i in starts)
-        _append(fd, "".join(line + "\n" for line in lines).encode())
+        pending += chunk
+        out = []
+        at = 0
+        while len(pending) - at >= HEADER:
+            size = int.from_bytes(pending[at + 1 : at + HEADER], "little")
+            end = at + HEADER + size
+            if end > len(pending):
+                break  # the rest of this message is still on its way
+            payload = pending[at + HEADER : end]
+            if pending[at : at + 1] == TEXT:
+                out.append(bytes(payload))
+            else:
+                values = array("d")
+                values.frombytes(payload)
+                out.append(format_rows(values.tolist(), columns, formats).encode())
+            at = end
+        del pending[:at]
+        if out:
+            _append(fd, b"".join(out))
     os.close(fd)
     return 0
 

@@ -26,6 +26,7 @@ import json
 import logging
 import math
 import os
+import select
 import subprocess
 import sys
 import time as _time
@@ -36,7 +37,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .csv_writer import append_rows
+from .csv_writer import RAW, TEXT, append_rows, format_rows, formatters, header
 from .errors import CosimError
 from .outputs import make_folder, open_new, open_text, os_error, reserve_space, write_atomic
 
@@ -114,8 +115,10 @@ class CsvRecorder(Observer):
 
     With ``process=True`` (and only numeric columns) the rows go as raw float64 bytes through a pipe to
     a writer process (:mod:`orchestrator.csv_writer`) that formats them on another core: formatting costs
-    about as much as a co-simulation step. Use it for a single run on a machine with a spare core; a set
-    of runs in parallel workers formats in-process, where the cores are busy already.
+    about as much as a co-simulation step. A block the writer has no time for yet (its pipe still holds
+    the previous one) is formatted here and sent as text, so that with fast FMUs the two processes share
+    the formatting instead of the run waiting for the writer. Use it for a single run on a machine with a
+    spare core; a set of runs in parallel workers formats in-process, where the cores are busy already.
     """
 
     def __init__(self, path: str | Path, flush_seconds: float = 0.5, block: int = 200, process: bool = False) -> None:
@@ -131,6 +134,8 @@ class CsvRecorder(Observer):
         self._last_flush = 0.0
         self._text = False  # a String column: rows go through the csv module
         self._format = repr
+        self._columns = 0  # per row sent to the writer process, the time included
+        self._formats = None  # csv_writer.formatters of those columns
 
     def start(self, columns: Sequence[str], info: dict[str, Any]) -> None:
         kinds = info.get("column_types") or ["Real"] * len(columns)
@@ -145,6 +150,7 @@ class CsvRecorder(Observer):
         if self.process and not self._text:
             writer = Path(__file__).with_name("csv_writer.py")
             codes = "r" + "".join(NUMERIC[k] for k in kinds)
+            self._columns, self._formats = len(codes), formatters(codes)
             # Its own session: a Ctrl-C at the terminal does not reach it; it writes until its input ends.
             self._proc = subprocess.Popen(
                 [sys.executable, "-I", "-S", str(writer), str(self._fd), codes], stdin=subprocess.PIPE,
@@ -152,6 +158,7 @@ class CsvRecorder(Observer):
             )  # fmt: skip
             os.close(self._fd)  # the writer holds the file now
             self._fd = None
+            _widen_pipe(self._proc.stdin.fileno())
 
     def sample(self, n: int, t: float, row: Sequence[Any]) -> None:
         if self._proc is not None:
@@ -177,14 +184,18 @@ class CsvRecorder(Observer):
         if self._proc is not None:
             if self._buffer:
                 data, self._buffer = self._buffer, array("d")
-                view = memoryview(data).cast("B")
+                if _unread(self._proc.stdin.fileno()):  # the writer is behind: format this block here
+                    text = format_rows(data.tolist(), self._columns, self._formats).encode()
+                    parts = [header(TEXT, len(text)), text]
+                else:
+                    parts = [header(RAW, 8 * len(data)), memoryview(data).cast("B")]
                 try:
-                    while view:
-                        view = view[self._proc.stdin.write(view) :]
+                    for part in parts:
+                        view = memoryview(part)
+                        while view:
+                            view = view[self._proc.stdin.write(view) :]
                 except BrokenPipeError:  # the writer stopped: it says why in finish
                     self._writer_failed()
-                finally:
-                    view.release()
             return
         if self._lines and self._fd is not None:
             data = "".join(self._lines).encode("utf-8")
@@ -197,7 +208,10 @@ class CsvRecorder(Observer):
             proc.stdin.close()
         except OSError:
             pass
-        code = proc.wait(timeout=120)
+        # Its stderr reaches end of file when it exits: waiting for that is exact, where Popen.wait with a
+        # timeout polls in growing sleeps (a short run would wait tens of milliseconds for nothing).
+        select.select([proc.stderr], [], [], 120)
+        code = proc.wait(timeout=5)
         said = proc.stderr.read().decode("utf-8", "replace").strip()
         proc.stderr.close()
         if code == 0:
@@ -220,6 +234,29 @@ class CsvRecorder(Observer):
             finally:
                 os.close(self._fd)
                 self._fd = None
+
+
+def _unread(fd: int) -> int:
+    """Bytes written into a pipe and not read yet (Linux FIONREAD; 0 where it cannot say)."""
+    try:
+        import fcntl
+        import termios
+
+        count = array("i", [0])
+        fcntl.ioctl(fd, termios.FIONREAD, count)
+        return count[0]
+    except (ImportError, OSError):
+        return 0
+
+
+def _widen_pipe(fd: int) -> None:
+    """A 1 MiB pipe to the writer process where Linux allows it (64 KiB by default: less than a block)."""
+    try:
+        import fcntl
+
+        fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, 1 << 20)
+    except (ImportError, AttributeError, OSError):
+        pass
 
 
 class RunRecord(Observer):
