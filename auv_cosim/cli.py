@@ -212,6 +212,10 @@ def cmd_systems(args: argparse.Namespace) -> int:
     if not args.parameters_only and not args.no_build:
         _build(quiet=args.verbose < 1)  # the system files declare the FMUs' connectors
     paths = write_parameter_sets(folder / "parameters") if args.parameters_only else write_all(folder)
+    if args.refresh and not args.parameters_only:
+        from .c_studies import write_c_studies
+
+        paths += write_c_studies()  # the studies on the C systems, from the Python ones
     for p in paths:
         _say(args, f"wrote {p}")
     return 0
