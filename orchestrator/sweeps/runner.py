@@ -6,7 +6,8 @@ a dashboard. Its scheduler, workers and client speak TLS with credentials made f
 (``Security.temporary()``: a fresh CA and certificate, in memory, that every member must present), so
 another local user who finds the port can neither connect nor run code in the workers.
 ``scheduler="tls://host:port"`` (or ``tcp://``) runs it on an existing cluster instead, whose workers must
-have this package installed and see the system and FMU files at the same paths; the client's TLS
+have this package installed, and need nothing else: the FMU files travel by content (:mod:`.content`,
+once per worker), the system and parameter values inside the tasks; the client's TLS
 credentials for it come from Dask's configuration (``distributed.comm.tls.*``, e.g. the environment
 variables ``DASK_DISTRIBUTED__COMM__TLS__CA_FILE``, ``..._CLIENT__CERT``, ``..._CLIENT__KEY``;
 docs/SWEEPS.md).
@@ -34,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import CosimError
+from .content import publish
 from .spec import Sample, Study
 from .store import ResultsFile
 from .worker import PLUGIN_NAME, FmuCachePlugin, cache_stats, run_sample
@@ -131,6 +133,11 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
         cluster.close()
 
 
+def study_files(study: Study) -> dict[str, str]:
+    """Every file the study's tasks need on a worker, {client path: sha256} (its FMUs)."""
+    return {path: sha for case in study.cases for path, sha in case.fmus.items()}
+
+
 def task_key(study: Study, sample: Sample, session: str) -> str:
     """The Dask key of a sample's task in one session of a sweep."""
     return f"auv-cosim-{study.name}-{sample.index}-{sample.key}-{session}"
@@ -225,6 +232,7 @@ def run_sweep(
                                  "installed on every worker?") from None  # fmt: skip
             summary.scheduler = c.scheduler.address
             summary.workers = len(c.nthreads())
+            published = publish(c, study_files(study))  # held until the sweep ends  # noqa: F841
             t0 = time.perf_counter()
             summary.startup_s = t0 - t_connect
             if log is not None:

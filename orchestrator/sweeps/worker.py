@@ -1,10 +1,13 @@
 """The worker side of a sweep: one co-simulation per task, with the FMUs extracted once per worker process.
 
-Each worker process keeps a cache of :class:`~orchestrator.fmu.FmuArchive` objects keyed by (FMU path,
-sha256). A task passes the archives to :class:`~orchestrator.execution.Execution` (its ``archives=``
-argument), which uses them as they are and leaves them open, so a worker checks and unzips each FMU once
-for all its tasks instead of once per task. The cache lives for the worker's life and is removed at
-worker teardown by :class:`FmuCachePlugin` (a Dask worker plugin), or at interpreter exit outside Dask.
+Each worker process keeps a cache of :class:`~orchestrator.fmu.FmuArchive` objects keyed by (the client's
+FMU path, sha256). The FMU file itself comes by content (:mod:`.content`): fetched from the cluster once
+per worker into its local directory, so a worker needs no access to the client's files. A task passes the
+archives to :class:`~orchestrator.execution.Execution` (its ``archives=`` argument, keyed by the client's
+paths that the system names), which uses them as they are and leaves them open, so a worker checks and
+unzips each FMU once for all its tasks instead of once per task. The cache lives for the worker's life and
+is removed at worker teardown by :class:`FmuCachePlugin` (a Dask worker plugin), or at interpreter exit
+outside Dask.
 
 A task never raises for a failing sample: a :class:`~orchestrator.errors.CosimError` (a rejected
 parameter, a diverged run, an FMU error) becomes a row with status ``failed`` and the error's text; an
@@ -26,6 +29,7 @@ from typing import Any
 
 from ..errors import FmuLoadError
 from ..fmu import FmuArchive
+from .content import ContentCache, ContentError
 from .spec import SampleTask
 
 PLUGIN_NAME = "auv-cosim-fmu-cache"
@@ -42,6 +46,7 @@ class FmuCache:
         self._archives: dict[tuple[str, str], FmuArchive] = {}
         self._lock = threading.Lock()
         self.workdir: str | None = None
+        self.content = ContentCache()
         self.extractions = 0
         self.tasks = 0
 
@@ -60,7 +65,7 @@ class FmuCache:
                         "restart the cluster's workers (Client.restart()) after rebuilding FMUs, then resume",
                         file=path,
                     )
-                archive = FmuArchive(path, workdir=self.workdir)
+                archive = FmuArchive(self.content.file(path, sha256), workdir=self.workdir)
                 if archive.sha256 != sha256:
                     archive.close()
                     raise FmuChangedError(
@@ -83,6 +88,7 @@ class FmuCache:
                 "extractions": self.extractions,
                 "tasks": self.tasks,
                 "archives": sorted(f"{Path(p).name}@{sha[:12]}" for p, sha in self._archives),
+                **self.content.stats(),
             }
 
     def close(self) -> None:
@@ -114,7 +120,8 @@ except ImportError:  # pragma: no cover - distributed is a dependency; keeps spe
 
 
 class FmuCachePlugin(WorkerPlugin):
-    """Puts the worker's FMU extractions in its local directory and removes them when the worker closes.
+    """Puts the worker's FMU files (by content) and extractions in its local directory and removes the
+    extractions when the worker closes.
 
     Registering the plugin again (another sweep on the same cluster) replaces it: Dask then calls
     ``teardown`` on the old instance while the worker keeps running, and the cache is kept, since a task of
@@ -132,6 +139,7 @@ class FmuCachePlugin(WorkerPlugin):
             folder = Path(worker.local_directory) / "auv-cosim-fmus"
             folder.mkdir(parents=True, exist_ok=True)
             _CACHE.workdir = str(folder)
+            _CACHE.content.folder = Path(worker.local_directory) / "auv-cosim-content"
 
     def teardown(self, worker) -> None:
         from distributed.core import Status
@@ -160,7 +168,7 @@ def run_sample(task: SampleTask) -> dict[str, Any]:
             overrides=task.overrides,
             archives=_CACHE.archives(task.fmus),
         )
-        if isinstance(run.error, FmuChangedError):  # not the sample's fault: status "error", rerun on --resume
+        if isinstance(run.error, FmuChangedError | ContentError):  # not the sample's fault: "error", rerun on --resume
             outcome.update(status="error", error=str(run.error))
         elif run.error is not None:
             outcome.update(status="failed", error=str(run.error))
@@ -168,7 +176,7 @@ def run_sample(task: SampleTask) -> dict[str, Any]:
             metrics = task.analysis.metrics(run.results)
             outcome.update({m: metrics.get(m) for m in task.metrics})
             outcome["status"] = "completed"
-    except FmuChangedError as exc:
+    except (FmuChangedError, ContentError) as exc:
         outcome.update(status="error", error=str(exc))
     except Exception as exc:  # a bug, not a property of the sample: recorded, rerun on --resume
         outcome.update(status="error", error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=6)}")
