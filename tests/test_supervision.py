@@ -26,13 +26,29 @@ def hostile(tmp_path_factory) -> Path:
     return build_hostile_c_fmu(tmp_path_factory.mktemp("hostile"))
 
 
+STARTED: list[subprocess.Popen] = []
+
+
+@pytest.fixture(autouse=True)
+def no_leftovers():
+    """A test that fails half-way leaves no command running (its simulations follow it: PR_SET_PDEATHSIG)."""
+    yield
+    while STARTED:
+        proc = STARTED.pop()
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate(timeout=30)
+
+
 def start(args: list[str], tmp: Path, **env) -> subprocess.Popen:
     """`auv-cosim ARGS` in a session of its own (as a shell starts a job: a terminal's Ctrl-C reaches its
     process group), with TMPDIR in the test's folder, so leaked extraction folders show."""
     scratch = tmp / "scratch"
     scratch.mkdir(exist_ok=True)
-    return subprocess.Popen([str(CLI), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    proc = subprocess.Popen([str(CLI), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, env={**os.environ, "TMPDIR": str(scratch), **env})  # fmt: skip
+    STARTED.append(proc)
+    return proc
 
 
 def run_json(out: Path) -> dict:
@@ -159,7 +175,17 @@ def test_the_step_timeout_covers_every_fmi_call(tmp_path, hostile, function):
     assert not list((tmp_path / "scratch").iterdir())
 
 
-def alive(pids: list[int]) -> list[int]:
+def alive(pids: list[int], wait: float = 30.0) -> list[int]:
+    """Those of ``pids`` still running after up to ``wait`` seconds (processes end asynchronously)."""
+    deadline = time.monotonic() + wait
+    while True:
+        running = _running(pids)
+        if not running or time.monotonic() > deadline:
+            return running
+        time.sleep(0.05)
+
+
+def _running(pids: list[int]) -> list[int]:
     out = []
     for p in pids:
         try:
@@ -184,7 +210,7 @@ def test_ctrl_c_on_compare_stops_every_worker_and_exits_130(tmp_path, fmu_paths,
             break
         time.sleep(0.1)
     workers = descendants(proc.pid)
-    assert len(alive(workers)) >= 2
+    assert len(_running(workers)) >= 2
     for _ in range(presses):
         os.killpg(proc.pid, signal.SIGINT)  # the terminal's Ctrl-C
     stdout, stderr = proc.communicate(timeout=60)
