@@ -133,6 +133,35 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
         cluster.close()
 
 
+def prepare_cluster(client, files: dict[str, str]) -> None:
+    """Make ``client``'s workers ready for a study's tasks: the FMU cache plugin on every worker, and ``files``
+    ({client path: sha256}) published on the cluster by content (:mod:`.content`)."""
+    try:
+        client.register_plugin(FmuCachePlugin(), name=PLUGIN_NAME)
+    except Exception as exc:
+        raise CosimError(f"the Dask workers could not load the FMU cache plugin ({exc}): is auv-cosim installed "
+                         "on every worker?") from None  # fmt: skip
+    publish(client, files)
+
+
+def submit_sample(client, study: Study, sample: Sample, session: str):
+    """One sample's task on the cluster (its key unique to this session of the study)."""
+    return client.submit(run_sample, study.task(sample), key=task_key(study, sample, session), pure=False)
+
+
+def outcome_of(future) -> dict[str, Any]:
+    """A finished task's outcome (:func:`~.worker.run_sample`); a task that killed its workers is ``lost``,
+    one whose result could not be had is ``error``."""
+    from distributed import KilledWorker
+
+    try:
+        return future.result()
+    except KilledWorker as exc:
+        return {"status": "lost", "error": f"the task killed its workers: {exc}"}
+    except Exception as exc:  # e.g. a result that could not travel back
+        return {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
+
+
 def study_files(study: Study) -> dict[str, str]:
     """Every file the study's tasks need on a worker, {client path: sha256} (its FMUs)."""
     return {path: sha for case in study.cases for path, sha in case.fmus.items()}
@@ -175,7 +204,8 @@ class SweepProgress:
         self.bar.close()
 
 
-def _row(sample: Sample, outcome: dict[str, Any]) -> dict[str, Any]:
+def sample_row(sample: Sample, outcome: dict[str, Any]) -> dict[str, Any]:
+    """A results row: the sample's place and inputs, then its outcome."""
     row = {"sample": sample.index, "case": sample.case, "draw": sample.draw, "point": sample.point, "key": sample.key}
     row.update(sample.inputs)
     row.update({k: v for k, v in outcome.items() if k not in ("sample", "key")})
@@ -225,14 +255,9 @@ def run_sweep(
     bar = None
     try:
         with connect(scheduler, workers, client, quiet) as c:
-            try:
-                c.register_plugin(FmuCachePlugin(), name=PLUGIN_NAME)
-            except Exception as exc:
-                raise CosimError(f"the Dask workers could not load the FMU cache plugin ({exc}): is auv-cosim "
-                                 "installed on every worker?") from None  # fmt: skip
+            prepare_cluster(c, study_files(study))
             summary.scheduler = c.scheduler.address
             summary.workers = len(c.nthreads())
-            published = publish(c, study_files(study))  # held until the sweep ends  # noqa: F841
             t0 = time.perf_counter()
             summary.startup_s = t0 - t_connect
             if log is not None:
@@ -272,8 +297,6 @@ def run_sweep(
 
 
 def _drive(client, study, todo, store, summary, bar, on_row, max_in_flight, as_completed) -> None:
-    from distributed import KilledWorker
-
     pending = iter(todo)
     session = uuid.uuid4().hex[:8]  # task keys of one session: a resubmitted sample never meets its cancelled twin
     running: dict[str, Sample] = {}
@@ -292,8 +315,7 @@ def _drive(client, study, todo, store, summary, bar, on_row, max_in_flight, as_c
             sample = next(pending, None)
             if sample is None:
                 return
-            key = task_key(study, sample, session)
-            future = client.submit(run_sample, study.task(sample), key=key, pure=False)
+            future = submit_sample(client, study, sample, session)
             running[future.key] = sample
             futures[future.key] = future
             queue.add(future)
@@ -303,14 +325,9 @@ def _drive(client, study, todo, store, summary, bar, on_row, max_in_flight, as_c
         for future in queue:
             sample = running.pop(future.key)
             futures.pop(future.key, None)
-            try:
-                outcome = future.result()
-            except KilledWorker as exc:
-                outcome = {"status": "lost", "error": f"the task killed its workers: {exc}"}
-            except Exception as exc:  # e.g. a result that could not travel back
-                outcome = {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
+            outcome = outcome_of(future)
             future.release()
-            row = _row(sample, outcome)
+            row = sample_row(sample, outcome)
             store.write(row)
             summary.ran += 1
             status = row["status"]

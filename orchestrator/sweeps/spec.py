@@ -154,6 +154,12 @@ class Case:
     fingerprint: str
 
 
+def sample_key(case: Case, inputs: Mapping[str, Any]) -> str:
+    """The key of a run of ``case`` with the varied values ``inputs``: 16 hex digits of the sha256 of the case's
+    fingerprint (system, FMUs, every parameter in force, times, algorithm, metrics) and the inputs."""
+    return _digest({"case": case.fingerprint, "inputs": dict(inputs)})[:16]
+
+
 @dataclass(frozen=True)
 class Sample:
     index: int
@@ -226,8 +232,7 @@ class Study:
         inputs = self.grid_point(point)
         for name, dist in self.random.items():
             inputs[name] = dist.value(*uniforms(self.seed, draw, name), nominal=case.nominal.get(name))
-        key = _digest({"case": case.fingerprint, "inputs": inputs})[:16]
-        return Sample(index, case.name, draw, point, inputs, key)
+        return Sample(index, case.name, draw, point, inputs, sample_key(case, inputs))
 
     def all_samples(self) -> list[Sample]:
         return list(self.iter_samples())
@@ -441,10 +446,11 @@ def _preset_file(reader: _Reader, system_path: Path, preset: str, where: str) ->
 
 
 def load_study(path: str | Path, samples: int | None = None, analysis: Analysis | None = None,
-               max_samples: int | None = MAX_SAMPLES) -> Study:  # fmt: skip
+               max_samples: int | None = MAX_SAMPLES, preset: str | None = None) -> Study:  # fmt: skip
     """Read and check a study file; ``samples`` overrides its ``study.samples``; ``analysis`` is the one used
     when the file names none (default: :data:`~orchestrator.sweeps.analysis.COLUMN_STATISTICS`); a study of
-    more than ``max_samples`` samples is refused (None: no limit)."""
+    more than ``max_samples`` samples is refused (None: no limit); ``preset`` replaces every case's preset
+    (the same realisations with other gains)."""
     path = Path(path)
     if not path.is_file():
         raise StudyError("study file not found", file=path)
@@ -456,7 +462,7 @@ def load_study(path: str | Path, samples: int | None = None, analysis: Analysis 
         raise StudyError(f"not UTF-8 text (byte {exc.start}: {exc.reason})", file=path) from None
     except OSError as exc:
         raise StudyError(f"cannot be read: {exc.strerror or exc}", file=path) from None
-    study = parse_study(data, path, samples, analysis)
+    study = parse_study(data, path, samples, analysis, preset)
     if max_samples is not None and study.n_samples > max_samples:
         raise StudyError(
             f"{study.n_samples} samples ({len(study.cases)} case(s) x {study.n_points} grid point(s) x {study.samples} "
@@ -467,7 +473,8 @@ def load_study(path: str | Path, samples: int | None = None, analysis: Analysis 
 
 
 def parse_study(
-    data: Mapping[str, Any], path: Path, samples: int | None = None, default_analysis: Analysis | None = None
+    data: Mapping[str, Any], path: Path, samples: int | None = None, default_analysis: Analysis | None = None,
+    preset: str | None = None,
 ) -> Study:
     r = _Reader(path)
     unknown = sorted(set(data) - TABLES)
@@ -480,7 +487,13 @@ def parse_study(
     if not _plain_name(name):
         raise r.fail("study.name", name, "must be a plain file name (it names the results file): no folder, no "
                                           "path separator, no '..', no control character")  # fmt: skip
+    if preset is not None:  # the same study with other gains: its own name, so its own results file
+        if not _plain_name(preset):
+            raise StudyError(f"preset {preset!r} must be a plain name", file=path)
+        name = f"{name}_{preset}"
     description = r.string(study, "description", "study", default="") or ""
+    if preset is not None:
+        description += f" [every case with preset {preset!r}]"
     n_draws = r.integer(study, "samples", "study", default=1, minimum=1)
     if samples is not None:
         if samples < 1:
@@ -603,16 +616,16 @@ def parse_study(
             system = read_ssd(system_path)
         except CosimError as exc:
             raise r.fail(f"{where}.system", table["system"], f"the system file does not load: {exc}") from None
-        preset = r.string(table, "preset", where, default=None)
+        case_preset = preset if preset is not None else r.string(table, "preset", where, default=None)
         sets = list(fixed_sets)
-        if preset is not None:
-            sets.append(_preset_file(r, system_path, preset, where))
+        if case_preset is not None:
+            sets.append(_preset_file(r, system_path, case_preset, where))
         sets += r.parameter_sets(table, where)
         case_values = {**fixed_values, **r.values(table, where)}
         for pname in case_values:
             if pname in grid or pname in random:
                 raise r.fail(f'{where}.values."{pname}"', case_values[pname], "is varied too: drop one of the two")
-        default_name = system_path.stem if preset is None else f"{system_path.stem}_{preset}"
+        default_name = system_path.stem if case_preset is None else f"{system_path.stem}_{case_preset}"
         case_name = r.string(table, "name", where, default=default_name)
         if any(c.name == case_name for c in cases):
             raise r.fail(f"{where}.name", case_name, "is the name of another case: give each case a name")
@@ -700,7 +713,7 @@ def parse_study(
             "analysis": analysis.name,
             "metrics": requested,
         })  # fmt: skip
-        cases.append(Case(case_name, system_path, system, preset, sets, overrides, fmus, nominal,
+        cases.append(Case(case_name, system_path, system, case_preset, sets, overrides, fmus, nominal,
                           check.stop_time, check.step_size, check.algorithm_name, fingerprint))  # fmt: skip
 
     reserved = set(ROW_COLUMNS) | set(metrics)

@@ -210,7 +210,7 @@ class ResultsFile:
         path: str | Path,
         columns: Mapping[str, str],
         study: Mapping[str, Any],
-        keys: Mapping[int, str] | Callable[[int], str | None],
+        keys: Mapping[int, str] | Callable[[int], str | None] | None,
         resume: bool = False,
         force: bool = False,
         **kw,
@@ -218,7 +218,9 @@ class ResultsFile:
         """Open for writing; with ``resume``, return the rows already done (by sample index).
 
         ``keys`` maps each sample index of the study to its key (or is a function that gives it, None for an
-        index the study does not have): a row is done only if its key matches. The results' folder is locked
+        index the study does not have): a row is done only if its key matches. ``keys=None`` keeps every
+        done row whatever its key (a tuning, whose samples are known only as it replays them, checks the
+        keys itself). The results' folder is locked
         (``.<name>.lock``) until :meth:`close`: a second sweep writing the same results is refused.
         """
         path = Path(path)
@@ -257,10 +259,10 @@ class ResultsFile:
                 )
             sessions = old.get("sessions", [])
             rows = _read_parquet(path, columns) if is_parquet(path) else _read_csv(path, columns)
-            key_of = keys if callable(keys) else keys.get
+            key_of = keys if callable(keys) or keys is None else keys.get
             for row in _last_per_sample(rows):
                 i = row["sample"]
-                if row["status"] in DONE and key_of(i) == row["key"]:
+                if row["status"] in DONE and (key_of is None or key_of(i) == row["key"]):
                     done[i] = row
         elif exists and force:
             _remove_previous(path)
