@@ -23,6 +23,7 @@ from orchestrator.execution import DEFAULT_MAX_STEPS, EXIT_STUCK
 from orchestrator.sweeps.spec import MAX_SAMPLES
 
 from .project import FMU_BUILD_DIR, SYSTEMS_DIR
+from .scenarios import PRESETS
 
 
 class Exit(IntEnum):
@@ -270,7 +271,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         _build(quiet=True)
     from .metrics import TRACKING
 
-    study = load_study(args.spec, samples=args.samples, analysis=TRACKING, max_samples=args.max_samples)
+    study = load_study(args.spec, samples=args.samples, analysis=TRACKING, max_samples=args.max_samples,
+                       preset=args.preset)  # fmt: skip
     summary = run_sweep(study, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
                         force=args.force, progress=not args.no_progress, quiet=not args.verbose,
                         quiet_progress=getattr(args, "quiet", False))  # fmt: skip
@@ -285,6 +287,20 @@ def cmd_sweep_plot(args: argparse.Namespace) -> int:
     from auv_cosim.sweep_plots import box_plots
 
     box_plots(args.results, args.out, args.metrics)
+    return 0
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    import shlex
+
+    from .tuning import tune
+
+    if not args.no_build:
+        _build(quiet=True)
+    command = shlex.join(["auv-cosim", "tune", *sys.argv[2:]]) if sys.argv[1:2] == ["tune"] else "auv-cosim tune"
+    tune(args.spec, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume, force=args.force,
+         quick=args.quick, evaluate=not args.no_evaluate, write=args.write_preset, progress=not args.no_progress,
+         quiet=not args.verbose, quiet_progress=getattr(args, "quiet", False), command=command)  # fmt: skip
     return 0
 
 
@@ -349,7 +365,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results", help="output folder (default: results)")
     p.add_argument("--scenes", type=int, nargs="+", default=[1, 2])
     p.add_argument("--controllers", nargs="+", default=["dlismc", "pid", "dlpid"], choices=["dlismc", "pid", "dlpid"])
-    p.add_argument("--presets", nargs="+", default=["paper"], choices=["paper", "tuned"],
+    p.add_argument("--presets", nargs="+", default=["paper"], choices=PRESETS,
                    help="gain presets; a controller without a 'tuned' preset runs its 'paper' gains")  # fmt: skip
     p.add_argument("--stop-time", type=float, default=100.0)
     p.add_argument("--step", type=float, default=0.01)
@@ -382,6 +398,9 @@ def make_parser() -> argparse.ArgumentParser:
                    "core, on TLS with temporary credentials)")  # fmt: skip
     p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--samples", type=int, help="number of random draws, instead of the study's `samples`")
+    p.add_argument("--preset", metavar="NAME", help="run every case with this gain preset instead of its own (the "
+                   "same realisations; the study is named <name>_<NAME>, its results results/sweeps/<name>_<NAME>.csv "
+                   "by default)")  # fmt: skip
     p.add_argument("--resume", action="store_true", help="keep the samples already done in --out, run the rest")
     p.add_argument("--force", action="store_true",
                    help="replace an existing results file (a .csv file and its .study.json, or the part files of a "
@@ -399,6 +418,28 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="folder for the PNG and the summary (default: beside the results)")
     p.add_argument("--metrics", nargs="+", help="metrics to plot (default: the study's [plot] metrics)")
     p.set_defaults(func=cmd_sweep_plot)
+
+    p = sub.add_parser("tune", help="tune controller gains by optimisation over co-simulation runs (TOML) on Dask; "
+                       "docs/TUNING.md")  # fmt: skip
+    p.add_argument("spec", help="the tuning file, e.g. studies/tune.toml")
+    p.add_argument("--out", help="folder of the evaluations, tune.json and convergence.png (default: "
+                   "results/tune/<name>)")  # fmt: skip
+    p.add_argument("--scheduler", metavar="tls://HOST:PORT", help="an existing Dask scheduler (as for sweep; its "
+                   "workers need only this package: the FMUs are shipped to them)")  # fmt: skip
+    p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--resume", action="store_true", help="go on from the evaluations on file (a killed tuning): "
+                   "finished ones are read back, not run again")  # fmt: skip
+    p.add_argument("--force", action="store_true", help="start afresh, replacing the evaluations on file")
+    p.add_argument("--quick", action="store_true", help="a few evaluations end to end: population 5, 2 "
+                   "generations, 5-s runs (a test of the whole chain, not a tuning)")  # fmt: skip
+    p.add_argument("--no-evaluate", action="store_true",
+                   help="skip the check of the best gains on the Python FMUs in every scene")  # fmt: skip
+    p.add_argument("--write-preset", metavar="NAME", help="write the best gains as preset NAME (e.g. auto) into "
+                   "auv_core/data/controllers.toml and regenerate the parameter sets")  # fmt: skip
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first")
+    p.add_argument("--verbose", action="store_true", help="show the Dask cluster's warnings")
+    p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("report", help="the reproduction report from a fresh run, under results/report (--docs: over "
                        "the committed docs/REPRODUCTION.md)")

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import socket
 import subprocess
 import sys
 import textwrap
@@ -170,3 +171,45 @@ def test_a_sweep_runs_on_a_worker_without_the_files_each_fmu_shipped_once(isolat
     assert client.run(cache_stats) and all(
         s["content_fetched"] == after[a]["content_fetched"] for a, s in client.run(cache_stats).items()
     )
+
+
+def test_a_quick_tuning_runs_on_a_worker_without_the_files(isolated, tmp_path):
+    from auv_cosim.metrics import TRACKING
+    from orchestrator.sweeps.optimise import load_tuning, run_tuning
+
+    client, root = isolated
+    path = root / "studies" / "tune.toml"
+    path.write_text(textwrap.dedent("""
+        [study]
+        name = "remote-tune"
+        seed = 3
+        stop_time = 3.0
+        step = 0.01
+
+        [optimiser]
+        population = 5
+        generations = 1
+
+        [cost]
+        "position.iae" = 1.0
+        "tau_*.chattering" = 1e-3
+
+        [fixed]
+        parameter_sets = ["../systems/c/parameters/scene1.ssv"]
+
+        [[cases]]
+        name = "PID"
+        system = "../systems/c/pid.ssd"
+        preset = "paper"
+
+        [cases.search]
+        "controller.Kp_{x,y,z}" = { low = 10.0, high = 10000.0, scale = "log" }
+        """))
+    tuning = load_tuning(path, analysis=TRACKING)
+    summary = run_tuning(tuning, tmp_path / "tune", client=client, progress=False, log=None)
+    (result,) = summary.cases
+    assert result.evaluations == result.ran == 10
+    _, rows = read_rows(tmp_path / "tune" / "PID.csv")
+    assert all(r["status"] == "completed" for r in rows) and result.cost == min(r["cost"] for r in rows)
+    hosts, pids = client.run(socket.gethostname), client.run(os.getpid)
+    assert {r["worker"] for r in rows} == {f"{hosts[a]}:{pids[a]}" for a in hosts}  # the isolated worker ran them
