@@ -21,7 +21,8 @@ def test_every_preset_is_complete_and_valid():
             preset = controller_preset(kind, name)
             assert set(preset) == {s.name for s in parameter_specs(kind)}
             make_controller(kind, preset)  # validates
-    assert available_presets("dlismc") == ["paper", "tuned"] and available_presets("dlpid") == ["paper", "tuned"]
+    assert available_presets("dlismc") == ["paper", "tuned", "auto"] == available_presets("dlpid")
+    assert available_presets("pid") == ["paper", "auto"]  # auto: written by auv-cosim tune (docs/TUNING.md)
 
 
 def test_dlismc_paper_preset_is_table_2_with_the_prescribed_eps():
