@@ -174,37 +174,13 @@ def test_a_sweep_runs_on_a_worker_without_the_files_each_fmu_shipped_once(isolat
 
 
 def test_a_quick_tuning_runs_on_a_worker_without_the_files(isolated, tmp_path):
+    from test_tune import tuning_file
+
     from auv_cosim.metrics import TRACKING
     from orchestrator.sweeps.optimise import load_tuning, run_tuning
 
     client, root = isolated
-    path = root / "studies" / "tune.toml"
-    path.write_text(textwrap.dedent("""
-        [study]
-        name = "remote-tune"
-        seed = 3
-        stop_time = 3.0
-        step = 0.01
-
-        [optimiser]
-        population = 5
-        generations = 1
-
-        [cost]
-        "position.iae" = 1.0
-        "tau_*.chattering" = 1e-3
-
-        [fixed]
-        parameter_sets = ["../systems/c/parameters/scene1.ssv"]
-
-        [[cases]]
-        name = "PID"
-        system = "../systems/c/pid.ssd"
-        preset = "paper"
-
-        [cases.search]
-        "controller.Kp_{x,y,z}" = { low = 10.0, high = 10000.0, scale = "log" }
-        """))
+    path = tuning_file(root, "remote-tune", population=5, generations=1, stop_time=3.0)
     tuning = load_tuning(path, analysis=TRACKING)
     summary = run_tuning(tuning, tmp_path / "tune", client=client, progress=False, log=None)
     (result,) = summary.cases

@@ -41,7 +41,6 @@ import fnmatch
 import math
 import re
 import time
-import tomllib
 import uuid
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
@@ -53,7 +52,18 @@ import numpy as np
 from ..errors import CosimError
 from .analysis import Analysis
 from .runner import SweepProgress, connect, outcome_of, prepare_cluster, sample_row, submit_sample
-from .spec import ROW_COLUMNS, TABLES, Sample, Study, StudyError, _plain_name, _Reader, parse_study, sample_key
+from .spec import (
+    ROW_COLUMNS,
+    TABLES,
+    Sample,
+    Study,
+    StudyError,
+    _plain_name,
+    _Reader,
+    parse_study,
+    read_toml,
+    sample_key,
+)
 from .store import DONE, ResultsFile, read_meta
 
 OPTIMISER_KEYS = {"method", "population", "generations", "strategy", "mutation", "recombination", "failed_cost"}
@@ -183,12 +193,7 @@ def load_tuning(path: str | Path, analysis: Analysis | None = None, population: 
     """Read and check a tuning file completely (every case, parameter, bound and cost entry); ``population``,
     ``generations`` and ``stop_time`` override the file's (a quick run)."""
     path = Path(path)
-    if not path.is_file():
-        raise StudyError("tuning file not found", file=path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise StudyError(f"not valid TOML: {exc}", file=path) from None
+    data = read_toml(path, "tuning file")
     r = _Reader(path)
     allowed = (TABLES - {"grid", "random", "plot"}) | {"optimiser", "cost"}
     unknown = sorted(set(data) - allowed)

@@ -445,6 +445,20 @@ def _preset_file(reader: _Reader, system_path: Path, preset: str, where: str) ->
     return path
 
 
+def read_toml(path: Path, what: str) -> dict[str, Any]:
+    """A study (or tuning) file's TOML, with one-line errors naming the file."""
+    if not path.is_file():
+        raise StudyError(f"{what} not found", file=path)
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise StudyError(f"not valid TOML: {exc}", file=path) from None
+    except UnicodeDecodeError as exc:
+        raise StudyError(f"not UTF-8 text (byte {exc.start}: {exc.reason})", file=path) from None
+    except OSError as exc:
+        raise StudyError(f"cannot be read: {exc.strerror or exc}", file=path) from None
+
+
 def load_study(path: str | Path, samples: int | None = None, analysis: Analysis | None = None,
                max_samples: int | None = MAX_SAMPLES, preset: str | None = None) -> Study:  # fmt: skip
     """Read and check a study file; ``samples`` overrides its ``study.samples``; ``analysis`` is the one used
@@ -452,16 +466,7 @@ def load_study(path: str | Path, samples: int | None = None, analysis: Analysis 
     more than ``max_samples`` samples is refused (None: no limit); ``preset`` replaces every case's preset
     (the same realisations with other gains)."""
     path = Path(path)
-    if not path.is_file():
-        raise StudyError("study file not found", file=path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise StudyError(f"not valid TOML: {exc}", file=path) from None
-    except UnicodeDecodeError as exc:
-        raise StudyError(f"not UTF-8 text (byte {exc.start}: {exc.reason})", file=path) from None
-    except OSError as exc:
-        raise StudyError(f"cannot be read: {exc.strerror or exc}", file=path) from None
+    data = read_toml(path, "study file")
     study = parse_study(data, path, samples, analysis, preset)
     if max_samples is not None and study.n_samples > max_samples:
         raise StudyError(
