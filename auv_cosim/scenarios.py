@@ -19,8 +19,10 @@ from .project import SYSTEMS_DIR
 CONTROLLERS = {"dlismc": "DLISMC", "pid": "PID", "dlpid": "DLPID"}
 """Controller kinds (system file stems) and their labels in tables and figures."""
 SCENES = (1, 2)
-PRESETS = ("paper", "tuned")
-"""Gain presets of ``auv_core/data/controllers.toml`` that the comparison runs."""
+PRESETS = ("paper", "tuned", "auto")
+"""Gain presets of ``auv_core/data/controllers.toml`` that the comparison runs: the paper's Table 2, the
+hand-set ``tuned`` ones (docs/MODEL.md 7.1, 7.3) and ``auto``, each controller at its best by automatic
+tuning on Scene 1 (``auv-cosim tune studies/tune.toml``, docs/TUNING.md)."""
 
 
 def system_file(controller: str, systems_dir: Path = SYSTEMS_DIR) -> Path:

@@ -37,6 +37,7 @@ ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 COMMITTED = DOCS / "reproduction" / "claims.json"
 MONTE_CARLO = DOCS / "reproduction" / "robustness.csv"
+MONTE_CARLO_AUTO = DOCS / "reproduction" / "robustness_auto.csv"
 FRESH_STOP = 3.0
 
 
@@ -82,7 +83,7 @@ def check_convergence(claims: dict, metrics_csv: Path, markdown: str) -> None:
     recomputed = runs.jsonable(claims_mod.convergence_claims(claims["runs"], claims["noise"],
                                                              claims["generated"]["stop_time"], report.PRESETS))
     assert recomputed == claims["convergence"]
-    assert len(recomputed) == 24  # 12 paper numbers x 2 presets
+    assert len(recomputed) == 12 * len(report.PRESETS)  # 12 paper numbers x the presets (paper, tuned, auto)
     cells = convergence_rows(markdown)
     assert len(cells) == len(recomputed)
     for e in recomputed:
@@ -124,7 +125,8 @@ def test_the_committed_claims_come_from_a_full_run_at_a_commit_of_this_repositor
     g = committed["generated"]
     assert g["stop_time"] == 100.0 and g["step_size"] == 0.01
     assert re.fullmatch(r"(python -m auv_cosim\.verification\.report|auv-cosim report) --out \S+ --stop-time 100 "
-                        r"--step 0\.01 --docs --monte-carlo \S+( --jobs \d+)?", g["command"]), g["command"]
+                        r"--step 0\.01 --docs --monte-carlo \S+ --monte-carlo-auto \S+ --tuning \S+( --jobs \d+)?",
+                        g["command"]), g["command"]  # fmt: skip
     dt.datetime.fromisoformat(g["date"])
     assert g["machine"]["cpus"] >= 1 and g["machine"]["python"]
     commit = g["git"]["commit"]
@@ -136,7 +138,8 @@ def test_the_committed_claims_come_from_a_full_run_at_a_commit_of_this_repositor
     else:
         proc = subprocess.run(["git", "merge-base", "--is-ancestor", commit, "HEAD"], cwd=ROOT, capture_output=True)
         assert proc.returncode == 0, f"{commit} is not in the history of HEAD"
-    assert len(committed["runs"]) == 12 and all(r["status"] == "completed" for r in committed["runs"])
+    assert len(committed["runs"]) == 6 * len(report.PRESETS) and all(r["status"] == "completed"
+                                                                     for r in committed["runs"])  # fmt: skip
     assert {(r["preset"], r["scene"], r["controller"]) for r in committed["runs"]} == {
         (p, s, c) for p in report.PRESETS for s in (1, 2) for c in CONTROLLERS.values()
     }
@@ -145,6 +148,11 @@ def test_the_committed_claims_come_from_a_full_run_at_a_commit_of_this_repositor
     assert len(committed["noise"]) == len(noise_runs())
     study = committed["monte_carlo_study"]
     assert study["file"] == MONTE_CARLO.name and len(study["rows"]) == study["study"]["n_samples"] == 600
+    auto = committed["monte_carlo_auto_study"]
+    assert auto["file"] == MONTE_CARLO_AUTO.name and len(auto["rows"]) == auto["study"]["n_samples"] == 600
+    assert {c["preset"] for c in auto["study"]["cases"]} == {"auto"}
+    assert auto["study"]["seed"] == study["study"]["seed"] and auto["study"]["random"] == study["study"]["random"]
+    assert committed["tuning"]["cost"]["weights"] and len(committed["tuning"]["cases_result"]) == 3
     assert check_links((DOCS / "REPRODUCTION.md").read_text(), DOCS) >= 36 + 4
 
 
@@ -167,14 +175,30 @@ def test_the_committed_verdicts_follow_from_the_committed_numbers(committed):
 
 def test_the_committed_monte_carlo_data_are_those_of_its_results_file(committed):
     assert runs.jsonable(runs.read_monte_carlo(MONTE_CARLO)) == committed["monte_carlo_study"]
+    assert runs.jsonable(runs.read_monte_carlo(MONTE_CARLO_AUTO)) == committed["monte_carlo_auto_study"]
+    assert runs.jsonable(runs.read_tuning(DOCS / "reproduction" / "tuning.json")) == committed["tuning"]
+
+
+def test_the_auto_presets_are_the_best_gains_of_the_committed_tuning(committed):
+    from auv_core.control.presets import controller_preset
+
+    for result, case in zip(committed["tuning"]["cases_result"], committed["tuning"]["cases_describe"], strict=True):
+        kind = Path(case["system"]).stem
+        preset = controller_preset(kind, "auto")
+        for name, value in result["parameters"].items():
+            assert preset[name.removeprefix("controller.")] == value, (kind, name)
+        best = next(e for e in committed["best"]["gains"] if (e["kind"], e["gains"]) == (kind, "auto"))
+        # The tuning ran on the C twins, the report's matrix on the Python FMUs: the same cost
+        assert best["cost"]["1"] == pytest.approx(result["cost"], rel=1e-9)
 
 
 def test_a_fresh_cosimulation_gives_the_committed_numbers_again(committed, fmu_paths, tmp_path):
     # Smooth cases only: the relay-like presets amplify the last bit of a libm difference between machines.
     wanted = [("tuned", 1, "dlismc"), ("paper", 2, "pid")]
-    tasks = [t for t in make_tasks(tmp_path, presets=("paper", "tuned"), parameters=committed["matrix_parameters"])
+    wanted.append(("auto", 2, "dlpid"))
+    tasks = [t for t in make_tasks(tmp_path, presets=report.PRESETS, parameters=committed["matrix_parameters"])
              if (t.preset, t.scene, t.controller) in wanted]  # fmt: skip
-    assert len(tasks) == 2
+    assert len(tasks) == 3
     for task in tasks:
         assert run_task(task).status == "completed"
         results = read_results(task.out_dir)
@@ -195,7 +219,8 @@ def test_a_fresh_cosimulation_gives_the_committed_numbers_again(committed, fmu_p
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory, fmu_paths):
     out = tmp_path_factory.mktemp("report") / "out"
-    argv = ["--out", str(out), "--stop-time", str(FRESH_STOP), "--no-build", "--monte-carlo", str(MONTE_CARLO)]
+    argv = ["--out", str(out), "--stop-time", str(FRESH_STOP), "--no-build", "--monte-carlo", str(MONTE_CARLO),
+            "--monte-carlo-auto", str(MONTE_CARLO_AUTO), "--tuning", str(DOCS / "reproduction" / "tuning.json")]
     assert report.main(argv) == 0
     return out, argv
 
@@ -207,19 +232,23 @@ def test_the_generator_writes_the_report_under_out_from_its_claims_with_provenan
     assert markdown == render_mod.render(claims)
     g = claims["generated"]
     assert g["command"] == (f"python -m auv_cosim.verification.report --out {out} --stop-time {FRESH_STOP:g} "
-                            "--step 0.01 --monte-carlo docs/reproduction/robustness.csv --no-build")  # fmt: skip
+                            "--step 0.01 --monte-carlo docs/reproduction/robustness.csv --monte-carlo-auto "
+                            "docs/reproduction/robustness_auto.csv --tuning docs/reproduction/tuning.json "
+                            "--no-build")  # fmt: skip
     assert abs(dt.datetime.fromisoformat(g["date"]) - dt.datetime.now(dt.UTC)) < dt.timedelta(hours=1)
     assert g["git"]["commit"] and g["stop_time"] == FRESH_STOP
     assert g["git"]["commit"] in markdown and g["date"] in markdown
     assert check_links(markdown, out, DOCS) >= 36 + 4
     assert (out / "reproduction" / "metrics.csv").read_text() == (out / "matrix" / "metrics.csv").read_text()
     assert (out / "reproduction" / "robustness.csv").read_bytes() == MONTE_CARLO.read_bytes()
+    assert (out / "reproduction" / "robustness_auto.csv").read_bytes() == MONTE_CARLO_AUTO.read_bytes()
+    assert (out / "reproduction" / "tuning.json").read_bytes() == (DOCS / "reproduction" / "tuning.json").read_bytes()
 
 
 def test_the_fresh_claims_equal_a_recomputation_from_the_runs_results_csv(fresh):
     out, _ = fresh
     claims = load(out / "reproduction" / "claims.json")
-    assert len(claims["runs"]) == 12
+    assert len(claims["runs"]) == 6 * len(report.PRESETS)
     for run in claims["runs"]:
         results = read_results(out / "matrix" / run["results"])
         assert results["time"][-1] == FRESH_STOP
@@ -257,8 +286,8 @@ def test_the_report_subcommand_of_auv_cosim_takes_the_generators_options(capsys)
         cli_main(["report", "--help"])
     assert exc.value.code == 0
     text = capsys.readouterr().out
-    for option in ("--out", "--docs", "--monte-carlo", "--no-monte-carlo", "--stop-time", "--step", "--jobs",
-                   "--no-build"):  # fmt: skip
+    for option in ("--out", "--docs", "--monte-carlo", "--monte-carlo-auto", "--tuning", "--no-monte-carlo",
+                   "--stop-time", "--step", "--jobs", "--no-build"):  # fmt: skip
         assert option in text
     assert "results/report" in text
 

@@ -41,8 +41,8 @@ ALIKE = (("controller.compensate_reaction_torque", True),)
 """The overrides that treat the three controllers alike: each compensates the reaction torque it models
 (by default only the DLISMC does)."""
 REACTION_TORQUE_MODES = ("propeller", "paper", "off")
-CONTROLLER_PRESETS = (("dlismc", "paper"), ("dlismc", "tuned"), ("pid", "paper"), ("dlpid", "paper"),
-                      ("dlpid", "tuned"))  # fmt: skip
+CONTROLLER_PRESETS = (("dlismc", "paper"), ("dlismc", "tuned"), ("dlismc", "auto"), ("pid", "paper"), ("pid", "auto"),
+                      ("dlpid", "paper"), ("dlpid", "tuned"), ("dlpid", "auto"))  # fmt: skip
 """Every controller with each gain preset it has (PID has no ``tuned`` one)."""
 REACTION_TORQUE_CONTROLLERS = CONTROLLER_PRESETS
 MODEL_GROUPS = {
@@ -54,7 +54,7 @@ MODEL_GROUPS = {
 """Parameter groups scaled together (K_Q: the reaction-torque coefficient, of the plant's propeller or of the
 controller's compensation)."""
 MODEL_FACTORS = (0.8, 1.2)
-MODEL_PRESETS = ("paper", "tuned")
+MODEL_PRESETS = ("paper", "tuned", "auto")
 """The DLISMC presets whose own model is scaled (side ``controller``)."""
 EPS_FACTORS = (0.0, 1.0, 10.0)
 METRICS = ("phi.rmse", "phi.final_rms", "phi.max_abs", "phi.convergence_time", "position.iae", "position.rmse",

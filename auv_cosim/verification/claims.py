@@ -388,7 +388,8 @@ def _converges(value: float | None, fragile: bool) -> str:
 
 
 def roll_verdicts(
-    ablation: Sequence[Mapping[str, Any]], runs: Sequence[Mapping[str, Any]], noise: Sequence[Mapping[str, Any]]
+    ablation: Sequence[Mapping[str, Any]], runs: Sequence[Mapping[str, Any]], noise: Sequence[Mapping[str, Any]],
+    presets: Sequence[str] = ("paper", "tuned"),
 ) -> list[dict[str, Any]]:
     """The paper's roll statements per preset, scene and reaction-torque mode, over the grid of definitions.
 
@@ -405,7 +406,7 @@ def roll_verdicts(
     index = _ablation_index(ablation)
     reruns = Reruns(runs, noise)
     out = []
-    for preset in ("paper", "tuned"):
+    for preset in presets:
         for scene in sorted({r["scene"] for r in ablation}):
             for mode in ("propeller", "paper"):
                 claims = (("DLISMC stabilises roll", "dlismc", True), ("DLPID cannot stabilise roll", "dlpid", False))
@@ -504,8 +505,10 @@ def robustness_claims(ablation: Sequence[Mapping[str, Any]], runs, noise) -> lis
 
 
 PAIRINGS = {"paper": {"DLISMC": ("dlismc", "paper"), "PID": ("pid", "paper"), "DLPID": ("dlpid", "paper")},
-            "tuned": {"DLISMC": ("dlismc", "tuned"), "PID": ("pid", "paper"), "DLPID": ("dlpid", "tuned")}}  # fmt: skip
-"""Which runs the comparisons of a preset set pit against each other (PID has only its ``paper`` gains)."""
+            "tuned": {"DLISMC": ("dlismc", "tuned"), "PID": ("pid", "paper"), "DLPID": ("dlpid", "tuned")},
+            "auto": {"DLISMC": ("dlismc", "auto"), "PID": ("pid", "auto"), "DLPID": ("dlpid", "auto")}}  # fmt: skip
+"""Which runs the comparisons of a preset set pit against each other (PID has no hand-set ``tuned`` gains and
+runs its ``paper`` ones there; every controller has its ``auto`` gains)."""
 
 
 def robustness_comparisons(robustness: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
@@ -522,7 +525,9 @@ def robustness_comparisons(robustness: Sequence[Mapping[str, Any]]) -> list[dict
                 for (kind, preset, s, group, factor), e in index.items():
                     if (kind, preset) != members["DLISMC"] or s != scene:
                         continue
-                    b = index[(*members[baseline], scene, group, factor)]
+                    b = index.get((*members[baseline], scene, group, factor))
+                    if b is None:  # an ablation without that preset of the baseline
+                        continue
                     comparable = comparable and b["verdict"] != "not comparable"
                     margin = (e["noise_margin"] / e["position_final_rms_nominal"]
                               + b["noise_margin"] / b["position_final_rms_nominal"])  # fmt: skip
@@ -652,6 +657,52 @@ def monte_carlo_claims(
             "comparisons": comparisons}  # fmt: skip
 
 
+# ------------------------------------------------------------------------------------ at its best (auto)
+def run_cost(cost: Mapping[str, Any], metrics: Mapping[str, float | None]) -> tuple[float | None, dict[str, float]]:
+    """The tuning's cost (docs/TUNING.md) of a run from its metrics: the sum over the cost's entries of weight x
+    the sum of the metrics the entry names; None when one of them is missing or not finite."""
+    terms = {}
+    for entry, weight in cost["weights"].items():
+        values = [metrics.get(m) for m in cost["metrics"][entry]]
+        if any(v is None or not math.isfinite(v) for v in values):
+            return None, {}
+        terms[entry] = weight * math.fsum(values)
+    return math.fsum(terms.values()), terms
+
+
+def best_claims(tuning: Mapping[str, Any] | None, runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """Each controller at its best: the tuning's cost of every matrix run (every controller, set of gains and
+    scene, all with the tuning's weights), per controller and gains the cost in each scene and the ratio
+    Scene 2 / Scene 1 (the tuning saw only Scene 1: a ratio that grows from the hand-set gains to the
+    ``auto`` ones is overfitting), the ranking of the controllers by the cost of their ``auto`` gains per
+    scene, and the tuning's own cost of each (C twins) against the matrix run (Python FMUs)."""
+    if tuning is None:
+        return {"present": False, "gains": [], "ranking": {}}
+    seen: dict[tuple[str, str], dict[str, Any]] = {}
+    for run in runs:
+        key = (run["kind"], run["gains"])
+        entry = seen.setdefault(key, {"controller": run["controller"], "kind": run["kind"], "gains": run["gains"],
+                                      "cost": {}, "terms": {}})  # fmt: skip
+        c, terms = run_cost(tuning["cost"], run["metrics"])
+        entry["cost"][str(run["scene"])] = c
+        entry["terms"][str(run["scene"])] = terms
+    tuned = {r["case"]: r for r in tuning["cases_result"]}
+    for entry in seen.values():
+        s1, s2 = entry["cost"].get("1"), entry["cost"].get("2")
+        entry["ratio"] = s2 / s1 if s1 and s2 is not None else None
+        result = tuned.get(entry["controller"]) if entry["gains"] == "auto" else None
+        entry["tuning_cost"] = result["cost"] if result else None
+        entry["tuning_difference"] = (abs(result["cost"] - s1) / s1 if result and s1 else None)
+    ranking = {}
+    for scene in sorted({str(r["scene"]) for r in runs}):
+        auto = [e for e in seen.values() if e["gains"] == "auto" and e["cost"].get(scene) is not None]
+        ranking[scene] = [e["controller"] for e in sorted(auto, key=lambda e: e["cost"][scene])]
+    order = {"paper": 0, "tuned": 1, "auto": 2}
+    gains = sorted(seen.values(), key=lambda e: (list(dict.fromkeys(r["kind"] for r in runs)).index(e["kind"]),
+                                                 order.get(e["gains"], 3)))  # fmt: skip
+    return {"present": True, "gains": gains, "ranking": ranking}
+
+
 # ----------------------------------------------------------------------------------------------- facts
 def preset_facts() -> dict[str, Any]:
     """Numbers of the presets and the stand-in vehicle the report's explanations quote (docs/MODEL.md 6, 7)."""
@@ -706,22 +757,28 @@ def evaluate(
     study: Mapping[str, Any] | None,
     stop_time: float,
     presets: Sequence[str],
+    study_auto: Mapping[str, Any] | None = None,
+    tuning: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Every claim section from the data of a report run (what ``claims.json`` keeps besides them)."""
+    """Every claim section from the data of a report run (what ``claims.json`` keeps besides them);
+    ``study_auto``: the Monte Carlo study with the ``auto`` presets, ``tuning``: the tuning's summary."""
     robustness = robustness_claims(ablation, runs, noise)
     sections: dict[str, Any] = {
         "convergence": convergence_claims(runs, noise, stop_time, presets),
         "thrust": thrust_claims(runs),
         "roll": roll_claims(ablation),
-        "roll_verdicts": roll_verdicts(ablation, runs, noise),
+        "roll_verdicts": roll_verdicts(ablation, runs, noise, presets),
         "robustness": robustness,
         "robustness_comparisons": robustness_comparisons(robustness),
         "eps": eps_evidence(ablation),
         "noise_floor": noise_floor(runs, noise),
         "monte_carlo": monte_carlo_claims(study, runs, noise),
+        "monte_carlo_auto": monte_carlo_claims(study_auto, runs, noise),
+        "best": best_claims(tuning, runs),
     }
     sections["summary"] = summary(sections)
-    sections["summary"]["monte_carlo"] = summary({"c": sections["monte_carlo"]["comparisons"]})["c"]
+    for name in ("monte_carlo", "monte_carlo_auto"):
+        sections["summary"][name] = summary({"c": sections[name]["comparisons"]})["c"]
     return sections
 
 

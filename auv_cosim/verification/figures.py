@@ -38,19 +38,19 @@ def roll_figures(ablation_results: Sequence[tuple], docs: Path) -> list[str]:
     """Roll error with and without compensation (propeller reaction torque), per scene, every controller."""
     paths = []
     for scene in SCENES:
-        fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+        fig, axes = plt.subplots(len(PRESETS), 1, figsize=(8, 2.75 * len(PRESETS)), sharex=True)
         for run, result in ablation_results:
             f = dict(run.factors)
             if run.study != "reaction_torque" or run.case.scene != scene or f["mode"] != "propeller":
                 continue
-            ax = axes[0] if run.case.preset == "paper" else axes[1]
+            ax = axes[PRESETS.index(run.case.preset) if run.case.preset in PRESETS else 0]
             label = f"{CONTROLLERS[run.case.controller]}, compensation {'on' if f['compensation'] else 'off'}"
             ax.plot(result["time"], result["roll_error"], "-" if f["compensation"] else ":",
                     color=STYLE[CONTROLLERS[run.case.controller]], lw=0.9, label=label)  # fmt: skip
         for ax, preset in zip(axes, PRESETS, strict=True):
             ax.set_ylabel(r"$e_\phi$ [rad]")
-            ax.set_title(f"Roll error under the propeller's reaction torque; Scene {scene}, {preset} presets "
-                         "(PID: paper gains)", fontsize=9)  # fmt: skip
+            ax.set_title(f"Roll error under the propeller's reaction torque; Scene {scene}, {preset} presets"
+                         + (" (PID: paper gains)" if preset == "tuned" else ""), fontsize=9)  # fmt: skip
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7, ncol=3, loc="upper right")
         axes[-1].set_xlabel("time [s]")
@@ -64,13 +64,13 @@ def roll_figures(ablation_results: Sequence[tuple], docs: Path) -> list[str]:
 
 
 def chattering_figure(out: Path, docs: Path, stop_time: float) -> str:
-    """tau_u and tau_q of every controller over a short window of Scene 1, the ``paper`` presets above the
-    ``tuned`` ones: the DLISMC's relay beside the others' smooth thrust."""
+    """tau_u and tau_q of every controller over a short window of Scene 1, one column per preset (``paper``,
+    ``tuned``, ``auto``): the DLISMC's relay beside the others' smooth thrust."""
     from orchestrator.results import read_results
 
     start = 0.5 * stop_time
     width = min(2.0, 0.1 * stop_time)
-    fig, axes = plt.subplots(2, 2, figsize=(10, 5), sharex=True)
+    fig, axes = plt.subplots(2, len(PRESETS), figsize=(5 * len(PRESETS), 5), sharex=True)
     for col, preset in enumerate(PRESETS):
         for kind, label in CONTROLLERS.items():
             folder = out / preset / "scene1" / kind
@@ -84,8 +84,8 @@ def chattering_figure(out: Path, docs: Path, stop_time: float) -> str:
         for row, axis in enumerate(("u", "q")):
             axes[row, col].set_ylabel(rf"$\tau_{axis}$ [{'N' if axis == 'u' else 'N m'}]")
             axes[row, col].grid(alpha=0.3)
-        axes[0, col].set_title(f"{preset} presets (PID: paper gains); Scene 1, t in [{start:g}, {start + width:g}] s",
-                               fontsize=9)  # fmt: skip
+        axes[0, col].set_title(f"{preset} presets{' (PID: paper gains)' if preset == 'tuned' else ''}; Scene 1, "
+                               f"t in [{start:g}, {start + width:g}] s", fontsize=9)  # fmt: skip
         axes[0, col].legend(fontsize=7, loc="upper right")
         axes[-1, col].set_xlabel("time [s]")
     fig.tight_layout()
@@ -93,6 +93,13 @@ def chattering_figure(out: Path, docs: Path, stop_time: float) -> str:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path.relative_to(docs).as_posix()
+
+
+def tuning_figure(figure: Path, docs: Path) -> str:
+    """The tuning's convergence plot (``auv-cosim tune``) copied under DOCS/reproduction/."""
+    target = docs / DATA_DIR / "tuning_convergence.png"
+    shutil.copyfile(figure, target)
+    return target.relative_to(docs).as_posix()
 
 
 def monte_carlo_figure(results: Path, docs: Path) -> str:

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 import shlex
+from pathlib import Path
 
 from ..project import DOCS_DIR, PROJECT_ROOT
 
 DEFAULT_OUT = "results/report"
 DEFAULT_DOCS = DOCS_DIR
 DEFAULT_MONTE_CARLO = "results/sweeps/robustness.csv"
+DEFAULT_MONTE_CARLO_AUTO = "results/sweeps/robustness_auto.csv"
+DEFAULT_TUNING = "results/tune/tune/tune.json"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -22,7 +25,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--monte-carlo", default=DEFAULT_MONTE_CARLO, metavar="RESULTS.csv",
                         help="results of `auv-cosim sweep studies/robustness.toml` (default: "
                              f"{DEFAULT_MONTE_CARLO}); required with --docs")
-    parser.add_argument("--no-monte-carlo", action="store_true", help="leave the Monte Carlo study out")
+    parser.add_argument("--monte-carlo-auto", default=DEFAULT_MONTE_CARLO_AUTO, metavar="RESULTS.csv",
+                        help="results of `auv-cosim sweep studies/robustness.toml --preset auto`, the same "
+                             f"realisations with the auto gains (default: {DEFAULT_MONTE_CARLO_AUTO}); required "
+                             "with --docs")  # fmt: skip
+    parser.add_argument("--tuning", default=DEFAULT_TUNING, metavar="tune.json",
+                        help="the summary of `auv-cosim tune studies/tune.toml` that made the auto presets (default: "
+                             f"{DEFAULT_TUNING}, with its convergence.png beside it); required with --docs")
+    parser.add_argument("--no-monte-carlo", action="store_true", help="leave the Monte Carlo studies out")
     parser.add_argument("--stop-time", type=float, default=100.0, help="length of every run [s] (default: 100)")
     parser.add_argument("--step", type=float, default=0.01, help="communication step [s] (default: 0.01)")
     parser.add_argument("--jobs", type=int, help="worker processes (default: one per core)")
@@ -34,8 +44,6 @@ def command_line(prog: str, args: argparse.Namespace) -> str:
     the project relative to it)."""
 
     def path(text: str) -> str:
-        from pathlib import Path
-
         p = Path(text).resolve()
         return str(p.relative_to(PROJECT_ROOT)) if p.is_relative_to(PROJECT_ROOT) else text
 
@@ -47,6 +55,10 @@ def command_line(prog: str, args: argparse.Namespace) -> str:
         parts.append("--no-monte-carlo")
     else:
         parts += ["--monte-carlo", path(str(args.monte_carlo))]
+        if getattr(args, "monte_carlo_auto", None) and Path(args.monte_carlo_auto).is_file():
+            parts += ["--monte-carlo-auto", path(str(args.monte_carlo_auto))]
+    if getattr(args, "tuning", None) and Path(args.tuning).is_file():
+        parts += ["--tuning", path(str(args.tuning))]
     if args.jobs:
         parts += ["--jobs", str(args.jobs)]
     if args.no_build:

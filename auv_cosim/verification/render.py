@@ -115,6 +115,7 @@ def render(claims: Mapping[str, Any]) -> str:
     parts = [
         _header(claims),
         _summary(claims),
+        _best(claims),
         _noise(claims),
         _verification(claims),
         _convergence(claims),
@@ -132,7 +133,6 @@ def _header(claims) -> str:
     gen, grid, noise = claims["generated"], claims["definitions"], claims["noise_design"]
     git, m = gen["git"], gen["machine"]
     dirty = git["modified_tracked_files"]
-    mc = claims["monte_carlo_study"]
     return fill(
         "header", command=gen["command"], date=gen["date"], wall=f"{gen['wall_time_s']:.0f}", jobs=gen["jobs"],
         hostname=m["hostname"], platform=m["platform"], cpus=m["cpus"], python=m["python"], numpy=m["numpy"],
@@ -140,8 +140,7 @@ def _header(claims) -> str:
         dirty=(f"with uncommitted changes to {', '.join(f'`{f}`' for f in dirty)}." if dirty
                else "with no uncommitted changes to tracked files."),
         citation=claims["paper"]["citation"],
-        monte_carlo_file=(f"[`reproduction/{mc['file']}`](reproduction/{mc['file']}) (the Monte Carlo study)"
-                          if mc else "no Monte Carlo results (not part of this run)"),
+        monte_carlo_file=_data_files(claims),
         stop_time=g(gen["stop_time"]), step_ms=g(gen["step_size"] * 1000),
         default_definition=_definition(grid["default"]), n_definitions=len(grid["definitions"]),
         bands=", ".join(g(b) for b in grid["bands"]),
@@ -149,6 +148,18 @@ def _header(claims) -> str:
         dwells=", ".join(g(d) for d in grid["dwells"]), tracking_limit=g(grid["tracking_limit"]),
         reruns=noise["reruns"], perturbation=g(noise["perturbation"]),
     )  # fmt: skip
+
+
+def _data_files(claims) -> str:
+    """The Monte Carlo results and the tuning summary a report holds, as links."""
+    mc, auto, tuning = claims["monte_carlo_study"], claims.get("monte_carlo_auto_study"), claims.get("tuning")
+    parts = [f"[`reproduction/{mc['file']}`](reproduction/{mc['file']}) (the Monte Carlo study)" if mc
+             else "no Monte Carlo results (not part of this run)"]  # fmt: skip
+    if auto:
+        parts.append(f"[`reproduction/{auto['file']}`](reproduction/{auto['file']}) (the same with the `auto` gains)")
+    if tuning:
+        parts.append("[`reproduction/tuning.json`](reproduction/tuning.json) (the tuning that made the `auto` gains)")
+    return ", ".join(parts)
 
 
 # ---------------------------------------------------------------------------------------------- summary
@@ -162,16 +173,25 @@ def _summary_rows(claims) -> list[tuple[str, list[Mapping[str, Any]], str]]:
                      [e for e in conv if e["preset"] == preset], "convergence"))  # fmt: skip
     rows.append(("thrust within +-200 N and smooth (every run)", claims["thrust"], "thrust"))
     for claim in ("DLISMC stabilises roll", "DLPID cannot stabilise roll", "compensation improves DLISMC roll"):
-        rows.append((f"{claim} under reaction torque (both presets, both modes)",
+        rows.append((f"{claim} under reaction torque (every preset, both modes)",
                      [e for e in rv if e["claim"] == claim], "roll"))  # fmt: skip
     rows.append(("DLISMC more robust to +-20 % plant model error than the baseline",
                  claims["robustness_comparisons"], "robustness"))  # fmt: skip
     rows.append(("each controller within 2x its nominal final error under +-20 % model error",
                  claims["robustness"], "model"))  # fmt: skip
-    if claims["monte_carlo"]["present"]:
-        rows.append(("DLISMC better than the baseline under random disturbances (Monte Carlo)",
-                     claims["monte_carlo"]["comparisons"], "monte_carlo"))  # fmt: skip
+    for key in ("monte_carlo", "monte_carlo_auto"):
+        mc = claims.get(key)
+        if mc and mc["present"]:
+            presets = _monte_carlo_presets(claims, key)
+            rows.append((f"DLISMC better than the baseline under random disturbances (Monte Carlo), {presets}",
+                         mc["comparisons"], "monte_carlo"))  # fmt: skip
     return rows
+
+
+def _monte_carlo_presets(claims, key: str) -> str:
+    """``DLISMC `tuned`, PID `paper`, ...``: the gains of the cases of a Monte Carlo study."""
+    study = claims[f"{key}_study"]["study"]
+    return ", ".join(f"{c['name']} `{c['preset']}`" for c in study["cases"])
 
 
 def entry_name(kind: str, e: Mapping[str, Any]) -> str:
@@ -222,6 +242,119 @@ def _verification_summary(claims) -> str:
     if outside:
         return fill("verification_summary_relay", outside=len(outside), **common)
     return fill("verification_summary_all", **common)
+
+
+# ---------------------------------------------------------------------------------------- at its best
+BEST_FAMILIES = (
+    ("DLISMC converges faster than DLPID and PID (x, y, z; both scenes)", "convergence", "convergence", "preset"),
+    ("thrust within +-200 N and smooth", "thrust", "thrust", "preset"),
+    ("DLISMC stabilises roll under reaction torque", "roll_verdicts", "roll", "preset"),
+    ("DLPID cannot stabilise roll under reaction torque", "roll_verdicts", "roll", "preset"),
+    ("compensation improves DLISMC roll under reaction torque", "roll_verdicts", "roll", "preset"),
+    ("DLISMC more robust to +-20 % plant model error than the baseline", "robustness_comparisons", "robustness",
+     "presets"),
+    ("each controller within 2x its nominal final error under +-20 % model error", "robustness", "model", "preset"),
+)  # fmt: skip
+"""The claim families of the summary, and the field of an entry that names its preset."""
+
+
+def best_verdict_rows(claims, preset: str = "auto") -> list[tuple[str, list[Mapping[str, Any]], str]]:
+    """(claim, its entries with the ``preset`` gains, how an entry is named) per claim family."""
+    rows = []
+    for claim, section, kind, field in BEST_FAMILIES:
+        entries = [e for e in claims[section] if e.get(field) == preset]
+        if section == "roll_verdicts":
+            entries = [e for e in entries if claim.startswith(e["claim"])]
+        rows.append((claim, entries, kind))
+    auto = claims.get("monte_carlo_auto")
+    if auto and auto["present"]:
+        rows.append(("DLISMC better than the baseline under random disturbances (Monte Carlo)", auto["comparisons"],
+                     "monte_carlo"))  # fmt: skip
+    return rows
+
+
+AT_BOUND = 0.05
+"""A best value within 5 % of the search range (of its logarithm, on a log scale) of a bound is "at" it."""
+
+
+def _at_bound(value: float, d: Mapping[str, Any]) -> str:
+    """`` (at the upper bound)`` when the tuning's best value of a search variable sits at a bound: a wider
+    range might have done better, and the reader should know."""
+    f = math.log10 if d["scale"] == "log" else (lambda x: x)
+    lo, hi, x = f(d["low"]), f(d["high"]), f(value)
+    if x - lo <= AT_BOUND * (hi - lo):
+        return " (at the lower bound)"
+    if hi - x <= AT_BOUND * (hi - lo):
+        return " (at the upper bound)"
+    return ""
+
+
+def _best(claims) -> str:
+    best, t = claims.get("best"), claims.get("tuning")
+    if not best or not best["present"] or not t:
+        return fill("best_missing", reason=claims["generated"].get("tuning_reason") or "no tuning summary")
+    weights = "; ".join(f"{g(w)} x `{entry}`" for entry, w in t["cost"]["weights"].items())
+    results = {r["case"]: r for r in t["cases_result"]}
+    search_rows = []
+    for case, dims in t["cases"].items():
+        best_values = results[case]["best"]
+        for name, d in dims.items():
+            search_rows.append([case, f"`{name}`", g(d["low"]), g(d["high"]), d["scale"],
+                                num(best_values[name], ".4g") + _at_bound(best_values[name], d)])  # fmt: skip
+    by_gains = {(e["controller"], e["gains"]): e for e in best["gains"]}
+    result_rows = []
+    for case, r in results.items():
+        e = by_gains.get((case, "auto"))
+        result_rows.append([case, str(r["evaluations"]), str(r["best_evaluation"]), num(r["cost"], ".6g"),
+                            num(e["cost"].get("1") if e else None, ".6g"),
+                            num(e["tuning_difference"] if e else None, ".1e"), f"{r['tuning_time_s']:.0f}"])
+    runs = {(x["kind"], x["gains"], x["scene"]): x["metrics"] for x in claims["runs"]}
+    cost_rows = []
+    for e in best["gains"]:
+        cells = [e["controller"], e["gains"]]
+        for scene in SCENES:
+            cells.append(num(e["cost"].get(str(scene)), ".1f"))
+        cells.append(num(e["ratio"], ".2f"))
+        for scene in SCENES:
+            m = runs.get((e["kind"], e["gains"], scene), {})
+            cells.append(f"{num(m.get('position.iae'), '.1f')} / {num(m.get('position.final_rms'), '.3f')}")
+        m1 = runs.get((e["kind"], e["gains"], 1), {})
+        cells.append(num(m1.get("phi.rmse"), ".4f"))
+        cells.append(num(100 * max(m1.get(f"tau_{a}.saturated_fraction") or 0.0 for a in AXES), ".1f"))
+        cells.append(num(sum(m1.get(f"tau_{a}.chattering") or 0.0 for a in AXES), ".0f"))
+        cost_rows.append(cells)
+    ranking = "; ".join(f"Scene {scene}: " + " < ".join(names) for scene, names in best["ranking"].items())
+    verdict_rows, holds, fails = [], [], []
+    for claim, entries, kind in best_verdict_rows(claims):
+        c = verdict_counts(entries)
+        verdict_rows.append([claim, *(str(c.get(v, 0)) for v in ORDER)])
+        good = [entry_name(kind, e) for e in entries if e["verdict"] == "reproduced"]
+        bad = [entry_name(kind, e) for e in entries if e["verdict"] in ("not reproduced", "depends on the definition")]
+        if kind == "model":
+            good = [f"{c.get('reproduced', 0)} of {len(entries)} runs"] if good else []
+            bad = [f"{len(bad)} of {len(entries)} runs"] if bad else []
+        if good:
+            holds.append(f"- {claim}: " + "; ".join(good))
+        if bad:
+            fails.append(f"- {claim}: " + "; ".join(bad))
+    evaluations = t["evaluations_per_case"]
+    return fill(
+        "best", tuning_file=t["tuning_file"], seed=t["seed"], population=t["population"],
+        generations=t["generations"] + 1, evaluations=evaluations, strategy=t["strategy"], weights=weights,
+        failed_cost=g(t["cost"]["failed_cost"]), wall=f"{t['tuning_time_s'] / 60:.1f}", workers=t["workers"],
+        search=table(["controller", "search variable (one value for all it names)", "low", "high", "scale", "best"],
+                     search_rows),
+        results=table(["controller", "evaluations", "best at evaluation", "best cost (tuning, C twins)",
+                       "cost of the same gains, Scene 1 run of this report (Python FMUs)", "relative difference",
+                       "tuning time [s]"], result_rows),
+        figure=claims["extra_figures"].get("tuning") or "",
+        costs=table(["controller", "gains", *(f"cost, Scene {s}" for s in SCENES), "Scene 2 / Scene 1",
+                     *(f"position IAE [m s] / final-20 s RMS [m], Scene {s}" for s in SCENES), "roll RMS S1 [rad]",
+                     "time at limit S1, worst channel [%]", "TV(tau) S1, all channels"], cost_rows),
+        ranking=ranking, monte_carlo=_monte_carlo(claims, "monte_carlo_auto"),
+        verdicts=table(["claim, `auto` gains", *ORDER], verdict_rows), holds="\n".join(holds) or "- nothing",
+        fails="\n".join(fails) or "- nothing",
+    )  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------- noise
@@ -394,9 +527,12 @@ def _robustness(claims) -> str:
     return text + "\n\n" + _monte_carlo(claims)
 
 
-def _monte_carlo(claims) -> str:
-    mc, study = claims["monte_carlo"], claims["monte_carlo_study"]
-    if not mc["present"]:
+def _monte_carlo(claims, key: str = "monte_carlo") -> str:
+    mc, study = claims.get(key), claims.get(f"{key}_study")
+    if not mc or not mc["present"]:
+        if key != "monte_carlo":
+            return fill("monte_carlo_auto_missing",
+                        reason=claims["generated"].get(f"{key}_reason") or "no results file")  # fmt: skip
         return fill("monte_carlo_missing", reason=claims["generated"].get("monte_carlo_reason") or "no results file")
     names = {"position.iae": "position IAE [m s]", "position.final_rms": "final-20 s RMS e_pos [m]",
              "phi.rmse": "roll RMS [rad]", "phi.final_rms": "final-20 s roll RMS [rad]"}  # fmt: skip
@@ -410,13 +546,14 @@ def _monte_carlo(claims) -> str:
     comparisons = [[f"DLISMC vs {c['baseline']}", names[c["metric"]], str(c["draws"]), str(c["better"]),
                     str(c["worse"]), str(c["tied"]), num(c["noise_margin"], ".2g"), c["verdict"]]
                    for c in mc["comparisons"]]  # fmt: skip
-    return fill("monte_carlo", file=study["file"], description=study["study"]["description"],
+    return fill("monte_carlo" if key == "monte_carlo" else "monte_carlo_auto", file=study["file"],
+                description=study["study"]["description"],
                 completed=mc["completed"], samples=mc["samples"],
                 table=table(["case", "gains", "completed", *names.values()], rows),
                 share=g(100 * claims["criteria"]["monte_carlo_share"]),
                 comparisons=table(["comparison", "metric", "realisations", "DLISMC better", "worse", "within noise",
                                    "noise floor", "verdict"], comparisons),
-                figure=claims["extra_figures"]["monte_carlo"])  # fmt: skip
+                figure=claims["extra_figures"][key])  # fmt: skip
 
 
 def _ablation(claims) -> str:
@@ -544,11 +681,12 @@ def _not_reproduced(claims) -> str:
             f"{_label(e['controller'])} `{e['preset']}` scene {e['scene']}, {e['side']} {e['group'].split(' (')[0]} "
             f"x{e['factor']:g} ({e['position_final_rms']:.3g} m against {e['position_final_rms_nominal']:.3g} m)"
             for e in rb)))  # fmt: skip
-    mc = [c for c in claims["monte_carlo"]["comparisons"] if c["verdict"] != "reproduced"]
-    if mc:
-        items.append(fill("item_monte_carlo", list="; ".join(
-            f"vs {c['baseline']}, {c['metric']}: better in {c['better']} of {c['draws']}, worse in {c['worse']} "
-            f"({c['verdict']})" for c in mc)))  # fmt: skip
+    for key in ("monte_carlo", "monte_carlo_auto"):
+        mc = [c for c in (claims.get(key) or {}).get("comparisons", []) if c["verdict"] != "reproduced"]
+        if mc:
+            items.append(fill("item_monte_carlo", presets=_monte_carlo_presets(claims, key), list="; ".join(
+                f"vs {c['baseline']}, {c['metric']}: better in {c['better']} of {c['draws']}, worse in {c['worse']} "
+                f"({c['verdict']})" for c in mc)))  # fmt: skip
     return fill("not_reproduced", items="\n".join(items) or "- nothing")
 
 

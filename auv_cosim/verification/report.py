@@ -5,8 +5,9 @@ its own module:
 
 1. running (:mod:`.runs`): the comparison matrix into ``OUT/matrix`` (with its figures and
    ``metrics.csv``), the verification against the monolithic reference, the ablation and the noise floor
-   in worker processes, and the Monte Carlo study's results file (``auv-cosim sweep
-   studies/robustness.toml``, run separately: it takes about 10 minutes on 2 cores);
+   in worker processes, and the Monte Carlo study's results files (``auv-cosim sweep
+   studies/robustness.toml``, and with ``--preset auto``, run separately: about 10 minutes each on 2 cores)
+   and the summary of the tuning that made the ``auto`` presets (``auv-cosim tune studies/tune.toml``);
 2. evaluating (:mod:`.claims`): the paper's claims over the grid of convergence definitions, against the
    noise floor, into ``reproduction/claims.json`` (every number of the report, with the command, date,
    machine and git commit), beside ``metrics.csv``, ``ablation.csv``, the study's results and the figures;
@@ -64,7 +65,8 @@ def evaluate(claims: Mapping[str, Any]) -> dict[str, Any]:
     """Every claim section from the data a report run keeps in ``claims.json``."""
     study = claims["monte_carlo_study"]
     return claims_mod.evaluate(claims["runs"], claims["ablation"], claims["noise"], study,
-                               claims["generated"]["stop_time"], PRESETS)  # fmt: skip
+                               claims["generated"]["stop_time"], PRESETS, claims.get("monte_carlo_auto_study"),
+                               claims.get("tuning"))  # fmt: skip
 
 
 def generate(
@@ -76,15 +78,21 @@ def generate(
     command: str = "",
     monte_carlo: Path | None = None,
     log=print,
+    monte_carlo_auto: Path | None = None,
+    tuning: Path | None = None,
 ) -> dict[str, Any]:
     """Run everything and write the report under ``docs`` (default: ``out``); return the claims as written
-    to ``claims.json``. ``monte_carlo``: the study's results file (None: no Monte Carlo section)."""
+    to ``claims.json``. ``monte_carlo``: the study's results file (None: no Monte Carlo section);
+    ``monte_carlo_auto``: the same study with the ``auto`` presets; ``tuning``: the summary of the tuning that
+    made them (``tune.json``, its ``convergence.png`` beside it)."""
     wall0 = time.perf_counter()
     out = Path(out)
     docs = Path(docs) if docs is not None else out
     started = _dt.datetime.now(_dt.UTC)
     git = runs.git_info()  # before this run rewrites its own outputs, which may be tracked files
     study = runs.read_monte_carlo(monte_carlo) if monte_carlo is not None else None
+    study_auto = runs.read_monte_carlo(monte_carlo_auto) if monte_carlo_auto is not None else None
+    tuned = runs.read_tuning(tuning) if tuning is not None else None
     data = docs / DATA_DIR
     if data.exists():
         shutil.rmtree(data)  # nothing of an older run may survive into this one
@@ -99,13 +107,20 @@ def generate(
         "roll": figures_mod.roll_figures(measured.ablation_results, docs),
         "chattering": figures_mod.chattering_figure(matrix_dir, docs, stop_time),
         "monte_carlo": None,
+        "monte_carlo_auto": None,
+        "tuning": None,
     }
-    if monte_carlo is not None:
-        from orchestrator.sweeps.store import meta_path
+    from orchestrator.sweeps.store import meta_path
 
-        shutil.copyfile(monte_carlo, data / study["file"])
-        shutil.copyfile(meta_path(monte_carlo), meta_path(data / study["file"]))
-        extra_figures["monte_carlo"] = figures_mod.monte_carlo_figure(data / study["file"], docs)
+    for key, source, info in (("monte_carlo", monte_carlo, study), ("monte_carlo_auto", monte_carlo_auto, study_auto)):
+        if source is not None:
+            shutil.copyfile(source, data / info["file"])
+            shutil.copyfile(meta_path(source), meta_path(data / info["file"]))
+            extra_figures[key] = figures_mod.monte_carlo_figure(data / info["file"], docs)
+    if tuning is not None:
+        shutil.copyfile(tuning, data / "tuning.json")
+        figure = Path(tuning).with_name("convergence.png")
+        extra_figures["tuning"] = figures_mod.tuning_figure(figure, docs) if figure.is_file() else None
     shutil.copyfile(matrix_dir / "metrics.csv", data / "metrics.csv")
     write_ablation_csv(ablation, data / "ablation.csv")
 
@@ -121,6 +136,8 @@ def generate(
             "jobs": jobs or os.cpu_count(),
             "wall_time_s": time.perf_counter() - wall0,
             "monte_carlo_reason": None if monte_carlo is not None else "left out of this run (--no-monte-carlo)",
+            "monte_carlo_auto_reason": None if monte_carlo_auto is not None else "not part of this run",
+            "tuning_reason": None if tuning is not None else "no tuning summary given to this run",
         },
         "paper": {
             "citation": paper_claims.CITATION,
@@ -151,6 +168,8 @@ def generate(
         "ablation": ablation,
         "noise": measured.noise,
         "monte_carlo_study": study,
+        "monte_carlo_auto_study": study_auto,
+        "tuning": tuned,
         "verification": measured.verification,
     }
     # Evaluate what claims.json will hold, exactly as a reader of it would (NaN as null and back).
@@ -182,12 +201,26 @@ def run_from_args(args: argparse.Namespace, prog: str = "python -m auv_cosim.ver
     if args.docs and monte_carlo is None:
         print(f"{prog}: error: --docs needs the Monte Carlo study (drop --no-monte-carlo)", file=sys.stderr)
         return 2
+    monte_carlo_auto = None if args.no_monte_carlo else Path(args.monte_carlo_auto)
+    tuning = Path(args.tuning)
+    for what, given, how in (("the Monte Carlo study with the auto presets", monte_carlo_auto,
+                              "`auv-cosim sweep studies/robustness.toml --preset auto`"),
+                             ("the tuning summary", tuning, "`auv-cosim tune studies/tune.toml`")):  # fmt: skip
+        if given is not None and not given.is_file():
+            if args.docs:
+                print(f"{prog}: error: {given}: no {what}; run {how} first (the committed report is complete)",
+                      file=sys.stderr)  # fmt: skip
+                return 2
+            print(f"{prog}: {given}: no {what} ({how}); the report goes without it", file=sys.stderr)
+    monte_carlo_auto = monte_carlo_auto if monte_carlo_auto is not None and monte_carlo_auto.is_file() else None
+    tuning = tuning if tuning.is_file() else None
     if not args.no_build:
         from fmus.build import DEFAULT_DEST, build_all
 
         build_all(DEFAULT_DEST, log=None)
     claims = generate(Path(args.out), DEFAULT_DOCS if args.docs else None, args.stop_time, args.step, args.jobs,
-                      command_line(prog, args), monte_carlo)  # fmt: skip
+                      command_line(prog, args), monte_carlo, monte_carlo_auto=monte_carlo_auto,
+                      tuning=tuning)  # fmt: skip
     return 1 if any(r["status"] != "completed" for r in claims["runs"]) else 0
 
 

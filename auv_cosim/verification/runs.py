@@ -270,3 +270,30 @@ def read_monte_carlo(path: str | Path) -> dict[str, Any]:
         },
         "rows": [{k: r.get(k) for k in MONTE_CARLO_COLUMNS} for r in rows],
     }  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------- tuning
+TUNING_KEYS = ("command", "date", "tuning_file", "description", "seed", "method", "population", "generations",
+               "evaluations_per_case", "strategy", "mutation", "recombination", "cost", "cases", "wall_time_s",
+               "tuning_time_s", "startup_s", "workers")  # fmt: skip
+CASE_RESULT_KEYS = ("case", "best", "parameters", "cost", "terms", "best_evaluation", "evaluations", "ran",
+                    "wall_time_s", "tuning_time_s")  # fmt: skip
+
+
+def read_tuning(path: str | Path) -> dict[str, Any]:
+    """What the report keeps of ``auv-cosim tune``'s summary (``tune.json``): the tuning as run (file, seed,
+    budget, cost, bounds, time), each controller's best gains and cost, and the check of the best gains and
+    the hand presets on the Python FMUs in every scene (costs only)."""
+    import json
+
+    data = json.loads(Path(path).read_text())
+    missing = [k for k in (*TUNING_KEYS, "cases_result", "cases_describe") if k not in data]
+    if missing:
+        raise ValueError(f"{path}: not the summary of `auv-cosim tune` (no {', '.join(missing)})")
+    out = {k: data[k] for k in TUNING_KEYS}
+    out["file"] = Path(path).name
+    out["cases_result"] = [{k: r[k] for k in CASE_RESULT_KEYS} for r in data["cases_result"]]
+    out["cases_describe"] = data["cases_describe"]
+    out["evaluation"] = [{k: e[k] for k in ("case", "gains", "scene", "status", "cost", "terms")}
+                         for e in data.get("evaluation") or []]  # fmt: skip
+    return out
