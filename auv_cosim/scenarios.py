@@ -12,8 +12,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from orchestrator.ssp import preset_parameter_set
-
 from .project import SYSTEMS_DIR
 
 CONTROLLERS = {"dlismc": "DLISMC", "pid": "PID", "dlpid": "DLPID"}
@@ -37,6 +35,8 @@ def scene_file(scene: int, systems_dir: Path = SYSTEMS_DIR) -> Path:
 def preset_file(controller: str, preset: str, systems_dir: Path = SYSTEMS_DIR) -> tuple[Path, str]:
     """The controller's parameter set for ``preset`` and the preset it holds: a controller without that
     preset (PID has no ``tuned`` one) runs its ``paper`` gains, and says so."""
+    from orchestrator.ssp import preset_parameter_set  # here: the command line imports this module for PRESETS
+
     path = preset_parameter_set(system_file(controller, systems_dir), preset)
     if path.is_file():
         return path, preset
