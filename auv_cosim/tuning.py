@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from auv_core.params import DATA_DIR
+from orchestrator.errors import CosimError
 from orchestrator.sweeps.optimise import Tuning, TuningSummary, load_tuning, run_tuning
 from orchestrator.sweeps.runner import connect, run_sweep
 from orchestrator.sweeps.spec import Study, parse_study
@@ -167,7 +168,7 @@ def _preset_block(kind: str, name: str, values: Mapping[str, float], description
 def write_preset(summary: Mapping[str, Any], name: str = "auto", path: Path = CONTROLLERS_TOML) -> list[str]:
     """Write each tuned controller's best gains as preset ``name`` of ``controllers.toml`` (replacing one of
     that name; the other presets untouched): every gain of the case's base preset, the searched ones
-    replaced. Returns the kinds written."""
+    replaced. Returns the kinds written; every case must tune a known controller (:func:`controller_kind`)."""
     import tomllib
 
     text = path.read_text()
@@ -176,7 +177,7 @@ def write_preset(summary: Mapping[str, Any], name: str = "auto", path: Path = CO
     for result, case in zip(summary["cases_result"], summary["cases_describe"], strict=True):
         kind = controller_kind(case["system"])
         if kind is None:
-            continue
+            raise ValueError(f"case {case['name']}: {case['system']} is not a loop of a known controller")
         base = table[kind][case["preset"]]
         values = {k: v for k, v in base.items() if k != "description"}
         for pname, value in result["parameters"].items():
@@ -237,6 +238,12 @@ def tune(path: str | Path, out: str | Path | None = None, *, scheduler: str | No
     import tomllib
 
     tuning = load_tuning(path, analysis=TRACKING, **(QUICK if quick else {}))
+    if write:
+        for case in tuning.cases:  # before hours of runs, not after
+            if controller_kind(case.case.system_path) is None:
+                raise CosimError(f"case {case.name}: {case.case.system_path.name} closes the loop with none of the "
+                                 f"controllers of {CONTROLLERS_TOML.name} ({', '.join(CONTROLLERS)}): --write-preset "
+                                 "cannot write its gains", file=path)  # fmt: skip
     out = Path(out) if out is not None else default_out(tuning)
     out.mkdir(parents=True, exist_ok=True)
     fixed = tomllib.loads(Path(path).read_text()).get("fixed", {}).get("values", {})

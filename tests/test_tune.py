@@ -249,3 +249,16 @@ def test_the_best_gains_become_a_preset_of_controllers_toml_and_nothing_else_cha
     write_preset(summary, "auto", target)  # replaces the table, adds no second one
     assert target.read_text().count("[pid.auto]") == 1 and tomllib.loads(target.read_text())["pid"]["auto"]["Kp_x"] == 7
     assert first.replace("Kp_x = 123.5", "Kp_x = 7.0") == target.read_text()
+
+
+def test_write_preset_is_refused_before_anything_runs_for_a_loop_of_no_known_controller(project, tmp_path, capsys):
+    c = project / "systems" / "c"
+    shutil.copy(c / "pid.ssd", c / "mine.ssd")
+    shutil.copy(c / "parameters" / "pid_paper.ssv", c / "parameters" / "mine_paper.ssv")
+    path = tuning_file(project, "unknown")
+    path.write_text(path.read_text().replace("../systems/c/pid.ssd", "../systems/c/mine.ssd"))
+    out = tmp_path / "out"
+    code = main(["tune", str(path), "--write-preset", "auto", "--out", str(out), "--no-build", "--no-progress"])
+    assert code == 1
+    assert "case PID: mine.ssd closes the loop with none of the controllers" in capsys.readouterr().err
+    assert not out.exists()
