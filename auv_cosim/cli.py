@@ -28,6 +28,7 @@ from orchestrator.errors import CosimError, InterruptedRun, StepTimeoutError
 from orchestrator.limits import DEFAULT_MAX_STEPS, EXIT_STUCK, MAX_SAMPLES
 
 from .project import FMU_BUILD_DIR, SYSTEMS_DIR
+from .scenarios import PRESETS
 
 # Every command imports what it needs inside its function: importing the engine (fmpy, numpy, lxml) or the
 # builders (pythonfmu) is a good part of a short command's start-up, and most commands need only some of it.
@@ -382,7 +383,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         _build(quiet=args.verbose < 1)
     from .metrics import TRACKING
 
-    study = load_study(args.spec, samples=args.samples, analysis=TRACKING, max_samples=args.max_samples)
+    study = load_study(args.spec, samples=args.samples, analysis=TRACKING, max_samples=args.max_samples,
+                       preset=args.preset)  # fmt: skip
     summary = run_sweep(study, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
                         force=args.force, progress=not args.no_progress, quiet=args.verbose < 1,
                         quiet_progress=args.quiet, log=None if args.quiet else print)  # fmt: skip
@@ -397,6 +399,20 @@ def cmd_sweep_plot(args: argparse.Namespace) -> int:
     from auv_cosim.sweep_plots import box_plots
 
     box_plots(args.results, args.out, args.metrics, log=None if args.quiet else print)
+    return 0
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    import shlex
+
+    from .tuning import tune
+
+    if not args.no_build:
+        _build(quiet=args.verbose < 1)
+    command = shlex.join(["auv-cosim", "tune", *sys.argv[2:]]) if sys.argv[1:2] == ["tune"] else "auv-cosim tune"
+    tune(args.spec, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume, force=args.force,
+         quick=args.quick, evaluate=not args.no_evaluate, write=args.write_preset, progress=not args.no_progress,
+         quiet=args.verbose < 1, quiet_progress=args.quiet, command=command)  # fmt: skip
     return 0
 
 
@@ -487,8 +503,17 @@ ABOUT = {
         "plant every 10 ms): one figure of the tracking error and a table of metrics per controller step.",
         ["auv-cosim multirate", "auv-cosim multirate --controller-steps 0.01 0.1 -o results/multirate"],
     ),
+    "tune": (
+        "Tune controller gains by optimisation over co-simulation runs (a TOML tuning file, docs/TUNING.md): "
+        "scipy's differential evolution on Dask, every controller with the same cost, budget and seed, "
+        "seeded and resumable; the best gains are checked on the Python FMUs in both scenes, and "
+        "--write-preset makes them a preset of auv_core/data/controllers.toml.",
+        ["auv-cosim tune studies/tune.toml --quick -o results/tune/quick",
+         "auv-cosim tune studies/tune.toml --write-preset auto"],
+    ),
     "report": (
-        "The reproduction report: both scenes x three controllers with the paper's and the tuned gains, "
+        "The reproduction report: both scenes x three controllers with the paper's, the hand-tuned and the "
+        "automatically tuned (auto) gains, "
         "plus an ablation, run afresh; then REPRODUCTION.md (see --docs), the paper's claims beside ours, "
         "every number computed by the run.",
         ["auv-cosim report", "auv-cosim report --stop-time 20 --jobs 2"],
@@ -624,8 +649,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenes", type=int, nargs="+", default=[1, 2], help="paper scenes to run (default: 1 2)")
     p.add_argument("--controllers", nargs="+", default=["dlismc", "pid", "dlpid"], choices=["dlismc", "pid", "dlpid"],
                    help="controllers to run (default: dlismc pid dlpid)")  # fmt: skip
-    p.add_argument("--presets", nargs="+", default=["paper"], choices=["paper", "tuned"],
-                   help="gain presets; a controller without a 'tuned' preset runs its 'paper' gains (default: "
+    p.add_argument("--presets", nargs="+", default=["paper"], choices=PRESETS,
+                   help="gain presets; a controller without the preset runs its 'paper' gains (default: "
                         "paper)")  # fmt: skip
     p.add_argument("--stop-time", type=float, default=100.0, help="length of every run [s] (default: %(default)g)")
     p.add_argument("--step", type=float, default=0.01, help="communication step [s] (default: %(default)g)")
@@ -682,6 +707,9 @@ def make_parser() -> argparse.ArgumentParser:
                    "core, on TLS with temporary credentials)")  # fmt: skip
     p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--samples", type=int, help="number of random draws (default: the study's `samples`)")
+    p.add_argument("--preset", metavar="NAME", help="run every case with this gain preset instead of its own (the "
+                   "same realisations; the study is named <name>_<NAME>, its results results/sweeps/<name>_<NAME>.csv "
+                   "by default; default: every case its own preset)")  # fmt: skip
     p.add_argument("--resume", action="store_true",
                    help="keep the samples already done in --out, run the rest (default: start afresh)")  # fmt: skip
     p.add_argument("--force", action="store_true",
@@ -711,6 +739,33 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-build", action="store_true",
                    help="do not build missing or stale FMUs first (default: build them)")  # fmt: skip
     p.set_defaults(func=cmd_multirate)
+
+    p = sub.add_parser("tune", help="tune controller gains by optimisation over co-simulation runs (TOML) on Dask; "
+                       "docs/TUNING.md")  # fmt: skip
+    p.add_argument("spec", help="the tuning file, e.g. studies/tune.toml")
+    p.add_argument("-o", "--out", help="folder of the evaluations, tune.json and convergence.png (default: "
+                   "results/tune/<name>)")  # fmt: skip
+    p.add_argument("--scheduler", metavar="tls://HOST:PORT", help="an existing Dask scheduler (as for sweep; its "
+                   "workers need only this package: the FMUs are shipped to them; default: a local "
+                   "cluster)")  # fmt: skip
+    p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--resume", action="store_true", help="go on from the evaluations on file (a killed tuning): "
+                   "finished ones are read back, not run again (default: start afresh)")  # fmt: skip
+    p.add_argument("--force", action="store_true",
+                   help="start afresh, replacing the evaluations on file "
+                        "(default: refuse when there are some)")  # fmt: skip
+    p.add_argument("--quick", action="store_true", help="a few evaluations end to end: population 5, 2 "
+                   "generations, 5-s runs (a test of the whole chain, not a tuning; default: the file's "
+                   "budget)")  # fmt: skip
+    p.add_argument("--no-evaluate", action="store_true",
+                   help="skip the check of the best gains on the Python FMUs in every scene (default: "
+                        "check)")  # fmt: skip
+    p.add_argument("--write-preset", metavar="NAME", help="write the best gains as preset NAME (e.g. auto) into "
+                   "auv_core/data/controllers.toml and regenerate the parameter sets (default: write "
+                   "nothing)")  # fmt: skip
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (default: a progress bar)")
+    p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first (default: build)")
+    p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("report", help="the reproduction report from a fresh run, under results/report (--docs: over "
                        "the committed docs/REPRODUCTION.md)")

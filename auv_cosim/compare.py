@@ -298,10 +298,9 @@ def compare(
     parameters: dict[str, Any] | None = None,
 ) -> list[Outcome]:
     """Run the matrix, then write metrics and figures; return the outcomes. ``parameters``:
-    ``component.variable`` overrides applied to every run (after the scene's and the preset's sets). ``out``
-    is locked while the matrix
-    runs (a second compare into it is refused); on Ctrl-C the metrics and compare.json of what finished are
-    written, then :class:`MatrixInterrupted` propagates."""
+    ``component.variable`` overrides applied to every run (after the scene's and the preset's sets). ``out`` is
+    locked while the matrix runs (a second compare into it is refused); on Ctrl-C the metrics and compare.json
+    of what finished are written, then :class:`MatrixInterrupted` propagates."""
     from orchestrator.outputs import prepare_folder, write_atomic
 
     out = Path(out)

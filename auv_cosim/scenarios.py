@@ -12,15 +12,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from orchestrator.ssp import preset_parameter_set
-
 from .project import SYSTEMS_DIR
 
 CONTROLLERS = {"dlismc": "DLISMC", "pid": "PID", "dlpid": "DLPID"}
 """Controller kinds (system file stems) and their labels in tables and figures."""
 SCENES = (1, 2)
-PRESETS = ("paper", "tuned")
-"""Gain presets of ``auv_core/data/controllers.toml`` that the comparison runs."""
+PRESETS = ("paper", "tuned", "auto")
+"""Gain presets of ``auv_core/data/controllers.toml`` that the comparison runs: the paper's Table 2, the
+hand-set ``tuned`` ones (docs/MODEL.md 7.1, 7.3) and ``auto``, each controller at its best by automatic
+tuning on Scene 1 (``auv-cosim tune studies/tune.toml``, docs/TUNING.md)."""
 
 
 def system_file(controller: str, systems_dir: Path = SYSTEMS_DIR) -> Path:
@@ -35,6 +35,8 @@ def scene_file(scene: int, systems_dir: Path = SYSTEMS_DIR) -> Path:
 def preset_file(controller: str, preset: str, systems_dir: Path = SYSTEMS_DIR) -> tuple[Path, str]:
     """The controller's parameter set for ``preset`` and the preset it holds: a controller without that
     preset (PID has no ``tuned`` one) runs its ``paper`` gains, and says so."""
+    from orchestrator.ssp import preset_parameter_set  # here: the command line imports this module for PRESETS
+
     path = preset_parameter_set(system_file(controller, systems_dir), preset)
     if path.is_file():
         return path, preset

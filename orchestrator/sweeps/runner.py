@@ -6,7 +6,8 @@ a dashboard. Its scheduler, workers and client speak TLS with credentials made f
 (``Security.temporary()``: a fresh CA and certificate, in memory, that every member must present), so
 another local user who finds the port can neither connect nor run code in the workers.
 ``scheduler="tls://host:port"`` (or ``tcp://``) runs it on an existing cluster instead, whose workers must
-have this package installed and see the system and FMU files at the same paths; the client's TLS
+have this package installed, and need nothing else: the FMU files travel by content (:mod:`.content`,
+once per worker), the system and parameter values inside the tasks; the client's TLS
 credentials for it come from Dask's configuration (``distributed.comm.tls.*``, e.g. the environment
 variables ``DASK_DISTRIBUTED__COMM__TLS__CA_FILE``, ``..._CLIENT__CERT``, ``..._CLIENT__KEY``;
 docs/SWEEPS.md).
@@ -34,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import CosimError
+from .content import publish
 from .spec import Sample, Study
 from .store import ResultsFile
 from .worker import PLUGIN_NAME, FmuCachePlugin, cache_stats, run_sample
@@ -131,6 +133,40 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
         cluster.close()
 
 
+def prepare_cluster(client, files: dict[str, str]) -> None:
+    """Make ``client``'s workers ready for a study's tasks: the FMU cache plugin on every worker, and ``files``
+    ({client path: sha256}) published on the cluster by content (:mod:`.content`)."""
+    try:
+        client.register_plugin(FmuCachePlugin(), name=PLUGIN_NAME)
+    except Exception as exc:
+        raise CosimError(f"the Dask workers could not load the FMU cache plugin ({exc}): is auv-cosim installed "
+                         "on every worker?") from None  # fmt: skip
+    publish(client, files)
+
+
+def submit_sample(client, study: Study, sample: Sample, session: str):
+    """One sample's task on the cluster (its key unique to this session of the study)."""
+    return client.submit(run_sample, study.task(sample), key=task_key(study, sample, session), pure=False)
+
+
+def outcome_of(future) -> dict[str, Any]:
+    """A finished task's outcome (:func:`~.worker.run_sample`); a task that killed its workers is ``lost``,
+    one whose result could not be had is ``error``."""
+    from distributed import KilledWorker
+
+    try:
+        return future.result()
+    except KilledWorker as exc:
+        return {"status": "lost", "error": f"the task killed its workers: {exc}"}
+    except Exception as exc:  # e.g. a result that could not travel back
+        return {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
+
+
+def study_files(study: Study) -> dict[str, str]:
+    """Every file the study's tasks need on a worker, {client path: sha256} (its FMUs)."""
+    return {path: sha for case in study.cases for path, sha in case.fmus.items()}
+
+
 def task_key(study: Study, sample: Sample, session: str) -> str:
     """The Dask key of a sample's task in one session of a sweep."""
     return f"auv-cosim-{study.name}-{sample.index}-{sample.key}-{session}"
@@ -168,7 +204,8 @@ class SweepProgress:
         self.bar.close()
 
 
-def _row(sample: Sample, outcome: dict[str, Any]) -> dict[str, Any]:
+def sample_row(sample: Sample, outcome: dict[str, Any]) -> dict[str, Any]:
+    """A results row: the sample's place and inputs, then its outcome."""
     row = {"sample": sample.index, "case": sample.case, "draw": sample.draw, "point": sample.point, "key": sample.key}
     row.update(sample.inputs)
     row.update({k: v for k, v in outcome.items() if k not in ("sample", "key")})
@@ -218,11 +255,7 @@ def run_sweep(
     bar = None
     try:
         with connect(scheduler, workers, client, quiet) as c:
-            try:
-                c.register_plugin(FmuCachePlugin(), name=PLUGIN_NAME)
-            except Exception as exc:
-                raise CosimError(f"the Dask workers could not load the FMU cache plugin ({exc}): is auv-cosim "
-                                 "installed on every worker?") from None  # fmt: skip
+            prepare_cluster(c, study_files(study))
             summary.scheduler = c.scheduler.address
             summary.workers = len(c.nthreads())
             t0 = time.perf_counter()
@@ -264,8 +297,6 @@ def run_sweep(
 
 
 def _drive(client, study, todo, store, summary, bar, on_row, max_in_flight, as_completed) -> None:
-    from distributed import KilledWorker
-
     pending = iter(todo)
     session = uuid.uuid4().hex[:8]  # task keys of one session: a resubmitted sample never meets its cancelled twin
     running: dict[str, Sample] = {}
@@ -284,8 +315,7 @@ def _drive(client, study, todo, store, summary, bar, on_row, max_in_flight, as_c
             sample = next(pending, None)
             if sample is None:
                 return
-            key = task_key(study, sample, session)
-            future = client.submit(run_sample, study.task(sample), key=key, pure=False)
+            future = submit_sample(client, study, sample, session)
             running[future.key] = sample
             futures[future.key] = future
             queue.add(future)
@@ -295,14 +325,9 @@ def _drive(client, study, todo, store, summary, bar, on_row, max_in_flight, as_c
         for future in queue:
             sample = running.pop(future.key)
             futures.pop(future.key, None)
-            try:
-                outcome = future.result()
-            except KilledWorker as exc:
-                outcome = {"status": "lost", "error": f"the task killed its workers: {exc}"}
-            except Exception as exc:  # e.g. a result that could not travel back
-                outcome = {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
+            outcome = outcome_of(future)
             future.release()
-            row = _row(sample, outcome)
+            row = sample_row(sample, outcome)
             store.write(row)
             summary.ran += 1
             status = row["status"]
