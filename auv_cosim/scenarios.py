@@ -75,5 +75,7 @@ class Scenario:
         """Scene, then gains; ``strict``: refuse a preset the controller does not have."""
         gains, used = self.gains(systems_dir)
         if strict and used != self.preset:
-            raise KeyError(f"{self.controller} has no {self.preset!r} parameter set ({gains.parent})")
+            from orchestrator.errors import ParameterError
+
+            raise ParameterError(f"{self.controller} has no {self.preset!r} parameter set ({gains.parent})")
         return [scene_file(self.scene, systems_dir), gains]

@@ -32,6 +32,7 @@ from auv_cosim.verification.agreement import (
     smooth_cases,
 )
 from auv_cosim.verification.monolithic import closed_loop, reference_run
+from orchestrator.errors import ParameterError
 
 SMOOTH = smooth_cases()
 RELAY = relay_cases()
@@ -202,7 +203,16 @@ def test_the_reference_holds_the_disturbance_and_samples_the_controller_at_t_n()
 
 
 def test_the_reference_refuses_a_parameter_that_does_not_exist():
-    with pytest.raises(KeyError, match="plant.m00"):
+    with pytest.raises(ParameterError, match="plant.m00"):
         closed_loop("pid", "paper", 1, {"plant.m00": 1.0})
-    with pytest.raises(KeyError, match="controller.alpha1_x"):
+    with pytest.raises(ParameterError, match="controller.alpha1_x"):
         closed_loop("pid", "paper", 1, {"controller.alpha1_x": 1.0})
+
+
+def test_a_strict_scenario_refuses_a_preset_the_controller_lacks_with_our_error():
+    """Strict, a preset the controller has no parameter set for is a ParameterError naming the controller
+    and the preset (the command line shows it in one line), never a silent run of the paper gains."""
+    scenario = Scenario(1, "pid", "no_such_preset")
+    with pytest.raises(ParameterError, match="pid has no 'no_such_preset' parameter set"):
+        scenario.parameter_sets()
+    assert scenario.parameter_sets(strict=False)[-1].name.endswith("paper.ssv")

@@ -45,6 +45,7 @@ from auv_core.params import STATE_NAMES, VehicleParams, initial_state, vehicle_p
 from auv_core.plant import clip, state_derivative
 from auv_core.reaction_torque import reaction_torque
 from auv_core.reference import Trajectory, scene
+from orchestrator.errors import ParameterError
 
 RTOL = 1e-10
 ATOL = 1e-12
@@ -111,7 +112,7 @@ def closed_loop(
     for name, value in parameters.items():
         component, _, variable = name.partition(".")
         if component not in by_component or not variable:
-            raise KeyError(f"parameter {name!r}: expected plant.*, controller.*, disturbance.* or reference.*")
+            raise ParameterError(f"parameter {name!r}: expected plant.*, controller.*, disturbance.* or reference.*")
         by_component[component][variable] = value
 
     # Plant: vehicle parameters and initial state.
@@ -127,14 +128,14 @@ def closed_loop(
         elif key in base.as_dict():
             vehicle_changes[key] = value
         else:
-            raise KeyError(f"plant.{key} is not a parameter of the plant")
+            raise ParameterError(f"plant.{key} is not a parameter of the plant")
     vehicle = base.replace(**vehicle_changes).validate(owner="plant")
 
     # Controller: the preset, then the overrides, validated by the core class.
     values = controller_preset(controller, preset)
     unknown = sorted(set(by_component["controller"]) - set(values))
     if unknown:
-        raise KeyError(f"controller.{unknown[0]} is not a parameter of the {controller} controller")
+        raise ParameterError(f"controller.{unknown[0]} is not a parameter of the {controller} controller")
     values.update(by_component["controller"])
 
     # Disturbance.
@@ -148,15 +149,17 @@ def closed_loop(
         elif key in ("noise_components", "seed"):
             setattr(dist, key, int(value))
         else:
-            raise KeyError(f"disturbance.{key} is not a parameter of the disturbance")
+            raise ParameterError(f"disturbance.{key} is not a parameter of the disturbance")
 
     # Reference: a paper scene (custom coefficient paths are the Reference FMU's business, not needed here).
     reference = dict(by_component["reference"])
     number = int(reference.pop("scene", scene_number))
     if reference:
-        raise KeyError(f"reference.{next(iter(reference))}: only reference.scene is supported by the reference model")
+        unsupported = next(iter(reference))
+        raise ParameterError(f"reference.{unsupported}: only reference.scene is supported by the reference model")
     if number == 0:
-        raise KeyError("reference.scene = 0 (a custom path): the reference model supports the paper's scenes only")
+        raise ParameterError("reference.scene = 0 (a custom path): the reference model supports the paper's "
+                             "scenes only")
     trajectory = scene(number)
 
     loop = ClosedLoop(vehicle, state0, controller, values, Disturbance(dist), trajectory, ignored)

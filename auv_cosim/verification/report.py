@@ -99,7 +99,7 @@ def generate(
     data.mkdir(parents=True)
     matrix_dir = out / "matrix"
     log(f"comparison matrix into {matrix_dir}")
-    matrix = runs.run_matrix(matrix_dir, stop_time, step_size, jobs, log)
+    matrix = runs.run_report_matrix(matrix_dir, stop_time, step_size, jobs, log)
     measured = runs.run_workers(stop_time, step_size, jobs, log)
     ablation = measured.ablation
 

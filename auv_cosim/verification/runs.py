@@ -93,7 +93,7 @@ def run_record(results: np.ndarray) -> dict[str, Any]:
     return {"extras": claims_mod.run_extras(results), "convergence": convergence_grid(errors.time, errors.eta)}
 
 
-def run_matrix(out: Path, stop_time: float, step_size: float, jobs: int | None, log) -> list[dict[str, Any]]:
+def run_report_matrix(out: Path, stop_time: float, step_size: float, jobs: int | None, log) -> list[dict[str, Any]]:
     """The comparison matrix through ``auv_cosim.compare``; one entry per run, metrics from ``metrics.csv``."""
     from orchestrator.results import read_results
 
