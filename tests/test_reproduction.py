@@ -179,6 +179,29 @@ def test_the_committed_monte_carlo_data_are_those_of_its_results_file(committed)
     assert runs.jsonable(runs.read_tuning(DOCS / "reproduction" / "tuning.json")) == committed["tuning"]
 
 
+def test_the_committed_multirate_runs_are_those_of_its_table_and_a_fresh_short_run(committed, tmp_path):
+    """The report's multirate section (issue 12): its numbers are those of multirate.csv beside the figure, at
+    the controller steps 10, 20, 50 ms; and a fresh 5-s study computes them as the code does now (the first
+    5 s of a 100-s run are the same steps, so max |e| over them cannot exceed the 100-s run's)."""
+    import csv
+
+    from auv_cosim.multirate import multirate_study
+
+    m = committed["multirate"]
+    assert [r["controller_step"] for r in m["runs"]] == [0.01, 0.02, 0.05]
+    assert all(r["status"] == "completed" for r in m["runs"])
+    assert (DOCS / m["figure"]).is_file()
+    with open(DOCS / "reproduction" / "multirate" / "multirate.csv", newline="") as f:
+        table = list(csv.DictReader(f))
+    for row, run in zip(table, m["runs"], strict=True):
+        assert {k: float(v) for k, v in row.items() if k != "status"} == {k: v for k, v in run.items()
+                                                                          if k != "status"}  # fmt: skip
+    short = multirate_study(tmp_path, stop_time=5.0)
+    for run, full in zip(short["runs"], m["runs"], strict=True):
+        assert run["status"] == "completed"
+        assert run["position.max_abs"] <= full["position.max_abs"] + 1e-12
+
+
 def test_the_auto_presets_are_the_best_gains_of_the_committed_tuning(committed):
     from auv_core.control.presets import controller_preset
 

@@ -21,6 +21,9 @@ from auv_cosim.metrics import ANGULAR_PER_METRE, Convergence
 from auv_cosim.scenarios import CONTROLLERS, PRESETS, SCENES
 
 TEMPLATE = Path(__file__).resolve().parent / "templates" / "REPRODUCTION.md"
+MULTIRATE_SMALL = 5.0
+"""[%] a change of the multirate figures from the fastest controller rate to the slowest that the report
+calls small."""
 ORDER = ("reproduced", "depends on the definition", "not reproduced", "within noise", "not comparable")
 
 
@@ -123,6 +126,7 @@ def render(claims: Mapping[str, Any]) -> str:
         _roll(claims),
         _robustness(claims),
         _ablation(claims),
+        _multirate(claims),
         _per_run(claims),
         _not_reproduced(claims),
     ]
@@ -573,6 +577,37 @@ def _ablation(claims) -> str:
                   "time at limit, worst channel [%]"]  # fmt: skip
     return fill("ablation", modes=", ".join(d["reaction_torque_modes"]), table=table(header, rows),
                 eps_factors=", ".join(g(f) for f in d["eps_factors"]), eps_table=table(eps_header, eps_rows))
+
+
+def _multirate(claims) -> str:
+    """The controller sampled slower than the plant (issue 12): one row per controller step, and how far the
+    slowest rate moves each figure from the fastest's."""
+    m = claims.get("multirate")
+    if not m:
+        return ""
+    rows = [[f"{r['controller_step'] * 1e3:.0f}", r["status"], num(r["position.rmse"], ".5f"),
+             num(r["position.iae"], ".2f"), num(r["position.final_rms"], ".4f"), num(r["psi.rmse"], ".5f"),
+             num(r["tau_u.chattering"], ".1f"), num(r["tau_u.effort"], ".1f"),
+             num(100 * r["tau_u.saturated_fraction"], ".2f")] for r in m["runs"]]  # fmt: skip
+    header = ["controller step [ms]", "status", "position RMSE [m]", "position IAE [m s]", "final-20 s RMS e_pos [m]",
+              "yaw RMSE [rad]", "tau_u total variation [N]", "tau_u effort [N s]", "tau_u at limit [%]"]  # fmt: skip
+    fastest, slowest = m["runs"][0], m["runs"][-1]
+
+    def relative(name: str) -> float:
+        return 100 * (slowest[name] - fastest[name]) / fastest[name]
+
+    def change(name: str) -> str:
+        return f"{relative(name):+.2f} %"
+
+    moved = max(abs(relative(n)) for n in ("position.rmse", "position.final_rms", "tau_u.chattering"))
+    reading = phrase("multirate_small" if moved <= MULTIRATE_SMALL else "multirate_large",
+                     limit=f"{MULTIRATE_SMALL:g} %")  # fmt: skip
+
+    return fill("multirate", scenario=m["scenario"], plant_ms=f"{m['plant_step'] * 1e3:.0f}",
+                steps=", ".join(f"{r['controller_step'] * 1e3:.0f}" for r in m["runs"]), table=table(header, rows),
+                slow_ms=f"{slowest['controller_step'] * 1e3:.0f}", fast_ms=f"{fastest['controller_step'] * 1e3:.0f}",
+                rmse_change=change("position.rmse"), final_change=change("position.final_rms"),
+                chattering_change=change("tau_u.chattering"), reading=reading, figure=m["figure"])  # fmt: skip
 
 
 def _per_run(claims) -> str:

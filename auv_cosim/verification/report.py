@@ -10,7 +10,8 @@ its own module:
    and the summary of the tuning that made the ``auto`` presets (``auv-cosim tune studies/tune.toml``);
 2. evaluating (:mod:`.claims`): the paper's claims over the grid of convergence definitions, against the
    noise floor, into ``reproduction/claims.json`` (every number of the report, with the command, date,
-   machine and git commit), beside ``metrics.csv``, ``ablation.csv``, the study's results and the figures;
+   machine and git commit), beside ``metrics.csv``, ``ablation.csv``, the study's results, the multirate
+   runs (:mod:`auv_cosim.multirate`) and the figures;
 3. rendering (:mod:`.render`, prose in ``templates/REPRODUCTION.md``): ``REPRODUCTION.md`` from
    ``claims.json`` alone, so the committed report can be checked against the committed data.
 
@@ -121,6 +122,11 @@ def generate(
         shutil.copyfile(tuning, data / "tuning.json")
         figure = Path(tuning).with_name("convergence.png")
         extra_figures["tuning"] = figures_mod.tuning_figure(figure, docs) if figure.is_file() else None
+    log("multirate: the tuned DLISMC with its controller at 10, 20 and 50 ms")
+    from auv_cosim.multirate import multirate_study
+
+    multirate = multirate_study(data / "multirate", stop_time=stop_time)
+    multirate["figure"] = f"{DATA_DIR}/multirate/{multirate['figure']}"
     shutil.copyfile(matrix_dir / "metrics.csv", data / "metrics.csv")
     write_ablation_csv(ablation, data / "ablation.csv")
 
@@ -171,6 +177,7 @@ def generate(
         "monte_carlo_auto_study": study_auto,
         "tuning": tuned,
         "verification": measured.verification,
+        "multirate": multirate,
     }
     # Evaluate what claims.json will hold, exactly as a reader of it would (NaN as null and back).
     stored = json.loads(json.dumps(jsonable(claims)))
