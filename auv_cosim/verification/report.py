@@ -119,7 +119,7 @@ def generate(
             shutil.copyfile(meta_path(source), meta_path(data / info["file"]))
             extra_figures[key] = figures_mod.monte_carlo_figure(data / info["file"], docs)
     if tuning is not None:
-        shutil.copyfile(tuning, data / "tuning.json")
+        shutil.copyfile(tuning, data / runs.TUNING_COPY)
         figure = Path(tuning).with_name("convergence.png")
         extra_figures["tuning"] = figures_mod.tuning_figure(figure, docs) if figure.is_file() else None
     log("multirate: the tuned DLISMC with its controller at 10, 20 and 50 ms")

@@ -280,6 +280,10 @@ CASE_RESULT_KEYS = ("case", "best", "parameters", "cost", "terms", "best_evaluat
                     "wall_time_s", "tuning_time_s")  # fmt: skip
 
 
+TUNING_COPY = "tuning.json"
+"""The name of the tuning summary's copy in the report's data folder."""
+
+
 def read_tuning(path: str | Path) -> dict[str, Any]:
     """What the report keeps of ``auv-cosim tune``'s summary (``tune.json``): the tuning as run (file, seed,
     budget, cost, bounds, time), each controller's best gains and cost, and the check of the best gains and
@@ -291,7 +295,7 @@ def read_tuning(path: str | Path) -> dict[str, Any]:
     if missing:
         raise ValueError(f"{path}: not the summary of `auv-cosim tune` (no {', '.join(missing)})")
     out = {k: data[k] for k in TUNING_KEYS}
-    out["file"] = Path(path).name
+    out["file"] = TUNING_COPY  # the name of its copy in the report, whatever the name it was read from
     out["cases_result"] = [{k: r[k] for k in CASE_RESULT_KEYS} for r in data["cases_result"]]
     out["cases_describe"] = data["cases_describe"]
     out["evaluation"] = [{k: e[k] for k in ("case", "gains", "scene", "status", "cost", "terms")}
