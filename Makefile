@@ -12,10 +12,11 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-## run: the main job (both paper scenes x DLISMC, PID, DLPID; figures and metrics in results/)
+## run: the main job (both paper scenes x DLISMC, PID, DLPID with the paper's, hand-tuned and auto-tuned
+## gains; figures and metrics in results/)
 run: $(STAMP)
 	$(BIN)/auv-cosim build
-	$(BIN)/auv-cosim compare --presets paper tuned --out results
+	$(BIN)/auv-cosim compare --presets paper tuned auto --out results
 
 ## os-deps: libtbb12, which Ecos's native library (ecospy, a test dependency) needs; with apt-get where it can
 os-deps:
