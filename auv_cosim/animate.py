@@ -12,6 +12,8 @@ matplotlib); an MP4 too where ffmpeg is installed.
 
 from __future__ import annotations
 
+import os
+import secrets
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -175,11 +177,18 @@ class Animation:
         if mp4 and animation.writers.is_available("ffmpeg"):
             writers.append((out.with_suffix(".mp4"), animation.FFMpegWriter(fps=fps)))
         for path, writer in writers:
-            # The writer's own loop (FuncAnimation would draw every frame twice: once to show, once to grab).
-            with writer.saving(self.fig, str(path), self.fig.dpi):
-                for frame in range(len(self.times)):
-                    self.draw(frame)
-                    writer.grab_frame()
+            # Into a private name with the same suffix (the writers choose the format by it), renamed over
+            # the path at the end: a link planted at the path is replaced, never written through.
+            tmp = path.with_name(f".{secrets.token_hex(6)}.{path.name}")
+            try:
+                # The writer's own loop (FuncAnimation would draw every frame twice: to show, to grab).
+                with writer.saving(self.fig, str(tmp), self.fig.dpi):
+                    for frame in range(len(self.times)):
+                        self.draw(frame)
+                        writer.grab_frame()
+                os.replace(tmp, path)
+            finally:
+                tmp.unlink(missing_ok=True)
         return [path for path, _ in writers]
 
     def close(self) -> None:

@@ -11,6 +11,7 @@ writes a figure (tracking error and commanded thrust per rate) and its numbers (
 from __future__ import annotations
 
 import csv
+import io
 import json
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,8 +23,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from orchestrator.execution import RunSettings, run_system  # noqa: E402
+from orchestrator.outputs import write_atomic  # noqa: E402
 
 from .metrics import run_metrics, tracking_errors  # noqa: E402
+from .plots import save_figure  # noqa: E402
 from .project import SYSTEMS_DIR  # noqa: E402
 from .scenarios import Scenario  # noqa: E402
 
@@ -59,13 +62,14 @@ def multirate_study(
         flat = {f"{g}.{m}": v for g, values in run_metrics(run.results).items() for m, v in values.items()}
         rows.append({"controller_step": step, "status": run.status, **{m: flat[m] for m in METRICS}})
     _figure(runs, out / FIGURE, scenario)
-    with open(out / "multirate.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    table = io.StringIO(newline="")
+    writer = csv.DictWriter(table, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows(rows)
+    write_atomic(out / "multirate.csv", table.getvalue())
     summary = {"scenario": scenario.name, "plant_step": PLANT_STEP, "stop_time": stop_time, "figure": FIGURE,
                "runs": rows}  # fmt: skip
-    (out / "multirate.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_atomic(out / "multirate.json", json.dumps(summary, indent=2) + "\n")
     return summary
 
 
@@ -97,5 +101,4 @@ def _figure(runs: dict[float, np.ndarray], path: Path, scenario: Scenario) -> No
     ax_d.set_xlabel("time [s]")
     ax_e.set_xlabel("time [s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)

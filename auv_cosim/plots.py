@@ -176,6 +176,22 @@ def figure_set(runs: Mapping[str, np.ndarray], scene: int, title_suffix: str = "
     return figures
 
 
+def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
+    """Write ``fig`` as PNG to ``path`` through a private temporary file renamed over it (never through a
+    link planted there: :func:`orchestrator.outputs.write_atomic`), then close it."""
+    import io
+
+    from orchestrator.outputs import write_atomic
+
+    buffer = io.BytesIO()
+    try:
+        fig.savefig(buffer, format="png", dpi=dpi)
+    finally:
+        plt.close(fig)
+    write_atomic(path, buffer.getvalue())
+    return Path(path)
+
+
 def scene_figures(
     runs: Mapping[str, np.ndarray], scene: int, out_dir: str | Path, title_suffix: str = ""
 ) -> list[Path]:
@@ -185,9 +201,7 @@ def scene_figures(
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     for stem, fig in figure_set(runs, scene, title_suffix).items():
-        paths.append(out_dir / f"{stem}.png")
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        paths.append(save_figure(fig, out_dir / f"{stem}.png"))
     return paths
 
 

@@ -79,6 +79,10 @@ def box_plots(results: str | Path, out: str | Path | None = None, metrics: Seque
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from orchestrator.outputs import write_atomic
+
+    from .plots import save_figure
+
     results = Path(results)
     meta, rows = read_rows(results)
     study = meta["study"]
@@ -116,14 +120,13 @@ def box_plots(results: str | Path, out: str | Path | None = None, metrics: Seque
     per = "case and grid point" if study.get("grid") else "case"
     fig.suptitle(f"{study['plot'].get('title') or study['name']}: one box per {per}, {n} completed sample(s) each")
     fig.tight_layout()
-    fig.savefig(png, dpi=90)
-    plt.close(fig)
+    save_figure(fig, png, dpi=90)
 
     table = summary_rows(study, rows, metrics)
     text = (f"# {study['name']}: {len(rows)} samples\n\n{study.get('description', '')}\n\nCompleted samples only; "
             "median and quartiles (Q1, Q3) per case and grid point; IQR = Q3 - Q1.\n\n"
             + summary_markdown(table))  # fmt: skip
-    md.write_text(text)
+    write_atomic(md, text)
     if log is not None:
         log(summary_markdown(table))
         log(f"wrote {png}\nwrote {md}")

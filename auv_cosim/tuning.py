@@ -28,6 +28,7 @@ from typing import Any
 
 from auv_core.params import DATA_DIR
 from orchestrator.errors import CosimError
+from orchestrator.outputs import check_destination, make_folder, write_atomic
 from orchestrator.sweeps.optimise import Tuning, TuningSummary, load_tuning, run_tuning
 from orchestrator.sweeps.runner import connect, run_sweep
 from orchestrator.sweeps.spec import Study, parse_study
@@ -113,6 +114,8 @@ def convergence_figure(tuning: Tuning, summary: TuningSummary, path: Path) -> Pa
     import matplotlib.pyplot as plt
     import numpy as np
 
+    from .plots import save_figure
+
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for k, result in enumerate(summary.cases):
         costs = np.asarray(result.history, dtype=float)
@@ -127,9 +130,7 @@ def convergence_figure(tuning: Tuning, summary: TuningSummary, path: Path) -> Pa
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)
 
 
 def write_summary(tuning: Tuning, summary: TuningSummary, evaluation: list[dict[str, Any]] | None, path: Path,
@@ -140,7 +141,7 @@ def write_summary(tuning: Tuning, summary: TuningSummary, evaluation: list[dict[
             "cases_describe": [{"name": c.name, "system": _relative(c.case.system_path), "preset": c.case.preset}
                                for c in tuning.cases],
             "evaluation": evaluation}  # fmt: skip
-    path.write_text(json.dumps(data, indent=1, default=str) + "\n")
+    write_atomic(path, json.dumps(data, indent=1, default=str) + "\n")
     return json.loads(path.read_text())
 
 
@@ -245,7 +246,8 @@ def tune(path: str | Path, out: str | Path | None = None, *, scheduler: str | No
                                  f"controllers of {CONTROLLERS_TOML.name} ({', '.join(CONTROLLERS)}): --write-preset "
                                  "cannot write its gains", file=path)  # fmt: skip
     out = Path(out) if out is not None else default_out(tuning)
-    out.mkdir(parents=True, exist_ok=True)
+    check_destination(out)  # not the root or a system folder, not a file
+    make_folder(out)
     fixed = tomllib.loads(Path(path).read_text()).get("fixed", {}).get("values", {})
     evaluation = None
     with connect(scheduler, workers, None, quiet) as client:

@@ -134,15 +134,16 @@ def private_name(path: str | Path) -> Path:
     return path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
 
 
-def write_atomic(path: str | Path, text: str, reserve: int = 0) -> None:
-    """Write ``text`` to ``path`` through a private temporary file renamed over it.
+def write_atomic(path: str | Path, text: str | bytes, reserve: int = 0) -> None:
+    """Write ``text`` (UTF-8) or bytes to ``path`` through a private temporary file renamed over it (a link
+    planted at ``path`` is replaced, never written through).
 
     ``reserve``: when the rename cannot be done for lack of space (a full disk), ``path`` is overwritten in
     place instead, provided the new text fits in the blocks it already holds (:func:`reserve_space` made
     them); that write is not atomic, but it is the only one a full disk allows.
     """
     path = Path(path)
-    data = text.encode("utf-8")
+    data = text if isinstance(text, bytes) else text.encode("utf-8")
     tmp = private_name(path)
     try:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | _BINARY, 0o644)

@@ -91,6 +91,33 @@ def test_a_link_planted_in_the_output_folder_is_never_written_through(tmp_path, 
     assert victim.read_text() == "precious"
 
 
+def test_figures_animations_and_the_applications_files_are_never_written_through_a_link(tmp_path, fmu_paths):
+    """Beyond the run's own files: plot's figures, the animation, the multirate study's table, JSON and
+    figure (as the report and tune write theirs) go through a private name renamed over a link planted at
+    their path, which is replaced, never followed."""
+    from auv_cosim.animate import animate_runs
+    from auv_cosim.multirate import FIGURE, multirate_study
+    from auv_cosim.plots import plot_results
+
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious")
+    run_dir = tmp_path / "run"
+    assert cli("run", "systems/dlismc.ssd", "--stop-time", "1", "-o", str(run_dir), "--no-build", "-q").returncode == 0
+    planted = [run_dir / "fig07_trajectory.png", run_dir / "animation.gif"]
+    study = tmp_path / "multirate"
+    study.mkdir()
+    planted += [study / "multirate.csv", study / "multirate.json", study / FIGURE]
+    for link in planted:
+        link.symlink_to(victim)
+    plot_results(run_dir)
+    animate_runs([run_dir], run_dir / "animation", frames=3, mp4=False)
+    multirate_study(study, stop_time=0.2)
+    assert victim.read_text() == "precious"
+    for path in planted:
+        assert path.is_file() and not path.is_symlink() and path.stat().st_size > 0, path
+    assert not [p.name for p in (*run_dir.iterdir(), *study.iterdir()) if p.name.startswith(".")]  # no temporaries
+
+
 @pytest.mark.parametrize("folder", ["/", "/etc/auv", "/usr", "/tmp", "/proc/self"])
 def test_the_root_and_system_folders_are_refused_as_outputs(tmp_path, hostile, folder):
     system = hostile_system(tmp_path / "h.ssd", hostile)

@@ -13,7 +13,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from auv_cosim.plots import STYLE  # noqa: E402
+from auv_cosim.plots import STYLE, save_figure  # noqa: E402
 from auv_cosim.scenarios import CONTROLLERS, PRESETS, SCENES  # noqa: E402
 
 DATA_DIR = "reproduction"
@@ -57,8 +57,7 @@ def roll_figures(ablation_results: Sequence[tuple], docs: Path) -> list[str]:
         fig.tight_layout()
         path = docs / DATA_DIR / "ablation" / f"roll_compensation_scene{scene}.png"
         path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
+        save_figure(fig, path)
         paths.append(path.relative_to(docs).as_posix())
     return paths
 
@@ -90,8 +89,7 @@ def chattering_figure(out: Path, docs: Path, stop_time: float) -> str:
         axes[-1, col].set_xlabel("time [s]")
     fig.tight_layout()
     path = docs / DATA_DIR / "chattering_scene1.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
     return path.relative_to(docs).as_posix()
 
 

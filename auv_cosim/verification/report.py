@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import csv
 import datetime as _dt
+import io
 import json
 import math
 import os
@@ -35,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from auv_cosim.scenarios import PRESETS
+from orchestrator.outputs import write_atomic
 
 from . import ablation as ablation_mod
 from . import claims as claims_mod
@@ -52,14 +54,15 @@ jsonable = runs.jsonable
 
 def write_ablation_csv(entries: Sequence[Mapping[str, Any]], path: Path) -> None:
     metric_names = [*ablation_mod.METRICS, "saturated_fraction"]
-    with open(path, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(["study", "scene", "controller", "preset", "factors", "parameters", *metric_names])
-        for e in entries:
-            writer.writerow([e["study"], e["scene"], e["controller"], e["preset"],
-                             json.dumps(jsonable(e["factors"]), sort_keys=True),
-                             json.dumps(jsonable(e["parameters"]), sort_keys=True),
-                             *(repr(e["metrics"].get(m, math.nan)) for m in metric_names)])  # fmt: skip
+    table = io.StringIO(newline="")
+    writer = csv.writer(table)
+    writer.writerow(["study", "scene", "controller", "preset", "factors", "parameters", *metric_names])
+    for e in entries:
+        writer.writerow([e["study"], e["scene"], e["controller"], e["preset"],
+                         json.dumps(jsonable(e["factors"]), sort_keys=True),
+                         json.dumps(jsonable(e["parameters"]), sort_keys=True),
+                         *(repr(e["metrics"].get(m, math.nan)) for m in metric_names)])  # fmt: skip
+    write_atomic(path, table.getvalue())
 
 
 def evaluate(claims: Mapping[str, Any]) -> dict[str, Any]:
@@ -183,8 +186,8 @@ def generate(
     stored = json.loads(json.dumps(jsonable(claims)))
     stored.update(jsonable(evaluate(stored)))
     text = json.dumps(stored, indent=1, sort_keys=False) + "\n"
-    (data / "claims.json").write_text(text)
-    (docs / REPORT_NAME).write_text(render(json.loads(text)))
+    write_atomic(data / "claims.json", text)
+    write_atomic(docs / REPORT_NAME, render(json.loads(text)))
     log(f"wrote {docs / REPORT_NAME} and {data} in {time.perf_counter() - wall0:.1f} s")
     return json.loads(text)
 
