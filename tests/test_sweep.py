@@ -215,6 +215,20 @@ def test_resume_after_the_sweep_process_is_killed(tmp_path, systems, client):
     assert all(r == done[r["sample"]] for r in rows if r["sample"] in done)
 
 
+def test_a_sweep_on_its_own_local_cluster_ends_without_warnings(tmp_path, systems):
+    """Closing the local cluster removes workers that hold the FMUs published by content; the scheduler's
+    warnings that this "lost computed tasks" (true of none by then) must not reach the user."""
+    spec = study_file(tmp_path, systems, samples=2, stop_time=0.5)
+    proc = subprocess.run(
+        [sys.executable, "-m", "auv_cosim.cli", "sweep", str(spec), "--out", str(tmp_path / "r.csv"), "--workers",
+         "2", "--no-build", "--no-progress"],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "sweep finished" in proc.stdout
+    assert "warning" not in proc.stderr.lower(), proc.stderr
+
+
 def test_cli_sweep_on_an_existing_scheduler_then_sweep_plot(tmp_path, systems, client, capsys):
     spec = study_file(tmp_path, systems, samples=3, grid='"controller.alpha2_x" = [0.2, 0.3]', name="cli")
     out = tmp_path / "cli.csv"

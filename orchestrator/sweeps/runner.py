@@ -129,8 +129,17 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
     try:
         yield c
     finally:
-        c.close()
-        cluster.close()
+        # Closing our own cluster removes workers that still hold the files published by content: the
+        # scheduler warns, for each, that it "lost already computed tasks, which will be recomputed
+        # elsewhere", which is true of no task at that point. Those warnings only, and only here.
+        scheduler_log = logging.getLogger("distributed.scheduler")
+        level = scheduler_log.level
+        scheduler_log.setLevel(logging.ERROR)
+        try:
+            c.close()
+            cluster.close()
+        finally:
+            scheduler_log.setLevel(level)
 
 
 def prepare_cluster(client, files: dict[str, str]) -> None:
