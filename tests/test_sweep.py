@@ -296,7 +296,7 @@ def run_cli_sweep_then_plot(args, tmp_path, out, capsys):
             md.read_text()
         )
     assert main(args[:-1]) == 1  # the results exist: --resume or --force
-    assert "--resume to continue the sweep" in capsys.readouterr().err
+    assert "--resume to go on from them" in capsys.readouterr().err
     assert main([*args[:-1], "--resume"]) == 0
     assert "6 already done, 0 to run" in capsys.readouterr().out
     assert main(["sweep-plot", str(out), "--out", str(tmp_path / "figs"), "--metrics", "phi.rmse"]) == 0

@@ -203,7 +203,7 @@ def test_results_file_survives_a_kill_and_resume_keeps_only_the_samples_done(tmp
     assert math.isnan(rows[3]["position.iae"]) and rows[1]["n.m"] == 4
     assert "line one" in rows[1]["error"] and "line two" in rows[1]["error"]
 
-    with pytest.raises(StudyError, match="--resume to continue the sweep, --force to overwrite it"):
+    with pytest.raises(StudyError, match="--resume to go on from them, --force to start afresh"):
         ResultsFile.open(out, COLUMNS, {"name": "t"}, keys)
     with pytest.raises(StudyError, match="columns"):
         ResultsFile.open(out, {**COLUMNS, "x.iae": "float"}, {"name": "t"}, keys, resume=True)

@@ -244,7 +244,7 @@ class ResultsFile:
             kind = "folder" if path.is_dir() else "file"
             raise StudyError(f"is a {kind}: a .csv results file is a file, a .parquet one a folder", file=path)
         if exists and not (resume or force):
-            raise StudyError("the results already exist: --resume to continue the sweep, --force to overwrite it",
+            raise StudyError("the results already exist: --resume to go on from them, --force to start afresh",
                              file=path)  # fmt: skip
         now = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
         done: dict[int, dict[str, Any]] = {}
