@@ -141,8 +141,9 @@ def write_summary(tuning: Tuning, summary: TuningSummary, evaluation: list[dict[
             "cases_describe": [{"name": c.name, "system": _relative(c.case.system_path), "preset": c.case.preset}
                                for c in tuning.cases],
             "evaluation": evaluation}  # fmt: skip
-    write_atomic(path, json.dumps(data, indent=1, default=str) + "\n")
-    return json.loads(path.read_text())
+    text = json.dumps(data, indent=1, default=str) + "\n"
+    write_atomic(path, text)
+    return json.loads(text)  # as a reader of the file gets it (default=str applied)
 
 
 def evaluation_table(evaluation: Sequence[Mapping[str, Any]]) -> str:

@@ -162,7 +162,8 @@ def _data_files(claims) -> str:
     if auto:
         parts.append(f"[`reproduction/{auto['file']}`](reproduction/{auto['file']}) (the same with the `auto` gains)")
     if tuning:
-        parts.append("[`reproduction/tuning.json`](reproduction/tuning.json) (the tuning that made the `auto` gains)")
+        parts.append(f"[`reproduction/{tuning['file']}`](reproduction/{tuning['file']}) (the tuning that made the "
+                     "`auto` gains)")  # fmt: skip
     return ", ".join(parts)
 
 

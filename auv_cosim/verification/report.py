@@ -187,9 +187,10 @@ def generate(
     stored.update(jsonable(evaluate(stored)))
     text = json.dumps(stored, indent=1, sort_keys=False) + "\n"
     write_atomic(data / "claims.json", text)
-    write_atomic(docs / REPORT_NAME, render(json.loads(text)))
+    written = json.loads(text)  # the claims as a reader of claims.json gets them
+    write_atomic(docs / REPORT_NAME, render(written))
     log(f"wrote {docs / REPORT_NAME} and {data} in {time.perf_counter() - wall0:.1f} s")
-    return json.loads(text)
+    return written
 
 
 # ------------------------------------------------------------------------------------------------- CLI
