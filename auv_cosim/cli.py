@@ -205,14 +205,14 @@ def cmd_build(args: argparse.Namespace) -> int:
 
 
 def cmd_systems(args: argparse.Namespace) -> int:
-    from .systems import write_all, write_parameter_sets
+    from .systems import write_all, write_all_parameter_sets
 
     if args.refresh and args.dir is not None:
         raise CosimError("--refresh rewrites the committed systems/; it takes no --dir")
     folder = SYSTEMS_DIR if args.refresh else Path(args.dir or DEFAULT_SYSTEMS_OUT)
     if not args.parameters_only and not args.no_build:
         _build(quiet=args.verbose < 1)  # the system files declare the FMUs' connectors
-    paths = write_parameter_sets(folder / "parameters") if args.parameters_only else write_all(folder)
+    paths = write_all_parameter_sets(folder) if args.parameters_only else write_all(folder)
     if args.refresh and not args.parameters_only:
         from .c_studies import write_c_studies
 

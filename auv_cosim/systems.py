@@ -101,6 +101,13 @@ def write_parameter_sets(directory: Path) -> list[Path]:
     return paths
 
 
+def write_all_parameter_sets(systems_dir: Path) -> list[Path]:
+    """The parameter sets beside both kinds of system: ``parameters/`` and ``c/parameters/`` of ``systems_dir``
+    (what :func:`write_all` writes of them)."""
+    python = write_parameter_sets(systems_dir / "parameters")
+    return python + write_parameter_sets(systems_dir / C_SYSTEMS / "parameters")
+
+
 def fmu_dir_for(folder: Path) -> str:
     """The project's ``build/fmus`` as a system file in ``folder`` names it: relative inside the project
     (``../build/fmus`` from ``systems/``), absolute outside it (``auv-cosim systems --dir /elsewhere``)."""

@@ -134,10 +134,11 @@ def convergence_figure(tuning: Tuning, summary: TuningSummary, path: Path) -> Pa
 
 
 def write_summary(tuning: Tuning, summary: TuningSummary, evaluation: list[dict[str, Any]] | None, path: Path,
-                  command: str) -> dict[str, Any]:  # fmt: skip
-    """``tune.json``: the tuning as run (file, budget, cost, bounds), each case's result and history, the check."""
+                  command: str, fixed: Mapping[str, Any] | None = None) -> dict[str, Any]:  # fmt: skip
+    """``tune.json``: the tuning as run (file, budget, cost, bounds, the values held fixed), each case's result
+    and history, the check."""
     data = {"command": command, "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-            "tuning_file": _relative(tuning.path), **summary.describe(tuning),
+            "tuning_file": _relative(tuning.path), "fixed": dict(fixed or {}), **summary.describe(tuning),
             "cases_describe": [{"name": c.name, "system": _relative(c.case.system_path), "preset": c.case.preset}
                                for c in tuning.cases],
             "evaluation": evaluation}  # fmt: skip
@@ -161,18 +162,51 @@ def evaluation_table(evaluation: Sequence[Mapping[str, Any]]) -> str:
 
 
 # ---------------------------------------------------------------------------------------------- preset
-def _preset_block(kind: str, name: str, values: Mapping[str, float], description: str) -> str:
+def _toml_value(value: Any) -> str:
+    """A preset value as TOML: a Boolean as true/false (not 1.0), a gain as the float's exact repr."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    return repr(float(value))
+
+
+def _preset_block(kind: str, name: str, values: Mapping[str, Any], description: str) -> str:
     lines = [f"[{kind}.{name}]", f"description = {json.dumps(description)}"]
-    lines += [f"{key} = {float(v)!r}" for key, v in values.items()]
+    lines += [f"{key} = {_toml_value(v)}" for key, v in values.items()]
     return "\n".join(lines) + "\n"
 
 
-def write_preset(summary: Mapping[str, Any], name: str = "auto", path: Path = CONTROLLERS_TOML) -> list[str]:
+def fixed_controller_values(fixed: Mapping[str, Any], kind: str) -> dict[str, Any]:
+    """The tuning file's ``[fixed] values`` that concern the controller (``controller.<name>``), by name: the
+    loop the gains were tuned in, which their preset must reproduce. A vehicle-model parameter or a name the
+    controller does not have is refused (a preset cannot hold it)."""
+    from auv_core.control.presets import parameter_specs
+
+    specs = {spec.name: spec for spec in parameter_specs(kind)}
+    out = {}
+    for pname, value in fixed.items():
+        component, _, variable = pname.partition(".")
+        if component != "controller":
+            continue
+        if variable not in specs or specs[variable].rule == "model":
+            raise ValueError(f"[fixed] {pname}: not a preset parameter of the {kind} controller, so the tuned "
+                             "gains could not be written with the loop they were tuned in")  # fmt: skip
+        out[variable] = value
+    return out
+
+
+def write_preset(summary: Mapping[str, Any], name: str = "auto", path: Path = CONTROLLERS_TOML,
+                 fixed: Mapping[str, Any] | None = None) -> list[str]:  # fmt: skip
     """Write each tuned controller's best gains as preset ``name`` of ``controllers.toml`` (replacing one of
     that name; the other presets untouched): every gain of the case's base preset, the searched ones
-    replaced. Returns the kinds written; every case must tune a known controller (:func:`controller_kind`)."""
+    replaced, and the controller values the tuning held fixed (``fixed``, the tuning file's ``[fixed]
+    values``; default: the summary's), so that the preset runs the loop the gains were tuned in. Returns the
+    kinds written; every case must tune a known controller (:func:`controller_kind`). The file is checked
+    before it is replaced, atomically."""
     import tomllib
 
+    fixed = summary.get("fixed", {}) if fixed is None else fixed
     text = path.read_text()
     table = tomllib.loads(text)
     written = []
@@ -187,13 +221,14 @@ def write_preset(summary: Mapping[str, Any], name: str = "auto", path: Path = CO
             if component != "controller" or variable not in values:
                 raise ValueError(f"{path}: [{kind}.{case['preset']}] has no gain {variable!r} for {pname}")
             values[variable] = value
+        values.update(fixed_controller_values(fixed, kind))
         description = (f"auv-cosim tune {summary['tuning_file']}: best of {result['evaluations']} evaluations on "
                        f"Scene 1 (seed {summary['seed']}, cost {result['cost']:.6g}), {summary['date'][:10]}")
         block = _preset_block(kind, name, values, description)
         text = _replace_table(text, kind, name, block)
         written.append(kind)
-    path.write_text(text)
-    tomllib.loads(text)  # still a valid file
+    tomllib.loads(text)  # still a valid file, before it replaces the old one
+    write_atomic(path, text)
     return written
 
 
@@ -225,9 +260,10 @@ def _replace_table(text: str, kind: str, name: str, block: str) -> str:
 
 
 def regenerate_parameter_sets() -> None:
-    """``auv-cosim systems`` in a fresh interpreter (this one read controllers.toml at import)."""
-    subprocess.run([sys.executable, "-m", "auv_cosim.cli", "systems"], check=True, cwd=PROJECT_ROOT,
-                   stdout=subprocess.DEVNULL)  # fmt: skip
+    """``auv-cosim systems --refresh --parameters-only`` in a fresh interpreter (this one read controllers.toml at
+    import): the committed parameter sets of ``systems/`` and ``systems/c/``."""
+    subprocess.run([sys.executable, "-m", "auv_cosim.cli", "systems", "--refresh", "--parameters-only"], check=True,
+                   cwd=PROJECT_ROOT, stdout=subprocess.DEVNULL)  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------- command
@@ -240,16 +276,21 @@ def tune(path: str | Path, out: str | Path | None = None, *, scheduler: str | No
     import tomllib
 
     tuning = load_tuning(path, analysis=TRACKING, **(QUICK if quick else {}))
+    fixed = tomllib.loads(Path(path).read_text()).get("fixed", {}).get("values", {})
     if write:
         for case in tuning.cases:  # before hours of runs, not after
-            if controller_kind(case.case.system_path) is None:
+            kind = controller_kind(case.case.system_path)
+            if kind is None:
                 raise CosimError(f"case {case.name}: {case.case.system_path.name} closes the loop with none of the "
                                  f"controllers of {CONTROLLERS_TOML.name} ({', '.join(CONTROLLERS)}): --write-preset "
                                  "cannot write its gains", file=path)  # fmt: skip
+            try:
+                fixed_controller_values(fixed, kind)
+            except ValueError as exc:
+                raise CosimError(f"case {case.name}: {exc}: --write-preset cannot write its gains", file=path) from None
     out = Path(out) if out is not None else default_out(tuning)
     check_destination(out)  # not the root or a system folder, not a file
     make_folder(out)
-    fixed = tomllib.loads(Path(path).read_text()).get("fixed", {}).get("values", {})
     evaluation = None
     with connect(scheduler, workers, None, quiet) as client:
         summary = run_tuning(tuning, out, client=client, resume=resume, force=force, progress=progress,
@@ -263,7 +304,7 @@ def tune(path: str | Path, out: str | Path | None = None, *, scheduler: str | No
             run_sweep(study, target, client=client, force=True, progress=progress, log=None,
                       quiet_progress=quiet_progress)  # fmt: skip
             evaluation = evaluation_rows(tuning, target)
-    data = write_summary(tuning, summary, evaluation, out / SUMMARY, command)
+    data = write_summary(tuning, summary, evaluation, out / SUMMARY, command, fixed)
     convergence_figure(tuning, summary, out / FIGURE)
     if log is not None:
         if evaluation:

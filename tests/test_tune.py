@@ -251,6 +251,32 @@ def test_the_best_gains_become_a_preset_of_controllers_toml_and_nothing_else_cha
     assert first.replace("Kp_x = 123.5", "Kp_x = 7.0") == target.read_text()
 
 
+def test_the_preset_keeps_the_controller_values_the_tuning_held_fixed(tmp_path):
+    """The gains were tuned with [fixed] values (studies/tune.toml: every controller compensating the reaction
+    torque; the PID's default is not to): the preset must run that loop, a Boolean as a TOML Boolean, and a
+    value a preset cannot hold is refused before the file is touched."""
+    from auv_core.control.presets import controller_preset
+
+    source = ROOT / "auv_core" / "data" / "controllers.toml"
+    target = tmp_path / "controllers.toml"
+    shutil.copy(source, target)
+    summary = {
+        "tuning_file": "my_studies/t.toml", "seed": 7, "date": "2026-01-01T00:00:00+00:00",
+        "fixed": {"controller.compensate_reaction_torque": True, "plant.m0": 90.0},
+        "cases_describe": [{"name": "PID", "system": "systems/c/pid.ssd", "preset": "paper"}],
+        "cases_result": [{"parameters": {"controller.Kp_x": 123.5}, "evaluations": 10, "cost": 42.0}],
+    }  # fmt: skip
+    assert controller_preset("pid", "paper")["compensate_reaction_torque"] is False
+    write_preset(summary, "auto", target)
+    auto = tomllib.loads(target.read_text())["pid"]["auto"]
+    assert auto["compensate_reaction_torque"] is True and auto["Kp_x"] == 123.5 and "m0" not in auto
+    before = target.read_text()
+    summary["fixed"] = {"controller.tau_max": 100.0}  # a vehicle-model value: not a preset's
+    with pytest.raises(ValueError, match="controller.tau_max: not a preset parameter"):
+        write_preset(summary, "auto", target)
+    assert target.read_text() == before
+
+
 def test_write_preset_is_refused_before_anything_runs_for_a_loop_of_no_known_controller(project, tmp_path, capsys):
     c = project / "systems" / "c"
     shutil.copy(c / "pid.ssd", c / "mine.ssd")
