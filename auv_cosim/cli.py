@@ -882,7 +882,7 @@ def main(argv: list[str] | None = None) -> int:
     configure_logging(args.command, args.quiet, args.verbose)
     import threading
 
-    from fmus.build import BuildError
+    from fmus.errors import BuildError  # not fmus.build: it imports pythonfmu
 
     previous = signal.getsignal(signal.SIGTERM) if threading.current_thread() is threading.main_thread() else 0
     if previous in (signal.SIG_DFL, None):

@@ -26,6 +26,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from .auvfmu import tree_digest
+from .errors import BuildError
 
 HERE = Path(__file__).resolve().parent
 PROJECT_ROOT = HERE.parent
@@ -35,10 +36,6 @@ BUILD_INFO = "resources/auvcosim_build.json"
 DEFAULT_DEST = PROJECT_ROOT / "build" / "fmus"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 GUID_NAMESPACE = uuid.UUID("5f1d0c4e-6a52-4c55-9d0e-5a0b1f2c3d4e")
-
-
-class BuildError(RuntimeError):
-    """An FMU could not be built."""
 
 
 @dataclass(frozen=True)

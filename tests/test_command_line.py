@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -202,3 +204,14 @@ def test_help_works_from_any_folder(tmp_path, monkeypatch, capsys):
         main(["run", "--help"])
     assert info.value.code == 0 and "examples:" in capsys.readouterr().out
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_command_that_builds_nothing_imports_no_builder_or_engine(tmp_path):
+    """The command line imports what a command needs inside it: `plot`'s error path loads neither pythonfmu
+    (the builders) nor fmpy (the engine), which are a good part of a short command's start-up."""
+    code = ("import sys\nfrom auv_cosim.cli import main\nassert main(['plot', sys.argv[1]]) == 1\n"
+            "print(sorted(m for m in ('pythonfmu', 'fmus.build', 'fmpy') if m in sys.modules))")  # fmt: skip
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "none")], capture_output=True, text=True,
+                          cwd=ROOT, timeout=60)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
