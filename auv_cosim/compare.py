@@ -20,7 +20,16 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .metrics import DEFAULT_BANDS, DEFAULT_DWELL, FINAL_WINDOW, TRACKING_LIMIT, markdown_table, run_metrics, tracks
+from .metrics import (
+    DEFAULT_BANDS,
+    DEFAULT_DWELL,
+    FINAL_WINDOW,
+    TRACKING_LIMIT,
+    markdown_table,
+    run_metrics,
+    thrust_limit,
+    tracks,
+)
 from .project import SYSTEMS_DIR
 from .scenarios import CONTROLLERS, Scenario, preset_file
 
@@ -97,7 +106,7 @@ def run_task(task: Task, observers: Sequence = ()) -> Outcome:
     )
     outcome = Outcome(task, run.status, run.wall_time, run.steps, str(run.error) if run.error else None)
     if run.results is not None and len(run.results) >= 2:  # here, in the worker: the parent's share stays small
-        outcome.metrics = run_metrics(run.results)
+        outcome.metrics = run_metrics(run.results, thrust_limit(run.info))
     return outcome
 
 

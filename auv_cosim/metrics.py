@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -196,10 +197,26 @@ def thrust_metrics(t: np.ndarray, tau: np.ndarray, limit: float) -> dict[str, fl
     }
 
 
+def thrust_limit(info: Mapping[str, Any] | None = None) -> float:
+    """The thrust limit [N, N m] a run's plant used: ``plant.tau_max`` as its run record (run.json, a
+    ``RunOutcome``'s ``info``) says it was set, else the plant's default, the stand-in vehicle's."""
+    from auv_core.params import vehicle_preset
+
+    given = ((info or {}).get("parameters") or {}).get("plant", {}).get("tau_max")
+    return float(given) if given is not None else vehicle_preset().tau_max
+
+
 def run_metrics(
-    results, tau_max: float = 200.0, bands: Mapping[str, float] | None = None, final_window: float = FINAL_WINDOW
-) -> dict[str, dict[str, float]]:
-    """Every metric of a run: ``{"x": {...}, ..., "psi": {...}, "tau_u": {...}, ..., "position": {...}}``."""
+    results, tau_max: float | None = None, bands: Mapping[str, float] | None = None,
+    final_window: float = FINAL_WINDOW,
+) -> dict[str, dict[str, float]]:  # fmt: skip
+    """Every metric of a run: ``{"x": {...}, ..., "psi": {...}, "tau_u": {...}, ..., "position": {...}}``.
+    ``tau_max``: the plant's thrust limit for the saturation metrics; default: ``plant.tau_max`` where the run
+    recorded it, else the plant's default (:func:`thrust_limit`; pass ``thrust_limit(run.info)`` for a run
+    that may have set it)."""
+    if tau_max is None:
+        names = getattr(getattr(results, "dtype", None), "names", None) or ()
+        tau_max = float(results["plant.tau_max"][0]) if "plant.tau_max" in names else thrust_limit()
     bands = {**DEFAULT_BANDS, **(bands or {})}
     err = tracking_errors(results)
     t = err.time

@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 from orchestrator.execution import RunSettings, run_system  # noqa: E402
 from orchestrator.outputs import write_atomic  # noqa: E402
 
-from .metrics import run_metrics, tracking_errors  # noqa: E402
+from .metrics import flatten, run_metrics, thrust_limit, tracking_errors  # noqa: E402
 from .plots import save_figure  # noqa: E402
 from .project import SYSTEMS_DIR  # noqa: E402
 from .scenarios import Scenario  # noqa: E402
@@ -59,7 +59,7 @@ def multirate_study(
         if run.error is not None:
             raise run.error
         runs[step] = run.results
-        flat = {f"{g}.{m}": v for g, values in run_metrics(run.results).items() for m, v in values.items()}
+        flat = flatten(run_metrics(run.results, thrust_limit(run.info)))
         rows.append({"controller_step": step, "status": run.status, **{m: flat[m] for m in METRICS}})
     _figure(runs, out / FIGURE, scenario)
     table = io.StringIO(newline="")

@@ -139,3 +139,22 @@ def test_the_markdown_metrics_table_has_a_unit_in_every_header_and_marks_a_run_t
     assert pid[column["TV(tau) u, v, w [N]"]] == "60" and pid[column["TV(tau) p, q, r [N m]"]] == "150"
     assert pid[column["final-20 s max e_pos [m]"]] == "6.000"
     assert len(SUMMARY_COLUMNS) == len(header)
+
+
+def test_the_saturation_metrics_use_the_thrust_limit_the_run_set(tmp_path, fmu_paths):
+    """A run whose vehicle has a 100 N limit (plant and controller model): compare's "time at limit" counts
+    the time at +-100 N, where the commands sit, not at the stand-in's 200 N, which they never reach."""
+    from auv_cosim.compare import make_tasks, run_task
+    from auv_cosim.metrics import thrust_limit, thrust_metrics
+    from orchestrator.results import read_results
+
+    assert thrust_limit() == 200.0 and thrust_limit({"parameters": {"plant": {"tau_max": 100.0}}}) == 100.0
+    limit = {"plant.tau_max": 100.0, "controller.tau_max": 100.0}
+    task = next(t for t in make_tasks(tmp_path, scenes=(1,), controllers=("dlismc",), presets=("tuned",),
+                                      stop_time=5.0, parameters=limit))  # fmt: skip
+    outcome = run_task(task)
+    assert outcome.status == "completed"
+    r = read_results(task.out_dir)
+    assert np.abs(r["controller.tau_u"]).max() == pytest.approx(100.0)
+    expected = thrust_metrics(r["time"], r["controller.tau_u"], 100.0)["saturated_fraction"]
+    assert expected > 0.05 and outcome.metrics["tau_u"]["saturated_fraction"] == expected
