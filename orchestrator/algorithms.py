@@ -64,7 +64,6 @@ from __future__ import annotations
 import ctypes
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
 from typing import Any, NamedTuple, Protocol
 
 from .exchange import ExchangePlan
@@ -133,8 +132,7 @@ class FixedStep:
         # once for all FMUs (the bare doStep takes ctypes objects, not floats).
         self._t, self._h = ctypes.c_double(), ctypes.c_double()
 
-    def exchange_plan(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file,
-                      row: list | None = None) -> ExchangePlan:  # fmt: skip
+    def exchange_plan(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file) -> ExchangePlan:
         raise NotImplementedError
 
     def setup(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record: Sequence[tuple[str, str]],
@@ -142,7 +140,6 @@ class FixedStep:
         self.plan = self.exchange_plan(wiring, instances, record, file)
         self.plan.watchdog = self.watchdog
         self.row = self.plan.row
-        self._setup = (wiring, instances, record, file)
         self._steppers = [Stepper(instances[c], *instances[c].step_call(self._t, self._h)) for c in wiring.components]
         if self.decimation:
             self._setup_multirate(wiring)
@@ -188,6 +185,8 @@ class FixedStep:
             if active not in plans:
                 plans[active] = self.plan if len(active) == len(factor) else self.plan.restricted(active)
             return plans[active]
+
+        self._plan_for = plan_for  # the plan at a point that only some components reached (a last row's too)
 
         def at(r: int) -> frozenset[str]:  # the components at base point n with n = r (mod period)
             return frozenset(c for c in wiring.components if r % factor[c] == 0)
@@ -265,13 +264,10 @@ class FixedStep:
                 raise other.fail(other.fmi + "DoStep", status)
         if last is None or abs(last - t_next) > 1e-9 * max(1.0, abs(t_next)):
             return StepRefused(inst, t, True, last)
-        wiring, instances, record, file = self._setup
-        into_stopped = [link for link in wiring.links if link.dst == inst.name]
-        final = replace(wiring, links=[link for link in wiring.links if link not in into_stopped])
-        plan = self.exchange_plan(final, instances, record, file, row=self.row)
-        plan.watchdog = self.watchdog
+        # The plan of the run itself, not a new one: its destination buffers hold every source's latest value,
+        # which an input of a multirate component at t_next takes from a source that is not at t_next.
         active = self.active_at(t_next)
-        (plan if active is None else plan.restricted(active)).exchange(t_next)
+        (self.plan if active is None else self._plan_for(active)).without_inputs_of(inst.name).exchange(t_next)
         return StepRefused(inst, t, True, last, completed=True)
 
 
@@ -280,13 +276,13 @@ class GaussSeidel(FixedStep):
 
     name = "gauss-seidel"
 
-    def exchange_plan(self, wiring, instances, record, file, row=None) -> ExchangePlan:
+    def exchange_plan(self, wiring, instances, record, file) -> ExchangePlan:
         order = wiring.dependency_order(file)
         rank = {c: i for i, c in enumerate(order)}
         # Every input whose source comes earlier is set before the component's outputs are read: required
         # for the feedthrough ones, and for the rest it saves a second call (and a needless recomputation).
         early = {(link.dst, link.dst_var) for link in wiring.links if rank[link.src] < rank[link.dst]}
-        return ExchangePlan(wiring, instances, order, early, record, row)
+        return ExchangePlan(wiring, instances, order, early, record)
 
 
 class Jacobi(FixedStep):
@@ -294,8 +290,8 @@ class Jacobi(FixedStep):
 
     name = "jacobi"
 
-    def exchange_plan(self, wiring, instances, record, file, row=None) -> ExchangePlan:
-        return ExchangePlan(wiring, instances, wiring.components, set(), record, row)
+    def exchange_plan(self, wiring, instances, record, file) -> ExchangePlan:
+        return ExchangePlan(wiring, instances, wiring.components, set(), record)
 
 
 ALGORITHMS: dict[str, type[FixedStep]] = {GaussSeidel.name: GaussSeidel, Jacobi.name: Jacobi}

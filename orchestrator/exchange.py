@@ -119,9 +119,8 @@ class ExchangePlan:
     order : components in the order their outputs are read
     early : (component, input) pairs set right before that component's outputs are read; every other
         connected input is set after every output was read
-    record : (component, variable) pairs whose values :attr:`row` carries after an exchange
-    row : the row to fill (another plan's, to continue its record); a new one by default: an ``array('d')``
-        if every recorded variable is Real, else a list
+    record : (component, variable) pairs whose values :attr:`row` carries after an exchange: an
+        ``array('d')`` if every recorded variable is Real, else a list
     """
 
     def __init__(
@@ -131,7 +130,6 @@ class ExchangePlan:
         order: Sequence[str],
         early: set[tuple[str, str]],
         record: Sequence[tuple[str, str]],
-        row: list | None = None,
     ) -> None:
         self.order = list(order)
         self.instances = instances
@@ -152,9 +150,8 @@ class ExchangePlan:
             fetch.setdefault((link.src, kind_of(link.src, link.src_var)), {}).setdefault(link.src_var, 0)
         for comp, var in self.record:
             fetch.setdefault((comp, kind_of(comp, var)), {}).setdefault(var, 0)
-        if row is None:
-            real = all(kind_of(c, v) == "Real" for c, v in self.record)
-            row = array("d", bytes(8 * len(self.record))) if real else [None] * len(self.record)
+        real = all(kind_of(c, v) == "Real" for c, v in self.record)
+        row = array("d", bytes(8 * len(self.record))) if real else [None] * len(self.record)
         self.row: array | list[Any] = row
         # What the row runs assign to: a memoryview of an array (a memcpy from a fetch's view), or the list.
         self._row_target = _doubles(row) if isinstance(row, array) else row
@@ -217,6 +214,14 @@ class ExchangePlan:
         plan = copy.copy(self)
         plan._visits = [v for v in self._visits if v.inst.name in active]
         plan._late = [p for p in self._late if p.inst.name in active]
+        return plan
+
+    def without_inputs_of(self, component: str) -> ExchangePlan:
+        """This plan setting nothing in ``component`` (an FMU that ended the run: FMI 2.0 allows only reads
+        in that state): the same buffers and row, its outputs still read, no put into it."""
+        plan = copy.copy(self)
+        plan._visits = [v._replace(early=[]) if v.inst.name == component else v for v in self._visits]
+        plan._late = [p for p in self._late if p.inst.name != component]
         return plan
 
     def exchange(self, time: float) -> None:

@@ -6,10 +6,11 @@ import json
 
 import numpy as np
 import pytest
+from probe import build_probe_fmu
 from systems_for_tests import loop_system
 
 from orchestrator.errors import CosimError, FmuCallError
-from orchestrator.execution import Execution, RunSettings, simulate
+from orchestrator.execution import Execution, RunSettings, run_system, simulate
 from orchestrator.observers import output_observers
 from orchestrator.ssp import read_ssd, write_ssd
 
@@ -94,6 +95,22 @@ def test_a_discard_of_a_slow_component_stops_with_its_reason(tmp_path, blocks):
     with pytest.raises(FmuCallError, match="steps every 2 base steps is not retried") as info:
         simulate(path, component_steps={"integrator": 2 * H})
     assert info.value.component == "integrator" and info.value.time == pytest.approx(1.4)
+
+
+def test_the_last_row_after_an_fmu_stops_holds_the_inputs_from_a_source_between_its_points(tmp_path):
+    # Probes: A.p_out (5.0) and A.label -> B.r_in, B.s_in; A steps every 2 base steps; C asks to stop at the
+    # end of the step to 0.3 s, between A's points 0.2 and 0.4. The last row at 0.3 s is exchanged after C
+    # stopped: B's inputs there must hold A's values from 0.2 s, as at every other point.
+    probe = build_probe_fmu(tmp_path)
+    path = tmp_path / "stop.ssd"
+    write_ssd(path, "stop", {"A": str(probe), "B": str(probe), "C": str(probe)},
+              [("A", "p_out", "B", "r_in"), ("A", "label", "B", "s_in")],
+              {"A": {"p": 5.0}, "C": {"terminate_at": 0.3}}, stop_time=1.0, step_size=H)  # fmt: skip
+    settings = RunSettings(record=("B.r_out", "B.s_out"), component_steps={"A": 2 * H})
+    run = run_system(path, settings=settings)
+    assert run.status == "terminated" and list(run.results["time"]) == pytest.approx([0.0, 0.1, 0.2, 0.3])
+    assert list(run.results["B.r_out"]) == [5.0] * 4
+    assert list(run.results["B.s_out"]) == ["step 0", "step 0", "step 1", "step 1"]  # A's count at 0, 0.2 s
 
 
 def test_component_steps_come_from_the_system_file_and_the_settings_win(tmp_path, blocks):
