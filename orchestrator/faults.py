@@ -7,8 +7,10 @@ Retry (``fmi2Discard``: "I could not complete this step"), a wrapper around an a
     t_n is then retried: every FMU goes back to the last checkpoint, the steps up to t_n are replayed
     exactly (FMUs are deterministic functions of their state and inputs), and the step from t_n is
     done in 2, 4, ... 2^k equal sub-steps, with values exchanged at each, until it passes. The sub-step
-    points are not recorded; everything in between and after is as without the failure. Otherwise the
-    run stops cleanly with the Discard as its error.
+    points are not recorded; everything in between and after is as without the failure. An FMU that asks
+    to end the run in a sub-step ends it as ``terminated``, as it would in a step of its own (with a last
+    row only if it stopped at the base step's end). Otherwise the run stops cleanly with the Discard as its
+    error.
 
 Watchdog (``step_timeout``): the guard of every FMI call
     Every call into an FMU goes through a *call guard*: :data:`NO_GUARD` (calls run as they are) or a
@@ -47,6 +49,7 @@ from .errors import FmuCallError, StepTimeoutError
 from .status import DISCARD
 
 if TYPE_CHECKING:  # orchestrator.fmu imports the call guard from here
+    from .algorithms import StepRefused
     from .fmu import FmuInstance
 
 
@@ -250,12 +253,13 @@ class RetryOnDiscard:
                 + inst.recent_messages(),
                 status=DISCARD, function="fmi2DoStep", file=inst.archive.path, component=inst.name, time=t,
             )  # fmt: skip
-        halvings = self._retry(t, h, t_next, refused.instance)
+        halvings, ended = self._retry(t, h, t_next, refused.instance)
         self.retries.append({"time": t, "component": refused.instance.name, "sub_steps": 2**halvings})
-        return None
+        return ended
 
-    def _retry(self, t_n: float, h: float, t_next: float, discarding: FmuInstance) -> int:
-        """Bring every FMU from t_n to t_n + h after ``discarding`` refused the step; return the halvings used."""
+    def _retry(self, t_n: float, h: float, t_next: float, discarding: FmuInstance) -> tuple[int, StepRefused | None]:
+        """Bring every FMU from t_n to t_n + h after ``discarding`` refused the step; return the halvings used,
+        and the refusal of an FMU that asked to end the run in a sub-step (else None)."""
         self._restore(self.checkpoint)
         for t, step, t_next in self.since:  # replay to t_n, exactly as it went the first time
             refused = self.inner.do_step(t, step, t_next)
@@ -273,13 +277,18 @@ class RetryOnDiscard:
                 sub = h / parts
                 for j in range(parts):
                     ts = t_n + j * sub
-                    refused = self.inner.do_step(ts, sub, t_n + (j + 1) * sub if j + 1 < parts else t_next)
+                    last = j + 1 == parts
+                    refused = self.inner.do_step(ts, sub, t_next if last else t_n + (j + 1) * sub)
                     if refused is not None:
+                        if refused.terminated:
+                            # An FMU asks to end the run: a clean end, not a Discard to retry. The run records
+                            # a last row only for values exchanged at the base point t_next, not a sub-step's.
+                            return k, refused._replace(completed=refused.completed and last)
                         discarding = refused.instance
                         break
                 else:
                     self.force = True
-                    return k
+                    return k, None
                 self._restore(at_n)
         finally:
             self._free(at_n)

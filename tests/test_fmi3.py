@@ -120,6 +120,26 @@ def test_an_fmi3_fmu_that_stops_inside_a_step_ends_the_run_at_the_last_common_po
     assert "terminate_at reached inside the step" in execution.terminated["message"]
 
 
+@pytest.mark.parametrize("terminate_at, rows", [(0.32, 4), (0.4, 5)])
+def test_an_fmu_that_asks_to_stop_inside_a_retried_step_ends_the_run_terminated_not_failed(
+    tmp_path, fmi3, terminate_at, rows
+):
+    # A (x = 1, its input open) discards every step longer than 0.03 s ending after 0.3 s, so the step from
+    # 0.3 s is retried in sub-steps of 0.025 s; B (x' = A.x) asks to stop in one of them: inside it (0.32 s:
+    # the run ends at 0.3 s, the last point every FMU completed) or at the base step's end (0.4 s: a last row).
+    path = tmp_path / "stop.ssd"
+    write_ssd(path, "stop", {"A": str(fmi3), "B": str(fmi3)}, [("A", "x", "B", "u")],
+              {"A": {"discard_at": 0.3, "max_step": 0.03}, "B": {"terminate_at": terminate_at}}, stop_time=1.0,
+              step_size=H)  # fmt: skip
+    execution = Execution(path, RunSettings(record=("B.x",)))
+    summary = execution.run()
+    assert summary.status == "terminated" and summary.error is None
+    assert summary.time == pytest.approx(H * (rows - 1)) and summary.steps == rows - 1
+    assert execution.terminated["component"] == "B"
+    assert execution.terminated["last_successful_time"] == pytest.approx(terminate_at)
+    assert execution.retries[-1] == {"time": pytest.approx(0.3), "component": "A", "sub_steps": 4}
+
+
 @pytest.mark.parametrize(
     "variable, what",
     [
