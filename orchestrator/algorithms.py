@@ -98,13 +98,13 @@ class Algorithm(Protocol):
 
 
 class Stepper(NamedTuple):
-    """One FMU's doStep as the stepping loop calls it: ``step(*args)``; ``span`` is its own step when it
-    steps slower than the base step (multirate), else None (it takes the step it is given)."""
+    """One FMU's doStep as the stepping loop calls it: ``step(*args)``; ``function`` names it for the watchdog
+    and errors (fmi2DoStep or fmi3DoStep), made once, not at every step."""
 
     inst: FmuInstance
     step: Any  # bare fmi2DoStep (or the FMI 3.0 instance's wrapper with the same signature)
     args: tuple  # ctypes objects (FmuInstance.step_call): the handle, the algorithm's t and h, fmi2True
-    span: float | None = None
+    function: str
 
 
 class FixedStep:
@@ -140,7 +140,8 @@ class FixedStep:
         self.plan = self.exchange_plan(wiring, instances, record, file)
         self.plan.watchdog = self.watchdog
         self.row = self.plan.row
-        self._steppers = [Stepper(instances[c], *instances[c].step_call(self._t, self._h)) for c in wiring.components]
+        self._steppers = [Stepper(instances[c], *instances[c].step_call(self._t, self._h), instances[c].fmi + "DoStep")
+                          for c in wiring.components]  # fmt: skip
         if self.decimation:
             self._setup_multirate(wiring)
 
@@ -163,8 +164,8 @@ class FixedStep:
                     return self._refused(inst, t, h, t_next, status, self._steppers)
             self.plan.exchange(t_next)
             return None
-        for inst, step, args, _ in self._steppers:
-            watchdog.arm(inst, t, inst.fmi + "DoStep")
+        for inst, step, args, function in self._steppers:
+            watchdog.arm(inst, t, function)
             status = step(*args)
             watchdog.disarm()
             if status & NOT_OK:
@@ -209,7 +210,7 @@ class FixedStep:
     def _slow(stepper: Stepper, span: float) -> Stepper:
         """A stepper that always takes its own step ``span`` (a c_double of its own in its arguments)."""
         step, args = stepper.inst.step_call(stepper.args[1], ctypes.c_double(span))
-        return Stepper(stepper.inst, step, args, span)
+        return Stepper(stepper.inst, step, args, stepper.function)
 
     def _index(self, t: float) -> int | None:
         """n if ``t`` is the base point t0 + n h, else None (a sub-step point of a retried step)."""
@@ -233,9 +234,9 @@ class FixedStep:
         self._t.value = t
         self._h.value = h
         watchdog = self.watchdog
-        for inst, step, args, _ in due:
+        for inst, step, args, function in due:
             if watchdog is not None:
-                watchdog.arm(inst, t, inst.fmi + "DoStep")
+                watchdog.arm(inst, t, function)
             status = step(*args)
             if watchdog is not None:
                 watchdog.disarm()
@@ -255,13 +256,13 @@ class FixedStep:
             return StepRefused(inst, t, False, None)
         last = inst.last_successful_time()
         position = next(k for k, other in enumerate(steppers) if other.inst is inst)
-        for other, step, args, _ in steppers[position + 1 :]:  # the others finish this step (t and h are set)
-            status = other.guard.call(other, other.fmi + "DoStep", step, *args)
+        for other, step, args, function in steppers[position + 1 :]:  # the others finish this step (t, h are set)
+            status = other.guard.call(other, function, step, *args)
             if status & NOT_OK:
                 other.time = t
                 if status == DISCARD and other.terminated():
                     return StepRefused(inst, t, True, last)
-                raise other.fail(other.fmi + "DoStep", status)
+                raise other.fail(function, status)
         if last is None or abs(last - t_next) > 1e-9 * max(1.0, abs(t_next)):
             return StepRefused(inst, t, True, last)
         # The plan of the run itself, not a new one: its destination buffers hold every source's latest value,

@@ -36,13 +36,12 @@ from typing import Any
 
 from .algorithms import ALGORITHMS, DEFAULT_ALGORITHM, StepRefused
 from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
-from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, StopRequest, Watchdog
+from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, StopRequest, Watchdog, discard_error
 from .fmu import FmuArchive, FmuInstance, open_instance
 from .limits import DEFAULT_MAX_STEPS, EXIT_STUCK  # noqa: F401 (EXIT_STUCK re-exported)
 from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
 from .recording import select_columns, unmatched_text
 from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv, single_fmu_system, value_type
-from .status import DISCARD
 from .wiring import Wiring, resolve
 
 DEFAULT_STEP = 0.01
@@ -477,10 +476,9 @@ class Execution:
                 "message": inst.recent_messages().removeprefix(": ") or None,
             }
             return
-        raise FmuCallError(
-            "fmi2DoStep returned Discard (the FMU could not complete the step) and the step cannot be retried: "
+        raise discard_error(
+            inst, refused.time, "(the FMU could not complete the step) and the step cannot be retried: "
             f"{no_retry}" + inst.recent_messages(),
-            status=DISCARD, function="fmi2DoStep", file=inst.archive.path, component=inst.name, time=refused.time,
         )  # fmt: skip
 
     def _abandon(self, error: CosimError) -> None:

@@ -91,7 +91,7 @@ class Watchdog(CallGuard, threading.Thread):
         self.fired: StepTimeoutError | None = None
         self._halt = threading.Event()
 
-    def arm(self, inst, t: float | None, function: str = "fmi2DoStep") -> None:
+    def arm(self, inst, t: float | None, function: str) -> None:
         # The deadline first: a poll between the two writes must not see a new call with an old deadline.
         self.deadline = time.monotonic() + self.limit
         self.current = (inst, t, function)
@@ -247,11 +247,9 @@ class RetryOnDiscard:
         factor = getattr(self.inner, "decimation", {}).get(refused.instance.name, 1)
         if factor > 1:
             inst = refused.instance
-            raise FmuCallError(
-                f"fmi2DoStep returned Discard for the step from t = {t:.9g} s; a component that steps every "
-                f"{factor} base steps is not retried in smaller steps (its step is fixed by its rate)"
-                + inst.recent_messages(),
-                status=DISCARD, function="fmi2DoStep", file=inst.archive.path, component=inst.name, time=t,
+            raise discard_error(
+                inst, t, f"for the step from t = {t:.9g} s; a component that steps every {factor} base steps is not "
+                "retried in smaller steps (its step is fixed by its rate)" + inst.recent_messages(),
             )  # fmt: skip
         halvings, ended = self._retry(t, h, t_next, refused.instance)
         self.retries.append({"time": t, "component": refused.instance.name, "sub_steps": 2**halvings})
@@ -264,11 +262,9 @@ class RetryOnDiscard:
         for t, step, t_next in self.since:  # replay to t_n, exactly as it went the first time
             refused = self.inner.do_step(t, step, t_next)
             if refused is not None:
-                raise FmuCallError(
-                    "fmi2DoStep returned Discard while replaying steps it had completed before: the FMU is "
-                    "not deterministic, so the step cannot be retried",
-                    status=DISCARD, function="fmi2DoStep", file=refused.instance.archive.path,
-                    component=refused.instance.name, time=t,
+                raise discard_error(
+                    refused.instance, t, "while replaying steps it had completed before: the FMU is not "
+                    "deterministic, so the step cannot be retried",
                 )  # fmt: skip
         at_n = self._save()
         try:
@@ -292,8 +288,15 @@ class RetryOnDiscard:
                 self._restore(at_n)
         finally:
             self._free(at_n)
-        raise FmuCallError(
-            f"fmi2DoStep returned Discard for the step from t = {t_n:.9g} s even in {2**self.max_halvings} "
-            f"sub-steps of {h / 2**self.max_halvings:.3g} s" + discarding.recent_messages(),
-            status=DISCARD, function="fmi2DoStep", file=discarding.archive.path, component=discarding.name, time=t_n,
+        raise discard_error(
+            discarding, t_n, f"for the step from t = {t_n:.9g} s even in {2**self.max_halvings} sub-steps of "
+            f"{h / 2**self.max_halvings:.3g} s" + discarding.recent_messages(),
         )  # fmt: skip
+
+
+def discard_error(inst: FmuInstance, t: float, why: str) -> FmuCallError:
+    """The error of a doStep of ``inst`` from ``t`` that returned Discard and is not retried: "<fmi2 or
+    fmi3>DoStep returned Discard <why>"."""
+    function = inst.fmi + "DoStep"
+    return FmuCallError(f"{function} returned Discard {why}", status=DISCARD, function=function,
+                        file=inst.archive.path, component=inst.name, time=t)  # fmt: skip

@@ -10,7 +10,7 @@ import pytest
 from fmi3_block import build_fmi3_block
 from probe import build_probe_fmu
 
-from orchestrator.errors import FmuLoadError
+from orchestrator.errors import FmuCallError, FmuLoadError
 from orchestrator.execution import Execution, RunSettings, simulate
 from orchestrator.observers import output_observers
 from orchestrator.ssp import write_ssd
@@ -118,6 +118,23 @@ def test_an_fmi3_fmu_that_stops_inside_a_step_ends_the_run_at_the_last_common_po
     assert summary.status == "terminated" and summary.time == pytest.approx(1.0)
     assert execution.terminated["last_successful_time"] == pytest.approx(1.05)
     assert "terminate_at reached inside the step" in execution.terminated["message"]
+
+
+@pytest.mark.parametrize(
+    "settings, says",
+    [
+        ({"on_discard": "stop"}, "(the FMU could not complete the step) and the step cannot be retried"),
+        ({"max_halvings": 1}, "for the step from t = 1.4 s even in 2 sub-steps"),
+        ({"component_steps": {"block": 2 * H}}, "for the step from t = 1.4 s; a component that steps every 2"),
+    ],
+)
+def test_a_discard_of_an_fmi3_fmu_that_is_not_retried_names_fmi3dostep(tmp_path, fmi3, blocks, settings, says):
+    path = mixed_loop(tmp_path / "discard.ssd", fmi3, blocks, tmp_path, block={"discard_at": 1.45, "max_step": 0.03})
+    with pytest.raises(FmuCallError) as info:
+        Execution(path, RunSettings(**settings)).run()
+    e = info.value
+    assert e.function == "fmi3DoStep" and e.message.startswith("fmi3DoStep returned Discard " + says)
+    assert e.component == "block" and e.time == pytest.approx(1.4)
 
 
 @pytest.mark.parametrize("terminate_at, rows", [(0.32, 4), (0.4, 5)])
