@@ -286,9 +286,4 @@ class ExchangePlan:
                 )
 
 
-def record_kinds(instances: Mapping[str, FmuInstance], record: Sequence[tuple[str, str]]) -> list[str]:
-    """The FMI type (Real, Integer, Enumeration, Boolean, String) of each recorded column."""
-    return [instances[c].variables[v].type for c, v in record]
-
-
-__all__ = ["ExchangePlan", "Wiring", "record_kinds"]
+__all__ = ["ExchangePlan", "Wiring"]

@@ -402,8 +402,6 @@ class Execution:
                             status["error"] = error.as_dict()
                         else:
                             status["notes"].append(f"{type(obs).__name__} could not finish: {text}")
-                if isinstance(algorithm, RetryOnDiscard):
-                    algorithm.close()
                 self.close()
                 if watchdog is not None:
                     watchdog.stop()

@@ -176,7 +176,8 @@ class StopRequest:
 
 class RetryOnDiscard:
     """An algorithm that retries a discarded step from a rolled-back state (module docstring): a wrapper
-    with the algorithm protocol of :mod:`orchestrator.algorithms` around another algorithm."""
+    around another algorithm of :mod:`orchestrator.algorithms`, made once that one is set up and initialized,
+    so it has the protocol's ``start``, ``do_step`` and ``row`` (and ``close``, which frees its checkpoint)."""
 
     def __init__(self, inner, instances: Sequence[FmuInstance], every: int, max_halvings: int) -> None:
         self.inner = inner
@@ -203,12 +204,6 @@ class RetryOnDiscard:
     @property
     def row(self):
         return self.inner.row
-
-    def setup(self, *args, **kwargs) -> None:
-        self.inner.setup(*args, **kwargs)
-
-    def initialize(self, t0: float) -> None:
-        self.inner.initialize(t0)
 
     def start(self, t0: float) -> None:
         self.inner.start(t0)
