@@ -489,10 +489,7 @@ class Execution:
                 obs.finish(status)
             except Exception as exc:
                 print(f"warning: observer {type(obs).__name__} failed to finish: {exc}", file=sys.stderr)
-        shared = {id(a) for a in self._shared_archives.values()}
-        for archive in set(self.archives.values()):
-            if id(archive) not in shared:
-                archive.close()
+        self._close_archives()
         print(f"error: {error}", file=sys.stderr, flush=True)
         os._exit(EXIT_STUCK)
 
@@ -507,6 +504,10 @@ class Execution:
                 except CosimError:
                     pass  # the run's own outcome is already decided; freeing comes next either way
             inst.free()
+        self._close_archives()
+
+    def _close_archives(self) -> None:
+        """Remove the extracted FMUs of the archives this execution opened (not those the caller shared)."""
         shared = {id(a) for a in self._shared_archives.values()}
         for archive in set(self.archives.values()):
             if id(archive) not in shared:
