@@ -64,7 +64,6 @@ from __future__ import annotations
 import ctypes
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import replace
 from typing import Any, NamedTuple, Protocol
 
 from .exchange import ExchangePlan
@@ -99,13 +98,13 @@ class Algorithm(Protocol):
 
 
 class Stepper(NamedTuple):
-    """One FMU's doStep as the stepping loop calls it: ``step(*args)``; ``span`` is its own step when it
-    steps slower than the base step (multirate), else None (it takes the step it is given)."""
+    """One FMU's doStep as the stepping loop calls it: ``step(*args)``; ``function`` names it for the watchdog
+    and errors (fmi2DoStep or fmi3DoStep), made once, not at every step."""
 
     inst: FmuInstance
     step: Any  # bare fmi2DoStep (or the FMI 3.0 instance's wrapper with the same signature)
     args: tuple  # ctypes objects (FmuInstance.step_call): the handle, the algorithm's t and h, fmi2True
-    span: float | None = None
+    function: str
 
 
 class FixedStep:
@@ -133,8 +132,7 @@ class FixedStep:
         # once for all FMUs (the bare doStep takes ctypes objects, not floats).
         self._t, self._h = ctypes.c_double(), ctypes.c_double()
 
-    def exchange_plan(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file,
-                      row: list | None = None) -> ExchangePlan:  # fmt: skip
+    def exchange_plan(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file) -> ExchangePlan:
         raise NotImplementedError
 
     def setup(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record: Sequence[tuple[str, str]],
@@ -142,8 +140,8 @@ class FixedStep:
         self.plan = self.exchange_plan(wiring, instances, record, file)
         self.plan.watchdog = self.watchdog
         self.row = self.plan.row
-        self._setup = (wiring, instances, record, file)
-        self._steppers = [Stepper(instances[c], *instances[c].step_call(self._t, self._h)) for c in wiring.components]
+        self._steppers = [Stepper(instances[c], *instances[c].step_call(self._t, self._h), instances[c].fmi + "DoStep")
+                          for c in wiring.components]  # fmt: skip
         if self.decimation:
             self._setup_multirate(wiring)
 
@@ -166,8 +164,8 @@ class FixedStep:
                     return self._refused(inst, t, h, t_next, status, self._steppers)
             self.plan.exchange(t_next)
             return None
-        for inst, step, args, _ in self._steppers:
-            watchdog.arm(inst, t, inst.fmi + "DoStep")
+        for inst, step, args, function in self._steppers:
+            watchdog.arm(inst, t, function)
             status = step(*args)
             watchdog.disarm()
             if status & NOT_OK:
@@ -188,6 +186,8 @@ class FixedStep:
             if active not in plans:
                 plans[active] = self.plan if len(active) == len(factor) else self.plan.restricted(active)
             return plans[active]
+
+        self._plan_for = plan_for  # the plan at a point that only some components reached (a last row's too)
 
         def at(r: int) -> frozenset[str]:  # the components at base point n with n = r (mod period)
             return frozenset(c for c in wiring.components if r % factor[c] == 0)
@@ -210,7 +210,7 @@ class FixedStep:
     def _slow(stepper: Stepper, span: float) -> Stepper:
         """A stepper that always takes its own step ``span`` (a c_double of its own in its arguments)."""
         step, args = stepper.inst.step_call(stepper.args[1], ctypes.c_double(span))
-        return Stepper(stepper.inst, step, args, span)
+        return Stepper(stepper.inst, step, args, stepper.function)
 
     def _index(self, t: float) -> int | None:
         """n if ``t`` is the base point t0 + n h, else None (a sub-step point of a retried step)."""
@@ -234,9 +234,9 @@ class FixedStep:
         self._t.value = t
         self._h.value = h
         watchdog = self.watchdog
-        for inst, step, args, _ in due:
+        for inst, step, args, function in due:
             if watchdog is not None:
-                watchdog.arm(inst, t, inst.fmi + "DoStep")
+                watchdog.arm(inst, t, function)
             status = step(*args)
             if watchdog is not None:
                 watchdog.disarm()
@@ -256,22 +256,19 @@ class FixedStep:
             return StepRefused(inst, t, False, None)
         last = inst.last_successful_time()
         position = next(k for k, other in enumerate(steppers) if other.inst is inst)
-        for other, step, args, _ in steppers[position + 1 :]:  # the others finish this step (t and h are set)
-            status = other.guard.call(other, other.fmi + "DoStep", step, *args)
+        for other, step, args, function in steppers[position + 1 :]:  # the others finish this step (t, h are set)
+            status = other.guard.call(other, function, step, *args)
             if status & NOT_OK:
                 other.time = t
                 if status == DISCARD and other.terminated():
                     return StepRefused(inst, t, True, last)
-                raise other.fail(other.fmi + "DoStep", status)
+                raise other.fail(function, status)
         if last is None or abs(last - t_next) > 1e-9 * max(1.0, abs(t_next)):
             return StepRefused(inst, t, True, last)
-        wiring, instances, record, file = self._setup
-        into_stopped = [link for link in wiring.links if link.dst == inst.name]
-        final = replace(wiring, links=[link for link in wiring.links if link not in into_stopped])
-        plan = self.exchange_plan(final, instances, record, file, row=self.row)
-        plan.watchdog = self.watchdog
+        # The plan of the run itself, not a new one: its destination buffers hold every source's latest value,
+        # which an input of a multirate component at t_next takes from a source that is not at t_next.
         active = self.active_at(t_next)
-        (plan if active is None else plan.restricted(active)).exchange(t_next)
+        (self.plan if active is None else self._plan_for(active)).without_inputs_of(inst.name).exchange(t_next)
         return StepRefused(inst, t, True, last, completed=True)
 
 
@@ -280,13 +277,13 @@ class GaussSeidel(FixedStep):
 
     name = "gauss-seidel"
 
-    def exchange_plan(self, wiring, instances, record, file, row=None) -> ExchangePlan:
+    def exchange_plan(self, wiring, instances, record, file) -> ExchangePlan:
         order = wiring.dependency_order(file)
         rank = {c: i for i, c in enumerate(order)}
         # Every input whose source comes earlier is set before the component's outputs are read: required
         # for the feedthrough ones, and for the rest it saves a second call (and a needless recomputation).
         early = {(link.dst, link.dst_var) for link in wiring.links if rank[link.src] < rank[link.dst]}
-        return ExchangePlan(wiring, instances, order, early, record, row)
+        return ExchangePlan(wiring, instances, order, early, record)
 
 
 class Jacobi(FixedStep):
@@ -294,8 +291,8 @@ class Jacobi(FixedStep):
 
     name = "jacobi"
 
-    def exchange_plan(self, wiring, instances, record, file, row=None) -> ExchangePlan:
-        return ExchangePlan(wiring, instances, wiring.components, set(), record, row)
+    def exchange_plan(self, wiring, instances, record, file) -> ExchangePlan:
+        return ExchangePlan(wiring, instances, wiring.components, set(), record)
 
 
 ALGORITHMS: dict[str, type[FixedStep]] = {GaussSeidel.name: GaussSeidel, Jacobi.name: Jacobi}

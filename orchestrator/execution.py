@@ -36,13 +36,12 @@ from typing import Any
 
 from .algorithms import ALGORITHMS, DEFAULT_ALGORITHM, StepRefused
 from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
-from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, StopRequest, Watchdog
+from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, StopRequest, Watchdog, discard_error
 from .fmu import FmuArchive, FmuInstance, open_instance
 from .limits import DEFAULT_MAX_STEPS, EXIT_STUCK  # noqa: F401 (EXIT_STUCK re-exported)
 from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
 from .recording import select_columns, unmatched_text
 from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv, single_fmu_system, value_type
-from .status import DISCARD
 from .wiring import Wiring, resolve
 
 DEFAULT_STEP = 0.01
@@ -403,8 +402,6 @@ class Execution:
                             status["error"] = error.as_dict()
                         else:
                             status["notes"].append(f"{type(obs).__name__} could not finish: {text}")
-                if isinstance(algorithm, RetryOnDiscard):
-                    algorithm.close()
                 self.close()
                 if watchdog is not None:
                     watchdog.stop()
@@ -477,10 +474,9 @@ class Execution:
                 "message": inst.recent_messages().removeprefix(": ") or None,
             }
             return
-        raise FmuCallError(
-            "fmi2DoStep returned Discard (the FMU could not complete the step) and the step cannot be retried: "
+        raise discard_error(
+            inst, refused.time, "(the FMU could not complete the step) and the step cannot be retried: "
             f"{no_retry}" + inst.recent_messages(),
-            status=DISCARD, function="fmi2DoStep", file=inst.archive.path, component=inst.name, time=refused.time,
         )  # fmt: skip
 
     def _abandon(self, error: CosimError) -> None:
@@ -493,10 +489,7 @@ class Execution:
                 obs.finish(status)
             except Exception as exc:
                 print(f"warning: observer {type(obs).__name__} failed to finish: {exc}", file=sys.stderr)
-        shared = {id(a) for a in self._shared_archives.values()}
-        for archive in set(self.archives.values()):
-            if id(archive) not in shared:
-                archive.close()
+        self._close_archives()
         print(f"error: {error}", file=sys.stderr, flush=True)
         os._exit(EXIT_STUCK)
 
@@ -511,6 +504,10 @@ class Execution:
                 except CosimError:
                     pass  # the run's own outcome is already decided; freeing comes next either way
             inst.free()
+        self._close_archives()
+
+    def _close_archives(self) -> None:
+        """Remove the extracted FMUs of the archives this execution opened (not those the caller shared)."""
         shared = {id(a) for a in self._shared_archives.values()}
         for archive in set(self.archives.values()):
             if id(archive) not in shared:

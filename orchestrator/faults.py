@@ -7,8 +7,10 @@ Retry (``fmi2Discard``: "I could not complete this step"), a wrapper around an a
     t_n is then retried: every FMU goes back to the last checkpoint, the steps up to t_n are replayed
     exactly (FMUs are deterministic functions of their state and inputs), and the step from t_n is
     done in 2, 4, ... 2^k equal sub-steps, with values exchanged at each, until it passes. The sub-step
-    points are not recorded; everything in between and after is as without the failure. Otherwise the
-    run stops cleanly with the Discard as its error.
+    points are not recorded; everything in between and after is as without the failure. An FMU that asks
+    to end the run in a sub-step ends it as ``terminated``, as it would in a step of its own (with a last
+    row only if it stopped at the base step's end). Otherwise the run stops cleanly with the Discard as its
+    error.
 
 Watchdog (``step_timeout``): the guard of every FMI call
     Every call into an FMU goes through a *call guard*: :data:`NO_GUARD` (calls run as they are) or a
@@ -47,6 +49,7 @@ from .errors import FmuCallError, StepTimeoutError
 from .status import DISCARD
 
 if TYPE_CHECKING:  # orchestrator.fmu imports the call guard from here
+    from .algorithms import StepRefused
     from .fmu import FmuInstance
 
 
@@ -88,7 +91,7 @@ class Watchdog(CallGuard, threading.Thread):
         self.fired: StepTimeoutError | None = None
         self._halt = threading.Event()
 
-    def arm(self, inst, t: float | None, function: str = "fmi2DoStep") -> None:
+    def arm(self, inst, t: float | None, function: str) -> None:
         # The deadline first: a poll between the two writes must not see a new call with an old deadline.
         self.deadline = time.monotonic() + self.limit
         self.current = (inst, t, function)
@@ -173,7 +176,8 @@ class StopRequest:
 
 class RetryOnDiscard:
     """An algorithm that retries a discarded step from a rolled-back state (module docstring): a wrapper
-    with the algorithm protocol of :mod:`orchestrator.algorithms` around another algorithm."""
+    around another algorithm of :mod:`orchestrator.algorithms`, made once that one is set up and initialized,
+    so it has the protocol's ``start``, ``do_step`` and ``row`` (and ``close``, which frees its checkpoint)."""
 
     def __init__(self, inner, instances: Sequence[FmuInstance], every: int, max_halvings: int) -> None:
         self.inner = inner
@@ -200,12 +204,6 @@ class RetryOnDiscard:
     @property
     def row(self):
         return self.inner.row
-
-    def setup(self, *args, **kwargs) -> None:
-        self.inner.setup(*args, **kwargs)
-
-    def initialize(self, t0: float) -> None:
-        self.inner.initialize(t0)
 
     def start(self, t0: float) -> None:
         self.inner.start(t0)
@@ -244,27 +242,24 @@ class RetryOnDiscard:
         factor = getattr(self.inner, "decimation", {}).get(refused.instance.name, 1)
         if factor > 1:
             inst = refused.instance
-            raise FmuCallError(
-                f"fmi2DoStep returned Discard for the step from t = {t:.9g} s; a component that steps every "
-                f"{factor} base steps is not retried in smaller steps (its step is fixed by its rate)"
-                + inst.recent_messages(),
-                status=DISCARD, function="fmi2DoStep", file=inst.archive.path, component=inst.name, time=t,
+            raise discard_error(
+                inst, t, f"for the step from t = {t:.9g} s; a component that steps every {factor} base steps is not "
+                "retried in smaller steps (its step is fixed by its rate)" + inst.recent_messages(),
             )  # fmt: skip
-        halvings = self._retry(t, h, t_next, refused.instance)
+        halvings, ended = self._retry(t, h, t_next, refused.instance)
         self.retries.append({"time": t, "component": refused.instance.name, "sub_steps": 2**halvings})
-        return None
+        return ended
 
-    def _retry(self, t_n: float, h: float, t_next: float, discarding: FmuInstance) -> int:
-        """Bring every FMU from t_n to t_n + h after ``discarding`` refused the step; return the halvings used."""
+    def _retry(self, t_n: float, h: float, t_next: float, discarding: FmuInstance) -> tuple[int, StepRefused | None]:
+        """Bring every FMU from t_n to t_n + h after ``discarding`` refused the step; return the halvings used,
+        and the refusal of an FMU that asked to end the run in a sub-step (else None)."""
         self._restore(self.checkpoint)
         for t, step, t_next in self.since:  # replay to t_n, exactly as it went the first time
             refused = self.inner.do_step(t, step, t_next)
             if refused is not None:
-                raise FmuCallError(
-                    "fmi2DoStep returned Discard while replaying steps it had completed before: the FMU is "
-                    "not deterministic, so the step cannot be retried",
-                    status=DISCARD, function="fmi2DoStep", file=refused.instance.archive.path,
-                    component=refused.instance.name, time=t,
+                raise discard_error(
+                    refused.instance, t, "while replaying steps it had completed before: the FMU is not "
+                    "deterministic, so the step cannot be retried",
                 )  # fmt: skip
         at_n = self._save()
         try:
@@ -273,18 +268,30 @@ class RetryOnDiscard:
                 sub = h / parts
                 for j in range(parts):
                     ts = t_n + j * sub
-                    refused = self.inner.do_step(ts, sub, t_n + (j + 1) * sub if j + 1 < parts else t_next)
+                    last = j + 1 == parts
+                    refused = self.inner.do_step(ts, sub, t_next if last else t_n + (j + 1) * sub)
                     if refused is not None:
+                        if refused.terminated:
+                            # An FMU asks to end the run: a clean end, not a Discard to retry. The run records
+                            # a last row only for values exchanged at the base point t_next, not a sub-step's.
+                            return k, refused._replace(completed=refused.completed and last)
                         discarding = refused.instance
                         break
                 else:
                     self.force = True
-                    return k
+                    return k, None
                 self._restore(at_n)
         finally:
             self._free(at_n)
-        raise FmuCallError(
-            f"fmi2DoStep returned Discard for the step from t = {t_n:.9g} s even in {2**self.max_halvings} "
-            f"sub-steps of {h / 2**self.max_halvings:.3g} s" + discarding.recent_messages(),
-            status=DISCARD, function="fmi2DoStep", file=discarding.archive.path, component=discarding.name, time=t_n,
+        raise discard_error(
+            discarding, t_n, f"for the step from t = {t_n:.9g} s even in {2**self.max_halvings} sub-steps of "
+            f"{h / 2**self.max_halvings:.3g} s" + discarding.recent_messages(),
         )  # fmt: skip
+
+
+def discard_error(inst: FmuInstance, t: float, why: str) -> FmuCallError:
+    """The error of a doStep of ``inst`` from ``t`` that returned Discard and is not retried: "<fmi2 or
+    fmi3>DoStep returned Discard <why>"."""
+    function = inst.fmi + "DoStep"
+    return FmuCallError(f"{function} returned Discard {why}", status=DISCARD, function=function,
+                        file=inst.archive.path, component=inst.name, time=t)  # fmt: skip
