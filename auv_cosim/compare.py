@@ -185,18 +185,16 @@ def _report(log, k: int, n: int, outcome: Outcome) -> None:
 
 
 def metric_rows(outcomes: Sequence[Outcome]) -> list[dict]:
-    """One row per (preset, scene, controller, quantity) with every metric (blank where not defined)."""
+    """One row per (preset, scene, controller, quantity) with every metric (blank where not defined); a run
+    without metrics (it failed or crashed before recording two points) keeps one row with its status and no
+    quantity, so that it is not missing from the table."""
     rows = []
     for outcome in outcomes:
         t = outcome.task
-        metrics = outcome.metrics
-        if metrics is None:
-            continue
-        for quantity, values in metrics.items():
-            row = {"preset": t.preset, "scene": t.scene, "controller": CONTROLLERS.get(t.controller, t.controller),
-                   "gains": t.gains, "status": outcome.status, "quantity": quantity}  # fmt: skip
-            row.update({m: values.get(m, "") for m in METRIC_COLUMNS})
-            rows.append(row)
+        run = {"preset": t.preset, "scene": t.scene, "controller": CONTROLLERS.get(t.controller, t.controller),
+               "gains": t.gains, "status": outcome.status}  # fmt: skip
+        for quantity, values in (outcome.metrics or {"": {}}).items():
+            rows.append({**run, "quantity": quantity, **{m: values.get(m, "") for m in METRIC_COLUMNS}})
     return rows
 
 
@@ -236,7 +234,6 @@ def summary_rows(rows: Sequence[dict]) -> list[dict]:
         entry = by_run.setdefault(key, {
             "preset": key[0], "scene": key[1], "controller": key[2], "status": row["status"],
             "gains": row["gains"] if row["gains"] == row["preset"] else f"{row['gains']} (no {row['preset']} preset)",
-            "sat": 0.0, "effort_force": 0.0, "effort_moment": 0.0, "chatter_force": 0.0, "chatter_moment": 0.0,
         })  # fmt: skip
         q = row["quantity"]
         if q in ("x", "y", "z"):
@@ -248,9 +245,9 @@ def summary_rows(rows: Sequence[dict]) -> list[dict]:
             entry["roll_rms"] = row["rmse"]
         if q.startswith("tau_"):
             kind = "force" if q[-1] in "uvw" else "moment"
-            entry["sat"] = max(entry["sat"], 100.0 * row["saturated_fraction"])
-            entry[f"effort_{kind}"] += row["effort"]
-            entry[f"chatter_{kind}"] += row["chattering"]
+            entry["sat"] = max(entry.get("sat", 0.0), 100.0 * row["saturated_fraction"])
+            entry[f"effort_{kind}"] = entry.get(f"effort_{kind}", 0.0) + row["effort"]
+            entry[f"chatter_{kind}"] = entry.get(f"chatter_{kind}", 0.0) + row["chattering"]
     return list(by_run.values())
 
 

@@ -128,3 +128,23 @@ def test_run_matrix_returns_the_outcomes_in_the_order_of_the_tasks(tmp_path, fmu
     tasks = make_tasks(tmp_path, scenes=(1, 2), controllers=("pid", "dlpid"), stop_time=0.5)
     outcomes = run_matrix(tasks, jobs=2, log=None)
     assert [(o.task.scene, o.task.controller) for o in outcomes] == [(t.scene, t.controller) for t in tasks]
+
+
+def test_a_run_that_failed_keeps_its_line_in_the_metrics_tables(tmp_path, fmu_paths):
+    """A run without metrics (here: a non-physical mass, refused at initialization) is one line of metrics.csv
+    and metrics.md with its status and nothing else, not missing from a table of one line per run, and not
+    shown with a 0 % time at the limit it never ran."""
+    from auv_cosim.compare import summary_rows
+
+    outcomes = compare(tmp_path, scenes=(1,), controllers=("pid",), stop_time=0.5, log=None, plots=False,
+                       parameters={"plant.m0": -1.0})  # fmt: skip
+    assert [o.status for o in outcomes] == ["failed"]
+    with open(tmp_path / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 1 and rows[0]["status"] == "failed" and rows[0]["controller"] == "PID"
+    assert {k: v for k, v in rows[0].items() if k not in ("preset", "scene", "controller", "gains", "status")} == {
+        k: "" for k in rows[0] if k not in ("preset", "scene", "controller", "gains", "status")}
+    (entry,) = summary_rows(rows)
+    assert entry["status"] == "failed" and "sat" not in entry and "iae" not in entry
+    table = (tmp_path / "metrics.md").read_text().splitlines()
+    assert any(line.startswith("| paper | 1 | PID | paper | failed |") for line in table)
