@@ -184,6 +184,10 @@ def _report(log, k: int, n: int, outcome: Outcome) -> None:
     log(line)
 
 
+RUN_COLUMNS = ("preset", "scene", "controller", "gains", "status", "quantity")
+"""The columns of metrics.csv that say which run and quantity a row is of; the others are metrics."""
+
+
 def metric_rows(outcomes: Sequence[Outcome]) -> list[dict]:
     """One row per (preset, scene, controller, quantity) with every metric (blank where not defined); a run
     without metrics (it failed or crashed before recording two points) keeps one row with its status and no
@@ -202,7 +206,7 @@ def write_metrics(rows: Sequence[dict], out: Path) -> tuple[Path, Path]:
     from orchestrator.outputs import open_text, write_atomic
 
     csv_path, md_path = out / "metrics.csv", out / "metrics.md"
-    fields = ["preset", "scene", "controller", "gains", "status", "quantity", *METRIC_COLUMNS]
+    fields = [*RUN_COLUMNS, *METRIC_COLUMNS]
     with open_text(csv_path) as f:
         writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()

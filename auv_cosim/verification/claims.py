@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from auv_core.names import AXES
+from auv_cosim.compare import RUN_COLUMNS
 from auv_cosim.metrics import (
     ANGULAR_PER_METRE,
     CONVERGENCE_GRID,
@@ -87,7 +88,7 @@ def finite_or_none(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else float(value)
 
 
-NOT_METRICS = ("preset", "scene", "controller", "gains", "status", "quantity")
+NOT_METRICS = RUN_COLUMNS  # compare's own: a column it adds is never read as a metric
 
 
 def read_metrics_csv(path: str | Path) -> dict[tuple[str, int, str], dict[str, float]]:
