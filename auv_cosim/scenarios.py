@@ -23,6 +23,20 @@ hand-set ``tuned`` ones (docs/MODEL.md 7.1, 7.3) and ``auto``, each controller a
 tuning on Scene 1 (``auv-cosim tune studies/tune.toml``, docs/TUNING.md)."""
 
 
+def gains_run(controller: str, preset: str) -> str:
+    """The preset whose gains ``controller`` runs when a comparison asks for ``preset``: its own, else ``paper``
+    (the PID has no hand-set ``tuned`` gains), as :func:`preset_file` resolves the parameter sets."""
+    from auv_core.control.presets import available_presets
+
+    return preset if preset in available_presets(controller) else "paper"
+
+
+def paper_gains_note(preset: str) -> str:
+    """`` (PID: paper gains)`` for a preset some controllers lack, to go into a figure's title; else ``""``."""
+    lacking = [label for kind, label in CONTROLLERS.items() if gains_run(kind, preset) != preset]
+    return f" ({', '.join(lacking)}: paper gains)" if lacking else ""
+
+
 def system_file(controller: str, systems_dir: Path = SYSTEMS_DIR) -> Path:
     """The closed loop of Figure 6 with this controller: ``systems/<controller>.ssd``."""
     return systems_dir / f"{controller}.ssd"

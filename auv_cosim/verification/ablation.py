@@ -34,15 +34,15 @@ import numpy as np
 from auv_core.control.presets import controller_preset
 from auv_core.names import AXES, COORDINATES
 
-from ..scenarios import SCENES, Scenario
+from ..scenarios import CONTROLLERS, PRESETS, SCENES, Scenario, gains_run
 from .agreement import cosimulate
 
 ALIKE = (("controller.compensate_reaction_torque", True),)
 """The overrides that treat the three controllers alike: each compensates the reaction torque it models
 (by default only the DLISMC does)."""
 REACTION_TORQUE_MODES = ("propeller", "paper", "off")
-CONTROLLER_PRESETS = (("dlismc", "paper"), ("dlismc", "tuned"), ("dlismc", "auto"), ("pid", "paper"), ("pid", "auto"),
-                      ("dlpid", "paper"), ("dlpid", "tuned"), ("dlpid", "auto"))  # fmt: skip
+CONTROLLER_PRESETS = tuple((kind, preset) for kind in CONTROLLERS for preset in PRESETS
+                           if gains_run(kind, preset) == preset)  # fmt: skip
 """Every controller with each gain preset it has (PID has no ``tuned`` one)."""
 REACTION_TORQUE_CONTROLLERS = CONTROLLER_PRESETS
 MODEL_GROUPS = {

@@ -53,6 +53,7 @@ from auv_cosim.metrics import (
     tracks,
     wrap,
 )
+from auv_cosim.scenarios import CONTROLLERS, PRESETS, gains_run
 
 from . import paper_claims
 
@@ -505,9 +506,8 @@ def robustness_claims(ablation: Sequence[Mapping[str, Any]], runs, noise) -> lis
     return out
 
 
-PAIRINGS = {"paper": {"DLISMC": ("dlismc", "paper"), "PID": ("pid", "paper"), "DLPID": ("dlpid", "paper")},
-            "tuned": {"DLISMC": ("dlismc", "tuned"), "PID": ("pid", "paper"), "DLPID": ("dlpid", "tuned")},
-            "auto": {"DLISMC": ("dlismc", "auto"), "PID": ("pid", "auto"), "DLPID": ("dlpid", "auto")}}  # fmt: skip
+PAIRINGS = {preset: {label: (kind, gains_run(kind, preset)) for kind, label in CONTROLLERS.items()}
+            for preset in PRESETS}  # fmt: skip
 """Which runs the comparisons of a preset set pit against each other (PID has no hand-set ``tuned`` gains and
 runs its ``paper`` ones there; every controller has its ``auto`` gains)."""
 

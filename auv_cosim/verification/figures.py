@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from auv_cosim.plots import STYLE, save_figure  # noqa: E402
-from auv_cosim.scenarios import CONTROLLERS, PRESETS, SCENES  # noqa: E402
+from auv_cosim.scenarios import CONTROLLERS, PRESETS, SCENES, paper_gains_note  # noqa: E402
 
 DATA_DIR = "reproduction"
 
@@ -50,7 +50,7 @@ def roll_figures(ablation_results: Sequence[tuple], docs: Path) -> list[str]:
         for ax, preset in zip(axes, PRESETS, strict=True):
             ax.set_ylabel(r"$e_\phi$ [rad]")
             ax.set_title(f"Roll error under the propeller's reaction torque; Scene {scene}, {preset} presets"
-                         + (" (PID: paper gains)" if preset == "tuned" else ""), fontsize=9)  # fmt: skip
+                         + paper_gains_note(preset), fontsize=9)  # fmt: skip
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7, ncol=3, loc="upper right")
         axes[-1].set_xlabel("time [s]")
@@ -83,7 +83,7 @@ def chattering_figure(out: Path, docs: Path, stop_time: float) -> str:
         for row, axis in enumerate(("u", "q")):
             axes[row, col].set_ylabel(rf"$\tau_{axis}$ [{'N' if axis == 'u' else 'N m'}]")
             axes[row, col].grid(alpha=0.3)
-        axes[0, col].set_title(f"{preset} presets{' (PID: paper gains)' if preset == 'tuned' else ''}; Scene 1, "
+        axes[0, col].set_title(f"{preset} presets{paper_gains_note(preset)}; Scene 1, "
                                f"t in [{start:g}, {start + width:g}] s", fontsize=9)  # fmt: skip
         axes[0, col].legend(fontsize=7, loc="upper right")
         axes[-1, col].set_xlabel("time [s]")
