@@ -391,18 +391,39 @@ def single_fmu_system(fmu: str | Path) -> SystemDescription:
             experiment = Experiment(
                 number.get("startTime", 0.0), number.get("stopTime", SINGLE_FMU_STOP_TIME), number.get("stepSize")
             )
-        for var in root.iterfind("ModelVariables/ScalarVariable[@causality='input']"):
-            typed = next((c for c in var if c.tag in VALUE_TYPES and c.get("start") is not None), None)
-            if typed is not None:
-                key = f"{name}.{var.get('name')}"
-                text = typed.get("start")
-                value: Any = {"Real": float, "Integer": int, "Enumeration": int, "String": str}.get(
-                    typed.tag, lambda t: t.lower() in ("true", "1"))(text)  # fmt: skip
-                inputs[key] = ParameterValue(key, typed.tag, value, f"{path} (start value)", var.sourceline)
+        for var, kind, text in _input_starts(root):
+            key = f"{name}.{var.get('name')}"
+            value: Any = {"Real": float, "Integer": int, "Enumeration": int, "String": str}.get(
+                kind, lambda t: t.lower() in ("true", "1"))(text)  # fmt: skip
+            inputs[key] = ParameterValue(key, kind, value, f"{path} (start value)", var.sourceline)
     except (OSError, KeyError, ValueError, zipfile.BadZipFile, etree.XMLSyntaxError):
         pass
     component = Component(name=name, source=path, source_text=str(path), line=None)
     return SystemDescription(path, name, {name: component}, [], inputs, experiment)
+
+
+def _input_starts(root) -> list[tuple[Any, str, str]]:
+    """(element, FMI 2.0 type name, start text) of each input of a model description that has a start value:
+    FMI 2.0 ``ScalarVariable`` with a typed child; FMI 3.0 typed elements (``Float64`` -> ``Real``, by
+    :data:`orchestrator.fmu.FMI3_TYPES`), whose start is an attribute or, for a String, a ``Start`` child.
+    An FMI 3.0 input of another type, or an array, is left out here; the archive refuses it when the run loads it."""
+    if not root.get("fmiVersion", "").startswith("3"):
+        found = []
+        for var in root.iterfind("ModelVariables/ScalarVariable[@causality='input']"):
+            typed = next((c for c in var if c.tag in VALUE_TYPES and c.get("start") is not None), None)
+            if typed is not None:
+                found.append((var, typed.tag, typed.get("start")))
+        return found
+    from .fmu import FMI3_TYPES
+
+    found = []
+    for var in root.iterfind("ModelVariables/*[@causality='input']"):
+        start = var.get("start")
+        if start is None and var.tag == "String":
+            start = next((c.get("value") for c in var if c.tag == "Start"), None)
+        if var.tag in FMI3_TYPES and start is not None and not any(c.tag == "Dimension" for c in var):
+            found.append((var, FMI3_TYPES[var.tag], start))
+    return found
 
 
 def preset_parameter_set(system: str | Path, preset: str) -> Path:

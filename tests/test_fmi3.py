@@ -143,3 +143,16 @@ def test_an_fmi3_variable_of_a_type_fmi2_lacks_is_refused_naming_the_fmu_and_var
     err = info.value
     assert err.component == "block" and err.variable == name and err.file.endswith("Odd.fmu")
     assert what in err.message and "Float64, Int32, Boolean and String" in err.message
+
+
+def test_an_fmi3_fmu_runs_on_its_own_with_every_input_held_at_its_start_value(tmp_path, fmi3):
+    from orchestrator.results import read_run_info
+
+    out = tmp_path / "alone"
+    results = simulate(fmi3, out_dir=out, strict=True)  # strict: an input neither bound nor connected is refused
+    info = read_run_info(out)
+    assert info["status"] == "completed" and info["warnings"] == []
+    held = info["parameters"][fmi3.stem]
+    assert held["u"] == 0.0 and held["i_in"] == 0 and held["b_in"] is False and held["s_in"] == ""
+    # u = 0 holds x at x0 = 1 over the DefaultExperiment (0 to 1 s in steps of 0.1 s)
+    np.testing.assert_array_equal(results[f"{fmi3.stem}.x"], np.ones(11))
