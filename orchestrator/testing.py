@@ -1,8 +1,9 @@
 """Unit tests of one FMU in your own pytest: drive it with input time series, read its outputs, save and
 restore its state, and compare its results with a reference CSV within tolerances (docs/TESTING_FMUS.md).
 
-Any FMI 2.0 co-simulation FMU, whoever made it: the archive is checked as untrusted input and instantiated
-through the engine's own FMI layer (:class:`~orchestrator.fmu.FmuInstance`), so a failing call raises an
+Any FMI 2.0 or 3.0 co-simulation FMU, whoever made it: the archive is checked as untrusted input and
+instantiated through the engine's own FMI layer (:func:`~orchestrator.fmu.open_instance`: an
+:class:`~orchestrator.fmu.FmuInstance` or :class:`~orchestrator.fmu.Fmi3Instance`), so a failing call raises an
 :class:`~orchestrator.errors.FmuCallError` in the FMU's own words, naming the variable and the time::
 
     from orchestrator.testing import FmuUnderTest, assert_matches_reference
@@ -36,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from .errors import CosimError, did_you_mean
-from .fmu import FmuArchive, FmuInstance
+from .fmu import FmuArchive, open_instance
 from .observers import structured
 from .status import DISCARD
 
@@ -95,7 +96,7 @@ class FmuUnderTest:
             self.variables = self.archive.variables
             for name in self.parameters:
                 self._variable(name)
-            self.instance = FmuInstance(self.archive, instance_name, log_sink=self._log)
+            self.instance = open_instance(self.archive, instance_name, log_sink=self._log)
         except BaseException:
             self.archive.close()
             raise

@@ -113,3 +113,20 @@ def test_a_reference_beyond_the_result_or_naming_an_absent_column_is_an_error(pr
     other = np.array([(0.0, 0.0)], dtype=[("time", float), ("r_ou", float)])
     with pytest.raises(CosimError, match="no column 'r_ou' \\(did you mean 'r_out'"):
         compare_with_reference(ours, other)
+
+
+def test_an_fmi3_fmu_is_driven_like_an_fmi2_one(tmp_path):
+    from fmi3_block import build_fmi3_block
+
+    # Fmi3Block: x' = u integrated as x += h u from x0, y = k x, i_out = i_in + 1 (feedthrough)
+    with FmuUnderTest(build_fmi3_block(tmp_path), parameters={"x0": 1.0, "k": 2.0}) as fmu:
+        result = fmu.simulate(0.5, 0.1, inputs={"u": 3.0, "i_in": ([0.0, 0.25], [4, 7])}, outputs=["x", "y", "i_out"])
+        saved = fmu.get_state()
+        assert fmu.step(0.1) and fmu["x"] != result["x"][-1]
+        fmu.set_state(saved)
+        assert fmu["x"] == result["x"][-1] and fmu.time == pytest.approx(0.5)
+    x = [1.0]
+    for _ in range(5):
+        x.append(x[-1] + 0.1 * 3.0)
+    assert list(result["x"]) == x and list(result["y"]) == [2.0 * v for v in x]
+    assert list(result["i_out"]) == [5, 5, 5, 8, 8, 8]
