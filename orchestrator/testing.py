@@ -168,7 +168,7 @@ class FmuUnderTest:
 
     def set_inputs(self, inputs: Mapping[str, InputSignal], t: float) -> None:
         """Every input of ``inputs`` at its value at time ``t`` (see the module's interpolation rules)."""
-        self.set(**{name: _value_at(signal, t, self._variable(name).type) for name, signal in inputs.items()})
+        self.set(**{name: _value_at(_series(signal, self._variable(name).type), t) for name, signal in inputs.items()})
 
     def get(self, *names: str) -> Any:
         """The current value of one variable, or a tuple of several."""
@@ -221,6 +221,7 @@ class FmuUnderTest:
             self._variable(name)
         if not self.initialized:
             self.initialize(inputs)
+        inputs = {name: _series(signal, self.variables[name].type) for name, signal in inputs.items()}  # once
         start = self.time
         span = stop_time - start
         n_steps = round(span / step_size)
@@ -282,9 +283,19 @@ class FmuUnderTest:
         self.close()
 
 
-def _value_at(signal: InputSignal, t: float, kind: str) -> Any:
-    if callable(signal):
-        return signal(t)
+@dataclass(frozen=True)
+class _Series:
+    """An input's ``(times, values)`` pair, checked and converted once (:func:`_series`): the values as floats
+    for a Real input (interpolated), as given for the others (held)."""
+
+    times: np.ndarray
+    values: Any
+    real: bool
+
+
+def _series(signal: InputSignal, kind: str) -> InputSignal:
+    """A ``(times, values)`` pair as a checked :class:`_Series`; any other signal (or a series already
+    checked) as it is."""
     if isinstance(signal, tuple) and len(signal) == 2:
         times, values = np.asarray(signal[0], dtype=float), list(signal[1])
         if len(times) != len(values) or not len(times):
@@ -292,9 +303,20 @@ def _value_at(signal: InputSignal, t: float, kind: str) -> Any:
         if np.any(np.diff(times) < 0):
             raise ValueError("an input series needs non-decreasing times")
         if kind == "Real":
-            return float(np.interp(t, times, np.asarray(values, dtype=float)))
-        k = max(int(np.searchsorted(times, t, side="right")) - 1, 0)
-        value = values[k]
+            return _Series(times, np.asarray(values, dtype=float), True)
+        return _Series(times, values, False)
+    return signal
+
+
+def _value_at(signal: InputSignal, t: float) -> Any:
+    """The value at ``t`` of a signal whose series :func:`_series` has checked."""
+    if callable(signal):
+        return signal(t)
+    if isinstance(signal, _Series):
+        if signal.real:
+            return float(np.interp(t, signal.times, signal.values))
+        k = max(int(np.searchsorted(signal.times, t, side="right")) - 1, 0)
+        value = signal.values[k]
         return value.item() if isinstance(value, np.generic) else value
     return signal
 

@@ -130,3 +130,13 @@ def test_an_fmi3_fmu_is_driven_like_an_fmi2_one(tmp_path):
         x.append(x[-1] + 0.1 * 3.0)
     assert list(result["x"]) == x and list(result["y"]) == [2.0 * v for v in x]
     assert list(result["i_out"]) == [5, 5, 5, 8, 8, 8]
+
+
+@pytest.mark.parametrize("series, message", [
+    (([0.0, 1.0], [1.0]), "as many values as times"),
+    (([], []), "at least one"),
+    (([0.0, 1.0, 0.5], [1.0, 2.0, 3.0]), "non-decreasing times"),
+])  # fmt: skip
+def test_an_input_series_of_unequal_lengths_or_decreasing_times_is_refused(probe, series, message):
+    with FmuUnderTest(probe) as fmu, pytest.raises(ValueError, match=message):
+        fmu.simulate(1.0, 0.1, inputs={"r_in": series})
