@@ -378,7 +378,7 @@ class FmuInstance:
         if sep and rest and (head in names or f"'{self.name}'" in head or f'"{self.name}"' in head):
             text = rest
         function, sep, rest = text.partition(": ")
-        if sep and rest and function.startswith("fmi2") and function.isidentifier():
+        if sep and rest and function.startswith(self.fmi) and function.isidentifier():
             text = rest
         return text
 

@@ -140,3 +140,14 @@ def test_an_fmi3_fmu_is_driven_like_an_fmi2_one(tmp_path):
 def test_an_input_series_of_unequal_lengths_or_decreasing_times_is_refused(probe, series, message):
     with FmuUnderTest(probe) as fmu, pytest.raises(ValueError, match=message):
         fmu.simulate(1.0, 0.1, inputs={"r_in": series})
+
+
+def test_an_fmi3_fmus_own_error_is_given_without_the_function_name_it_leads_with(tmp_path):
+    from fmi3_block import build_fmi3_block
+
+    from orchestrator.errors import FmuCallError
+
+    # Fmi3Block logs "fmi3SetFloat64: not settable" when an output is set; the error names the function already
+    with FmuUnderTest(build_fmi3_block(tmp_path)) as fmu, pytest.raises(FmuCallError) as info:
+        fmu.set(x=2.0)
+    assert info.value.message == "not settable" and info.value.function == "fmi3SetFloat64"
