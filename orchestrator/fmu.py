@@ -493,9 +493,6 @@ class FmuInstance:
         fmi2.release_callbacks(self._log_key)
 
     # ----------------------------------------------------------------------------------- variables
-    def variable(self, name: str) -> ScalarVariable:
-        return self.variables[name]
-
     _ctypes = _CTYPE
 
     def buffer(self, names: Sequence[str], kind: str | None = None) -> TypedBuffer:
