@@ -29,7 +29,7 @@ import platform
 import signal
 import sys
 import time as _time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,7 +41,7 @@ from .fmu import FmuArchive, FmuInstance, open_instance
 from .limits import DEFAULT_MAX_STEPS, EXIT_STUCK  # noqa: F401 (EXIT_STUCK re-exported)
 from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
 from .recording import select_columns, unmatched_text
-from .ssp import ParameterValue, SystemDescription, read_ssd, read_ssv, single_fmu_system, value_type
+from .ssp import ParameterValue, SystemDescription, parameter_overrides, read_ssd, single_fmu_system
 from .status import DISCARD
 from .wiring import Wiring, resolve
 
@@ -77,18 +77,6 @@ class RunSummary:
     columns: list[str]
     error: CosimError | None = None
     info: dict[str, Any] = field(default_factory=dict)
-
-
-def parameter_overrides(
-    parameter_sets: Iterable[str | Path] = (), values: Mapping[str, Any] | None = None
-) -> dict[str, ParameterValue]:
-    """``component.variable`` values from SSV files (later ones win), then from a plain mapping."""
-    out: dict[str, ParameterValue] = {}
-    for path in parameter_sets:
-        out.update(read_ssv(path))
-    for name, value in (values or {}).items():
-        out[name] = ParameterValue(name, value_type(value)[0], value, "<command line>", None)
-    return out
 
 
 def _same(a: Any, b: Any) -> bool:

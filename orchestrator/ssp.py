@@ -19,6 +19,7 @@ be silently dropped.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -442,6 +443,18 @@ def value_type(value: Any) -> tuple[str, str]:
     if isinstance(value, float):
         return "Real", repr(value)
     return "String", str(value)
+
+
+def parameter_overrides(
+    parameter_sets: Iterable[str | Path] = (), values: Mapping[str, Any] | None = None
+) -> dict[str, ParameterValue]:
+    """``component.variable`` values from SSV files (later ones win), then from a plain mapping."""
+    out: dict[str, ParameterValue] = {}
+    for path in parameter_sets:
+        out.update(read_ssv(path))
+    for name, value in (values or {}).items():
+        out[name] = ParameterValue(name, value_type(value)[0], value, "<command line>", None)
+    return out
 
 
 def _parameters(V: ElementMaker, values: dict[str, Any]) -> list:

@@ -28,7 +28,7 @@ from lxml import etree
 
 from .errors import FmuLoadError, SystemFileError
 from .fmu import FMI3_TYPES, check_entries, extract_entries
-from .ssp import NS, OSP_NS, ParameterValue, SystemDescription, read_ssd, read_ssv, write_ssd, write_ssv
+from .ssp import NS, OSP_NS, ParameterValue, SystemDescription, parameter_overrides, read_ssd, write_ssd, write_ssv
 
 SYSTEM_FILE = "SystemStructure.ssd"
 CONNECTOR_KINDS = ("input", "output", "parameter", "calculatedParameter")
@@ -108,13 +108,7 @@ def export_ssp(
 def _values(system: SystemDescription, parameter_sets: Sequence[str | Path],
             parameters: Mapping[str, Any]) -> dict[str, dict[str, ParameterValue]]:  # fmt: skip
     """Per component, every value bound to it (its own bindings, the system's, then the extra sets)."""
-    extra: dict[str, ParameterValue] = {}
-    for path in parameter_sets:
-        extra.update(read_ssv(path))
-    from .ssp import value_type
-
-    for name, value in parameters.items():
-        extra[name] = ParameterValue(name, value_type(value)[0], value, "<command line>", None)
+    extra = parameter_overrides(parameter_sets, parameters)
     out: dict[str, dict[str, ParameterValue]] = {}
     for name in system.components:
         values = system.component_parameters(name)

@@ -24,11 +24,11 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import CosimError, did_you_mean
-from ..execution import Execution, RunSettings, parameter_overrides
+from ..execution import Execution, RunSettings
 from ..fmu import sha256_file
 from ..limits import MAX_SAMPLES
 from ..recording import select_columns, unmatched_text
-from ..ssp import ParameterValue, SystemDescription, preset_parameter_set, read_ssd
+from ..ssp import ParameterValue, SystemDescription, parameter_overrides, preset_parameter_set, read_ssd
 from .analysis import COLUMN_STATISTICS, Analysis, resolve_analysis
 
 DISTRIBUTIONS = {
