@@ -688,8 +688,7 @@ def parse_study(
         fmus = {
             str(c.source.resolve()): sha256_file(c.source) for c in system.components.values() if c.source.is_file()
         }
-        for c in system.components.values():
-            r.model_description(c.source, f"{where}.system")  # every FMU is there and readable
+        # every FMU is there and readable (the first that is not, in the system's order, is the error)
         variables = {c.name: r.model_description(c.source, f"{where}.system").modelVariables
                      for c in system.components.values()}  # fmt: skip
         chosen, unmatched = select_columns(variables, analysis.record)
