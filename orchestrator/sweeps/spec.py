@@ -28,7 +28,7 @@ from ..execution import Execution, RunSettings
 from ..fmu import sha256_file
 from ..limits import MAX_SAMPLES
 from ..recording import select_columns, unmatched_text
-from ..ssp import ParameterValue, SystemDescription, parameter_overrides, preset_parameter_set, read_ssd
+from ..ssp import ParameterValue, SystemDescription, parameter_overrides, preset_parameter_set, read_ssd, value_type
 from .analysis import COLUMN_STATISTICS, Analysis, resolve_analysis
 
 DISTRIBUTIONS = {
@@ -245,10 +245,9 @@ class Study:
     def task(self, sample: Sample) -> SampleTask:
         case = next(c for c in self.cases if c.name == sample.case)
         overrides = dict(case.overrides)
-        overrides.update(parameter_overrides(values=sample.inputs))
-        for name, value in sample.inputs.items():  # name the study in errors about a varied value
-            kind = overrides[name].type
-            overrides[name] = ParameterValue(name, kind, value, f"{self.path} (sample {sample.index})", None)
+        source = f"{self.path} (sample {sample.index})"  # name the study in errors about a varied value
+        for name, value in sample.inputs.items():
+            overrides[name] = ParameterValue(name, value_type(value)[0], value, source, None)
         return SampleTask(sample.index, sample.key, case.system, case.fmus, overrides, case.stop_time, case.step,
                           case.algorithm, tuple(self.metrics), self.analysis)  # fmt: skip
 
