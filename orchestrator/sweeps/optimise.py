@@ -371,9 +371,9 @@ class _Evaluator:
     results file or run on the cluster."""
 
     def __init__(self, tuning: Tuning, case: TuningCase, client, store: ResultsFile, done: Mapping[int, dict],
-                 bar: SweepProgress, log: Callable[[str], None] | None) -> None:  # fmt: skip
+                 bar: SweepProgress) -> None:  # fmt: skip
         self.tuning, self.case, self.client, self.store, self.done = tuning, case, client, store, dict(done)
-        self.bar, self.log = bar, log
+        self.bar = bar
         self.session = uuid.uuid4().hex[:8]
         self.index = 0
         self.generation = 0
@@ -457,8 +457,8 @@ class _Evaluator:
         return out
 
 
-def tune_case(tuning: Tuning, case: TuningCase, client, out: Path, resume: bool, force: bool, bar: SweepProgress,
-              log: Callable[[str], None] | None = print) -> CaseResult:  # fmt: skip
+def tune_case(tuning: Tuning, case: TuningCase, client, out: Path, resume: bool, force: bool,
+              bar: SweepProgress) -> CaseResult:  # fmt: skip
     """Tune one case on ``client``'s cluster; its evaluations in ``out/<case>.csv``."""
     from scipy.optimize import differential_evolution
     from scipy.stats import qmc
@@ -466,7 +466,7 @@ def tune_case(tuning: Tuning, case: TuningCase, client, out: Path, resume: bool,
     path = results_file(out, case)
     meta = {**case.study.describe(), "tuning": tuning.describe()}
     store, done = ResultsFile.open(path, _columns(case), meta, keys=None, resume=resume, force=force)
-    evaluate = _Evaluator(tuning, case, client, store, done, bar, log)
+    evaluate = _Evaluator(tuning, case, client, store, done, bar)
     t0 = time.perf_counter()
     started = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     try:
@@ -522,7 +522,7 @@ def run_tuning(tuning: Tuning, out: str | Path, *, client=None, scheduler: str |
         bar = SweepProgress(total, 0, tuning.name, enabled=progress, quiet=quiet_progress)
         try:
             for case in tuning.cases:
-                result = tune_case(tuning, case, c, out, resume, force, bar, log)
+                result = tune_case(tuning, case, c, out, resume, force, bar)
                 summary.cases.append(result)
                 if log is not None:
                     log(f"{case.name}: best cost {result.cost:.6g} at evaluation {result.best_evaluation} of "
