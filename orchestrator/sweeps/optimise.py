@@ -51,7 +51,7 @@ import numpy as np
 
 from ..errors import CosimError
 from .analysis import Analysis
-from .runner import SweepProgress, connect, outcome_of, prepare_cluster, sample_row, submit_sample
+from .runner import SweepProgress, connect, outcome_of, prepare_cluster, sample_row, study_files, submit_sample
 from .spec import (
     ROW_COLUMNS,
     TABLES,
@@ -508,7 +508,7 @@ def run_tuning(tuning: Tuning, out: str | Path, *, client=None, scheduler: str |
     summary = TuningSummary(out)
     t_connect = time.perf_counter()
     with connect(scheduler, workers, client, quiet) as c:
-        files = {p: sha for tc in tuning.cases for p, sha in tc.case.fmus.items()}
+        files = {p: sha for tc in tuning.cases for p, sha in study_files(tc.study).items()}
         prepare_cluster(c, files)
         summary.scheduler = c.scheduler.address
         summary.workers = len(c.nthreads())
