@@ -224,6 +224,17 @@ def test_results_file_survives_a_kill_and_resume_keeps_only_the_samples_done(tmp
     assert read_rows(out)[1] == []
 
 
+def test_a_sample_whose_fmu_changed_under_the_sweep_is_an_error_row_to_rerun_not_a_failed_one(tmp_path, write):
+    import dataclasses
+
+    study = load_study(write(tmp_path, BASE.replace("samples = 4", "samples = 1")))
+    task = study.task(study.sample(0))
+    changed = dataclasses.replace(task, fmus={path: "0" * 64 for path in task.fmus})  # not the content hashed
+    row = run_sample(changed)
+    assert row["status"] == "error" and "sha256" in row["error"] and "resume" in row["error"]
+    assert row["position.iae"] is None
+
+
 def test_a_sample_rejected_by_the_fmu_is_a_failed_row_and_a_good_one_matches_a_direct_run(tmp_path, write, systems):
     text = BASE.replace('"controller.alpha2_x" = [0.2, 0.3]', '"plant.m0" = [-1.0, 215.0]')
     study = load_study(write(tmp_path, text.replace("samples = 4", "samples = 1")))

@@ -168,15 +168,13 @@ def run_sample(task: SampleTask) -> dict[str, Any]:
             overrides=task.overrides,
             archives=_CACHE.archives(task.fmus),
         )
-        if isinstance(run.error, FmuChangedError | ContentError):  # not the sample's fault: "error", rerun on --resume
-            outcome.update(status="error", error=str(run.error))
-        elif run.error is not None:
+        if run.error is not None:
             outcome.update(status="failed", error=str(run.error))
         else:
             metrics = task.analysis.metrics(run.results)
             outcome.update({m: metrics.get(m) for m in task.metrics})
             outcome["status"] = "completed"
-    except (FmuChangedError, ContentError) as exc:
+    except (FmuChangedError, ContentError) as exc:  # from _CACHE.archives, before the run: not the sample's fault
         outcome.update(status="error", error=str(exc))
     except Exception as exc:  # a bug, not a property of the sample: recorded, rerun on --resume
         outcome.update(status="error", error=f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=6)}")
