@@ -1,8 +1,9 @@
 """Unit tests of one FMU in your own pytest: drive it with input time series, read its outputs, save and
 restore its state, and compare its results with a reference CSV within tolerances (docs/TESTING_FMUS.md).
 
-Any FMI 2.0 co-simulation FMU, whoever made it: the archive is checked as untrusted input and instantiated
-through the engine's own FMI layer (:class:`~orchestrator.fmu.FmuInstance`), so a failing call raises an
+Any FMI 2.0 or 3.0 co-simulation FMU, whoever made it: the archive is checked as untrusted input and
+instantiated through the engine's own FMI layer (:func:`~orchestrator.fmu.open_instance`: an
+:class:`~orchestrator.fmu.FmuInstance` or :class:`~orchestrator.fmu.Fmi3Instance`), so a failing call raises an
 :class:`~orchestrator.errors.FmuCallError` in the FMU's own words, naming the variable and the time::
 
     from orchestrator.testing import FmuUnderTest, assert_matches_reference
@@ -36,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from .errors import CosimError, did_you_mean
-from .fmu import FmuArchive, FmuInstance
+from .fmu import FmuArchive, open_instance
 from .observers import structured
 from .status import DISCARD
 
@@ -95,7 +96,7 @@ class FmuUnderTest:
             self.variables = self.archive.variables
             for name in self.parameters:
                 self._variable(name)
-            self.instance = FmuInstance(self.archive, instance_name, log_sink=self._log)
+            self.instance = open_instance(self.archive, instance_name, log_sink=self._log)
         except BaseException:
             self.archive.close()
             raise
@@ -167,7 +168,7 @@ class FmuUnderTest:
 
     def set_inputs(self, inputs: Mapping[str, InputSignal], t: float) -> None:
         """Every input of ``inputs`` at its value at time ``t`` (see the module's interpolation rules)."""
-        self.set(**{name: _value_at(signal, t, self._variable(name).type) for name, signal in inputs.items()})
+        self.set(**{name: _value_at(_series(signal, self._variable(name).type), t) for name, signal in inputs.items()})
 
     def get(self, *names: str) -> Any:
         """The current value of one variable, or a tuple of several."""
@@ -220,6 +221,7 @@ class FmuUnderTest:
             self._variable(name)
         if not self.initialized:
             self.initialize(inputs)
+        inputs = {name: _series(signal, self.variables[name].type) for name, signal in inputs.items()}  # once
         start = self.time
         span = stop_time - start
         n_steps = round(span / step_size)
@@ -281,9 +283,19 @@ class FmuUnderTest:
         self.close()
 
 
-def _value_at(signal: InputSignal, t: float, kind: str) -> Any:
-    if callable(signal):
-        return signal(t)
+@dataclass(frozen=True)
+class _Series:
+    """An input's ``(times, values)`` pair, checked and converted once (:func:`_series`): the values as floats
+    for a Real input (interpolated), as given for the others (held)."""
+
+    times: np.ndarray
+    values: Any
+    real: bool
+
+
+def _series(signal: InputSignal, kind: str) -> InputSignal:
+    """A ``(times, values)`` pair as a checked :class:`_Series`; any other signal (or a series already
+    checked) as it is."""
     if isinstance(signal, tuple) and len(signal) == 2:
         times, values = np.asarray(signal[0], dtype=float), list(signal[1])
         if len(times) != len(values) or not len(times):
@@ -291,9 +303,20 @@ def _value_at(signal: InputSignal, t: float, kind: str) -> Any:
         if np.any(np.diff(times) < 0):
             raise ValueError("an input series needs non-decreasing times")
         if kind == "Real":
-            return float(np.interp(t, times, np.asarray(values, dtype=float)))
-        k = max(int(np.searchsorted(times, t, side="right")) - 1, 0)
-        value = values[k]
+            return _Series(times, np.asarray(values, dtype=float), True)
+        return _Series(times, values, False)
+    return signal
+
+
+def _value_at(signal: InputSignal, t: float) -> Any:
+    """The value at ``t`` of a signal whose series :func:`_series` has checked."""
+    if callable(signal):
+        return signal(t)
+    if isinstance(signal, _Series):
+        if signal.real:
+            return float(np.interp(t, signal.times, signal.values))
+        k = max(int(np.searchsorted(signal.times, t, side="right")) - 1, 0)
+        value = signal.values[k]
         return value.item() if isinstance(value, np.generic) else value
     return signal
 

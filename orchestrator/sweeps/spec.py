@@ -24,11 +24,11 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import CosimError, did_you_mean
-from ..execution import Execution, RunSettings, parameter_overrides
+from ..execution import Execution, RunSettings
 from ..fmu import sha256_file
 from ..limits import MAX_SAMPLES
 from ..recording import select_columns, unmatched_text
-from ..ssp import ParameterValue, SystemDescription, preset_parameter_set, read_ssd
+from ..ssp import ParameterValue, SystemDescription, parameter_overrides, preset_parameter_set, read_ssd, value_type
 from .analysis import COLUMN_STATISTICS, Analysis, resolve_analysis
 
 DISTRIBUTIONS = {
@@ -245,10 +245,9 @@ class Study:
     def task(self, sample: Sample) -> SampleTask:
         case = next(c for c in self.cases if c.name == sample.case)
         overrides = dict(case.overrides)
-        overrides.update(parameter_overrides(values=sample.inputs))
-        for name, value in sample.inputs.items():  # name the study in errors about a varied value
-            kind = overrides[name].type
-            overrides[name] = ParameterValue(name, kind, value, f"{self.path} (sample {sample.index})", None)
+        source = f"{self.path} (sample {sample.index})"  # name the study in errors about a varied value
+        for name, value in sample.inputs.items():
+            overrides[name] = ParameterValue(name, value_type(value)[0], value, source, None)
         return SampleTask(sample.index, sample.key, case.system, case.fmus, overrides, case.stop_time, case.step,
                           case.algorithm, tuple(self.metrics), self.analysis)  # fmt: skip
 
@@ -688,8 +687,7 @@ def parse_study(
         fmus = {
             str(c.source.resolve()): sha256_file(c.source) for c in system.components.values() if c.source.is_file()
         }
-        for c in system.components.values():
-            r.model_description(c.source, f"{where}.system")  # every FMU is there and readable
+        # every FMU is there and readable (the first that is not, in the system's order, is the error)
         variables = {c.name: r.model_description(c.source, f"{where}.system").modelVariables
                      for c in system.components.values()}  # fmt: skip
         chosen, unmatched = select_columns(variables, analysis.record)
