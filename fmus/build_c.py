@@ -50,8 +50,9 @@ from .build import (
 )
 
 HERE = Path(__file__).resolve().parent
-LAYER = ("c_fmu/fmi2_layer.c", "c_fmu/fmi2_layer.h")
-"""The generic FMI 2.0 layer every C twin is compiled with (paths relative to ``fmus/``)."""
+LAYER = ("c_fmu/fmi2_layer.c", "c_fmu/fmi2_layer.h", "c_core/params.c", "c_core/params.h", "c_core/internal.h")
+"""The generic FMI 2.0 layer every C twin is compiled with (paths relative to ``fmus/``), with the C cores'
+messages it spells numbers with (``auv_format_repr``, Python's repr)."""
 TABLE_HEADER, TABLE_SOURCE = "fmu_table.h", "fmu_table.c"
 PLATFORM = "linux64"
 
@@ -123,7 +124,7 @@ class CTwin:
     @property
     def c_files(self) -> list[str]:
         """The translation units, in compile order: the layer, the table, the block's sources."""
-        return [LAYER[0], TABLE_SOURCE, *(s for s in self.sources if s.endswith(".c"))]
+        return [*(s for s in (*LAYER, TABLE_SOURCE, *self.sources) if s.endswith(".c"))]
 
 
 # ---------------------------------------------------------------------------------------- the twins
@@ -162,8 +163,10 @@ def _names(pattern: str, keys) -> tuple[str, ...]:
 
 
 def _core(glue: str) -> tuple[str, ...]:
-    """A block's glue over the C cores: the glue, the parameter helper and every file of fmus/c_core/."""
+    """A block's glue over the C cores: the glue, the parameter helper and every file of fmus/c_core/ (those
+    the layer brings are not listed twice)."""
     core = sorted(p.relative_to(HERE).as_posix() for p in (HERE / "c_core").glob("*.[ch]"))
+    core = [c for c in core if c not in LAYER]
     if not any(c.endswith(".c") for c in core):
         raise BuildError(f"the C cores are missing: no .c file in {HERE / 'c_core'}")
     return (glue, "c_fmu/core_glue.c", "c_fmu/core_glue.h", *core)

@@ -250,7 +250,7 @@ def test_the_c_twins_fmu_state_takes_a_run_over_bit_for_bit(c_fmus, twin):
 
 BAD = {
     "ReferenceC": [{"scene": 3}, {"scene": 0, "y_d_omega": math.nan}, {"z_d_rate": 1.0}],
-    "DisturbanceC": [{"noise_components": 0}, {"bias_q": math.inf}],
+    "DisturbanceC": [{"noise_components": 0}, {"bias_q": math.inf}, {"noise_rms_u": -10.0}, {"noise_bandwidth": -1e15}],
     "AuvPlantC": [{"m0": -1.0}, {"theta0": 1.5707}, {"substeps": 0}, {"reaction_torque_mode": "foo"}, {"Ixx": 0.5}],
     "DlismcControllerC": [{"alpha1_x": 0.0}, {"eps_r": -1.0}, {"nu_dot_filter_time": -0.1}, {"c_cor": 3}],
     "PidControllerC": [{"derivative_filter_time": -1.0}, {"tau_max": 0.0}, {"sigma": 0.5}],

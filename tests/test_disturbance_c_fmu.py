@@ -255,7 +255,7 @@ def test_fixed_parameters_cannot_change_after_initialization(c_fmu_path):
         assert "parameter seed is fixed and cannot change after initialization" in instance.log_text
 
 
-@pytest.mark.parametrize("point,what", [(0.03, "skipped"), (0.0, "repeated")])
+@pytest.mark.parametrize("point,what", [(0.03, "skipped"), (0.0, "repeated"), (10.0, "skipped")])
 def test_a_skipped_or_repeated_communication_point_is_refused(c_fmu_path, point, what):
     with StandaloneFmu(c_fmu_path, what) as instance:
         instance.initialize()
@@ -342,6 +342,9 @@ def test_archive_is_deterministic_and_its_sources_rebuild_the_binary(c_fmu_path,
             "sources/fmi2_layer.h",
             "sources/fmu_table.c",
             "sources/fmu_table.h",
+            "sources/internal.h",
+            "sources/params.c",
+            "sources/params.h",
         }
         assert all(i.date_time == ZIP_DATE for i in infos)
         assert zf.read("sources/disturbance.c") == C_SOURCE.read_bytes()

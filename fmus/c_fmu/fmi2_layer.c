@@ -28,6 +28,7 @@
 #include <string.h>
 
 #include "fmi2_layer.h"
+#include "params.h" /* auv_format_repr: numbers in messages as Python writes them */
 
 #define MESSAGE_SIZE 1024
 
@@ -69,21 +70,7 @@ static size_t serial_size(void) { return SERIAL_HEAD + sizeof(FmuValues) + sizeo
 
 /* ----------------------------------------------------------------------------------- messages */
 
-void fmu_format_double(char *buf, size_t size, double x) {
-    if (isnan(x)) {
-        snprintf(buf, size, "nan");
-        return;
-    }
-    if (isinf(x)) {
-        snprintf(buf, size, x > 0 ? "inf" : "-inf");
-        return;
-    }
-    for (int precision = 1; precision <= 17; precision++) {
-        snprintf(buf, size, "%.*g", precision, x);
-        if (strtod(buf, NULL) == x) break;
-    }
-    if (strpbrk(buf, ".e") == NULL && strlen(buf) + 3 <= size) strcat(buf, ".0");
-}
+void fmu_format_double(char *buf, size_t size, double x) { auv_format_repr(x, buf, size); }
 
 static void send(fmi2CallbackLogger logger, fmi2ComponentEnvironment environment, const char *instance,
                  fmi2Status status, const char *category, const char *text) {

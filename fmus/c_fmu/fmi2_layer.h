@@ -117,7 +117,7 @@ void *fmu_model(Fmu *fmu, size_t size, char *why, size_t why_size);
 /* free(fmu->model) and forget it: the model_free of a block whose model is one allocation. */
 void fmu_free_model(Fmu *fmu);
 
-/* Shortest decimal text that reads back as x, spelled like Python's repr (1.0, not 1; inf, nan). */
+/* x as Python's repr(x) writes it (10.0, 1e+16, inf, nan): the C cores' auv_format_repr (params.c). */
 void fmu_format_double(char *buf, size_t size, double x);
 
 /* Log a message with category logCalls (only when the host enabled it). */
