@@ -244,6 +244,22 @@ def test_a_python_exception_is_an_error_logged_even_with_logging_off_and_the_ins
     plant.slave.freeInstance()
 
 
+def test_an_error_after_an_earlier_logged_error_is_logged_too(fmu_paths):
+    plant = Logged(fmu_paths["AuvPlant"], logging_on=False)
+    plant.slave.setupExperiment(startTime=0.0)
+    plant.slave.setString([plant.vr("reaction_torque_mode")], ["100%"])
+    plant.slave.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        plant.slave.exitInitializationMode()  # logs an Error (the bad parameter)
+    plant.records.clear()
+    vr, null = (ctypes.c_uint * 1)(plant.vr("reaction_torque_mode")), (ctypes.c_char_p * 1)(None)
+    with pytest.raises(FMICallException):  # fails in the library before any Python call of the slave
+        plant.slave.fmi2SetString(plant.slave.component, vr, 1, null)
+    assert [(r[0], r[1]) for r in plant.records] == [(3, ERROR_CATEGORY)], plant.records
+    assert b"fmi2SetString: ValueError: value 0 is a null pointer" in plant.records[0][2]
+    plant.slave.freeInstance()
+
+
 def test_an_unexpected_exception_is_one_line_and_its_traceback_when_logging_is_on(fmu_paths):
     reference = Logged(fmu_paths["Reference"], logging_on=True)
     # Raised in auvfmu (a state without its keys) and in the library's own call of the slave class

@@ -486,6 +486,7 @@ static PyObject *values_of(Instance *inst, const char *function, PyObject *resul
 #define ENTER(c, function)                                                                                    \
     Instance *inst = (Instance *)(c);                                                                         \
     if (inst == NULL) return fmi2Error;                                                                       \
+    inst->error_logged = 0; /* report_exception logs unless this call has: not an earlier one */              \
     if (!Py_IsInitialized()) return fail(inst, function, "Python is no longer running in this process");      \
     PyGILState_STATE gil = PyGILState_Ensure()
 
