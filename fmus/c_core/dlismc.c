@@ -97,7 +97,9 @@ int auv_dlismc_output(AuvDlismc *c, double time, const double measured[12], cons
         x.hp[k] = started ? s->h_pos[k] : -c->a1[k] * x.e[k];
         rate[k] = reference[6 + k] - c->k2[k] * x.e[k] - c->ke[k] * auv_sat(c->a1[k] * x.e[k] + x.hp[k]);
     }
-    auv_body_velocity(eta, rate, raw);
+    AuvAttitude attitude; /* of eta, for J^-1 here and n(nu, eta) below */
+    auv_attitude(eta[3], eta[4], eta[5], &attitude);
+    auv_body_velocity_at(&attitude, rate, raw);
     for (int k = 0; k < 6; k++) {
         x.nu_d[k] = auv_clip(raw[k], c->nu_d_limit[k]);
         x.frozen_pos[k] = raw[k] != x.nu_d[k];
@@ -122,7 +124,7 @@ int auv_dlismc_output(AuvDlismc *c, double time, const double measured[12], cons
 
     /* Eqs. 22-27 = diag(M) a + offdiag(M) nu_dot + n(nu, eta) (M15 = M51 = m0 zG, M24 = M42 = -m0 zG). */
     double n[6], command[6];
-    auv_nonlinear_terms(eta, nu, &c->model, n);
+    auv_nonlinear_terms_at(&attitude, nu, &c->model, n);
     const double *d = c->diagonal, *nd = x.nu_dot, mzg = c->model.mzg;
     command[0] = d[0] * acc[0] + mzg * nd[4] + n[0];
     command[1] = d[1] * acc[1] - mzg * nd[3] + n[1];

@@ -65,10 +65,8 @@ void auv_eta_dot(const double eta[6], const double nu[6], double eta_dot[6]) {
     auv_eta_dot_at(&a, nu, eta_dot);
 }
 
-void auv_body_velocity(const double eta[6], const double eta_rate[6], double nu[6]) {
-    AuvAttitude a;
-    auv_attitude(eta[3], eta[4], eta[5], &a);
-    const double cf = a.cf, sf = a.sf, ct = a.ct, st = a.st, cp = a.cp, sp = a.sp;
+void auv_body_velocity_at(const AuvAttitude *a, const double eta_rate[6], double nu[6]) {
+    const double cf = a->cf, sf = a->sf, ct = a->ct, st = a->st, cp = a->cp, sp = a->sp;
     const double xd = eta_rate[0], yd = eta_rate[1], zd = eta_rate[2];
     const double phid = eta_rate[3], thetad = eta_rate[4], psid = eta_rate[5];
     nu[0] = cp * ct * xd + sp * ct * yd - st * zd;
@@ -77,6 +75,12 @@ void auv_body_velocity(const double eta[6], const double eta_rate[6], double nu[
     nu[3] = phid - st * psid;
     nu[4] = cf * thetad + sf * ct * psid;
     nu[5] = -sf * thetad + cf * ct * psid;
+}
+
+void auv_body_velocity(const double eta[6], const double eta_rate[6], double nu[6]) {
+    AuvAttitude a;
+    auv_attitude(eta[3], eta[4], eta[5], &a);
+    auv_body_velocity_at(&a, eta_rate, nu);
 }
 
 int auv_check_pitch(double theta, const double *time, char *message, size_t size) {

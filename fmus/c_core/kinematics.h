@@ -33,6 +33,7 @@ void auv_eta_dot_at(const AuvAttitude *a, const double nu[6], double eta_dot[6])
 
 /* nu = J(eta)^-1 eta_rate (docs/MODEL.md 7.1): R^T for the linear part, the exact inverse of T for the angular. */
 void auv_body_velocity(const double eta[6], const double eta_rate[6], double nu[6]);
+void auv_body_velocity_at(const AuvAttitude *a, const double eta_rate[6], double nu[6]);
 
 /*
  * auv_core.kinematics.check_pitch: AUV_SINGULAR_ATTITUDE when |cos(theta)| < sin(margin), with the
