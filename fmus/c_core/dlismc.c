@@ -36,12 +36,13 @@ static void coefficients(AuvDlismc *c) {
 }
 
 int auv_dlismc_init(AuvDlismc *c, const AuvDlismcParams *p, char *message, size_t size) {
-    int status = auv_dlismc_check(p, message, size);
+    /* auv_dlismc_check's checks once: auv_vehicle_init runs auv_vehicle_check (*c stays untouched on error). */
+    int status = auv_check_parameter_rules(&auv_dlismc_parameter_table, p, message, size);
     if (status) return status;
     AuvDlismc fresh;
     memset(&fresh, 0, sizeof fresh);
     AuvVehicleParams model = model_params(p);
-    auv_vehicle_init(&fresh.model, &model, NULL, 0);
+    if ((status = auv_vehicle_init(&fresh.model, &model, message, size))) return status;
     const double a1[6] = {p->alpha1_x, p->alpha1_y, p->alpha1_z, p->alpha1_phi, p->alpha1_theta, p->alpha1_psi};
     const double a2[6] = {p->alpha2_x, p->alpha2_y, p->alpha2_z, p->alpha2_phi, p->alpha2_theta, p->alpha2_psi};
     const double eps[6] = {p->eps_x, p->eps_y, p->eps_z, p->eps_phi, p->eps_theta, p->eps_psi};

@@ -20,11 +20,11 @@ int auv_dlpid_check(const AuvDlpidParams *p, char *message, size_t size) {
 }
 
 int auv_dlpid_init(AuvDlpid *c, const AuvDlpidParams *p, char *message, size_t size) {
-    int status = auv_dlpid_check(p, message, size);
-    if (status) return status;
     AuvDlpid fresh;
     memset(&fresh, 0, sizeof fresh);
-    auv_configure_reaction_model(&auv_dlpid_parameter_table, p, &fresh.model, NULL, 0);
+    /* auv_dlpid_check's one pass, into the fresh model: *c stays untouched on error. */
+    int status = auv_configure_reaction_model(&auv_dlpid_parameter_table, p, &fresh.model, message, size);
+    if (status) return status;
     const AuvPidBank outer = {{p->Kp_x, p->Kp_y, p->Kp_z, p->Kp_phi, p->Kp_theta, p->Kp_psi},
                               {p->Ki_x, p->Ki_y, p->Ki_z, p->Ki_phi, p->Ki_theta, p->Ki_psi},
                               {p->Kd_x, p->Kd_y, p->Kd_z, p->Kd_phi, p->Kd_theta, p->Kd_psi},

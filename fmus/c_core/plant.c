@@ -29,10 +29,8 @@ static void initial_state(const AuvPlantParams *p, double state0[12]) {
     auv_copy(state0, s, 12);
 }
 
-int auv_plant_check(const AuvPlantParams *p, char *message, size_t size) {
-    AuvVehicleParams vehicle = vehicle_params(p);
-    int status = auv_vehicle_check(&vehicle, message, size);
-    if (status) return status;
+/* The plant's own checks, after the vehicle's (auv_vehicle_check). */
+static int check_plant_parameters(const AuvPlantParams *p, char *message, size_t size) {
     if (p->substeps < 1) return auv_fail_int(message, size, "substeps", p->substeps, "must be >= 1");
     double state0[12];
     initial_state(p, state0);
@@ -48,13 +46,19 @@ int auv_plant_check(const AuvPlantParams *p, char *message, size_t size) {
     return AUV_OK;
 }
 
+int auv_plant_check(const AuvPlantParams *p, char *message, size_t size) {
+    AuvVehicleParams vehicle = vehicle_params(p);
+    int status = auv_vehicle_check(&vehicle, message, size);
+    return status ? status : check_plant_parameters(p, message, size);
+}
+
 int auv_plant_init(AuvPlant *plant, const AuvPlantParams *p, char *message, size_t size) {
-    int status = auv_plant_check(p, message, size);
-    if (status) return status;
+    /* auv_plant_check's checks once: auv_vehicle_init runs auv_vehicle_check (*plant stays untouched on error). */
     AuvVehicleParams vehicle = vehicle_params(p);
     AuvPlant fresh;
     memset(&fresh, 0, sizeof fresh);
-    auv_vehicle_init(&fresh.vehicle, &vehicle, NULL, 0);
+    int status = auv_vehicle_init(&fresh.vehicle, &vehicle, message, size);
+    if (status || (status = check_plant_parameters(p, message, size))) return status;
     fresh.substeps = p->substeps;
     initial_state(p, fresh.state.eta_nu);
     *plant = fresh;
