@@ -20,13 +20,11 @@ from dataclasses import asdict, dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from . import build_c
 from .build import BuildError, rewrite_entry
-from .build_c import fmi_headers_dir
+from .build_c import PLATFORM, compiler_identity, fmi_headers_dir
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "pybridge" / "fmi2_python.c"
-PLATFORM = "linux64"
 COMPILER = "gcc"
 
 # -fvisibility=hidden: only the fmi2* functions (FMI2_Export in the FMI headers) are exported.
@@ -73,15 +71,6 @@ def python_link() -> PythonLink:
     )
 
 
-@lru_cache(maxsize=4)
-def compiler_identity(compiler: str = COMPILER) -> str:
-    """``<first line of --version> / <target>`` of the C compiler (the C FMUs' check: linux64 only)."""
-    try:
-        return build_c.compiler_identity(compiler)
-    except BuildError as exc:
-        raise BuildError(f"the Python FMUs' FMI library ({SOURCE}) is compiled at build time too: {exc}") from None
-
-
 def _command(link: PythonLink, headers: Path, output: str, compiler: str) -> list[str]:
     defines = [
         f'-DPYBRIDGE_LIBPYTHON="{link.soname}"',
@@ -99,7 +88,7 @@ def bridge_info(compiler: str = COMPILER) -> dict:
     return {
         "source": "fmus/pybridge/fmi2_python.c",
         "platform": PLATFORM,
-        "compiler": compiler_identity(compiler),
+        "compiler": compiler_identity(compiler, f"the Python FMUs' FMI library ({SOURCE}, built with them)", ""),
         "python": asdict(python_link()),
         "flags": [*CFLAGS, *LDFLAGS],
     }

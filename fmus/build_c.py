@@ -430,20 +430,22 @@ def _ask_compiler(path: str) -> tuple[str, str]:
     return version, target.strip()
 
 
-def compiler_identity(compiler: str = "gcc", what: str = "the C twins") -> str:
-    """``<first line of --version> / <target triple>`` of the compiler; BuildError if it is missing."""
+def compiler_identity(compiler: str = "gcc", what: str = "the C twins (fmus/*_c/)",
+                      hint: str = " or skip the C FMUs") -> str:  # fmt: skip
+    """``<first line of --version> / <target triple>`` of the compiler; BuildError if it is missing, naming
+    ``what`` needs it and ending with ``hint`` (what else the user can do, after "install it")."""
     path = shutil.which(compiler)
     if path is None:
         raise BuildError(
-            f"C compiler {compiler!r} not found on PATH: {what} (fmus/*_c/) are compiled with the machine's gcc; "
-            "install it (e.g. `apt-get install gcc`) or skip the C FMUs"
+            f"C compiler {compiler!r} not found on PATH: {what} is compiled with the machine's gcc; "
+            f"install it (e.g. `apt-get install gcc`){hint}"
         )
     try:
         version, target = _ask_compiler(path)
     except (OSError, subprocess.CalledProcessError) as exc:
         raise BuildError(f"C compiler {path} does not run: {exc}") from exc
     if "linux" not in target or struct.calcsize("P") != 8:
-        raise BuildError(f"{what} are built for {PLATFORM} only; compiler {path} targets {target!r}")
+        raise BuildError(f"{what} is built for {PLATFORM} only; compiler {path} targets {target!r}")
     return f"{version.splitlines()[0].strip()} / {target}"
 
 
@@ -509,7 +511,7 @@ def build_c_fmu(
         twin = twins[twin]
     dest_dir = Path(dest_dir)
     dest = dest_dir / twin.filename
-    compiler_id = compiler_identity(compiler, twin.filename)
+    compiler_id = compiler_identity(compiler, f"{twin.filename} (fmus/*_c/)")
     headers = fmi_headers_dir()
     python_root = python_model_description(twin, dest_dir)
     where = f"{twin.python_twin}.fmu (Python twin of {twin.model_identifier})"

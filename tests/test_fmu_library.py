@@ -260,6 +260,16 @@ def test_an_error_after_an_earlier_logged_error_is_logged_too(fmu_paths):
     plant.slave.freeInstance()
 
 
+def test_a_missing_compiler_names_the_python_fmus_library_and_offers_no_skip():
+    from fmus.build import BuildError
+    from fmus.build_bridge import bridge_info
+
+    missing = r"C compiler 'no-such-gcc' not found on PATH: the Python FMUs' FMI library"
+    with pytest.raises(BuildError, match=missing) as exc:
+        bridge_info("no-such-gcc")
+    assert "C twins" not in str(exc.value) and "skip" not in str(exc.value)  # it is needed: nothing to skip
+
+
 def test_an_unexpected_exception_is_one_line_and_its_traceback_when_logging_is_on(fmu_paths):
     reference = Logged(fmu_paths["Reference"], logging_on=True)
     # Raised in auvfmu (a state without its keys) and in the library's own call of the slave class
