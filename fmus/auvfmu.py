@@ -180,6 +180,13 @@ def _reported(function: str):
     return decorate
 
 
+def _block(vrs) -> slice | None:
+    """The slice of the value table that the value references ``vrs`` are when they are consecutive (one
+    slice reads or writes them all), else None (also for none at all)."""
+    n = len(vrs)
+    return slice(vrs[0], vrs[0] + n) if n and list(vrs) == list(range(vrs[0], vrs[0] + n)) else None
+
+
 class Group(list):
     """Value references of variables a slave reads or writes together (:meth:`AuvSlave.group`), with the
     slice of the value table they are, when they are consecutive (``block``), found once at declaration."""
@@ -189,8 +196,7 @@ class Group(list):
     def __init__(self, vrs) -> None:
         super().__init__(vrs)
         self.n = len(self)
-        consecutive = bool(self) and list(self) == list(range(self[0], self[0] + self.n))
-        self.block = slice(self[0], self[0] + self.n) if consecutive else None
+        self.block = _block(self)
 
 
 # pythonfmu 0.7's findClass re-executes the slave script in the script module's globals at every
@@ -452,37 +458,34 @@ class AuvSlave(Fmi2Slave):
     # reported as _reported does, inline (no wrapper frame per call).
     def get_real(self, vrs: list[int]) -> list[float]:
         try:
-            return self._get_real(vrs)
+            last_vrs, reader = self._last_get
+            if vrs != last_vrs:  # a master asks for the same list every step: then one list comparison
+                key = tuple(vrs)
+                reader = self._real_getters.get(key)
+                if reader is None:
+                    self._check(vrs, self._real_vrs, "Real")
+                    block = _block(key)
+                    if block is not None:
+
+                        def reader(values, block=block):  # consecutive references: one slice, already a list
+                            return values[block]
+                    elif len(key) > 1:
+
+                        def reader(values, getter=itemgetter(*key)):
+                            return list(getter(values))
+                    else:
+
+                        def reader(values, key=key):
+                            return [values[i] for i in key]
+
+                    self._real_getters[key] = reader
+                self._last_get = (list(vrs), reader)
+            if self._stale or self._params_changed:
+                self._refresh()
+            return reader(self.values)
         except BaseException as exc:
             self._report("fmi2GetReal", exc)
             raise
-
-    def _get_real(self, vrs: list[int]) -> list[float]:
-        last_vrs, reader = self._last_get
-        if vrs != last_vrs:  # a master asks for the same list every step: then one list comparison
-            key = tuple(vrs)
-            reader = self._real_getters.get(key)
-            if reader is None:
-                self._check(vrs, self._real_vrs, "Real")
-                if key and list(key) == list(range(key[0], key[0] + len(key))):
-                    block = slice(key[0], key[0] + len(key))
-
-                    def reader(values, block=block):  # consecutive references: one slice, already a list
-                        return values[block]
-                elif len(key) > 1:
-
-                    def reader(values, getter=itemgetter(*key)):
-                        return list(getter(values))
-                else:
-
-                    def reader(values, key=key):
-                        return [values[i] for i in key]
-
-                self._real_getters[key] = reader
-            self._last_get = (list(vrs), reader)
-        if self._stale or self._params_changed:
-            self._refresh()
-        return reader(self.values)
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         try:
@@ -515,11 +518,7 @@ class AuvSlave(Fmi2Slave):
         if plan is None:
             self._check(vrs, self._real_vrs, "Real")
             if self._input_vrs.issuperset(key):
-                consecutive = list(key) == list(range(key[0], key[0] + len(key))) if key else False
-                plan = (
-                    bool(self._feedthrough_inputs().intersection(key)),
-                    slice(key[0], key[0] + len(key)) if consecutive else None,
-                )
+                plan = (bool(self._feedthrough_inputs().intersection(key)), _block(key))
             else:
                 plan = False  # parameters among them: the checked path
             self._real_setters[key] = plan
@@ -601,29 +600,26 @@ class AuvSlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
-            return self._do_step(current_time, step_size)
+            now = self.time
+            if (
+                self._mode != "step"
+                or abs(current_time - now) > 1e-12 * (abs(now) if abs(now) > 1.0 else 1.0)
+                or not 0.0 < step_size < math.inf
+            ):
+                self._refuse_step(current_time, step_size)
+            if self._stale or self._params_changed:
+                self._refresh()
+            try:
+                self.advance(current_time, step_size)
+            except Exception as exc:
+                raise self._failure(current_time, exc) from exc
+            self.time = current_time + step_size
+            if self._feedthrough:
+                self._stale = True  # the state moved on: outputs follow at the next read
+            return True
         except BaseException as exc:
             self._report("fmi2DoStep", exc)
             raise
-
-    def _do_step(self, current_time: float, step_size: float) -> bool:
-        now = self.time
-        if (
-            self._mode != "step"
-            or abs(current_time - now) > 1e-12 * (abs(now) if abs(now) > 1.0 else 1.0)
-            or not 0.0 < step_size < math.inf
-        ):
-            self._refuse_step(current_time, step_size)
-        if self._stale or self._params_changed:
-            self._refresh()
-        try:
-            self.advance(current_time, step_size)
-        except Exception as exc:
-            raise self._failure(current_time, exc) from exc
-        self.time = current_time + step_size
-        if self._feedthrough:
-            self._stale = True  # the state moved on: outputs follow at the next read
-        return True
 
     def _refuse_step(self, current_time: float, step_size: float) -> None:
         if self._mode != "step":
