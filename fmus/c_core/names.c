@@ -2,7 +2,6 @@
 #include "names.h"
 
 const char *const AUV_COORDINATES[AUV_N_DOF] = {"x", "y", "z", "phi", "theta", "psi"};
-const char *const AUV_AXES[AUV_N_DOF] = {"u", "v", "w", "p", "q", "r"};
 const char *const AUV_STATE_NAMES[AUV_N_STATES] = {"x", "y", "z", "phi", "theta", "psi",
                                                     "u", "v", "w", "p",   "q",     "r"};
 const char *const AUV_REFERENCE_NAMES[AUV_N_REFERENCE] = {

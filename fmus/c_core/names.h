@@ -13,7 +13,6 @@
 #define AUV_N_REFERENCE 18 /* (eta_d, eta_d_dot, eta_d_ddot): a controller's reference inputs */
 
 extern const char *const AUV_COORDINATES[AUV_N_DOF];       /* "x" ... "psi" */
-extern const char *const AUV_AXES[AUV_N_DOF];              /* "u" ... "r" */
 extern const char *const AUV_STATE_NAMES[AUV_N_STATES];    /* eta then nu: the measured inputs */
 extern const char *const AUV_REFERENCE_NAMES[AUV_N_REFERENCE]; /* "x_d" ... "psi_d_ddot" */
 

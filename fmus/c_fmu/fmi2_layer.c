@@ -265,8 +265,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     memcpy(fmu->name, name, strlen(name) + 1);
     fmu->logger = logger;
     fmu->environment = functions->componentEnvironment;
-    /* Errors are always logged; the other categories follow loggingOn until fmi2SetDebugLogging says. */
-    fmu->category_on[CATEGORY_ERROR] = 1;
+    /* Errors are always logged (fail() reads no switch); the others follow loggingOn until fmi2SetDebugLogging. */
     fmu->category_on[CATEGORY_WARNING] = loggingOn ? 1 : 0;
     fmu->category_on[CATEGORY_CALLS] = loggingOn ? 1 : 0;
     set_start_values(fmu);

@@ -98,11 +98,11 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     (void)env;
     va_list args;
     va_start(args, message);
-    fprintf(stderr, "[%s %d %s] ", name, (int)status, category);
+    fprintf(stderr, "[%s %d %s] ", name, (int)status, category ? category : ""); /* FMI allows NULL */
     vfprintf(stderr, message, args);
     fprintf(stderr, "\n");
     va_end(args);
-    if (status == fmi2Error) errors_logged++;
+    if (status >= fmi2Error) errors_logged++; /* fmi2Error or fmi2Fatal */
 }
 
 static const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
