@@ -50,8 +50,9 @@ from .build import (
 )
 
 HERE = Path(__file__).resolve().parent
-LAYER = ("c_fmu/fmi2_layer.c", "c_fmu/fmi2_layer.h")
-"""The generic FMI 2.0 layer every C twin is compiled with (paths relative to ``fmus/``)."""
+LAYER = ("c_fmu/fmi2_layer.c", "c_fmu/fmi2_layer.h", "c_core/params.c", "c_core/params.h", "c_core/internal.h")
+"""The generic FMI 2.0 layer every C twin is compiled with (paths relative to ``fmus/``), with the C cores'
+messages it spells numbers with (``auv_format_repr``, Python's repr)."""
 TABLE_HEADER, TABLE_SOURCE = "fmu_table.h", "fmu_table.c"
 PLATFORM = "linux64"
 
@@ -123,7 +124,7 @@ class CTwin:
     @property
     def c_files(self) -> list[str]:
         """The translation units, in compile order: the layer, the table, the block's sources."""
-        return [LAYER[0], TABLE_SOURCE, *(s for s in self.sources if s.endswith(".c"))]
+        return [*(s for s in (*LAYER, TABLE_SOURCE, *self.sources) if s.endswith(".c"))]
 
 
 # ---------------------------------------------------------------------------------------- the twins
@@ -162,8 +163,10 @@ def _names(pattern: str, keys) -> tuple[str, ...]:
 
 
 def _core(glue: str) -> tuple[str, ...]:
-    """A block's glue over the C cores: the glue, the parameter helper and every file of fmus/c_core/."""
+    """A block's glue over the C cores: the glue, the parameter helper and every file of fmus/c_core/ (those
+    the layer brings are not listed twice)."""
     core = sorted(p.relative_to(HERE).as_posix() for p in (HERE / "c_core").glob("*.[ch]"))
+    core = [c for c in core if c not in LAYER]
     if not any(c.endswith(".c") for c in core):
         raise BuildError(f"the C cores are missing: no .c file in {HERE / 'c_core'}")
     return (glue, "c_fmu/core_glue.c", "c_fmu/core_glue.h", *core)
@@ -427,20 +430,22 @@ def _ask_compiler(path: str) -> tuple[str, str]:
     return version, target.strip()
 
 
-def compiler_identity(compiler: str = "gcc", what: str = "the C twins") -> str:
-    """``<first line of --version> / <target triple>`` of the compiler; BuildError if it is missing."""
+def compiler_identity(compiler: str = "gcc", what: str = "the C twins (fmus/*_c/)",
+                      hint: str = " or skip the C FMUs") -> str:  # fmt: skip
+    """``<first line of --version> / <target triple>`` of the compiler; BuildError if it is missing, naming
+    ``what`` needs it and ending with ``hint`` (what else the user can do, after "install it")."""
     path = shutil.which(compiler)
     if path is None:
         raise BuildError(
-            f"C compiler {compiler!r} not found on PATH: {what} (fmus/*_c/) are compiled with the machine's gcc; "
-            "install it (e.g. `apt-get install gcc`) or skip the C FMUs"
+            f"C compiler {compiler!r} not found on PATH: {what} is compiled with the machine's gcc; "
+            f"install it (e.g. `apt-get install gcc`){hint}"
         )
     try:
         version, target = _ask_compiler(path)
     except (OSError, subprocess.CalledProcessError) as exc:
         raise BuildError(f"C compiler {path} does not run: {exc}") from exc
     if "linux" not in target or struct.calcsize("P") != 8:
-        raise BuildError(f"{what} are built for {PLATFORM} only; compiler {path} targets {target!r}")
+        raise BuildError(f"{what} is built for {PLATFORM} only; compiler {path} targets {target!r}")
     return f"{version.splitlines()[0].strip()} / {target}"
 
 
@@ -506,7 +511,7 @@ def build_c_fmu(
         twin = twins[twin]
     dest_dir = Path(dest_dir)
     dest = dest_dir / twin.filename
-    compiler_id = compiler_identity(compiler, twin.filename)
+    compiler_id = compiler_identity(compiler, f"{twin.filename} (fmus/*_c/)")
     headers = fmi_headers_dir()
     python_root = python_model_description(twin, dest_dir)
     where = f"{twin.python_twin}.fmu (Python twin of {twin.model_identifier})"

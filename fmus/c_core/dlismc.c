@@ -36,12 +36,13 @@ static void coefficients(AuvDlismc *c) {
 }
 
 int auv_dlismc_init(AuvDlismc *c, const AuvDlismcParams *p, char *message, size_t size) {
-    int status = auv_dlismc_check(p, message, size);
+    /* auv_dlismc_check's checks once: auv_vehicle_init runs auv_vehicle_check (*c stays untouched on error). */
+    int status = auv_check_parameter_rules(&auv_dlismc_parameter_table, p, message, size);
     if (status) return status;
     AuvDlismc fresh;
     memset(&fresh, 0, sizeof fresh);
     AuvVehicleParams model = model_params(p);
-    auv_vehicle_init(&fresh.model, &model, NULL, 0);
+    if ((status = auv_vehicle_init(&fresh.model, &model, message, size))) return status;
     const double a1[6] = {p->alpha1_x, p->alpha1_y, p->alpha1_z, p->alpha1_phi, p->alpha1_theta, p->alpha1_psi};
     const double a2[6] = {p->alpha2_x, p->alpha2_y, p->alpha2_z, p->alpha2_phi, p->alpha2_theta, p->alpha2_psi};
     const double eps[6] = {p->eps_x, p->eps_y, p->eps_z, p->eps_phi, p->eps_theta, p->eps_psi};
@@ -97,7 +98,9 @@ int auv_dlismc_output(AuvDlismc *c, double time, const double measured[12], cons
         x.hp[k] = started ? s->h_pos[k] : -c->a1[k] * x.e[k];
         rate[k] = reference[6 + k] - c->k2[k] * x.e[k] - c->ke[k] * auv_sat(c->a1[k] * x.e[k] + x.hp[k]);
     }
-    auv_body_velocity(eta, rate, raw);
+    AuvAttitude attitude; /* of eta, for J^-1 here and n(nu, eta) below */
+    auv_attitude(eta[3], eta[4], eta[5], &attitude);
+    auv_body_velocity_at(&attitude, rate, raw);
     for (int k = 0; k < 6; k++) {
         x.nu_d[k] = auv_clip(raw[k], c->nu_d_limit[k]);
         x.frozen_pos[k] = raw[k] != x.nu_d[k];
@@ -122,7 +125,7 @@ int auv_dlismc_output(AuvDlismc *c, double time, const double measured[12], cons
 
     /* Eqs. 22-27 = diag(M) a + offdiag(M) nu_dot + n(nu, eta) (M15 = M51 = m0 zG, M24 = M42 = -m0 zG). */
     double n[6], command[6];
-    auv_nonlinear_terms(eta, nu, &c->model, n);
+    auv_nonlinear_terms_at(&attitude, nu, &c->model, n);
     const double *d = c->diagonal, *nd = x.nu_dot, mzg = c->model.mzg;
     command[0] = d[0] * acc[0] + mzg * nd[4] + n[0];
     command[1] = d[1] * acc[1] - mzg * nd[3] + n[1];
