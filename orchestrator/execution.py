@@ -535,7 +535,7 @@ def run_system(
     csv_process: bool = False,
 ) -> RunOutcome:
     """Run a system once and say how it went: the one "run one task" of every caller (a command, a worker
-    of ``compare``, a sweep sample, the verification).
+    process of an application's matrix of runs, a sweep sample).
 
     Parameters come from ``parameter_sets`` (SSV files, later ones win), then ``parameters``
     (``{"controller.alpha1_x": 1.0}``), then ``overrides`` (already typed values). ``keep``: the recorded
