@@ -58,15 +58,6 @@ def c_fmus(fmu_paths) -> dict[str, Path]:
     return {p.stem: p for p in build_c_fmus(ROOT / "build" / "fmus", log=None)}
 
 
-def needs(twins: set[str]):
-    """Skip while a C twin this test needs is not registered (fmus/build_c.py c_twins)."""
-    missing = twins - set(TWINS)
-    return pytest.mark.skipif(bool(missing), reason=f"C twins {sorted(missing)} not built yet")
-
-
-ALL_C = {"AuvPlantC", "DisturbanceC", "ReferenceC", "DlismcControllerC", "PidControllerC", "DlpidControllerC"}
-
-
 @cache
 def python_run(scene: int, controller: str, preset: str, stop_time: float = STOP, algorithm: str = "gauss-seidel"):
     """The Python closed loop of a scenario, every Real of every component recorded (run once per session)."""
@@ -284,7 +275,6 @@ def test_a_bad_parameter_is_the_python_twins_message_as_an_fmi2_error(fmu_paths,
 
 
 # ------------------------------------------------------------------------------------- closed loops
-@needs(ALL_C)
 @pytest.mark.parametrize("scene,controller,preset", CLOSED_LOOPS, ids=[f"s{s}-{c}-{p}" for s, c, p in CLOSED_LOOPS])
 def test_the_all_c_closed_loop_follows_the_python_one(c_fmus, scene, controller, preset):
     python, c = python_run(scene, controller, preset), c_run(scene, controller, preset)
@@ -294,7 +284,6 @@ def test_the_all_c_closed_loop_follows_the_python_one(c_fmus, scene, controller,
     assert float(c["time"][-1]) == STOP
 
 
-@needs(ALL_C)
 @pytest.mark.parametrize("suffix", MIXED_C_SYSTEMS)
 @pytest.mark.parametrize("controller", ["dlismc", "pid", "dlpid"])
 def test_the_mixed_systems_run_and_follow_the_python_one(c_fmus, controller, suffix):
@@ -327,7 +316,6 @@ def host(tmp_path_factory) -> Path:
 HOST_LOOPS = [(1, "dlismc", "tuned"), (2, "pid", "paper"), (1, "dlpid", "tuned")]
 
 
-@needs(ALL_C)
 @pytest.mark.parametrize("scene,controller,preset", HOST_LOOPS, ids=[f"s{s}-{c}-{p}" for s, c, p in HOST_LOOPS])
 def test_a_plain_c_host_runs_the_all_c_loop_as_the_python_system(c_fmus, host, tmp_path, scene, controller, preset):
     case = Scenario(scene, controller, preset)
@@ -346,7 +334,6 @@ VALGRIND_ERRORS = {  # twin: a bad parameter for the host's error paths
 }  # fmt: skip
 
 
-@needs(ALL_C)
 @pytest.mark.skipif(not have_valgrind(), reason="valgrind is not installed")
 @pytest.mark.parametrize("controller", ["dlismc", "pid", "dlpid"])
 def test_every_c_fmu_is_valgrind_clean_in_the_plain_c_host(c_fmus, host, tmp_path, controller):
@@ -362,7 +349,6 @@ def test_every_c_fmu_is_valgrind_clean_in_the_plain_c_host(c_fmus, host, tmp_pat
     assert stdout.count("values equal after restore") == 4 and stdout.count(" logged") == 4
 
 
-@needs(ALL_C)
 def test_libcosim_runs_the_c_twins_as_our_master_does_with_jacobi(c_fmus):
     from libcosim_run import run_in_libcosim
 
