@@ -119,13 +119,6 @@ def test_an_fmu_that_says_nothing_still_names_the_function_and_status(tmp_path, 
     assert info.value.message == "deliberate fmi2Fatal in doStep" and info.value.function == "fmi2DoStep"
 
 
-def _fmus_log_clean_errors() -> bool:
-    import fmus.auvfmu
-
-    return hasattr(fmus.auvfmu, "ERROR_FORMAT")
-
-
-@pytest.mark.skipif(not _fmus_log_clean_errors(), reason="needs the FMUs that log one clean error line (branch fmu)")
 def test_a_rejected_plant_parameter_reads_as_the_plants_own_sentence(tmp_path, fmu_paths, capsys):
     err = run_error(capsys, str(SYSTEMS / "pid.ssd"), "--set", "plant.m0=-1", "-o", str(tmp_path / "o"))
     wanted = "AuvPlant.fmu (component 'plant', t = 0 s): parameter m0 = -1.0 must be > 0"
