@@ -34,12 +34,6 @@ def archive_files(path: Path) -> dict[str, bytes]:
         return {i.filename: zf.read(i) for i in zf.infolist() if not i.is_dir()}
 
 
-def open_twice(path: Path) -> tuple[FmuArchive, FmuArchive]:
-    first = FmuArchive(path)
-    first.close()
-    return first, FmuArchive(path)
-
-
 def test_an_archive_is_extracted_once_per_content_and_stays_after_close(cache, blocks):
     path = blocks["CIntegrator"]
     first = FmuArchive(path)
