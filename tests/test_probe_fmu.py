@@ -3,7 +3,6 @@ FMU2Slave and simulate_fmu directly (not through our master, which the probe exi
 
 from __future__ import annotations
 
-import time
 from ctypes import byref
 
 import fmpy
@@ -328,14 +327,9 @@ def test_log_messages_carry_printf_arguments(probe, fmu):
 
 def test_a_build_with_100000_variables_loads_and_steps(probe, tmp_path):
     n = 50_000  # extra parameters and as many extra outputs: 100,026 variables
-    started = time.perf_counter()
     fmu = build_probe_fmu(tmp_path, "Probe100k", n_extra=n)
-    built = time.perf_counter()
     p = probe(fmu)
-    loaded = time.perf_counter()
     p.initialize(**{f"extra[{n}]": -1.0})
     p.slave.doStep(0.0, 0.1)
     assert len(p.md.modelVariables) == 26 + 2 * n
     assert (p.get("extra_out[1]"), p.get(f"extra_out[{n - 1}]"), p.get(f"extra_out[{n}]")) == (0.5, (n - 1) / 2, -1.0)
-    print(f"\nprobe with {26 + 2 * n} variables: build {built - started:.2f} s, fmpy read_model_description + "
-          f"instantiate {loaded - built:.2f} s, set/init/step/get {time.perf_counter() - loaded:.3f} s")  # fmt: skip
