@@ -36,6 +36,15 @@ def fmu_paths() -> dict[str, Path]:
     return {p.stem: p for p in paths}
 
 
+@pytest.fixture(scope="session")
+def c_fmus(fmu_paths) -> dict[str, Path]:
+    """Model identifier -> path of every C twin (fmus/build_c.py), built (or found current) in build/fmus beside
+    the Python ones."""
+    from fmus.build_c import build_c_fmus
+
+    return {p.stem: p for p in build_c_fmus(ROOT / "build" / "fmus", log=None)}
+
+
 @pytest.fixture
 def fmu(fmu_paths):
     """Factory for standalone FMU instances, freed at the end of the test."""

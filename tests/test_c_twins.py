@@ -34,7 +34,7 @@ from auv_core.params import STATE_NAMES
 from auv_cosim.scenarios import Scenario
 from auv_cosim.systems import C_SYSTEMS, MIXED_C_SYSTEMS, write_c_systems
 from auv_cosim.verification.agreement import RELAY_HORIZON
-from fmus.build_c import COPIED_ELEMENTS, build_c_fmu, build_c_fmus, c_twins, fmi_headers_dir
+from fmus.build_c import COPIED_ELEMENTS, build_c_fmu, c_twins, fmi_headers_dir
 from orchestrator.execution import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,12 +50,6 @@ CLOSED_LOOPS = [(s, c, p) for s in (1, 2) for c in ("dlismc", "pid", "dlpid") fo
                 if not (c == "pid" and p == "tuned")]  # fmt: skip
 SMOOTH_TOLERANCE = 1e-9
 """m and rad: the all-C closed loop against the Python one over 100 s (a relay-like preset: up to its horizon)."""
-
-
-@pytest.fixture(scope="session")
-def c_fmus(fmu_paths) -> dict[str, Path]:
-    """Model identifier -> path of every C twin, built (or found current) in build/fmus beside the Python ones."""
-    return {p.stem: p for p in build_c_fmus(ROOT / "build" / "fmus", log=None)}
 
 
 @cache

@@ -38,9 +38,8 @@ NOISY = {"noise_rms_u": 2.0, "noise_rms_r": 0.5, "noise_bandwidth": 2.0, "noise_
 
 
 @pytest.fixture(scope="session")
-def c_fmu_path() -> Path:
-    path, _ = build_c_fmu(TWIN, ROOT / "build" / "fmus")
-    return path
+def c_fmu_path(c_fmus) -> Path:
+    return c_fmus["DisturbanceC"]
 
 
 def record(instance: StandaloneFmu, n: int) -> np.ndarray:

@@ -69,10 +69,7 @@ def files() -> dict[Path, str]:
     return {p: p.read_text(errors="replace") for p in tracked_files()}
 
 
-def test_the_generated_tables_of_model_and_interfaces_are_current(fmu_paths):
-    from fmus.build_c import build_c_fmus
-
-    build_c_fmus(ROOT / "build" / "fmus", log=None)
+def test_the_generated_tables_of_model_and_interfaces_are_current(fmu_paths, c_fmus):
     for path, text in model_docs.documents().items():
         assert path.read_text() == text, f"{path} is stale: run `python -m auv_cosim.model_docs`"
 

@@ -67,14 +67,11 @@ def _wait_for(path: Path, proc: subprocess.Popen, what: str, timeout: float = 60
 
 
 @pytest.fixture(scope="module")
-def isolated(tmp_path_factory, fmu_paths):
+def isolated(tmp_path_factory, fmu_paths, c_fmus):
     """(client, the client's folder): a scheduler and one worker process that cannot see that folder."""
-    from fmus.build_c import build_c_fmus
-
     prefix = _namespace_prefix()
     if prefix is None:
         pytest.skip("no mount namespace here (unshare --mount refused): cannot hide the client's files")
-    c_fmus = {p.stem: p for p in build_c_fmus(ROOT / "build" / "fmus", log=None)}
     base = tmp_path_factory.mktemp("isolated")
     client_root = client_tree(base / "client", c_fmus)
     scheduler_file = base / "scheduler.json"

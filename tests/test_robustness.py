@@ -47,10 +47,7 @@ def recorded_times(out: Path) -> list[float]:
 
 
 # ------------------------------------------------------------------------------------- the C FMU swap
-def test_the_c_disturbance_swapped_in_by_its_source_gives_the_same_trajectory(tmp_path, fmu_paths):
-    from fmus.build_c import build_c_fmu
-
-    build_c_fmu("DisturbanceC", ROOT / "build" / "fmus")
+def test_the_c_disturbance_swapped_in_by_its_source_gives_the_same_trajectory(tmp_path, fmu_paths, c_fmus):
     python_ssd = SYSTEMS / "dlismc.ssd"
     c_ssd = tmp_path / "dlismc_c.ssd"  # in the test's folder (never in the repository), its sources made absolute
     text = python_ssd.read_text()

@@ -34,11 +34,8 @@ CLI = [sys.executable, "-m", "auv_cosim.cli"]
 
 
 @pytest.fixture(scope="module")
-def project(tmp_path_factory, fmu_paths) -> Path:
+def project(tmp_path_factory, fmu_paths, c_fmus) -> Path:
     """A private copy of systems/ and build/fmus (C twins included): other work cannot change them meanwhile."""
-    from fmus.build_c import build_c_fmus
-
-    build_c_fmus(ROOT / "build" / "fmus", log=None)
     root = tmp_path_factory.mktemp("tune_project")
     shutil.copytree(ROOT / "systems", root / "systems")
     shutil.copytree(ROOT / "build" / "fmus", root / "build" / "fmus")
