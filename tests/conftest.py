@@ -45,6 +45,14 @@ def c_fmus(fmu_paths) -> dict[str, Path]:
     return {p.stem: p for p in build_c_fmus(ROOT / "build" / "fmus", log=None)}
 
 
+@pytest.fixture(scope="session")
+def host(tmp_path_factory) -> Path:
+    """The project's plain C host (fmus/c_fmu/host.c, tests/c_host.py), compiled once per session."""
+    from c_host import compile_host
+
+    return compile_host(tmp_path_factory.mktemp("host"))
+
+
 @pytest.fixture
 def fmu(fmu_paths):
     """Factory for standalone FMU instances, freed at the end of the test."""

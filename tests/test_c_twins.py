@@ -22,7 +22,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 import pytest
-from c_host import compile_host, have_valgrind, plan_for_system, rows, run_host
+from c_host import have_valgrind, plan_for_system, rows, run_host
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
@@ -114,6 +114,7 @@ def test_the_c_twin_passes_fmpys_validation_and_fmutools_check(c_fmus, twin):
 def test_the_c_twin_exports_the_fmi2_functions_and_nothing_else(c_fmus, twin, tmp_path):
     header = (fmi_headers_dir() / "fmi2Functions.h").read_text()
     declared = set(re.findall(r"FMI2_Export\s+fmi2\w+TYPE\s+(fmi2\w+);", header))
+    assert len(declared) == 44  # every FMI 2.0 function the header declares, none missed by the pattern
     library = tmp_path / f"{twin}.so"
     library.write_bytes(zipfile.ZipFile(c_fmus[twin]).read(f"binaries/linux64/{twin}.so"))
     dll = CDLL(str(library))
@@ -302,11 +303,6 @@ def test_the_committed_c_systems_are_current(tmp_path):
 
 
 # ------------------------------------------------------------------------------------- hosts
-@pytest.fixture(scope="session")
-def host(tmp_path_factory) -> Path:
-    return compile_host(tmp_path_factory.mktemp("host"))
-
-
 HOST_LOOPS = [(1, "dlismc", "tuned"), (2, "pid", "paper"), (1, "dlpid", "tuned")]
 
 

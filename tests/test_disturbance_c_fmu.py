@@ -8,16 +8,13 @@ from __future__ import annotations
 
 import hashlib
 import math
-import re
 import shutil
-import subprocess
 import zipfile
-from ctypes import CDLL
 from pathlib import Path
 
 import numpy as np
 import pytest
-from c_host import Unzipped, compile_host, have_valgrind, rows, run_host
+from c_host import Unzipped, have_valgrind, rows, run_host
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
@@ -116,17 +113,6 @@ def test_c_fmu_validates_with_no_problems(c_fmu_path):
     assert all(d.causality == "parameter" for u in md.initialUnknowns for d in u.dependencies)
 
 
-def test_c_fmu_declares_the_same_variables_as_the_python_fmu(fmu_paths, c_fmu_path):
-    def table(path):
-        md = read_model_description(str(path))
-        return [
-            (v.name, v.valueReference, v.type, v.causality, v.variability, v.initial, v.start, v.description)
-            for v in md.modelVariables
-        ]
-
-    assert table(c_fmu_path) == table(fmu_paths["Disturbance"])
-
-
 def test_start_values_are_the_paper_preset_of_the_data_file(c_fmu_path):
     md = read_model_description(str(c_fmu_path))
     start = {v.name: v.start for v in md.modelVariables if v.causality == "parameter"}
@@ -136,21 +122,6 @@ def test_start_values_are_the_paper_preset_of_the_data_file(c_fmu_path):
             assert float(start[f"{key}_{a}"]) == getattr(preset, key)[j], f"{key}_{a}"
     assert float(start["noise_bandwidth"]) == preset.noise_bandwidth
     assert int(start["noise_components"]) == preset.noise_components and int(start["seed"]) == preset.seed
-
-
-def test_every_fmi2_function_is_exported_and_nothing_else(c_fmu_path, tmp_path):
-    header = (fmi_headers_dir() / "fmi2Functions.h").read_text()
-    declared = set(re.findall(r"FMI2_Export\s+fmi2\w+TYPE\s+(fmi2\w+);", header))
-    assert len(declared) == 44
-    with zipfile.ZipFile(c_fmu_path) as zf:
-        library = tmp_path / "DisturbanceC.so"
-        library.write_bytes(zf.read("binaries/linux64/DisturbanceC.so"))
-    dll = CDLL(str(library))
-    assert all(hasattr(dll, name) for name in declared)
-    if shutil.which("nm"):
-        nm = subprocess.run(["nm", "-D", "--defined-only", str(library)], capture_output=True, text=True, check=True)
-        exported = {line.split()[-1] for line in nm.stdout.splitlines() if line.split()[1] in "TDBR"}
-        assert exported == declared
 
 
 # ------------------------------------------------------------------------------------- numbers
@@ -358,10 +329,9 @@ def test_a_missing_compiler_is_a_clear_build_error(tmp_path):
 
 
 # ------------------------------------------------------------------------------------- plain C host
-def test_a_plain_c_host_runs_the_fmu_cleanly_and_under_valgrind(c_fmu_path, tmp_path):
+def test_a_plain_c_host_runs_the_fmu_cleanly_and_under_valgrind(c_fmu_path, host, tmp_path):
     """The project's C host (fmus/c_fmu/host.c): a default and a noisy instance side by side for 1000 steps,
     FMU state saved, serialized and restored, the error paths; the numbers are the Python model's."""
-    host = compile_host(tmp_path)
     fmu = Unzipped.of(c_fmu_path, tmp_path)
     outputs = [str(fmu.variables[name].valueReference) for name in OUTPUTS]
     plan = [f"load {name} {fmu.folder} {fmu.model_identifier} {fmu.guid}" for name in ("a", "b")]
