@@ -53,6 +53,23 @@ def host(tmp_path_factory) -> Path:
     return compile_host(tmp_path_factory.mktemp("host"))
 
 
+@pytest.fixture(scope="session")
+def hostile(tmp_path_factory) -> Path:
+    """The hostile C FMU (tests/hostile.py: fault modes chosen by its parameters), built once per session."""
+    from hostile import build_hostile_c_fmu
+
+    return build_hostile_c_fmu(tmp_path_factory.mktemp("hostile"))
+
+
+@pytest.fixture(scope="session")
+def probe_fmu(tmp_path_factory) -> Path:
+    """The default probe FMU Probe.fmu (tests/probe.py, tests/test_fmus/probe.c), built once per session; the
+    variants a test needs it builds itself."""
+    from probe import build_probe_fmu
+
+    return build_probe_fmu(tmp_path_factory.mktemp("probe"))
+
+
 @pytest.fixture
 def fmu(fmu_paths):
     """Factory for standalone FMU instances, freed at the end of the test."""

@@ -8,7 +8,6 @@ import json
 import numpy as np
 import pytest
 from fmi3_block import build_fmi3_block
-from probe import build_probe_fmu
 
 from orchestrator.errors import FmuLoadError
 from orchestrator.execution import Execution, RunSettings, simulate
@@ -23,11 +22,10 @@ def fmi3(tmp_path_factory):
     return build_fmi3_block(tmp_path_factory.mktemp("fmi3"))
 
 
-def mixed_loop(path, fmi3, blocks, tmp_path, stop=3.0, block=None, algorithm=None):
+def mixed_loop(path, fmi3, blocks, probe, stop=3.0, block=None, algorithm=None):
     """block (FMI 3.0): x' = u -> gain (FMI 2.0, pythonfmu): y = -A x -> block.u; and the other types across
     versions, through the block's feedthrough: source.i/b/s_param_out -> block.i/b/s_in (FMI 2.0 -> 3.0),
     block.i/b/s_out -> sink.i/b/s_in (3.0 -> 2.0), where source and sink are probe FMUs."""
-    probe = build_probe_fmu(tmp_path)
     components = {"source": str(probe), "block": str(fmi3), "gain": str(blocks["MasterTestGain"]), "sink": str(probe)}
     links = [("block", "x", "gain", "u"), ("gain", "y", "block", "u")]
     for kind in "ibs":
@@ -45,8 +43,8 @@ def test_the_fmi3_test_block_is_a_valid_fmi3_fmu_by_fmpys_checks_and_validate(fm
     assert check_fmu(fmi3) == []  # fmpy's validate_fmu, our archive checks, instantiate and step once
 
 
-def test_an_fmi3_integrator_in_a_loop_with_an_fmi2_gain_follows_the_exact_recurrence(tmp_path, fmi3, blocks):
-    path = mixed_loop(tmp_path / "gs.ssd", fmi3, blocks, tmp_path)
+def test_an_fmi3_integrator_in_a_loop_with_an_fmi2_gain_follows_the_exact_recurrence(tmp_path, fmi3, blocks, probe_fmu):
+    path = mixed_loop(tmp_path / "gs.ssd", fmi3, blocks, probe_fmu)
     result = simulate(path, record=["block.x", "gain.y", "block.steps"])
     x = [1.0]
     for _ in range(30):
@@ -55,7 +53,7 @@ def test_an_fmi3_integrator_in_a_loop_with_an_fmi2_gain_follows_the_exact_recurr
     np.testing.assert_array_equal(result["gain.y"], -A * np.array(x))
     assert list(result["block.steps"]) == list(range(31))  # an Int32 output recorded as an Integer column
 
-    jacobi = simulate(mixed_loop(tmp_path / "j.ssd", fmi3, blocks, tmp_path, algorithm="jacobi"), record=["block.x"])
+    jacobi = simulate(mixed_loop(tmp_path / "j.ssd", fmi3, blocks, probe_fmu, algorithm="jacobi"), record=["block.x"])
     x_prev, x = 1.0, [1.0]
     for _ in range(30):
         x_prev, x_next = x[-1], x[-1] + H * (-A * x_prev)  # one step of delay through the gain
@@ -64,8 +62,8 @@ def test_an_fmi3_integrator_in_a_loop_with_an_fmi2_gain_follows_the_exact_recurr
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_int32_boolean_and_string_cross_between_fmi2_and_fmi3(tmp_path, fmi3, blocks, algorithm):
-    path = mixed_loop(tmp_path / "types.ssd", fmi3, blocks, tmp_path, stop=0.3, algorithm=algorithm)
+def test_int32_boolean_and_string_cross_between_fmi2_and_fmi3(tmp_path, fmi3, blocks, probe_fmu, algorithm):
+    path = mixed_loop(tmp_path / "types.ssd", fmi3, blocks, probe_fmu, stop=0.3, algorithm=algorithm)
     result = simulate(path, record=["block.i_out", "block.b_out", "block.s_out", "sink.i_out", "sink.b_out",
                                     "sink.s_out"])  # fmt: skip
     # 41 + 1 (block) = 42, true -> not -> false, the UTF-8 text gains the block's "!". Gauss-Seidel passes them
@@ -80,8 +78,8 @@ def test_int32_boolean_and_string_cross_between_fmi2_and_fmi3(tmp_path, fmi3, bl
     assert list(result["sink.s_out"]) == [first[2]] + ["héllo!"] * 3
 
 
-def test_a_discard_of_an_fmi3_fmu_is_retried_from_its_saved_state(tmp_path, fmi3, blocks):
-    path = mixed_loop(tmp_path / "retry.ssd", fmi3, blocks, tmp_path,
+def test_a_discard_of_an_fmi3_fmu_is_retried_from_its_saved_state(tmp_path, fmi3, blocks, probe_fmu):
+    path = mixed_loop(tmp_path / "retry.ssd", fmi3, blocks, probe_fmu,
                       block={"discard_at": 1.45, "max_step": 0.03})  # fmt: skip
     out = tmp_path / "out"
     execution = Execution(path, RunSettings(checkpoint_every=7, record=("block.x",)), observers=output_observers(out))
@@ -98,8 +96,8 @@ def test_a_discard_of_an_fmi3_fmu_is_retried_from_its_saved_state(tmp_path, fmi3
     np.testing.assert_allclose(got, x, rtol=1e-15)
 
 
-def test_an_fmi3_fmu_that_asks_to_stop_at_a_step_end_ends_the_run_with_a_last_row(tmp_path, fmi3, blocks):
-    path = mixed_loop(tmp_path / "stop.ssd", fmi3, blocks, tmp_path, block={"terminate_at": 1.0})
+def test_an_fmi3_fmu_that_asks_to_stop_at_a_step_end_ends_the_run_with_a_last_row(tmp_path, fmi3, blocks, probe_fmu):
+    path = mixed_loop(tmp_path / "stop.ssd", fmi3, blocks, probe_fmu, block={"terminate_at": 1.0})
     out = tmp_path / "out"
     execution = Execution(path, RunSettings(record=("block.x",)), observers=output_observers(out))
     summary = execution.run()
@@ -111,8 +109,8 @@ def test_an_fmi3_fmu_that_asks_to_stop_at_a_step_end_ends_the_run_with_a_last_ro
     assert len(rows) == 11 and float(rows[-1].split(",")[0]) == pytest.approx(1.0)
 
 
-def test_an_fmi3_fmu_that_stops_inside_a_step_ends_the_run_at_the_last_common_point(tmp_path, fmi3, blocks):
-    path = mixed_loop(tmp_path / "stop.ssd", fmi3, blocks, tmp_path, block={"terminate_at": 1.05})
+def test_an_fmi3_fmu_that_stops_inside_a_step_ends_the_run_at_the_last_common_point(tmp_path, fmi3, blocks, probe_fmu):
+    path = mixed_loop(tmp_path / "stop.ssd", fmi3, blocks, probe_fmu, block={"terminate_at": 1.05})
     execution = Execution(path, RunSettings(record=("block.x",)))
     summary = execution.run()
     assert summary.status == "terminated" and summary.time == pytest.approx(1.0)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from probe import build_probe_fmu
 
 from orchestrator.errors import CosimError
 from orchestrator.testing import (
@@ -17,19 +16,14 @@ from orchestrator.testing import (
 )
 
 
-@pytest.fixture(scope="module")
-def probe(tmp_path_factory):
-    return build_probe_fmu(tmp_path_factory.mktemp("probe"))
-
-
-def test_inputs_are_interpolated_or_held_and_reach_feedthrough_outputs_at_the_same_point(probe):
+def test_inputs_are_interpolated_or_held_and_reach_feedthrough_outputs_at_the_same_point(probe_fmu):
     inputs = {
         "r_in": ([0.0, 1.0], [0.0, 10.0]),  # a ramp: linear between samples
         "i_in": ([0.0, 0.25, 0.5], [1, 2, 3]),  # held from each sample on
         "b_in": lambda t: t >= 0.3,
         "s_in": "constant",
     }
-    with FmuUnderTest(probe, parameters={"p": 2.5, "mode": "Option 2"}) as fmu:
+    with FmuUnderTest(probe_fmu, parameters={"p": 2.5, "mode": "Option 2"}) as fmu:
         result = fmu.simulate(1.0, 0.1, inputs=inputs)
         assert fmu.time == pytest.approx(1.0)
     t = np.array([0.1 * n for n in range(11)])
@@ -42,15 +36,15 @@ def test_inputs_are_interpolated_or_held_and_reach_feedthrough_outputs_at_the_sa
     assert set(result["p_out"]) == {2.5} and set(result["mode_out"]) == {2}
 
 
-def test_an_input_array_in_fmpys_shape_and_a_choice_of_outputs(probe):
+def test_an_input_array_in_fmpys_shape_and_a_choice_of_outputs(probe_fmu):
     signal = np.array([(0.0, 1.0), (0.5, 2.0)], dtype=[("time", float), ("r_in", float)])
-    with FmuUnderTest(probe) as fmu:
+    with FmuUnderTest(probe_fmu) as fmu:
         result = fmu.simulate(0.5, 0.25, inputs=signal, outputs=["r_out"])
     assert result.dtype.names == ("time", "r_out") and list(result["r_out"]) == [1.0, 1.5, 2.0]
 
 
-def test_a_saved_state_restores_the_fmu_and_the_clock(probe):
-    with FmuUnderTest(probe) as fmu:
+def test_a_saved_state_restores_the_fmu_and_the_clock(probe_fmu):
+    with FmuUnderTest(probe_fmu) as fmu:
         fmu.simulate(0.5, 0.1)
         snapshot = fmu.get_state()
         first = fmu.simulate(1.0, 0.1, inputs={"r_in": lambda t: t * t})
@@ -61,32 +55,32 @@ def test_a_saved_state_restores_the_fmu_and_the_clock(probe):
         np.testing.assert_array_equal(first[name], again[name])
 
 
-def test_step_by_step_and_a_request_to_stop(probe):
-    with FmuUnderTest(probe, parameters={"terminate_at": 0.25}) as fmu:
+def test_step_by_step_and_a_request_to_stop(probe_fmu):
+    with FmuUnderTest(probe_fmu, parameters={"terminate_at": 0.25}) as fmu:
         assert fmu.step(0.1) and fmu.step(0.1)
         assert not fmu.step(0.1)  # discarded: the FMU asks to end at 0.25
         assert fmu.terminated and fmu.get("count", "time_out") == (3, 0.25)
         assert "asks to stop" in fmu.log_text
 
 
-def test_unknown_names_are_errors_with_a_suggestion(probe):
+def test_unknown_names_are_errors_with_a_suggestion(probe_fmu):
     with pytest.raises(CosimError, match=r"no variable 'r_inn' \(did you mean 'r_in'"):
-        FmuUnderTest(probe, parameters={"r_inn": 1.0})
-    with FmuUnderTest(probe) as fmu, pytest.raises(CosimError, match="did you mean 'r_out'"):
+        FmuUnderTest(probe_fmu, parameters={"r_inn": 1.0})
+    with FmuUnderTest(probe_fmu) as fmu, pytest.raises(CosimError, match="did you mean 'r_out'"):
         fmu.simulate(0.1, 0.1, outputs=["r_ot"])
 
 
-def test_a_reference_from_another_importer_matches_and_a_changed_one_is_reported(probe, tmp_path):
+def test_a_reference_from_another_importer_matches_and_a_changed_one_is_reported(probe_fmu, tmp_path):
     from fmpy import simulate_fmu
 
     # The reference is fmpy's own simulation of the same FMU: an importer independent of ours.
     signal = np.array([(0.0, 0.0), (1.0, 3.0)], dtype=[("time", float), ("r_in", float)])
-    reference = simulate_fmu(str(probe), stop_time=1.0, step_size=0.05, output_interval=0.05, input=signal,
+    reference = simulate_fmu(str(probe_fmu), stop_time=1.0, step_size=0.05, output_interval=0.05, input=signal,
                              output=["r_out", "time_out", "count"])  # fmt: skip
     path = tmp_path / "reference.csv"
     write_csv(reference, path)
     assert read_csv(path).dtype.names == ("time", "r_out", "time_out", "count")
-    with FmuUnderTest(probe) as fmu:
+    with FmuUnderTest(probe_fmu) as fmu:
         ours = fmu.simulate(1.0, 0.05, inputs=signal)
     assert_matches_reference(ours, path, rtol=0, atol=1e-12, columns=["time_out", "count"])
     # fmpy samples a feedthrough output after the step, before it sets the next input: its r_out at t_n+1
@@ -104,8 +98,8 @@ def test_a_reference_from_another_importer_matches_and_a_changed_one_is_reported
     assert compare_with_reference(ours, changed, atol={"r_out": 2e-3}) == []  # a tolerance per column
 
 
-def test_a_reference_beyond_the_result_or_naming_an_absent_column_is_an_error(probe, tmp_path):
-    with FmuUnderTest(probe) as fmu:
+def test_a_reference_beyond_the_result_or_naming_an_absent_column_is_an_error(probe_fmu, tmp_path):
+    with FmuUnderTest(probe_fmu) as fmu:
         ours = fmu.simulate(0.5, 0.1, outputs=["r_out"])
     longer = np.array([(0.0, 0.0), (1.0, 0.0)], dtype=[("time", float), ("r_out", float)])
     with pytest.raises(CosimError, match="beyond the result"):

@@ -15,8 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hostile import build_hostile_c_fmu, hostile_system
-from probe import build_probe_fmu
+from hostile import hostile_system
 
 from auv_cosim.cli import EXIT_MEANINGS, Exit, default_run_out, main
 from orchestrator.errors import CosimError
@@ -31,16 +30,6 @@ from orchestrator.sweeps.store import ResultsFile
 
 CLI = Path(sys.executable).parent / "auv-cosim"
 ROOT = Path(__file__).resolve().parent.parent
-
-
-@pytest.fixture(scope="module")
-def hostile(tmp_path_factory) -> Path:
-    return build_hostile_c_fmu(tmp_path_factory.mktemp("hostile"))
-
-
-@pytest.fixture(scope="module")
-def probe(tmp_path_factory) -> Path:
-    return build_probe_fmu(tmp_path_factory.mktemp("probe"))
 
 
 def cli(*args: str, **kw) -> subprocess.CompletedProcess:
@@ -412,9 +401,9 @@ def test_progress_is_a_bar_on_a_terminal_plain_lines_elsewhere_and_nothing_when_
 
 
 # ------------------------------------------------------------------------ cases done by the engine issue
-def test_names_with_commas_quotes_and_line_breaks_round_trip_and_inject_no_row(tmp_path, probe):
+def test_names_with_commas_quotes_and_line_breaks_round_trip_and_inject_no_row(tmp_path, probe_fmu):
     names = ('a,"b"\nc', "dst\nt,1")  # component names: a line break must not start a row
-    write_ssd(tmp_path / "c.ssd", "c", {names[0]: str(probe), names[1]: str(probe)},
+    write_ssd(tmp_path / "c.ssd", "c", {names[0]: str(probe_fmu), names[1]: str(probe_fmu)},
               [(names[0], "count", names[1], "i_in")], stop_time=1.0, step_size=0.1)  # fmt: skip
     out = tmp_path / "run"
     memory = simulate(tmp_path / "c.ssd", out_dir=out, record=[f"{names[0]}.count", f"{names[1]}.i_out"])
@@ -445,8 +434,8 @@ def test_the_watchdog_writes_the_deadline_before_the_call_it_watches():
     assert order == ["deadline", "current"]  # a poll between the two sees no call, never a call with an old deadline
 
 
-def test_integers_beyond_32_bits_are_refused_on_the_command_line(tmp_path, probe):
-    write_ssd(tmp_path / "s.ssd", "s", {"p": str(probe)}, [], stop_time=0.1, step_size=0.1)
+def test_integers_beyond_32_bits_are_refused_on_the_command_line(tmp_path, probe_fmu):
+    write_ssd(tmp_path / "s.ssd", "s", {"p": str(probe_fmu)}, [], stop_time=0.1, step_size=0.1)
     proc = cli("run", str(tmp_path / "s.ssd"), "--set", "p.i_start=4294967297", "--out", str(tmp_path / "o"),
                "--no-progress")  # fmt: skip
     line = one_line(proc)

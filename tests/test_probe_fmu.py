@@ -120,11 +120,6 @@ def probe(tmp_path):
     addLoggerProxy(byref(restore))
 
 
-@pytest.fixture(scope="module")
-def fmu(tmp_path_factory):
-    return build_probe_fmu(tmp_path_factory.mktemp("probe"))
-
-
 VARIANTS = {
     "default": {},
     "extras": {"n_extra": 3},
@@ -144,8 +139,8 @@ def test_every_variant_is_valid_against_fmpys_schema_and_checks(tmp_path, varian
     assert len(md.modelVariables) == 26 + 2 * VARIANTS[variant].get("n_extra", 0)
 
 
-def test_model_structure_declares_exactly_the_feedthrough(fmu):
-    md = fmpy.read_model_description(fmu)
+def test_model_structure_declares_exactly_the_feedthrough(probe_fmu):
+    md = fmpy.read_model_description(probe_fmu)
     outputs = {u.variable.name: [d.name for d in u.dependencies] for u in md.outputs}
     assert {name: deps for name, deps in outputs.items() if deps} == {
         "r_out": ["r_in"], "i_out": ["i_in"], "b_out": ["b_in"], "s_out": ["s_in"]}  # fmt: skip
@@ -157,14 +152,14 @@ def test_model_structure_declares_exactly_the_feedthrough(fmu):
         ("Option 1", "1"), ("Option 2", "2"), ("Option 3", "3")]  # fmt: skip
 
 
-def test_start_values_and_parameters_set_after_setup_are_held(probe, fmu):
-    p = probe(fmu)
+def test_start_values_and_parameters_set_after_setup_are_held(probe, probe_fmu):
+    p = probe(probe_fmu)
     p.initialize()
     held = {name: p.get(name) for name in ("r_param_out", "i_param_out", "b_param_out", "s_param_out", "p_out",
                                           "mode_out", "terminate_at", "bad_status")}  # fmt: skip
     assert held == {"r_param_out": 1.5, "i_param_out": 7, "b_param_out": 1, "s_param_out": "hello", "p_out": 1.0,
                     "mode_out": 1, "terminate_at": float("inf"), "bad_status": 0}  # fmt: skip
-    q = probe(fmu)
+    q = probe(probe_fmu)
     q.initialize(r_start=-2.25, i_start=-9, b_start=False, s_start="set after setup", p=4.0, mode=3)
     assert [q.get(name) for name in ("r_start", "i_start", "b_start", "s_start", "p", "mode")] == [
         -2.25, -9, 0, "set after setup", 4.0, 3]  # fmt: skip
@@ -172,8 +167,8 @@ def test_start_values_and_parameters_set_after_setup_are_held(probe, fmu):
                                      "mode_out")] == [-2.25, -9, 0, "set after setup", 4.0, 3]  # fmt: skip
 
 
-def test_inputs_reach_their_outputs_without_a_step(probe, fmu):
-    p = probe(fmu)
+def test_inputs_reach_their_outputs_without_a_step(probe, probe_fmu):
+    p = probe(probe_fmu)
     p.initialize()
     for name, value in (("r_in", 2.5), ("i_in", -3), ("b_in", True), ("s_in", "through")):
         p.set(name, value)
@@ -181,8 +176,8 @@ def test_inputs_reach_their_outputs_without_a_step(probe, fmu):
     assert p.get("count") == 0
 
 
-def test_step_outputs_count_steps_from_the_start_time(probe, fmu):
-    p = probe(fmu)
+def test_step_outputs_count_steps_from_the_start_time(probe, probe_fmu):
+    p = probe(probe_fmu)
     p.initialize(start_time=1.0)
     assert (p.get("time_out"), p.get("count"), p.get("flag"), p.get("label")) == (1.0, 0, 0, "step 0")
     h = 0.25
@@ -195,8 +190,8 @@ def test_step_outputs_count_steps_from_the_start_time(probe, fmu):
 
 
 @pytest.mark.parametrize("h", sorted(STAIR_DISCARDED_STEP))
-def test_asks_to_stop_like_stair(probe, fmu, h):
-    p = probe(fmu)
+def test_asks_to_stop_like_stair(probe, probe_fmu, h):
+    p = probe(probe_fmu)
     p.initialize(terminate_at=STAIR_STOP)
     n = 0
     while True:
@@ -216,16 +211,16 @@ def test_asks_to_stop_like_stair(probe, fmu, h):
     p.slave.terminate()
 
 
-def test_simulate_fmu_stops_where_it_stops_on_stair(fmu):
-    stopped = fmpy.simulate_fmu(fmu, start_values={"terminate_at": STAIR_STOP}, output=["count", "time_out"])
+def test_simulate_fmu_stops_where_it_stops_on_stair(probe_fmu):
+    stopped = fmpy.simulate_fmu(probe_fmu, start_values={"terminate_at": STAIR_STOP}, output=["count", "time_out"])
     assert len(stopped) == STAIR_SIMULATE_ROWS
     assert (stopped["time"][-1], stopped["time_out"][-1], stopped["count"][-1]) == (STAIR_STOP, STAIR_STOP, 45)
-    whole = fmpy.simulate_fmu(fmu, output=["count"])
+    whole = fmpy.simulate_fmu(probe_fmu, output=["count"])
     assert (whole["time"][-1], whole["count"][-1]) == (10.0, 50)
 
 
-def test_fmu_state_is_a_deep_copy_including_strings_and_the_stop(probe, fmu):
-    p = probe(fmu)
+def test_fmu_state_is_a_deep_copy_including_strings_and_the_stop(probe, probe_fmu):
+    p = probe(probe_fmu)
     p.initialize(terminate_at=1.0)
     h = 0.25
     p.set("s_in", "before")
@@ -280,8 +275,8 @@ def test_ignores_set_of_p_accepts_and_drops_it(probe, tmp_path):
 
 
 @pytest.mark.parametrize("bad_status", [-1, 7])
-def test_bad_status_is_returned_raw_from_a_computed_step(probe, fmu, bad_status):
-    p = probe(fmu)
+def test_bad_status_is_returned_raw_from_a_computed_step(probe, probe_fmu, bad_status):
+    p = probe(probe_fmu)
     p.initialize(bad_status=bad_status)
     try:  # fmpy raises on a status above Warning only: 7 raises, -1 comes back
         status = p.slave.fmi2DoStep(p.slave.component, 0.0, 0.5, fmi2True)
@@ -292,16 +287,16 @@ def test_bad_status_is_returned_raw_from_a_computed_step(probe, fmu, bad_status)
     assert f"returns the status {bad_status} at t = 0.5" in p.messages[-1][1]
 
 
-def test_mode_takes_the_items_of_its_enumeration(probe, fmu):
-    p = probe(fmu)
+def test_mode_takes_the_items_of_its_enumeration(probe, probe_fmu):
+    p = probe(probe_fmu)
     p.initialize(mode=2)
     assert p.get("mode_out") == 2
-    q = probe(fmu)
+    q = probe(probe_fmu)
     assert "mode = 4 is not an item of Mode (1, 2, 3) (t = 0)" in q.fails(q.set, "mode", 4)
 
 
-def test_calls_in_the_wrong_state_fail_with_a_message(probe, fmu):
-    p = probe(fmu)
+def test_calls_in_the_wrong_state_fail_with_a_message(probe, probe_fmu):
+    p = probe(probe_fmu)
     assert 'fmi2GetReal is not allowed in state "instantiated"' in p.fails(p.get, "r_out")
     assert 'fmi2DoStep is not allowed in state "instantiated"' in p.fails(p.slave.doStep, 0.0, 0.1)
     p.initialize(start_time=2.0)
@@ -315,13 +310,13 @@ def test_calls_in_the_wrong_state_fail_with_a_message(probe, fmu):
     assert p.get("count") == 1
 
 
-def test_log_messages_carry_printf_arguments(probe, fmu):
-    formatted = probe(fmu, logging_on=True)
+def test_log_messages_carry_printf_arguments(probe, probe_fmu):
+    formatted = probe(probe_fmu, logging_on=True)
     assert formatted.messages == [(0, "instantiated probe (26 variables)")]
-    raw = probe(fmu, logging_on=True, format_messages=False)
+    raw = probe(probe_fmu, logging_on=True, format_messages=False)
     assert raw.messages == [(0, "instantiated %s (%d variables)")]
     assert raw.fails(raw.set, "mode", 5) == "fmi2SetInteger: mode = %d is not an item of Mode (1, 2, 3) (t = %g)"
-    silent = probe(fmu)
+    silent = probe(probe_fmu)
     assert silent.messages == []  # without loggingOn: errors and warnings only
 
 

@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hostile import (
-    build_hostile_c_fmu,
     claims_huge_size,
     encrypted,
     hostile_system,
@@ -35,11 +34,6 @@ from orchestrator.ssp import read_ssd
 
 ROOT = Path(__file__).resolve().parent.parent
 SYSTEMS = ROOT / "systems"
-
-
-@pytest.fixture(scope="module")
-def hostile(tmp_path_factory) -> Path:
-    return build_hostile_c_fmu(tmp_path_factory.mktemp("hostile"))
 
 
 def recorded_times(out: Path) -> list[float]:

@@ -12,18 +12,13 @@ import time
 from pathlib import Path
 
 import pytest
-from hostile import build_hostile_c_fmu, hostile_system
+from hostile import hostile_system
 
 from auv_cosim.cli import Exit
 from orchestrator.results import read_results
 
 CLI = Path(sys.executable).parent / "auv-cosim"
 ROOT = Path(__file__).resolve().parent.parent
-
-
-@pytest.fixture(scope="module")
-def hostile(tmp_path_factory) -> Path:
-    return build_hostile_c_fmu(tmp_path_factory.mktemp("hostile"))
 
 
 STARTED: list[subprocess.Popen] = []

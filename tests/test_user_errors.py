@@ -85,13 +85,6 @@ def test_a_study_with_a_misspelt_parameter_key_or_metric_suggests_the_name(tmp_p
 
 
 # ------------------------------------------------------------------------------- the FMU's own words
-@pytest.fixture(scope="module")
-def hostile(tmp_path_factory) -> Path:
-    from hostile import build_hostile_c_fmu
-
-    return build_hostile_c_fmu(tmp_path_factory.mktemp("hostile"))
-
-
 def test_an_fmu_error_is_shown_in_the_fmus_own_words_not_its_runtimes_wrapping(tmp_path, hostile):
     # Mode 11: the model logs "Hostile instance 'h': fmi2ExitInitializationMode: parameter mode = 11 must be
     # < 11", then its runtime logs a wrapper text of its own, and the call returns fmi2Error.
