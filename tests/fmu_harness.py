@@ -18,7 +18,8 @@ from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2Ca
 class StandaloneFmu:
     """One instance of an FMU: set parameters by name, initialize, step at t = n*h, read outputs by name."""
 
-    def __init__(self, path: Path | str, instance_name: str = "fmu", unzip_dir: str | None = None) -> None:
+    def __init__(self, path: Path | str, instance_name: str = "fmu", unzip_dir: str | None = None, *,
+                 logging_on: bool = True) -> None:  # fmt: skip
         self.path = Path(path)
         self.md = read_model_description(str(self.path))
         self.variables = {v.name: v for v in self.md.modelVariables}
@@ -37,7 +38,7 @@ class StandaloneFmu:
             modelIdentifier=self.md.coSimulation.modelIdentifier,
             instanceName=instance_name,
         )
-        self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self.slave.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
         self.step_count = 0
         self.h = None
         self.start_time = 0.0

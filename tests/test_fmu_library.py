@@ -20,9 +20,9 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmu_harness import StandaloneFmu
 
 from fmus.auvfmu import ERROR_CATEGORY, ERROR_FORMAT
 from fmus.build_bridge import pythonfmu_library, with_library
@@ -192,26 +192,6 @@ def test_a_c_host_without_python_runs_the_fmu_and_agrees_with_fmpy(fmu_paths, fm
 
 
 # ------------------------------------------------------------------------------------------- errors
-class Logged:
-    """An fmpy instance of an FMU with the FMI logger's (status, category, message format) collected."""
-
-    def __init__(self, path: Path, logging_on: bool) -> None:
-        self.md = read_model_description(str(path))
-        self.records: list[tuple[int, str, bytes]] = []
-        self._logger = fmi2CallbackLoggerTYPE(self._log)
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = self._logger
-        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path)), instanceName="e",
-                               modelIdentifier=self.md.coSimulation.modelIdentifier)  # fmt: skip
-        self.slave.instantiate(callbacks=callbacks, loggingOn=logging_on)
-
-    def _log(self, env, instance, status, category, message) -> None:
-        self.records.append((status, (category or b"").decode(), message or b""))
-
-    def vr(self, name: str) -> int:
-        return next(v.valueReference for v in self.md.modelVariables if v.name == name)
-
-
 def printf(format_: bytes) -> bytes:
     """What a host that treats the logged message as a printf format (as FMI 2.0 says) prints."""
     buffer = ctypes.create_string_buffer(4096)
@@ -220,51 +200,51 @@ def printf(format_: bytes) -> bytes:
 
 
 def test_a_python_exception_is_an_error_logged_even_with_logging_off_and_the_instance_resets(fmu_paths):
-    plant = Logged(fmu_paths["AuvPlant"], logging_on=False)
-    plant.slave.setupExperiment(startTime=0.0)
-    plant.slave.setString([plant.vr("reaction_torque_mode")], ["100%"])
-    plant.slave.enterInitializationMode()
-    with pytest.raises(FMICallException) as failure:
+    with StandaloneFmu(fmu_paths["AuvPlant"], "e", logging_on=False) as plant:
+        plant.slave.setupExperiment(startTime=0.0)
+        plant.slave.setString([plant.vr("reaction_torque_mode")], ["100%"])
+        plant.slave.enterInitializationMode()
+        with pytest.raises(FMICallException) as failure:
+            plant.slave.exitInitializationMode()
+        assert failure.value.status == 3  # fmi2Error: this instance failed, not the whole process (fmi2Fatal)
+        ((status, category, message),) = plant.entries  # logging off: the error, and nothing else
+        assert (status, category) == (3, ERROR_CATEGORY)
+        line = ERROR_FORMAT.match(printf(message.encode()).decode())
+        assert line is not None and line["function"] == "fmi2ExitInitializationMode", message
+        assert line["detail"].startswith("parameter reaction_torque_mode = '100%' is not one of"), line["detail"]
+        # The instance is not dead: reset puts every variable back to its start value, and it runs.
+        plant.slave.reset()
+        assert plant.slave.getString([plant.vr("reaction_torque_mode")]) == [b"propeller"]
+        plant.slave.setupExperiment(startTime=0.0)
+        plant.slave.enterInitializationMode()
         plant.slave.exitInitializationMode()
-    assert failure.value.status == 3  # fmi2Error: this instance failed, not the whole process (fmi2Fatal)
-    ((status, category, message),) = plant.records  # logging off: the error, and nothing else
-    assert (status, category) == (3, ERROR_CATEGORY)
-    line = ERROR_FORMAT.match(printf(message).decode())
-    assert line is not None and line["function"] == "fmi2ExitInitializationMode", message
-    assert line["detail"].startswith("parameter reaction_torque_mode = '100%' is not one of"), line["detail"]
-    # The instance is not dead: reset puts every variable back to its start value, and it runs.
-    plant.slave.reset()
-    assert plant.slave.getString([plant.vr("reaction_torque_mode")]) == [b"propeller"]
-    plant.slave.setupExperiment(startTime=0.0)
-    plant.slave.enterInitializationMode()
-    plant.slave.exitInitializationMode()
-    plant.slave.doStep(0.0, 0.01)
-    assert plant.slave.getReal([plant.vr("x")])[0] == pytest.approx(10.0)
-    plant.slave.terminate()
-    plant.slave.freeInstance()
+        plant.slave.doStep(0.0, 0.01)
+        assert plant.slave.getReal([plant.vr("x")])[0] == pytest.approx(10.0)
+        plant.slave.terminate()
+        assert not plant.fatal  # so that leaving the block frees the instance
 
 
 def test_an_unexpected_exception_is_one_line_and_its_traceback_when_logging_is_on(fmu_paths):
-    reference = Logged(fmu_paths["Reference"], logging_on=True)
-    # Raised in auvfmu (a state without its keys) and in the library's own call of the slave class
-    # (bytes that are no JSON): the same one-line format, the traceback as a debug message.
-    for call, function, detail in (
-        (lambda: reference.slave.setFMUstate(reference.slave.deSerializeFMUstate(b"{}")), "fmi2SetFMUstate",
-         "KeyError: 'values'"),
-        (lambda: reference.slave.deSerializeFMUstate(b"not JSON"), "fmi2DeSerializeFMUstate",
-         "JSONDecodeError: Expecting value"),
-    ):  # fmt: skip
-        reference.records.clear()
-        with pytest.raises(FMICallException):
-            call()
-        errors = [r for r in reference.records if r[0] >= 3]
-        assert [e[1] for e in errors] == [ERROR_CATEGORY], reference.records
-        line = ERROR_FORMAT.match(printf(errors[0][2]).decode())
-        assert line is not None and line["instance"] == "e" and line["function"] == function, errors
-        assert line["detail"].startswith(detail), line["detail"]
-        tracebacks = [r for r in reference.records if r[1] == "logAll" and b"Traceback" in r[2]]
-        assert len(tracebacks) == 1 and tracebacks[0][0] == 0, reference.records
-    reference.slave.freeInstance()
+    with StandaloneFmu(fmu_paths["Reference"], "e", logging_on=True) as reference:
+        # Raised in auvfmu (a state without its keys) and in the library's own call of the slave class
+        # (bytes that are no JSON): the same one-line format, the traceback as a debug message.
+        for call, function, detail in (
+            (lambda: reference.slave.setFMUstate(reference.slave.deSerializeFMUstate(b"{}")), "fmi2SetFMUstate",
+             "KeyError: 'values'"),
+            (lambda: reference.slave.deSerializeFMUstate(b"not JSON"), "fmi2DeSerializeFMUstate",
+             "JSONDecodeError: Expecting value"),
+        ):  # fmt: skip
+            reference.entries.clear()
+            with pytest.raises(FMICallException):
+                call()
+            errors = [r for r in reference.entries if r[0] >= 3]
+            assert [e[1] for e in errors] == [ERROR_CATEGORY], reference.entries
+            line = ERROR_FORMAT.match(printf(errors[0][2].encode()).decode())
+            assert line is not None and line["instance"] == "e" and line["function"] == function, errors
+            assert line["detail"].startswith(detail), line["detail"]
+            tracebacks = [r for r in reference.entries if r[1] == "logAll" and "Traceback" in r[2]]
+            assert len(tracebacks) == 1 and tracebacks[0][0] == 0, reference.entries
+        assert not reference.fatal  # so that leaving the block frees the instance
 
 
 INTERRUPTED = textwrap.dedent(
