@@ -11,7 +11,7 @@ from systems_for_tests import loop_system
 from orchestrator.errors import CosimError, FmuCallError
 from orchestrator.execution import Execution, RunSettings, simulate
 from orchestrator.observers import output_observers
-from orchestrator.ssp import read_ssd, write_ssd
+from orchestrator.ssp import read_ssd
 
 A, H, N = 0.5, 0.1, 60  # the loop x' = u, u = -A x of tests/systems_for_tests.loop_system; 6 s in steps of H
 
@@ -97,13 +97,7 @@ def test_a_discard_of_a_slow_component_stops_with_its_reason(tmp_path, blocks):
 
 
 def test_component_steps_come_from_the_system_file_and_the_settings_win(tmp_path, blocks):
-    path = tmp_path / "loop.ssd"
-    loop_system(path, blocks, gains=(-A,), stop=N * H, step=H)
-    system = read_ssd(path)
-    components = {name: str(c.source) for name, c in system.components.items()}
-    links = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
-    params = {name: {k: v.value for k, v in c.parameters.items()} for name, c in system.components.items()}
-    write_ssd(path, "loop", components, links, params, stop_time=N * H, step_size=H, component_steps={"gain1": 0.5})
+    path = loop_system(tmp_path / "loop.ssd", blocks, gains=(-A,), stop=N * H, step=H, component_steps={"gain1": 0.5})
     assert read_ssd(path).experiment.component_steps == {"gain1": 0.5}
     from_file = simulate(path, record=["integrator.x"])["integrator.x"]
     np.testing.assert_array_equal(from_file, gauss_seidel_reference(1, 5)[0])

@@ -14,7 +14,7 @@ from systems_for_tests import loop_system
 from auv_cosim.scenarios import Scenario
 from orchestrator.errors import CosimError, FmuLoadError, SystemFileError
 from orchestrator.execution import simulate
-from orchestrator.ssp import NS, read_ssd, read_ssv, write_ssd
+from orchestrator.ssp import NS, read_ssd, read_ssv
 from orchestrator.ssp_archive import SYSTEM_FILE, SspArchive, export_ssp, fmu_connectors
 
 A, H = 0.5, 0.1
@@ -22,16 +22,7 @@ A, H = 0.5, 0.1
 
 def connected_loop(path: Path, blocks, **kw) -> Path:
     """The integrator-gain loop of tests/systems_for_tests with every component's connectors declared."""
-    loop_system(path, blocks, **kw)
-    system = read_ssd(path)
-    components = {n: str(c.source) for n, c in system.components.items()}
-    links = [(c.start_element, c.start_connector, c.end_element, c.end_connector) for c in system.connections]
-    params = {n: {k: v.value for k, v in c.parameters.items()} for n, c in system.components.items()}
-    exp = system.experiment
-    connectors = {n: fmu_connectors(c.source) for n, c in system.components.items()}
-    write_ssd(path, "loop", components, links, params, stop_time=exp.stop_time, step_size=exp.step_size,
-              algorithm=exp.algorithm, connectors=connectors)  # fmt: skip
-    return path
+    return loop_system(path, blocks, declare_connectors=True, **kw)
 
 
 # ------------------------------------------------------------------------------------ declared connectors
