@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import re
 import shutil
 import statistics
 import subprocess
@@ -32,18 +31,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from fmu_library_hosts import LOADER_SUPPRESSION, USER_SCRIPT, error_reports  # noqa: E402
 
 from fmus.build import build_all  # noqa: E402
 from fmus.build_bridge import pythonfmu_library, with_library  # noqa: E402
 
-USER = textwrap.dedent(
-    """
-    import sys
-    from fmpy import simulate_fmu
-    for path in sys.argv[1:]:
-        simulate_fmu(path, stop_time=0.05, output_interval=0.01)
-    """
-)
 CALLS = textwrap.dedent(
     """
     import ctypes, sys, time
@@ -68,7 +62,6 @@ CALLS = textwrap.dedent(
     print(*timings, flush=True)
     """
 )
-SUPPRESSION = "{\n ld.so rpath expansion\n Memcheck:Addr8\n fun:strncmp\n fun:is_dst\n ...\n}\n"
 
 
 def run(script: Path, fmus: list[Path], valgrind: list[str] | None = None) -> tuple[int, float, str]:
@@ -89,9 +82,9 @@ def main(argv: list[str] | None = None) -> int:
         work = Path(tmp)
         theirs = [with_library(p, pythonfmu_library().read_bytes(), work / p.name) for p in ours]
         script = work / "user.py"
-        script.write_text(USER)
+        script.write_text(USER_SCRIPT)
         suppressions = work / "loader.supp"
-        suppressions.write_text(SUPPRESSION)
+        suppressions.write_text(LOADER_SUPPRESSION)
         for label, fmus in (("ours", ours), ("pythonfmu 0.7.0", theirs)):
             with ThreadPoolExecutor(max_workers=2) as pool:
                 outcomes = list(pool.map(lambda _, fmus=fmus: run(script, fmus), range(args.processes)))
@@ -103,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
                 witnessed, others = 0, 0
                 for _ in range(args.valgrind):
                     _, _, report = run(script, fmus[:1], valgrind)
-                    errors = [b for b in re.split(r"\n==\d+== \n", report) if re.search(r"Invalid|uninitialised", b)]
+                    errors = error_reports(report)
                     witnessed += any("finalizePythonInterpreter" in b for b in errors)
                     others += sum("finalizePythonInterpreter" not in b for b in errors)
                 print(f"{'':16s} valgrind: exit fault in {witnessed} of {args.valgrind} runs, {others} other reports")

@@ -24,6 +24,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from ssp_engines import ecos_rows, libcosim_series  # noqa: E402
 
 from auv_cosim.scenarios import Scenario  # noqa: E402
 from orchestrator.execution import simulate  # noqa: E402
@@ -33,39 +36,14 @@ NAMES = ("x", "y", "z", "psi", "u")
 
 
 def libcosim(folder: Path) -> np.ndarray:
-    from libcosimpy.CosimEnums import CosimVariableType
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimObserver import CosimObserver
-
-    execution = CosimExecution.from_ssp_file(str(folder))
-    observer = CosimObserver.create_time_series(buffer_size=2100)
-    execution.add_observer(observer)
-    plant = next(i.index for i in execution.slave_infos() if i.name.decode() == "plant")
-    refs = {v.name.decode(): v.reference for v in execution.slave_variables(plant)}
-    for n in NAMES:
-        observer.start_time_series(plant, refs[n], CosimVariableType.REAL)
-    execution.simulate_until(int(20e9))
-    columns = []
-    for n in NAMES:
-        _, _, values = observer.time_series_real_samples(plant, refs[n], from_step=0, sample_count=2001)
-        columns.append(values[:2000])
-    return np.array(columns).T
+    series = libcosim_series(folder, [("plant", n) for n in NAMES], 20.0, 2001)
+    return np.array([series["plant", n][1][:2000] for n in NAMES]).T
 
 
 def ecos(ssp: Path, parameter_set: str | None) -> np.ndarray:
-    import ecospy
-
-    ecospy.EcosLib.set_log_level("warn")
-    sim = ecospy.EcosSimulation(step_size=0.01, ssp_path=str(ssp))
-    sim.init(parameter_set=parameter_set)
-    rows = [[sim.get_real(f"plant::{n}") for n in NAMES]]
-    for _ in range(2000):
-        sim.step()
-        rows.append([sim.get_real(f"plant::{n}") for n in NAMES])
-    print(f"  Ecos's clock after 2000 steps: {sim.get_time()!r} s")
-    sim.terminate()
-    sim.free()
-    return np.array(rows)
+    rows, clock = ecos_rows(ssp, [f"plant::{n}" for n in NAMES], 2000, 0.01, parameter_set)
+    print(f"  Ecos's clock after 2000 steps: {clock!r} s")
+    return rows
 
 
 def fmpy_runs(ssp: Path) -> dict[str, np.ndarray]:

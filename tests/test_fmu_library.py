@@ -23,6 +23,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmu_harness import StandaloneFmu
+from fmu_library_hosts import LOADER_SUPPRESSION, USER_SCRIPT, error_reports
 
 from fmus.auvfmu import ERROR_CATEGORY, ERROR_FORMAT
 from fmus.build_bridge import pythonfmu_library, with_library
@@ -40,18 +41,6 @@ def clean_env() -> dict[str, str]:
 
 
 # ------------------------------------------------------------------------------ exit status of hosts
-USER_SCRIPT = textwrap.dedent(
-    """
-    import sys
-    from fmpy import simulate_fmu
-    for path in sys.argv[1:]:
-        result = simulate_fmu(path, stop_time=0.05, output_interval=0.01)  # load, run and free, as a user does
-        assert len(result) == 6, path
-    print("done")
-    """
-)
-
-
 def test_processes_that_load_run_and_free_every_fmu_all_exit_0(fmu_paths, tmp_path):
     # pythonfmu's binary made such processes abort at exit ("corrupted double-linked list", status 134)
     # in 15 of 17 runs on a user's machine; how often depends on the heap, hence many processes.
@@ -107,30 +96,12 @@ VALGRIND_SCRIPT = textwrap.dedent(
     print("done")
     """
 )
-# ld.so's strncmp reads 8 bytes at a time past a string's end while it expands $ORIGIN in rpaths: a known
-# false report of this valgrind on glibc 2.36, in every process that loads a library with an rpath.
-LOADER_SUPPRESSION = """{
-   ld.so rpath expansion reads whole words (valgrind false positive)
-   Memcheck:Addr8
-   fun:strncmp
-   fun:is_dst
-   ...
-}
-"""
-
-
 def valgrind(script: Path, suppressions: Path, fmus: list[Path], errors: bool) -> str:
     cmd = ["valgrind", f"--suppressions={suppressions}", "--num-callers=30", sys.executable, str(script)]
     cmd.append("--errors" if errors else "--no-errors")
     proc = subprocess.run([*cmd, *map(str, fmus)], capture_output=True, text=True, timeout=600, env=clean_env())
     assert "done" in proc.stdout, proc.stdout + proc.stderr[-3000:]
     return proc.stderr
-
-
-def error_reports(valgrind_output: str) -> list[str]:
-    """valgrind's error reports (each a block of lines), without the heap and leak summaries."""
-    blocks = re.split(r"\n==\d+== \n", valgrind_output)
-    return [b for b in blocks if re.search(r"(Invalid|uninitialised|free'd|Mismatched|overlap)", b)]
 
 
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ssp_engines import ecos_rows, libcosim_series
 from systems_for_tests import loop_system
 
 from auv_cosim.scenarios import Scenario
@@ -158,27 +159,12 @@ OUTPUTS = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 
 def test_libcosim_runs_the_exported_archive_with_the_masters_jacobi_trajectory(tuned_archive):
     pytest.importorskip("libcosimpy")
-    from libcosimpy.CosimEnums import CosimVariableType
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimObserver import CosimObserver
-
     ssp, ours, tmp = tuned_archive
     folder = tmp / "libcosim"
     ssp_system(ssp, folder)
-    execution = CosimExecution.from_ssp_file(str(folder))  # the base step from our osp:FixedStepAlgorithm
-    observer = CosimObserver.create_time_series(buffer_size=2100)
-    execution.add_observer(observer)
-    index = {info.name.decode(): info.index for info in execution.slave_infos()}
-    refs = {(index[c], v.name.decode()): v.reference for c in ("plant", "controller")
-            for v in execution.slave_variables(index[c])}  # fmt: skip
     watched = [("plant", n) for n in OUTPUTS] + [("controller", f"tau_{a}") for a in "uvwpqr"]
-    for component, name in watched:
-        observer.start_time_series(index[component], refs[index[component], name], CosimVariableType.REAL)
-    assert execution.simulate_until(int(20e9))
-    for component, name in watched:
-        times, _, values = observer.time_series_real_samples(index[component], refs[index[component], name],
-                                                             from_step=0, sample_count=2001)  # fmt: skip
-        rows = np.rint(np.array(times) / 1e7).astype(int)  # libcosim's times are int64 nanoseconds
+    for (component, name), (times, values) in libcosim_series(folder, watched, 20.0, 2001).items():
+        rows = np.rint(times / 1e7).astype(int)  # libcosim's times are int64 nanoseconds
         assert len(rows) >= 2000 and rows[-1] >= 1999
         np.testing.assert_allclose(values, ours[f"{component}.{name}"][rows], rtol=0, atol=1e-9,
                                    err_msg=f"{component}.{name}")  # fmt: skip
@@ -195,24 +181,13 @@ def _ecos():
 
 
 def test_ecos_runs_the_exported_archive_with_the_masters_jacobi_trajectory(tuned_archive):
-    ecospy = _ecos()
+    _ecos()
     ssp, ours, _ = tuned_archive
-    ecospy.EcosLib.set_log_level("warn")
-    sim = ecospy.EcosSimulation(step_size=0.01, ssp_path=str(ssp))
-    try:
-        assert sim.init(parameter_set="tuned")  # Ecos applies a parameter set only when it is named
-        # The plant's outputs only: a feedthrough output read back from Ecos (the controller's tau) reflects the
-        # inputs Ecos has just set, not the value it passed on (the README says more).
-        names = [f"plant::{n}" for n in OUTPUTS]
-        rows = [[sim.get_real(n) for n in names]]
-        for _ in range(2000):
-            sim.step()
-            rows.append([sim.get_real(n) for n in names])
-        assert sim.get_time() == pytest.approx(20.0, abs=1e-9)
-    finally:
-        sim.terminate()
-        sim.free()
-    rows = np.array(rows)
+    # The plant's outputs only: a feedthrough output read back from Ecos (the controller's tau) reflects the
+    # inputs Ecos has just set, not the value it passed on (the README says more).
+    names = [f"plant::{n}" for n in OUTPUTS]
+    rows, clock = ecos_rows(ssp, names, 2000, 0.01, parameter_set="tuned")  # raises if Ecos does not initialize
+    assert clock == pytest.approx(20.0, abs=1e-9)
     for k, name in enumerate(names):
         np.testing.assert_allclose(rows[:, k], ours[name.replace("::", ".")], rtol=0, atol=1e-9, err_msg=name)
 
