@@ -13,7 +13,6 @@ import math
 import re
 import shutil
 import subprocess
-import sys
 import zipfile
 from ctypes import CDLL
 from functools import cache
@@ -26,6 +25,7 @@ from c_host import have_valgrind, plan_for_system, rows, run_host
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
+from fmu_checkers import assert_fmutool_clean
 from fmu_harness import StandaloneFmu
 
 from auv_core.control.common import MEASURED, REFERENCE
@@ -102,12 +102,7 @@ def test_the_c_twin_declares_its_python_twins_interface_element_for_element(fmu_
 @pytest.mark.parametrize("twin", TWINS)
 def test_the_c_twin_passes_fmpys_validation_and_fmutools_check(c_fmus, twin):
     assert validate_fmu(str(c_fmus[twin])) == []
-    fmutool = Path(sys.executable).parent / "fmutool"
-    proc = subprocess.run([str(fmutool), "-input", str(c_fmus[twin]), "-check"], capture_output=True, text=True)
-    out = proc.stdout + proc.stderr
-    assert proc.returncode == 0, out
-    assert "seems to be compliant with FMI-2.0" in out and "No semantic error" in out, out
-    assert not re.search(r"\b(ERROR|WARNING)\b", out), out
+    assert_fmutool_clean(c_fmus[twin])
 
 
 @pytest.mark.parametrize("twin", TWINS)

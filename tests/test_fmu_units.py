@@ -5,15 +5,12 @@ from __future__ import annotations
 
 import math
 import re
-import shutil
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
+from fmu_checkers import assert_fmutool_clean, fmutool_check
 
 from auv_core.control.common import MEASURED, REFERENCE
 from auv_core.names import (
@@ -255,23 +252,11 @@ def test_a_value_just_outside_a_declared_bound_is_refused_by_the_fmu(fmu, fmu_pa
 
 
 # --------------------------------------------------------------------------------- other checkers
-def fmutool() -> str:
-    tool = Path(sys.executable).with_name("fmutool")
-    return str(tool) if tool.exists() else shutil.which("fmutool") or pytest.fail("fmutool is not installed")
-
-
-def fmutool_check(path: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([fmutool(), "-input", str(path), "-check"], capture_output=True, text=True, timeout=120)
-
-
 def test_every_fmu_is_clean_for_fmpy_and_fmutool(fmu_paths):
     for name in PYTHON_FMUS:
         path = fmu_paths[name]
         assert validate_fmu(str(path)) == [], name
-        proc = fmutool_check(path)
-        output = proc.stdout + proc.stderr
-        assert proc.returncode == 0 and "ERROR" not in output, (name, output)
-        assert "No semantic error" in output, output
+        assert_fmutool_clean(path)
 
 
 def test_fmutool_check_finds_a_misplaced_unit_definitions_element(fmu_paths, tmp_path):
