@@ -36,6 +36,40 @@ def fmu_paths() -> dict[str, Path]:
     return {p.stem: p for p in paths}
 
 
+@pytest.fixture(scope="session")
+def c_fmus(fmu_paths) -> dict[str, Path]:
+    """Model identifier -> path of every C twin (fmus/build_c.py), built (or found current) in build/fmus beside
+    the Python ones."""
+    from fmus.build_c import build_c_fmus
+
+    return {p.stem: p for p in build_c_fmus(ROOT / "build" / "fmus", log=None)}
+
+
+@pytest.fixture(scope="session")
+def host(tmp_path_factory) -> Path:
+    """The project's plain C host (fmus/c_fmu/host.c, tests/c_host.py), compiled once per session."""
+    from c_host import compile_host
+
+    return compile_host(tmp_path_factory.mktemp("host"))
+
+
+@pytest.fixture(scope="session")
+def hostile(tmp_path_factory) -> Path:
+    """The hostile C FMU (tests/hostile.py: fault modes chosen by its parameters), built once per session."""
+    from hostile import build_hostile_c_fmu
+
+    return build_hostile_c_fmu(tmp_path_factory.mktemp("hostile"))
+
+
+@pytest.fixture(scope="session")
+def probe_fmu(tmp_path_factory) -> Path:
+    """The default probe FMU Probe.fmu (tests/probe.py, tests/test_fmus/probe.c), built once per session; the
+    variants a test needs it builds itself."""
+    from probe import build_probe_fmu
+
+    return build_probe_fmu(tmp_path_factory.mktemp("probe"))
+
+
 @pytest.fixture
 def fmu(fmu_paths):
     """Factory for standalone FMU instances, freed at the end of the test."""

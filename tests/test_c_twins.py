@@ -13,7 +13,6 @@ import math
 import re
 import shutil
 import subprocess
-import sys
 import zipfile
 from ctypes import CDLL
 from functools import cache
@@ -22,10 +21,11 @@ from xml.etree import ElementTree
 
 import numpy as np
 import pytest
-from c_host import compile_host, have_valgrind, plan_for_system, rows, run_host
+from c_host import have_valgrind, plan_for_system, rows, run_host
 from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
+from fmu_checkers import assert_fmutool_clean
 from fmu_harness import StandaloneFmu
 
 from auv_core.control.common import MEASURED, REFERENCE
@@ -34,7 +34,7 @@ from auv_core.params import STATE_NAMES
 from auv_cosim.scenarios import Scenario
 from auv_cosim.systems import C_SYSTEMS, MIXED_C_SYSTEMS, write_c_systems
 from auv_cosim.verification.agreement import RELAY_HORIZON
-from fmus.build_c import COPIED_ELEMENTS, build_c_fmu, build_c_fmus, c_twins, fmi_headers_dir
+from fmus.build_c import COPIED_ELEMENTS, build_c_fmu, c_twins, fmi_headers_dir
 from orchestrator.execution import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,21 +50,6 @@ CLOSED_LOOPS = [(s, c, p) for s in (1, 2) for c in ("dlismc", "pid", "dlpid") fo
                 if not (c == "pid" and p == "tuned")]  # fmt: skip
 SMOOTH_TOLERANCE = 1e-9
 """m and rad: the all-C closed loop against the Python one over 100 s (a relay-like preset: up to its horizon)."""
-
-
-@pytest.fixture(scope="session")
-def c_fmus(fmu_paths) -> dict[str, Path]:
-    """Model identifier -> path of every C twin, built (or found current) in build/fmus beside the Python ones."""
-    return {p.stem: p for p in build_c_fmus(ROOT / "build" / "fmus", log=None)}
-
-
-def needs(twins: set[str]):
-    """Skip while a C twin this test needs is not registered (fmus/build_c.py c_twins)."""
-    missing = twins - set(TWINS)
-    return pytest.mark.skipif(bool(missing), reason=f"C twins {sorted(missing)} not built yet")
-
-
-ALL_C = {"AuvPlantC", "DisturbanceC", "ReferenceC", "DlismcControllerC", "PidControllerC", "DlpidControllerC"}
 
 
 @cache
@@ -117,18 +102,14 @@ def test_the_c_twin_declares_its_python_twins_interface_element_for_element(fmu_
 @pytest.mark.parametrize("twin", TWINS)
 def test_the_c_twin_passes_fmpys_validation_and_fmutools_check(c_fmus, twin):
     assert validate_fmu(str(c_fmus[twin])) == []
-    fmutool = Path(sys.executable).parent / "fmutool"
-    proc = subprocess.run([str(fmutool), "-input", str(c_fmus[twin]), "-check"], capture_output=True, text=True)
-    out = proc.stdout + proc.stderr
-    assert proc.returncode == 0, out
-    assert "seems to be compliant with FMI-2.0" in out and "No semantic error" in out, out
-    assert not re.search(r"\b(ERROR|WARNING)\b", out), out
+    assert_fmutool_clean(c_fmus[twin])
 
 
 @pytest.mark.parametrize("twin", TWINS)
 def test_the_c_twin_exports_the_fmi2_functions_and_nothing_else(c_fmus, twin, tmp_path):
     header = (fmi_headers_dir() / "fmi2Functions.h").read_text()
     declared = set(re.findall(r"FMI2_Export\s+fmi2\w+TYPE\s+(fmi2\w+);", header))
+    assert len(declared) == 44  # every FMI 2.0 function the header declares, none missed by the pattern
     library = tmp_path / f"{twin}.so"
     library.write_bytes(zipfile.ZipFile(c_fmus[twin]).read(f"binaries/linux64/{twin}.so"))
     dll = CDLL(str(library))
@@ -284,7 +265,6 @@ def test_a_bad_parameter_is_the_python_twins_message_as_an_fmi2_error(fmu_paths,
 
 
 # ------------------------------------------------------------------------------------- closed loops
-@needs(ALL_C)
 @pytest.mark.parametrize("scene,controller,preset", CLOSED_LOOPS, ids=[f"s{s}-{c}-{p}" for s, c, p in CLOSED_LOOPS])
 def test_the_all_c_closed_loop_follows_the_python_one(c_fmus, scene, controller, preset):
     python, c = python_run(scene, controller, preset), c_run(scene, controller, preset)
@@ -294,7 +274,6 @@ def test_the_all_c_closed_loop_follows_the_python_one(c_fmus, scene, controller,
     assert float(c["time"][-1]) == STOP
 
 
-@needs(ALL_C)
 @pytest.mark.parametrize("suffix", MIXED_C_SYSTEMS)
 @pytest.mark.parametrize("controller", ["dlismc", "pid", "dlpid"])
 def test_the_mixed_systems_run_and_follow_the_python_one(c_fmus, controller, suffix):
@@ -319,15 +298,9 @@ def test_the_committed_c_systems_are_current(tmp_path):
 
 
 # ------------------------------------------------------------------------------------- hosts
-@pytest.fixture(scope="session")
-def host(tmp_path_factory) -> Path:
-    return compile_host(tmp_path_factory.mktemp("host"))
-
-
 HOST_LOOPS = [(1, "dlismc", "tuned"), (2, "pid", "paper"), (1, "dlpid", "tuned")]
 
 
-@needs(ALL_C)
 @pytest.mark.parametrize("scene,controller,preset", HOST_LOOPS, ids=[f"s{s}-{c}-{p}" for s, c, p in HOST_LOOPS])
 def test_a_plain_c_host_runs_the_all_c_loop_as_the_python_system(c_fmus, host, tmp_path, scene, controller, preset):
     case = Scenario(scene, controller, preset)
@@ -346,7 +319,6 @@ VALGRIND_ERRORS = {  # twin: a bad parameter for the host's error paths
 }  # fmt: skip
 
 
-@needs(ALL_C)
 @pytest.mark.skipif(not have_valgrind(), reason="valgrind is not installed")
 @pytest.mark.parametrize("controller", ["dlismc", "pid", "dlpid"])
 def test_every_c_fmu_is_valgrind_clean_in_the_plain_c_host(c_fmus, host, tmp_path, controller):
@@ -362,7 +334,6 @@ def test_every_c_fmu_is_valgrind_clean_in_the_plain_c_host(c_fmus, host, tmp_pat
     assert stdout.count("values equal after restore") == 4 and stdout.count(" logged") == 4
 
 
-@needs(ALL_C)
 def test_libcosim_runs_the_c_twins_as_our_master_does_with_jacobi(c_fmus):
     from libcosim_run import run_in_libcosim
 

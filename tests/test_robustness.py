@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hostile import (
-    build_hostile_c_fmu,
     claims_huge_size,
     encrypted,
     hostile_system,
@@ -37,20 +36,12 @@ ROOT = Path(__file__).resolve().parent.parent
 SYSTEMS = ROOT / "systems"
 
 
-@pytest.fixture(scope="module")
-def hostile(tmp_path_factory) -> Path:
-    return build_hostile_c_fmu(tmp_path_factory.mktemp("hostile"))
-
-
 def recorded_times(out: Path) -> list[float]:
     return [float(line.split(",")[0]) for line in (out / "results.csv").read_text().splitlines()[1:]]
 
 
 # ------------------------------------------------------------------------------------- the C FMU swap
-def test_the_c_disturbance_swapped_in_by_its_source_gives_the_same_trajectory(tmp_path, fmu_paths):
-    from fmus.build_c import build_c_fmu
-
-    build_c_fmu("DisturbanceC", ROOT / "build" / "fmus")
+def test_the_c_disturbance_swapped_in_by_its_source_gives_the_same_trajectory(tmp_path, fmu_paths, c_fmus):
     python_ssd = SYSTEMS / "dlismc.ssd"
     c_ssd = tmp_path / "dlismc_c.ssd"  # in the test's folder (never in the repository), its sources made absolute
     text = python_ssd.read_text()

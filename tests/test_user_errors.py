@@ -85,13 +85,6 @@ def test_a_study_with_a_misspelt_parameter_key_or_metric_suggests_the_name(tmp_p
 
 
 # ------------------------------------------------------------------------------- the FMU's own words
-@pytest.fixture(scope="module")
-def hostile(tmp_path_factory) -> Path:
-    from hostile import build_hostile_c_fmu
-
-    return build_hostile_c_fmu(tmp_path_factory.mktemp("hostile"))
-
-
 def test_an_fmu_error_is_shown_in_the_fmus_own_words_not_its_runtimes_wrapping(tmp_path, hostile):
     # Mode 11: the model logs "Hostile instance 'h': fmi2ExitInitializationMode: parameter mode = 11 must be
     # < 11", then its runtime logs a wrapper text of its own, and the call returns fmi2Error.
@@ -119,13 +112,6 @@ def test_an_fmu_that_says_nothing_still_names_the_function_and_status(tmp_path, 
     assert info.value.message == "deliberate fmi2Fatal in doStep" and info.value.function == "fmi2DoStep"
 
 
-def _fmus_log_clean_errors() -> bool:
-    import fmus.auvfmu
-
-    return hasattr(fmus.auvfmu, "ERROR_FORMAT")
-
-
-@pytest.mark.skipif(not _fmus_log_clean_errors(), reason="needs the FMUs that log one clean error line (branch fmu)")
 def test_a_rejected_plant_parameter_reads_as_the_plants_own_sentence(tmp_path, fmu_paths, capsys):
     err = run_error(capsys, str(SYSTEMS / "pid.ssd"), "--set", "plant.m0=-1", "-o", str(tmp_path / "o"))
     wanted = "AuvPlant.fmu (component 'plant', t = 0 s): parameter m0 = -1.0 must be > 0"
