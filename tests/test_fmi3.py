@@ -126,8 +126,9 @@ def test_an_fmi3_fmu_that_stops_inside_a_step_ends_the_run_at_the_last_common_po
         ({"component_steps": {"block": 2 * H}}, "for the step from t = 1.4 s; a component that steps every 2"),
     ],
 )
-def test_a_discard_of_an_fmi3_fmu_that_is_not_retried_names_fmi3dostep(tmp_path, fmi3, blocks, settings, says):
-    path = mixed_loop(tmp_path / "discard.ssd", fmi3, blocks, tmp_path, block={"discard_at": 1.45, "max_step": 0.03})
+def test_a_discard_of_an_fmi3_fmu_that_is_not_retried_names_fmi3dostep(tmp_path, fmi3, blocks, probe_fmu, settings,
+                                                                       says):  # fmt: skip
+    path = mixed_loop(tmp_path / "discard.ssd", fmi3, blocks, probe_fmu, block={"discard_at": 1.45, "max_step": 0.03})
     with pytest.raises(FmuCallError) as info:
         Execution(path, RunSettings(**settings)).run()
     e = info.value

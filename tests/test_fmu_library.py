@@ -196,19 +196,19 @@ def test_a_python_exception_is_an_error_logged_even_with_logging_off_and_the_ins
 
 
 def test_an_error_after_an_earlier_logged_error_is_logged_too(fmu_paths):
-    plant = Logged(fmu_paths["AuvPlant"], logging_on=False)
-    plant.slave.setupExperiment(startTime=0.0)
-    plant.slave.setString([plant.vr("reaction_torque_mode")], ["100%"])
-    plant.slave.enterInitializationMode()
-    with pytest.raises(FMICallException):
-        plant.slave.exitInitializationMode()  # logs an Error (the bad parameter)
-    plant.records.clear()
-    vr, null = (ctypes.c_uint * 1)(plant.vr("reaction_torque_mode")), (ctypes.c_char_p * 1)(None)
-    with pytest.raises(FMICallException):  # fails in the library before any Python call of the slave
-        plant.slave.fmi2SetString(plant.slave.component, vr, 1, null)
-    assert [(r[0], r[1]) for r in plant.records] == [(3, ERROR_CATEGORY)], plant.records
-    assert b"fmi2SetString: ValueError: value 0 is a null pointer" in plant.records[0][2]
-    plant.slave.freeInstance()
+    with StandaloneFmu(fmu_paths["AuvPlant"], "e", logging_on=False) as plant:
+        plant.slave.setupExperiment(startTime=0.0)
+        plant.slave.setString([plant.vr("reaction_torque_mode")], ["100%"])
+        plant.slave.enterInitializationMode()
+        with pytest.raises(FMICallException):
+            plant.slave.exitInitializationMode()  # logs an Error (the bad parameter)
+        plant.entries.clear()
+        vr, null = (ctypes.c_uint * 1)(plant.vr("reaction_torque_mode")), (ctypes.c_char_p * 1)(None)
+        with pytest.raises(FMICallException):  # fails in the library before any Python call of the slave
+            plant.slave.fmi2SetString(plant.slave.component, vr, 1, null)
+        assert [(status, category) for status, category, _ in plant.entries] == [(3, ERROR_CATEGORY)], plant.entries
+        assert "fmi2SetString: ValueError: value 0 is a null pointer" in plant.entries[0][2]
+        assert not plant.fatal  # so that leaving the block frees the instance
 
 
 def test_a_missing_compiler_names_the_python_fmus_library_and_offers_no_skip():

@@ -131,8 +131,8 @@ def test_an_fmi3_fmu_is_driven_like_an_fmi2_one(tmp_path):
     (([], []), "at least one"),
     (([0.0, 1.0, 0.5], [1.0, 2.0, 3.0]), "non-decreasing times"),
 ])  # fmt: skip
-def test_an_input_series_of_unequal_lengths_or_decreasing_times_is_refused(probe, series, message):
-    with FmuUnderTest(probe) as fmu, pytest.raises(ValueError, match=message):
+def test_an_input_series_of_unequal_lengths_or_decreasing_times_is_refused(probe_fmu, series, message):
+    with FmuUnderTest(probe_fmu) as fmu, pytest.raises(ValueError, match=message):
         fmu.simulate(1.0, 0.1, inputs={"r_in": series})
 
 

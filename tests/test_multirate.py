@@ -6,13 +6,12 @@ import json
 
 import numpy as np
 import pytest
-from probe import build_probe_fmu
 from systems_for_tests import loop_system
 
 from orchestrator.errors import CosimError, FmuCallError
 from orchestrator.execution import Execution, RunSettings, run_system, simulate
 from orchestrator.observers import output_observers
-from orchestrator.ssp import read_ssd
+from orchestrator.ssp import read_ssd, write_ssd
 
 A, H, N = 0.5, 0.1, 60  # the loop x' = u, u = -A x of tests/systems_for_tests.loop_system; 6 s in steps of H
 
@@ -97,11 +96,11 @@ def test_a_discard_of_a_slow_component_stops_with_its_reason(tmp_path, blocks):
     assert info.value.component == "integrator" and info.value.time == pytest.approx(1.4)
 
 
-def test_the_last_row_after_an_fmu_stops_holds_the_inputs_from_a_source_between_its_points(tmp_path):
+def test_the_last_row_after_an_fmu_stops_holds_the_inputs_from_a_source_between_its_points(tmp_path, probe_fmu):
     # Probes: A.p_out (5.0) and A.label -> B.r_in, B.s_in; A steps every 2 base steps; C asks to stop at the
     # end of the step to 0.3 s, between A's points 0.2 and 0.4. The last row at 0.3 s is exchanged after C
     # stopped: B's inputs there must hold A's values from 0.2 s, as at every other point.
-    probe = build_probe_fmu(tmp_path)
+    probe = probe_fmu
     path = tmp_path / "stop.ssd"
     write_ssd(path, "stop", {"A": str(probe), "B": str(probe), "C": str(probe)},
               [("A", "p_out", "B", "r_in"), ("A", "label", "B", "s_in")],
