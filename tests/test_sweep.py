@@ -302,3 +302,31 @@ def run_cli_sweep_then_plot(args, tmp_path, out, capsys):
     assert main(["sweep-plot", str(out), "--out", str(tmp_path / "figs"), "--metrics", "phi.rmse"]) == 0
     assert (tmp_path / "figs" / "cli_boxplots.png").is_file()
     assert "| phi.rmse | dlismc_tuned, controller.alpha2_x=0.3 | 3 | 3 |" in capsys.readouterr().out
+
+
+def test_only_the_harmless_cancel_race_of_distributed_sync_is_kept_from_the_user():
+    """A Ctrl-C before distributed's sync() started its call makes sync's `cancel` callback raise NameError
+    (its `future` is not assigned yet), which tornado logs with a traceback; that record, and only that one,
+    is dropped (it once ended `sweep` Ctrl-C with a traceback)."""
+    import logging
+    import os
+    import sys
+
+    from orchestrator.sweeps.runner import _SYNC_CANCEL_RACE
+
+    def record_of(filename: str, name: str) -> logging.LogRecord:
+        scope: dict = {}
+        exec(compile(f"def {name}():\n    return future  # noqa: F821\n", filename, "exec"), scope)
+        try:
+            scope[name]()
+        except NameError:
+            info = sys.exc_info()
+        return logging.LogRecord("tornado.application", logging.ERROR, filename, 1, "Exception in callback",
+                                 None, info)  # fmt: skip
+
+    race = record_of(os.path.join("site-packages", "distributed", "utils.py"), "cancel")
+    assert not _SYNC_CANCEL_RACE.filter(race)
+    assert _SYNC_CANCEL_RACE.filter(record_of(os.path.join("site-packages", "ours.py"), "cancel"))
+    assert _SYNC_CANCEL_RACE.filter(record_of(os.path.join("site-packages", "distributed", "utils.py"), "other"))
+    plain = logging.LogRecord("tornado.application", logging.ERROR, "x", 1, "something else", None, None)
+    assert _SYNC_CANCEL_RACE.filter(plain)

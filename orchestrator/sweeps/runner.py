@@ -105,11 +105,31 @@ def local_cluster(workers: int | None = None, quiet: bool = True):
             signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
 
 
+class _SyncCancelRace(logging.Filter):
+    """Drops the one record of a harmless race in distributed's ``sync``: a Ctrl-C that arrives before the
+    call it waits for has started makes its ``cancel`` callback read the unassigned ``future`` (NameError),
+    which tornado logs with a traceback, although there is nothing to cancel. Every other record passes."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if not record.exc_info or record.exc_info[0] is not NameError:
+            return True
+        tb = record.exc_info[2]
+        while tb is not None and tb.tb_next is not None:
+            tb = tb.tb_next
+        code = tb.tb_frame.f_code if tb is not None else None
+        return not (code and code.co_name == "cancel" and code.co_filename.endswith(os.path.join("distributed",
+                                                                                                 "utils.py")))
+
+
+_SYNC_CANCEL_RACE = _SyncCancelRace()
+
+
 @contextmanager
 def connect(scheduler: str | None = None, workers: int | None = None, client=None, quiet: bool = True) -> Iterator:
     """A Dask client: the one given, one of the cluster at ``scheduler``, or one of a new local cluster."""
     from distributed import Client
 
+    logging.getLogger("tornado.application").addFilter(_SYNC_CANCEL_RACE)  # once: a set of filters
     if client is not None:
         yield client
         return
