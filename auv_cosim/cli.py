@@ -320,6 +320,9 @@ def _run(args: argparse.Namespace, system: str | Path) -> int:
             supervisor.wait_all()
     finally:
         lock.release()
+    if child.crash is not None and "interrupted_by" in child.crash:  # the user's signal ended it before its result
+        print(f"auv-cosim run: {child.crash['message']}; results in {out}", file=sys.stderr)
+        return int(exit_for_signal(supervisor.signals[0]))
     if child.crash is not None:
         raise RunCrashed(child.crash["message"], file=args.system)
     payload = child.payload or {}

@@ -232,7 +232,7 @@ class Supervisor:
         if child in self.running:
             self.running.remove(child)
         if not child.received:
-            child.crash = record_crash(child)
+            child.crash = record_crash(child, self.signals)
         shutil.rmtree(child.tmp, ignore_errors=True)
 
 
@@ -286,10 +286,19 @@ def last_row_time(path: Path) -> float | None:
     return None
 
 
-def record_crash(child: Child) -> dict[str, Any] | None:
+INTERRUPT_ENDINGS = ({"exit_status": 130}, {"exit_status": 143}, {"signal": "SIGINT"}, {"signal": "SIGTERM"},
+                     {"signal": "SIGKILL"})  # fmt: skip
+"""How a child ends that a signal of the user's stopped before it could write its final status: the exit
+statuses of an interrupt or a termination, or a kill of the supervisor (a third signal, the grace time)."""
+
+
+def record_crash(child: Child, signals: Sequence[int] = ()) -> dict[str, Any] | None:
     """run.json of a child that ended without its result: status ``crashed`` with how and when, unless the
-    child wrote a final status itself before ending (the watchdog's exit after a stuck call)."""
+    child wrote a final status itself before ending (the watchdog's exit after a stuck call). ``signals``: those
+    the supervisor received and forwarded; a child that then ended as an interrupt ends
+    (:data:`INTERRUPT_ENDINGS`) is ``interrupted``, as the command says, with how it ended recorded the same."""
     how, text = _how(child.exitcode if child.exitcode is not None else -signal.SIGKILL)
+    interrupted = bool(signals) and how in INTERRUPT_ENDINGS
     steps, time_reached = int(child.shared[0]), child.shared[1]
     crash: dict[str, Any] = {**how, "message": f"the simulating process (pid {child.pid}) {text}"}
     if steps >= 0:
@@ -311,13 +320,17 @@ def record_crash(child: Child) -> dict[str, Any] | None:
         crash["time_saved"] = saved
         if saved is not None:
             crash["message"] += f"; results.csv holds the rows up to t = {saved:.9g} s"
+    if interrupted:
+        crash["interrupted_by"] = signal_name(signals[0])
+        crash["message"] += f", stopped by {crash['interrupted_by']}"
     record.update(
-        status="crashed",
+        status="interrupted" if interrupted else "crashed",
         steps=steps if steps >= 0 else 0,
         time_reached=time_reached if steps >= 0 else None,
         crash=crash,
-        error={"type": "Crashed", "message": crash["message"], "file": record.get("system"), "line": None,
-               "component": None, "variable": None, "time": time_reached if steps >= 0 else None,
+        error={"type": "InterruptedRun" if interrupted else "Crashed", "message": crash["message"],
+               "file": record.get("system"), "line": None, "component": None, "variable": None,
+               "time": time_reached if steps >= 0 else None,
                "text": crash["message"]},  # fmt: skip
         finished=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
     )

@@ -247,3 +247,26 @@ metrics = ["position.iae"]
     assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr[-3000:]
     assert [line for line in stdout.splitlines() if line.startswith("sweep interrupted: ")]
     assert not alive(below)
+
+
+@pytest.mark.parametrize("exitcode, signals, status", [
+    (130, [signal.SIGINT], "interrupted"),  # a second Ctrl-C interrupted its ending: the user's stop
+    (-signal.SIGKILL, [signal.SIGINT], "interrupted"),  # killed by the supervisor after the grace time
+    (-signal.SIGSEGV, [signal.SIGINT], "crashed"),  # a crash stays a crash, whatever came before it
+    (130, [], "crashed"),  # no signal of the user's: nothing to say it was an interrupt
+])  # fmt: skip
+def test_a_child_that_ends_without_its_result_after_the_users_signal_is_interrupted_not_crashed(
+    tmp_path, exitcode, signals, status
+):
+    """run.json says what the command says (compare.json's `interrupted`, exit 130), with how it ended."""
+    import types
+
+    from orchestrator.supervision import record_crash
+
+    (tmp_path / "run.json").write_text(json.dumps({"status": "running", "system": "s.ssd"}))
+    child = types.SimpleNamespace(exitcode=exitcode, shared=[12.0, 0.12], pid=4242, out_dir=tmp_path, record={})
+    crash = record_crash(child, signals)
+    record = run_json(tmp_path)
+    assert record["status"] == status and record["steps"] == 12 and record["crash"] == crash
+    assert (crash.get("interrupted_by") == "SIGINT") == (status == "interrupted")
+    assert record["error"]["type"] == ("InterruptedRun" if status == "interrupted" else "Crashed")
