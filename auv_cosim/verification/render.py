@@ -215,21 +215,27 @@ def entry_name(kind: str, e: Mapping[str, Any]) -> str:
     return f"DLISMC vs {e['baseline']}, {e['metric']}"
 
 
-def _summary(claims) -> str:
-    rows = _summary_rows(claims)
-    header = ["claim (docs/MODEL.md section 9)", *ORDER]
-    body = []
-    holds, fails = [], []
+def verdict_lists(rows) -> tuple[list[list[str]], list[str], list[str]]:
+    """For (claim, entries, kind) rows: the verdict table's rows, and the claims that hold and that do not
+    hold (or only under some definitions), one line each, naming the entries (a tally for ``model``, too many
+    runs to list)."""
+    body, holds, fails = [], [], []
     for claim, entries, kind in rows:
         c = verdict_counts(entries)
         body.append([claim, *(str(c.get(v, 0)) for v in ORDER)])
         good = [entry_name(kind, e) for e in entries if e["verdict"] == "reproduced"]
         bad = [entry_name(kind, e) for e in entries if e["verdict"] in ("not reproduced", "depends on the definition")]
-        if kind == "model":  # too many runs to list: the tally per controller says it
-            good = [f"{claim}: {c.get('reproduced', 0)} of {len(entries)} runs"] if good else []
-            bad = [f"{claim}: {len(bad)} of {len(entries)} runs"] if bad else []
-        holds += [f"- {claim}: " + "; ".join(good)] if good and kind != "model" else [f"- {x}" for x in good]
-        fails += [f"- {claim}: " + "; ".join(bad)] if bad and kind != "model" else [f"- {x}" for x in bad]
+        if kind == "model":
+            good = [f"{c.get('reproduced', 0)} of {len(entries)} runs"] if good else []
+            bad = [f"{len(bad)} of {len(entries)} runs"] if bad else []
+        holds += [f"- {claim}: " + "; ".join(good)] if good else []
+        fails += [f"- {claim}: " + "; ".join(bad)] if bad else []
+    return body, holds, fails
+
+
+def _summary(claims) -> str:
+    header = ["claim (docs/MODEL.md section 9)", *ORDER]
+    body, holds, fails = verdict_lists(_summary_rows(claims))
     return fill("summary", table=table(header, body), holds="\n".join(holds) or "- nothing",
                 fails="\n".join(fails) or "- nothing", verification=_verification_summary(claims))  # fmt: skip
 
@@ -329,19 +335,7 @@ def _best(claims) -> str:
         cells.append(num(sum(m1.get(f"tau_{a}.chattering") or 0.0 for a in AXES), ".0f"))
         cost_rows.append(cells)
     ranking = "; ".join(f"Scene {scene}: " + " < ".join(names) for scene, names in best["ranking"].items())
-    verdict_rows, holds, fails = [], [], []
-    for claim, entries, kind in best_verdict_rows(claims):
-        c = verdict_counts(entries)
-        verdict_rows.append([claim, *(str(c.get(v, 0)) for v in ORDER)])
-        good = [entry_name(kind, e) for e in entries if e["verdict"] == "reproduced"]
-        bad = [entry_name(kind, e) for e in entries if e["verdict"] in ("not reproduced", "depends on the definition")]
-        if kind == "model":
-            good = [f"{c.get('reproduced', 0)} of {len(entries)} runs"] if good else []
-            bad = [f"{len(bad)} of {len(entries)} runs"] if bad else []
-        if good:
-            holds.append(f"- {claim}: " + "; ".join(good))
-        if bad:
-            fails.append(f"- {claim}: " + "; ".join(bad))
+    verdict_rows, holds, fails = verdict_lists(best_verdict_rows(claims))
     evaluations = t["evaluations_per_case"]
     return fill(
         "best", tuning_file=t["tuning_file"], seed=t["seed"], population=t["population"],
