@@ -282,17 +282,17 @@ def _run(args: argparse.Namespace, system: str | Path) -> int:
 
     component = None
     if Path(system).suffix.lower() == ".fmu":  # one FMU on its own, as a system of one component
-        from orchestrator.ssp import single_fmu_system
+        from orchestrator.systems import single_fmu_system
 
         system = single_fmu_system(system)
         component = next(iter(system.components))
     settings = RunSettings(
-        args.start_time,
-        args.stop_time,
-        args.step,
-        args.algorithm,
-        tuple(args.record or ("*",)),
-        args.record_every,
+        start_time=args.start_time,
+        stop_time=args.stop_time,
+        step_size=args.step,
+        algorithm=args.algorithm,
+        record=tuple(args.record or ("*",)),
+        record_every=args.record_every,
         on_discard=args.on_discard,
         step_timeout=args.step_timeout,
         strict=args.strict,

@@ -34,37 +34,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .algorithms import ALGORITHMS, DEFAULT_ALGORITHM, StepRefused
+from .algorithms import ALGORITHMS, StepRefused
 from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
 from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, StopRequest, Watchdog, discard_error
 from .fmu import FmuArchive, FmuInstance, open_instance
-from .limits import DEFAULT_MAX_STEPS, EXIT_STUCK  # noqa: F401 (EXIT_STUCK re-exported)
+from .limits import EXIT_STUCK
 from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
 from .recording import select_columns, unmatched_text
-from .ssp import ParameterValue, SystemDescription, parameter_overrides, read_ssd, single_fmu_system
+from .settings import DEFAULT_STEP, RunSettings, plan_run  # noqa: F401 (DEFAULT_STEP re-exported)
+from .ssp import ParameterValue, SystemDescription, parameter_overrides
+from .systems import read_system
 from .wiring import Wiring, resolve
 
-DEFAULT_STEP = 0.01
 log = logging.getLogger("orchestrator")
-
-
-@dataclass
-class RunSettings:
-    """Experiment settings; ``None`` falls back to the system file, then to the defaults."""
-
-    start_time: float | None = None
-    stop_time: float | None = None
-    step_size: float | None = None
-    algorithm: str | None = None
-    record: Sequence[str] = ("*",)
-    record_every: int = 1
-    on_discard: str = "retry"  # "retry" (roll back and halve the step, when the FMUs allow it) or "stop"
-    checkpoint_every: int = 100  # communication points between saved states, for a retry
-    max_halvings: int = 4  # a discarded step is retried in 2, 4, ... 2**max_halvings sub-steps
-    step_timeout: float | None = None  # wall-clock limit (s) of any one FMI call; None: no limit
-    strict: bool = False  # an input neither connected nor given a value is an error, not a warning
-    component_steps: Mapping[str, float] | None = None  # component -> its own step [s], over the system file's
-    max_steps: int | None = DEFAULT_MAX_STEPS  # refuse a run of more communication steps; None: no limit
 
 
 @dataclass
@@ -96,9 +78,7 @@ class Execution:
         parameter_sets: Sequence[str | Path] = (),
         archives: Mapping[Path, FmuArchive] | None = None,
     ) -> None:
-        if isinstance(system, str | Path) and Path(system).suffix.lower() == ".fmu":
-            system = single_fmu_system(system)  # one FMU on its own
-        self.system = system if isinstance(system, SystemDescription) else read_ssd(system)
+        self.system = system if isinstance(system, SystemDescription) else read_system(system)  # .ssd or .fmu
         # Pre-loaded FMU archives by resolved path (e.g. a worker's cache): used as they are, not closed here.
         self._shared_archives = dict(archives or {})
         self.settings = settings or RunSettings()
@@ -121,64 +101,9 @@ class Execution:
         self._wall0 = 0.0
         self._guard = NO_GUARD
         self._stop = StopRequest()
-        exp = self.system.experiment
-        s = self.settings
-        self.start_time = s.start_time if s.start_time is not None else exp.start_time
-        self.stop_time = s.stop_time if s.stop_time is not None else exp.stop_time
-        self.step_size = s.step_size if s.step_size is not None else (exp.step_size or DEFAULT_STEP)
-        self.algorithm_name = s.algorithm or exp.algorithm or DEFAULT_ALGORITHM
-        file = str(self.system.path)
-        if self.algorithm_name not in ALGORITHMS:
-            raise CosimError(f"unknown algorithm {self.algorithm_name!r} ({', '.join(ALGORITHMS)})", file=file)
-        if self.stop_time is None:
-            raise CosimError("no stop time: give one or set DefaultExperiment stopTime", file=file)
-        if not (self.step_size > 0 and math.isfinite(self.step_size)):
-            raise CosimError(f"step size {self.step_size!r} must be a positive number", file=file)
-        span = self.stop_time - self.start_time
-        if not math.isfinite(span):
-            raise CosimError(f"start time {self.start_time!r} and stop time {self.stop_time!r} must be finite",
-                             file=file)  # fmt: skip
-        if span < 0:
-            raise CosimError(f"stop time {self.stop_time} is before start time {self.start_time}", file=file)
-        ratio = span / self.step_size
-        limit = self.settings.max_steps
-        if not math.isfinite(ratio) or (limit is not None and ratio > limit + 0.5):
-            raise CosimError(
-                f"{ratio:.3g} communication steps (stop time {self.stop_time:g} s, step {self.step_size:g} s) are more "
-                f"than the limit of {limit}: give a larger step, or raise the limit (--max-steps)",
-                file=file,
-            )  # fmt: skip
-        self.n_steps = round(ratio)
-        if abs(self.n_steps * self.step_size - span) > 1e-9 * max(1.0, abs(self.stop_time)):
-            raise CosimError(
-                f"step {self.step_size!r} does not divide the interval [{self.start_time}, {self.stop_time}] "
-                f"({span / self.step_size:.6g} steps)",
-                file=file,
-            )
-        self.decimation = self._decimation(file)
-        if self.settings.record_every < 1:
-            raise CosimError(f"record_every = {self.settings.record_every} must be >= 1", file=file)
-
-    def _decimation(self, file: str) -> dict[str, int]:
-        """Each component's step as a whole multiple k of the base step (libcosim's decimation factor), from
-        the system file's ComponentStep annotations and the settings (which win); only those with k > 1."""
-        steps = {**self.system.experiment.component_steps, **(self.settings.component_steps or {})}
-        h = self.step_size
-        out: dict[str, int] = {}
-        for component, step in steps.items():
-            if component not in self.system.components:
-                raise CosimError(f"component step for unknown component {component!r} "
-                                 f"({', '.join(self.system.components)})", file=file)  # fmt: skip
-            k = round(step / h) if math.isfinite(step) and step > 0 else 0
-            if k < 1 or abs(k * h - step) > 1e-9 * max(1.0, step):
-                raise CosimError(f"the step {step!r} s of component {component!r} is not a whole multiple of the "
-                                 f"base step {h!r} s", file=file, component=component)  # fmt: skip
-            if self.n_steps % k:
-                raise CosimError(f"the step {step!r} s of component {component!r} does not divide the interval "
-                                 f"[{self.start_time}, {self.stop_time}]", file=file, component=component)  # fmt: skip
-            if k > 1:
-                out[component] = k
-        return out
+        plan = plan_run(self.system, self.settings)  # the settings checked before anything is loaded
+        self.start_time, self.stop_time, self.step_size = plan.start_time, plan.stop_time, plan.step_size
+        self.algorithm_name, self.n_steps, self.decimation = plan.algorithm, plan.n_steps, plan.decimation
 
     # ------------------------------------------------------------------------------------ set-up
     def _log(self, component: str, status: int, category: str, text: str) -> None:
@@ -595,7 +520,8 @@ def simulate(
     ``out_dir`` when given); raise the run's :class:`CosimError` if it failed. Parameters: SSV files, then
     ``parameters`` (``{"controller.alpha1_x": 1.0}``); ``component_steps``: components that step slower
     (``{"controller": 0.05}``, whole multiples of the step)."""
-    settings = RunSettings(start_time, stop_time, step_size, algorithm, tuple(record), record_every, strict=strict,
+    settings = RunSettings(start_time=start_time, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
+                           record=tuple(record), record_every=record_every, strict=strict,
                            component_steps=component_steps)  # fmt: skip
     run = run_system(system, settings=settings, parameter_sets=parameter_sets, parameters=parameters,
                      out_dir=out_dir, observers=observers, progress=progress)  # fmt: skip

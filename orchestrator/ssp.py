@@ -2,8 +2,9 @@
 
 The reader checks each file against the SSP 1.0 XML schemas (as shipped with fmpy), then builds plain
 data: components with their FMU source, connections, parameter bindings and the experiment settings.
-It knows nothing about FMUs or stepping; resolving connections against the FMUs' model descriptions is
-the execution's job (:mod:`orchestrator.execution`).
+It imports nothing of FMUs or stepping: one FMU run as a system is :mod:`orchestrator.systems`' job,
+resolving connections against the model descriptions :mod:`orchestrator.wiring`'s, and checking the
+algorithm's name :mod:`orchestrator.settings`'.
 
 Supported subset (errors name the file and line of anything outside it): one flat system of FMU
 components; connections between component connectors; parameter bindings with a ``source`` ``.ssv``
@@ -89,6 +90,7 @@ class Experiment:
     step_size: float | None = None
     algorithm: str | None = None
     component_steps: dict[str, float] = field(default_factory=dict)  # component -> its own step [s]
+    algorithm_line: int | None = field(default=None, compare=False)  # where the system file names the algorithm
 
 
 @dataclass
@@ -270,15 +272,10 @@ def _experiment(root: etree._Element, file: Path, components: dict[str, Componen
                 raise SystemFileError(f"ComponentStep of {component!r}: stepSize {text!r} is not a number",
                                       file=file, line=child.sourceline) from None  # fmt: skip
         if master.get("algorithm") is not None:
-            from .algorithms import ALGORITHMS  # the one list of algorithm names
-
+            # Checked against the algorithm registry with the other settings (orchestrator.settings), which
+            # names this line: the file format does not depend on which algorithms the engine has.
             exp.algorithm = master.get("algorithm")
-            if exp.algorithm not in ALGORITHMS:
-                raise SystemFileError(
-                    f"algorithm {exp.algorithm!r} is not one of {', '.join(ALGORITHMS)}",
-                    file=file,
-                    line=master.sourceline,
-                )
+            exp.algorithm_line = master.sourceline
     return exp
 
 
@@ -360,71 +357,6 @@ def read_ssd(path: str | Path) -> SystemDescription:
         parameters=parameters,
         experiment=experiment,
     )
-
-
-SINGLE_FMU_STOP_TIME = 1.0
-"""The stop time of a run of one FMU whose DefaultExperiment names none (fmpy's simulate_fmu takes 1 s too)."""
-
-
-def single_fmu_system(fmu: str | Path) -> SystemDescription:
-    """One FMU as a system of one component and no connections, built in memory (``auv-cosim run X.fmu``,
-    ``simulate("X.fmu")``), as fmpy's ``simulate_fmu`` runs one: every input is held at its start value
-    (bound explicitly, so run.json lists it) unless a later parameter gives it another.
-
-    The component is named after the file (``AuvPlant.fmu`` -> ``AuvPlant``, any ``.`` made ``_``), so
-    parameters are ``AuvPlant.m0``; the experiment is the FMU's ``DefaultExperiment`` (start, stop, step)
-    with :data:`SINGLE_FMU_STOP_TIME` when it names no stop time. The archive itself is checked when the
-    run loads it; an unreadable one gives the defaults here and its own error there.
-    """
-    import zipfile
-
-    path = Path(fmu)
-    name = path.stem.replace(".", "_") or "fmu"
-    experiment = Experiment(stop_time=SINGLE_FMU_STOP_TIME)
-    inputs: dict[str, ParameterValue] = {}
-    try:
-        with zipfile.ZipFile(path) as zf:
-            root = etree.fromstring(zf.read("modelDescription.xml"), etree.XMLParser(resolve_entities=False,
-                                                                                     no_network=True))  # fmt: skip
-        default = root.find("DefaultExperiment")
-        if default is not None:
-            number = {k: float(v) for k, v in default.attrib.items() if k in ("startTime", "stopTime", "stepSize")}
-            experiment = Experiment(
-                number.get("startTime", 0.0), number.get("stopTime", SINGLE_FMU_STOP_TIME), number.get("stepSize")
-            )
-        for var, kind, text in _input_starts(root):
-            key = f"{name}.{var.get('name')}"
-            value: Any = {"Real": float, "Integer": int, "Enumeration": int, "String": str}.get(
-                kind, lambda t: t.lower() in ("true", "1"))(text)  # fmt: skip
-            inputs[key] = ParameterValue(key, kind, value, f"{path} (start value)", var.sourceline)
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile, etree.XMLSyntaxError):
-        pass
-    component = Component(name=name, source=path, source_text=str(path), line=None)
-    return SystemDescription(path, name, {name: component}, [], inputs, experiment)
-
-
-def _input_starts(root) -> list[tuple[Any, str, str]]:
-    """(element, FMI 2.0 type name, start text) of each input of a model description that has a start value:
-    FMI 2.0 ``ScalarVariable`` with a typed child; FMI 3.0 typed elements (``Float64`` -> ``Real``, by
-    :data:`orchestrator.fmu.FMI3_TYPES`), whose start is an attribute or, for a String, a ``Start`` child.
-    An FMI 3.0 input of another type, or an array, is left out here; the archive refuses it when the run loads it."""
-    if not root.get("fmiVersion", "").startswith("3"):
-        found = []
-        for var in root.iterfind("ModelVariables/ScalarVariable[@causality='input']"):
-            typed = next((c for c in var if c.tag in VALUE_TYPES and c.get("start") is not None), None)
-            if typed is not None:
-                found.append((var, typed.tag, typed.get("start")))
-        return found
-    from .fmu import FMI3_TYPES
-
-    found = []
-    for var in root.iterfind("ModelVariables/*[@causality='input']"):
-        start = var.get("start")
-        if start is None and var.tag == "String":
-            start = next((c.get("value") for c in var if c.tag == "Start"), None)
-        if var.tag in FMI3_TYPES and start is not None and not any(c.tag == "Dimension" for c in var):
-            found.append((var, FMI3_TYPES[var.tag], start))
-    return found
 
 
 def preset_parameter_set(system: str | Path, preset: str) -> Path:

@@ -1,0 +1,69 @@
+"""The engine's structure (issue 21, section 3): the settings are checked in one module before anything is
+loaded, a system file is read without the FMU layer or the algorithms, and settings are named, never
+positional."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from orchestrator.errors import CosimError, SystemFileError
+from orchestrator.settings import RunSettings, plan_run
+from orchestrator.ssp import read_ssd
+from orchestrator.systems import read_system
+
+ROOT = Path(__file__).resolve().parent.parent
+SYSTEMS = ROOT / "systems"
+
+
+def test_run_settings_are_keyword_only():
+    with pytest.raises(TypeError):
+        RunSettings(0.0, 1.0)  # a swapped start and stop would run silently wrong
+    assert RunSettings(stop_time=1.0).stop_time == 1.0
+
+
+def test_an_unknown_algorithm_in_a_system_file_is_refused_naming_its_line(tmp_path):
+    text = (SYSTEMS / "pid.ssd").read_text()
+    line = next(i for i, t in enumerate(text.splitlines(), 1) if 'algorithm="gauss-seidel"' in t)
+    path = tmp_path / "pid.ssd"
+    path.write_text(text.replace('algorithm="gauss-seidel"', 'algorithm="gauss-seidle"'))
+    (tmp_path / "parameters").symlink_to(SYSTEMS / "parameters", target_is_directory=True)
+    system = read_ssd(path)  # reading the file needs no algorithm registry
+    assert system.experiment.algorithm == "gauss-seidle" and system.experiment.algorithm_line == line
+    with pytest.raises(SystemFileError, match="algorithm 'gauss-seidle' is not one of gauss-seidel, jacobi") as exc:
+        plan_run(system, RunSettings(stop_time=1.0, algorithm="jacobi"))  # an override does not hide the typo
+    assert (exc.value.file, exc.value.line) == (str(path), line)
+    with pytest.raises(CosimError, match="unknown algorithm 'newton'"):
+        plan_run(read_ssd(SYSTEMS / "pid.ssd"), RunSettings(stop_time=1.0, algorithm="newton"))
+
+
+def test_plan_run_merges_settings_over_the_system_file_and_counts_the_steps():
+    system = read_ssd(SYSTEMS / "pid.ssd")
+    plan = plan_run(system, RunSettings(stop_time=2.0))
+    assert (plan.start_time, plan.stop_time, plan.step_size, plan.algorithm) == (0.0, 2.0, 0.01, "gauss-seidel")
+    assert plan.n_steps == 200 and plan.decimation == {}
+    assert plan_run(system, RunSettings(stop_time=2.0, component_steps={"controller": 0.05})).decimation == {
+        "controller": 5
+    }
+    with pytest.raises(CosimError, match="does not divide the interval"):
+        plan_run(system, RunSettings(stop_time=2.0, step_size=0.3))
+
+
+def test_a_system_file_is_read_without_loading_the_fmu_layer_or_the_algorithms():
+    code = (
+        "import sys; from orchestrator.systems import read_system; "
+        f"read_system({str(SYSTEMS / 'pid.ssd')!r}); "
+        "print(sorted(m for m in sys.modules if m.startswith('orchestrator.')))"
+    )
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "orchestrator.ssp" in loaded
+    for module in ("orchestrator.fmu", "orchestrator.algorithms", "orchestrator.wiring", "orchestrator.fmi2"):
+        assert repr(module) not in loaded
+
+
+def test_read_system_reads_one_fmu_as_a_system_of_one_component(fmu_paths):
+    system = read_system(fmu_paths["AuvPlant"])
+    assert list(system.components) == ["AuvPlant"] and system.connections == []
