@@ -27,15 +27,14 @@ from xml.etree import ElementTree
 
 from .auvfmu import tree_digest
 from .errors import BuildError
+from .packaging import BUILD_INFO, GUID_NAMESPACE, PLATFORM, stored_digest, write_deterministic_zip
 
 HERE = Path(__file__).resolve().parent
 PROJECT_ROOT = HERE.parent
 CORE_DIR = PROJECT_ROOT / "auv_core"
 COMMON_MODULE = HERE / "auvfmu.py"
-BUILD_INFO = "resources/auvcosim_build.json"
+PACKAGING = HERE / "packaging.py"  # how the archive is written: part of every FMU's digest
 DEFAULT_DEST = PROJECT_ROOT / "build" / "fmus"
-ZIP_DATE = (1980, 1, 1, 0, 0, 0)
-GUID_NAMESPACE = uuid.UUID("5f1d0c4e-6a52-4c55-9d0e-5a0b1f2c3d4e")
 
 
 @dataclass(frozen=True)
@@ -87,21 +86,12 @@ def source_digest(source: FmuSource) -> str:
     for path in sorted((Path(pythonfmu.__file__).parent / "resources" / "binaries").rglob("*")):
         if path.is_file():
             h.update(hashlib.sha256(path.read_bytes()).digest())
-    for part in (source.script, CORE_DIR, COMMON_MODULE, Path(__file__).resolve()):
+    for part in (source.script, CORE_DIR, COMMON_MODULE, Path(__file__).resolve(), PACKAGING):
         h.update(part.name.encode() + b"\0" + tree_digest(part).encode() + b"\n")
-    from .build_bridge import bridge_digest  # here: build_bridge imports this module
+    from .build_bridge import bridge_digest  # here: it compiles a library on first use
 
     h.update(f"bridge {bridge_digest()}\n".encode())
     return h.hexdigest()
-
-
-def stored_digest(fmu: Path) -> str | None:
-    """The source digest recorded in a built FMU, or None if absent or unreadable."""
-    try:
-        with zipfile.ZipFile(fmu) as zf:
-            return json.loads(zf.read(BUILD_INFO))["source_digest"]
-    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
-        return None
 
 
 def _pythonfmu_build(source: FmuSource, workdir: Path) -> Path:
@@ -133,7 +123,7 @@ def _repack(raw: Path, dest: Path, source: FmuSource, digest: str) -> None:
     root.attrib.pop("generationDateAndTime", None)
     ElementTree.indent(root, space="  ")
     entries["modelDescription.xml"] = ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
-    from .build_bridge import PLATFORM, bridge_info, bridge_library
+    from .build_bridge import bridge_info, bridge_library
 
     library = f"binaries/{PLATFORM}/{source.model_identifier}.so"
     if library not in entries:
@@ -151,35 +141,6 @@ def _repack(raw: Path, dest: Path, source: FmuSource, digest: str) -> None:
     }
     entries[BUILD_INFO] = (json.dumps(info, indent=2, sort_keys=True) + "\n").encode()
     write_deterministic_zip(entries, dest)
-
-
-def write_deterministic_zip(entries: dict[str, bytes], dest: Path) -> None:
-    """Write an archive whose bytes depend only on ``entries``: sorted names, fixed timestamps and
-    permissions, deflate level 9; atomically (a partial file never has the final name)."""
-    # A private temporary name: two builds of the same FMU at once must not write into one file.
-    fd, name = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".part")
-    os.close(fd)
-    tmp = Path(name)
-    with zipfile.ZipFile(tmp, "w") as out:
-        for entry in sorted(entries):
-            zinfo = zipfile.ZipInfo(entry, date_time=ZIP_DATE)
-            zinfo.compress_type = zipfile.ZIP_DEFLATED
-            zinfo.external_attr = 0o644 << 16
-            zinfo.create_system = 3
-            out.writestr(zinfo, entries[entry], compresslevel=9)
-    os.chmod(tmp, 0o644)
-    tmp.replace(dest)
-
-
-def rewrite_entry(archive: Path, dest: Path, name: str, change) -> Path:
-    """A copy of ``archive`` at ``dest`` whose entry ``name`` is ``change(its bytes)`` (for comparisons, tests)."""
-    with zipfile.ZipFile(archive) as zin, zipfile.ZipFile(dest, "w") as zout:
-        if name not in zin.namelist():
-            raise KeyError(f"{archive} has no entry {name}")
-        for item in zin.infolist():
-            data = zin.read(item.filename)
-            zout.writestr(item, change(data) if item.filename == name else data)
-    return dest
 
 
 def build_fmu(source: FmuSource, dest_dir: Path, force: bool = False) -> tuple[Path, bool]:

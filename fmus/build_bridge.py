@@ -20,8 +20,8 @@ from dataclasses import asdict, dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from .build import BuildError, rewrite_entry
-from .build_c import PLATFORM, compiler_identity, fmi_headers_dir
+from .errors import BuildError
+from .packaging import PLATFORM, compiler_identity, fmi_headers_dir, rewrite_entry
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "pybridge" / "fmi2_python.c"
@@ -97,7 +97,7 @@ def bridge_info(compiler: str = COMPILER) -> dict:
 def bridge_digest(compiler: str = COMPILER) -> str:
     """Digest of everything that determines the library's bytes."""
     h = hashlib.sha256(json.dumps(bridge_info(compiler), sort_keys=True).encode())
-    for path in (SOURCE, Path(__file__).resolve(), *sorted(fmi_headers_dir().glob("fmi2*.h"))):
+    for path in (SOURCE, Path(__file__).resolve(), HERE / "packaging.py", *sorted(fmi_headers_dir().glob("fmi2*.h"))):
         h.update(path.name.encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
     return h.hexdigest()
 

@@ -23,28 +23,25 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
-import shutil
-import struct
 import subprocess
 import sys
 import tempfile
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 from xml.etree import ElementTree
 from xml.etree.ElementTree import Element, SubElement
 
 from .auvfmu import _xml_double
-from .build import (
+from .build import DEFAULT_DEST, build_fmu, command_line, discover
+from .errors import BuildError
+from .packaging import (
     BUILD_INFO,
-    DEFAULT_DEST,
     GUID_NAMESPACE,
-    BuildError,
-    build_fmu,
-    command_line,
-    discover,
+    PLATFORM,
+    compiler_identity,
+    fmi_headers_dir,
     stored_digest,
     write_deterministic_zip,
 )
@@ -54,7 +51,6 @@ LAYER = ("c_fmu/fmi2_layer.c", "c_fmu/fmi2_layer.h", "c_core/params.c", "c_core/
 """The generic FMI 2.0 layer every C twin is compiled with (paths relative to ``fmus/``), with the C cores'
 messages it spells numbers with (``auv_format_repr``, Python's repr)."""
 TABLE_HEADER, TABLE_SOURCE = "fmu_table.h", "fmu_table.c"
-PLATFORM = "linux64"
 
 # -ffp-contract=off: no fused multiply-add, so every operation rounds as in the Python model.
 # -fvisibility=hidden: only the fmi2* functions (declared FMI2_Export by the headers) are exported.
@@ -408,47 +404,6 @@ def model_description(twin: CTwin, python_root: Element, guid: str) -> bytes:
 
 
 # ------------------------------------------------------------------------------------- compiling
-def fmi_headers_dir() -> Path:
-    """The FMI 2.0 headers shipped with the installed fmpy (``fmpy/c-code``)."""
-    import fmpy
-
-    headers = Path(fmpy.__file__).resolve().parent / "c-code"
-    missing = [
-        h for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h") if not (headers / h).is_file()
-    ]
-    if missing:
-        raise BuildError(f"the installed fmpy {fmpy.__version__} has no FMI 2.0 headers {missing} in {headers}")
-    return headers
-
-
-@lru_cache(maxsize=8)
-def _ask_compiler(path: str) -> tuple[str, str]:
-    """(``--version`` output, ``-dumpmachine`` target) of a compiler, asked once per process: every twin's
-    staleness check needs the identity, and two processes per twin were most of ``auv-cosim run``'s check."""
-    version = subprocess.run([path, "--version"], capture_output=True, text=True, check=True).stdout
-    target = subprocess.run([path, "-dumpmachine"], capture_output=True, text=True, check=True).stdout
-    return version, target.strip()
-
-
-def compiler_identity(compiler: str = "gcc", what: str = "the C twins (fmus/*_c/)",
-                      hint: str = " or skip the C FMUs") -> str:  # fmt: skip
-    """``<first line of --version> / <target triple>`` of the compiler; BuildError if it is missing, naming
-    ``what`` needs it and ending with ``hint`` (what else the user can do, after "install it")."""
-    path = shutil.which(compiler)
-    if path is None:
-        raise BuildError(
-            f"C compiler {compiler!r} not found on PATH: {what} is compiled with the machine's gcc; "
-            f"install it (e.g. `apt-get install gcc`){hint}"
-        )
-    try:
-        version, target = _ask_compiler(path)
-    except (OSError, subprocess.CalledProcessError) as exc:
-        raise BuildError(f"C compiler {path} does not run: {exc}") from exc
-    if "linux" not in target or struct.calcsize("P") != 8:
-        raise BuildError(f"{what} is built for {PLATFORM} only; compiler {path} targets {target!r}")
-    return f"{version.splitlines()[0].strip()} / {target}"
-
-
 def source_files(twin: CTwin) -> dict[str, bytes]:
     """The hand-written C files of a twin (layer and block), by their flat name in ``sources/``."""
     out: dict[str, bytes] = {}
@@ -469,7 +424,7 @@ def source_digest(twin: CTwin, files: dict[str, bytes], table: tuple[str, str], 
     h.update(f"{twin.model_identifier} {PLATFORM}\n{compiler_id}\n{json.dumps([*CFLAGS, *LDLIBS])}\n".encode())
     for name, content in sorted(files.items()):
         h.update(name.encode() + b"\0" + hashlib.sha256(content).digest())
-    for path in (Path(__file__).resolve(), HERE / "build.py", *sorted(headers.glob("fmi2*.h"))):
+    for path in (Path(__file__).resolve(), HERE / "build.py", HERE / "packaging.py", *sorted(headers.glob("fmi2*.h"))):
         h.update(path.name.encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
     for part in (*table, xml.decode()):
         h.update(hashlib.sha256(part.encode()).digest())

@@ -13,7 +13,8 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from fmus.build import build_all, build_fmu, discover, rewrite_entry
+from fmus.build import build_all, build_fmu, discover
+from fmus.packaging import rewrite_entry
 
 EXPECTED = {"AuvPlant", "Disturbance", "Reference"}  # no direct feedthrough
 CONTROLLERS = {"DlismcController", "PidController", "DlpidController"}  # feedthrough by design

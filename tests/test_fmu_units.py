@@ -26,7 +26,7 @@ from auv_core.names import (
     reference_units,
 )
 from auv_core.params import STATE_NAMES
-from fmus.build import rewrite_entry
+from fmus.packaging import rewrite_entry
 
 PYTHON_FMUS = ("AuvPlant", "Disturbance", "Reference", "DlismcController", "PidController", "DlpidController")
 KIND = {"DlismcController": "dlismc", "PidController": "pid", "DlpidController": "dlpid"}

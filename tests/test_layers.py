@@ -54,3 +54,91 @@ def test_the_import_scanner_sees_imports_inside_functions(tmp_path):
     # and the application does depend on the engine and the core (the check is not vacuous)
     used = set().union(*(project_imports(p, "auv_cosim") for p in modules("auv_cosim")))
     assert {"orchestrator", "auv_core", "fmus"} <= used
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def module_imports(path: Path, known: set[str] = frozenset()) -> set[str]:
+    """The modules a module imports at run time (inside functions too; not under ``if TYPE_CHECKING``), as
+    dotted names; ``from . import x`` is an import of the submodule ``x`` when ``x`` is one of ``known``, not of
+    the package (which Python imports first whatever its content: a package is no dependency of its parts)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    typing_only = {
+        id(n)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)
+        for n in ast.walk(node)
+    }
+    name = module_name(path)
+    package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            module = ".".join([*base, *([node.module] if node.module else [])])
+            for alias in node.names:
+                names.add(f"{module}.{alias.name}" if f"{module}.{alias.name}" in known else module)
+    return names
+
+
+def import_cycles(package: str) -> list[list[str]]:
+    """The strongly connected components of more than one module in ``package``'s import graph (Tarjan)."""
+    paths = {module_name(p): p for p in modules(package)}
+    graph = {m: sorted(n for n in module_imports(p, set(paths)) if n in paths and n != m) for m, p in paths.items()}
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    cycles: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return cycles
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_no_package_has_an_import_cycle(package):
+    assert import_cycles(package) == []
+
+
+def test_the_cycle_finder_finds_a_cycle_through_an_import_inside_a_function(tmp_path, monkeypatch):
+    pkg = tmp_path / "cyc"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("from .b import f\n")
+    (pkg / "b.py").write_text("def f():\n    from . import c\n")
+    (pkg / "c.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .b import f\nimport cyc.a\n")
+    (pkg / "d.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .a import x\n")
+    monkeypatch.setattr(__import__(__name__), "ROOT", tmp_path)
+    assert import_cycles("cyc") == [["cyc.a", "cyc.b", "cyc.c"]]
+
+
+def test_ssp_reads_files_without_the_fmu_layer_or_the_algorithms():
+    imported = module_imports(ROOT / "orchestrator" / "ssp.py")
+    assert not imported & {"orchestrator.fmu", "orchestrator.algorithms", "orchestrator.wiring", "orchestrator.exchange"}
