@@ -199,7 +199,7 @@ def thrust_metrics(t: np.ndarray, tau: np.ndarray, limit: float) -> dict[str, fl
 
 def thrust_limit(info: Mapping[str, Any] | None = None) -> float:
     """The thrust limit [N, N m] a run's plant used: ``plant.tau_max`` as its run record (run.json, a
-    ``RunOutcome``'s ``info``) says it was set, else the plant's default, the stand-in vehicle's."""
+    ``RunResult``'s ``info``) says it was set, else the plant's default, the stand-in vehicle's."""
     from auv_core.params import vehicle_preset
 
     given = ((info or {}).get("parameters") or {}).get("plant", {}).get("tau_max")

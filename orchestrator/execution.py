@@ -1,22 +1,23 @@
 """The execution: owns the FMU instances and the clock, and runs one co-simulation to its end.
 
 An :class:`Execution` takes a :class:`~orchestrator.ssp.SystemDescription` (what is connected to what),
-settings (which algorithm, :mod:`orchestrator.algorithms`, steps it) and observers (who records and
-reports, :mod:`orchestrator.observers`); it knows no observer by name. It loads each FMU file once,
-instantiates a component per use, and initializes in the order FMI 2.0 prescribes and other masters
-(fmpy, libcosim) follow: ``fmi2SetupExperiment``, then the parameters and start values, then
-``fmi2EnterInitializationMode``, the initial exchange, ``fmi2ExitInitializationMode``; then it reads back
-every value it set, so an FMU that ignored one is an error, not a silently different run. It steps at
+settings (checked by :mod:`orchestrator.settings`; which algorithm, :mod:`orchestrator.algorithms`, steps
+it) and observers (who records and reports, :mod:`orchestrator.observers`); it knows no observer by name. It
+loads each FMU file once, instantiates a component per use, and initializes in the order FMI 2.0 prescribes
+and other masters (fmpy, libcosim) follow: ``fmi2SetupExperiment``, then the parameters and start values,
+then ``fmi2EnterInitializationMode``, the initial exchange, ``fmi2ExitInitializationMode``; then it reads
+back every value it set, so an FMU that ignored one is an error, not a silently different run. It steps at
 t_n = t0 + n h (never a sum of steps) to the stop time, or until an FMU asks to end the run.
 
 Whatever ends the run (the stop time, an FMU that terminates, an error, Ctrl-C or SIGTERM), observers are
 finished, so recorded results stay on disk; instances are terminated and freed (except after fmi2Fatal,
-which allows no further call); extracted FMUs are removed; and the run record says how the run ended. A
-signal is not raised inside an FMU: it is noted and the run stops between two communication steps as
-``interrupted``, with the last step reached recorded (:class:`~orchestrator.faults.StopRequest`). With a
-``step_timeout`` every FMI call, from instantiation to freeing, is watched
-(:class:`~orchestrator.faults.Watchdog`). A run is refused before anything is loaded if its step count
-exceeds ``max_steps``.
+which allows no further call); extracted FMUs are removed; and the run record
+(:mod:`orchestrator.run_record`) says how the run ended. A signal is not raised inside an FMU: it is noted
+and the run stops between two communication steps as ``interrupted``, with the last step reached recorded
+(:class:`~orchestrator.faults.StopRequest`). With a ``step_timeout`` every FMI call, from instantiation to
+freeing, is watched (:class:`~orchestrator.faults.Watchdog`). A run is refused before anything is loaded if
+its step count exceeds ``max_steps``. Every way of running returns one
+:class:`~orchestrator.run_record.RunResult`.
 """
 
 from __future__ import annotations
@@ -25,12 +26,10 @@ import datetime as _dt
 import logging
 import math
 import os
-import platform
 import signal
 import sys
 import time as _time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -41,23 +40,13 @@ from .fmu import FmuArchive, FmuInstance, open_instance
 from .limits import EXIT_STUCK
 from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
 from .recording import select_columns, unmatched_text
+from .run_record import RunResult, how_it_ended, what_ran
 from .settings import DEFAULT_STEP, RunSettings, plan_run  # noqa: F401 (DEFAULT_STEP re-exported)
 from .ssp import ParameterValue, SystemDescription, parameter_overrides
 from .systems import read_system
 from .wiring import Wiring, resolve
 
 log = logging.getLogger("orchestrator")
-
-
-@dataclass
-class RunSummary:
-    status: str  # completed | terminated
-    steps: int
-    time: float
-    wall_time: float
-    columns: list[str]
-    error: CosimError | None = None
-    info: dict[str, Any] = field(default_factory=dict)
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -98,7 +87,7 @@ class Execution:
         self.run_info: dict[str, Any] = {}  # the run record's content once the run has ended
         self._initialized: set[str] = set()
         self._info: dict[str, Any] = {}
-        self._wall0 = 0.0
+        self.wall_start = 0.0  # perf_counter() when the run started
         self._guard = NO_GUARD
         self._stop = StopRequest()
         plan = plan_run(self.system, self.settings)  # the settings checked before anything is loaded
@@ -192,56 +181,11 @@ class Execution:
 
     # --------------------------------------------------------------------------------------- run
     def info(self) -> dict[str, Any]:
-        from . import __version__
-
-        return {
-            "system": str(self.system.path),
-            "system_name": self.system.name,
-            "algorithm": self.algorithm_name,
-            "start_time": self.start_time,
-            "stop_time": self.stop_time,
-            "step_size": self.step_size,
-            "component_steps": {c: k * self.step_size for c, k in self.decimation.items()},
-            "steps_planned": self.n_steps,
-            "record_every": self.settings.record_every,
-            "parameter_sets": self.parameter_sets,
-            "fmus": {
-                name: {
-                    "source": str(self.system.components[name].source),
-                    "sha256": a.sha256,
-                    "model_identifier": a.model_identifier,
-                    "guid": a.md.guid,
-                    "generation_tool": a.md.generationTool,
-                }
-                for name, a in self.archives.items()
-            },
-            "parameters": {
-                name: {k: v.value for k, v in values.items()}
-                for name, values in (self.wiring.parameters if self.wiring else {}).items()
-            },
-            "columns": self.columns,
-            "column_types": self.column_types,
-            "versions": {
-                "orchestrator": __version__,
-                "python": platform.python_version(),
-                "fmpy": __import__("fmpy").__version__,
-            },
-        }
+        """What ran: the first part of the run record (:func:`orchestrator.run_record.what_ran`)."""
+        return what_ran(self)
 
     def _status(self, state: str, error: CosimError | None) -> dict[str, Any]:
-        return {
-            "system": str(self.system.path),
-            "status": state,
-            "steps": self.steps,
-            "time_reached": self.time_reached,
-            "wall_time_s": _time.perf_counter() - self._wall0,
-            "error": error.as_dict() if error else None,
-            "terminated": self.terminated,
-            "retries": self.retries,
-            "warnings": self.warnings,
-            "notes": [],
-            **({"signal": self._stop.name} if self._stop.signum else {}),
-        }
+        return how_it_ended(self, state, error, self._stop.name)
 
     def _interrupted(self) -> InterruptedRun:
         number = self._stop.signum or signal.SIGINT
@@ -252,10 +196,10 @@ class Execution:
         if self._stop.signum:
             raise KeyboardInterrupt
 
-    def run(self) -> RunSummary:
+    def run(self) -> RunResult:
         """Run to the stop time (or until an FMU ends the run); on failure raise the CosimError after saving
         everything."""
-        self._wall0 = _time.perf_counter()
+        self.wall_start = _time.perf_counter()
         error: CosimError | None = None
         unexpected: Exception | None = None
         state = "running"
@@ -319,8 +263,8 @@ class Execution:
                 if watchdog is not None:
                     watchdog.stop()
                 self.run_info = {**(info or {"system": str(self.system.path)}), **status}
-        summary = RunSummary(state, self.steps, self.time_reached, status["wall_time_s"], self.columns, error,
-                             self.run_info)  # fmt: skip
+        summary = RunResult(state, self.steps, self.time_reached, status["wall_time_s"], error, self.run_info,
+                            self.columns)  # fmt: skip
         if unexpected is not None:
             raise unexpected
         if error is not None:
@@ -427,24 +371,6 @@ class Execution:
                 archive.close()
 
 
-@dataclass
-class RunOutcome:
-    """How one run ended (:func:`run_system`): never raised, always returned."""
-
-    status: str  # completed | terminated | failed | interrupted
-    steps: int
-    time: float | None
-    wall_time: float
-    error: CosimError | None
-    info: dict[str, Any]
-    results: Any = None  # the recorded values as a structured numpy array, when kept in memory
-    out_dir: Path | None = None
-
-    @property
-    def ok(self) -> bool:
-        return self.status in ("completed", "terminated")
-
-
 def run_system(
     system: SystemDescription | str | Path,
     *,
@@ -458,13 +384,13 @@ def run_system(
     archives: Mapping[Path, FmuArchive] | None = None,
     progress: bool = False,
     csv_process: bool = False,
-) -> RunOutcome:
+) -> RunResult:
     """Run a system once and say how it went: the one "run one task" of every caller (a command, a worker
     process of an application's matrix of runs, a sweep sample).
 
     Parameters come from ``parameter_sets`` (SSV files, later ones win), then ``parameters``
     (``{"controller.alpha1_x": 1.0}``), then ``overrides`` (already typed values). ``keep``: the recorded
-    values in :attr:`RunOutcome.results`; ``out_dir``: results.csv, run.json and fmu.log there
+    values in :attr:`RunResult.results`; ``out_dir``: results.csv, run.json and fmu.log there
     (:func:`~orchestrator.observers.output_observers`). A :class:`CosimError` (a bad file, a rejected
     parameter, an FMU that fails, a run that diverges) is returned in the outcome, with everything recorded
     up to it; anything else (a bug) propagates.
@@ -477,7 +403,7 @@ def run_system(
         values.update(overrides or {})
         execution = Execution(system, settings, values, (), parameter_sets, archives=archives)
     except CosimError as exc:
-        return RunOutcome("failed", 0, None, _time.perf_counter() - t0, exc, {}, None, None)
+        return RunResult("failed", 0, None, _time.perf_counter() - t0, exc)
     composed: list[Observer] = [*([memory] if memory else []), *(output_observers(out, csv_process) if out else [])]
     if progress:
         composed.append(ProgressBar(execution.n_steps, label=execution.system.name))
@@ -487,13 +413,14 @@ def run_system(
         status, error = summary.status, None
     except CosimError as exc:
         status, error = ("interrupted" if isinstance(exc, InterruptedRun) else "failed"), exc
-    return RunOutcome(
+    return RunResult(
         status,
         execution.steps,
         execution.time_reached,
         _time.perf_counter() - t0,
         error,
         execution.run_info,
+        execution.columns,
         memory.result() if memory is not None else None,
         out,
     )

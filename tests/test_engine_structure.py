@@ -67,3 +67,24 @@ def test_a_system_file_is_read_without_loading_the_fmu_layer_or_the_algorithms()
 def test_read_system_reads_one_fmu_as_a_system_of_one_component(fmu_paths):
     system = read_system(fmu_paths["AuvPlant"])
     assert list(system.components) == ["AuvPlant"] and system.connections == []
+
+
+def test_every_way_of_running_returns_one_result_type_with_the_run_record(tmp_path, blocks):
+    from orchestrator.execution import Execution, run_system
+    from orchestrator.observers import output_observers
+    from orchestrator.results import read_results, read_run_info
+    from orchestrator.run_record import RunResult
+    from systems_for_tests import loop_system
+
+    path = loop_system(tmp_path / "loop.ssd", blocks, stop=1.0, step=0.1)
+    ran = Execution(path, RunSettings(record=("integrator.x",)), observers=output_observers(tmp_path / "o")).run()
+    kept = run_system(path, settings=RunSettings(record=("integrator.x",)))
+    failed = run_system(path, settings=RunSettings(step_size=0.3))
+    assert all(type(r) is RunResult for r in (ran, kept, failed))
+    assert (ran.status, ran.steps, ran.time, ran.columns) == ("completed", 10, 1.0, ["integrator.x"])
+    assert ran.ok and kept.ok and not failed.ok and "does not divide" in str(failed.error)
+    on_disk = read_results(tmp_path / "o")
+    assert kept.columns == ran.columns and list(kept.results["integrator.x"]) == list(on_disk["integrator.x"])
+    record = read_run_info(tmp_path / "o")
+    assert record["status"] == ran.info["status"] == "completed" and record["steps_planned"] == 10
+    assert record["columns"] == ["integrator.x"] and set(record["fmus"]) == {"integrator", "gain1"}
