@@ -12,7 +12,6 @@ a user error).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import hashlib
 import json
 import logging
@@ -883,13 +882,11 @@ def configure_logging(command: str, quiet: bool = False, verbose: int = 0) -> in
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     configure_logging(args.command, args.quiet, args.verbose)
-    import threading
-
     from fmus.errors import BuildError  # not fmus.build: it imports pythonfmu
+    from orchestrator import signals
 
-    previous = signal.getsignal(signal.SIGTERM) if threading.current_thread() is threading.main_thread() else 0
-    if previous in (signal.SIG_DFL, None):
-        signal.signal(signal.SIGTERM, _raise_terminated)
+    # SIGTERM outside a run unwinds as Terminated (a run handles it itself); a handler a caller installed stays
+    sigterm = signals.Handlers({signal.SIGTERM: _raise_terminated}, over_custom=False).__enter__()
     try:
         return int(args.func(args))
     except (CosimError, BuildError) as exc:  # our errors: one line; anything else is a bug and shows as one
@@ -901,14 +898,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             traceback.print_exc()
         code = exit_for_signal(signal.SIGTERM if isinstance(exc, Terminated) else getattr(exc, "signum", signal.SIGINT))
-        with contextlib.suppress(ValueError):  # a late Ctrl-C while the interpreter exits must not change the code
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signals.ignore(signal.SIGINT)  # a late Ctrl-C while the interpreter exits must not change the code
         print(f"auv-cosim {args.command}: {'terminated' if code == Exit.TERMINATED else 'interrupted'}",
               file=sys.stderr)  # fmt: skip
         return int(code)
     finally:
-        if previous in (signal.SIG_DFL, None):
-            signal.signal(signal.SIGTERM, previous or signal.SIG_DFL)
+        sigterm.__exit__()
 
 
 if __name__ == "__main__":

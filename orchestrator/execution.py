@@ -14,7 +14,7 @@ finished, so recorded results stay on disk; instances are terminated and freed (
 which allows no further call); extracted FMUs are removed; and the run record
 (:mod:`orchestrator.run_record`) says how the run ended. A signal is not raised inside an FMU: it is noted
 and the run stops between two communication steps as ``interrupted``, with the last step reached recorded
-(:class:`~orchestrator.faults.StopRequest`). With a ``step_timeout`` every FMI call, from instantiation to
+(:class:`~orchestrator.signals.StopRequest`). With a ``step_timeout`` every FMI call, from instantiation to
 freeing, is watched (:class:`~orchestrator.faults.Watchdog`). A run is refused before anything is loaded if
 its step count exceeds ``max_steps``. Every way of running returns one
 :class:`~orchestrator.run_record.RunResult`.
@@ -35,13 +35,14 @@ from typing import Any
 
 from .algorithms import ALGORITHMS, StepRefused
 from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
-from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, StopRequest, Watchdog, discard_error
+from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, Watchdog, discard_error
 from .fmu import FmuArchive, FmuInstance, open_instance
 from .limits import EXIT_STUCK
 from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
 from .recording import select_columns, unmatched_text
 from .run_record import RunResult, how_it_ended, what_ran
 from .settings import DEFAULT_STEP, RunSettings, plan_run  # noqa: F401 (DEFAULT_STEP re-exported)
+from .signals import StopRequest
 from .ssp import ParameterValue, SystemDescription, parameter_overrides
 from .systems import read_system
 from .wiring import Wiring, resolve

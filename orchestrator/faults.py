@@ -28,24 +28,20 @@ Watchdog (``step_timeout``): the guard of every FMI call
     recorded, writes ``run.json`` and ends the process, since no API can take a thread back from native
     code, and an FMU in the middle of a call cannot be freed.
 
-Stop requests (:class:`StopRequest`): SIGINT and SIGTERM
-    While a run goes, a signal handler only records the request; the execution checks it between two
-    communication steps (and between the phases of initialization) and ends the run there as
-    ``interrupted``, with everything recorded flushed. The FMU's own code is never interrupted (an
-    exception raised inside a Python FMU would surface as an fmi2Fatal blamed on the FMU). A second
-    signal raises :class:`KeyboardInterrupt` at once, for a call that does not come back.
+Stop requests (SIGINT, SIGTERM: :class:`orchestrator.signals.StopRequest`, where every signal handler is
+    installed): the execution checks them between two communication steps and ends the run as ``interrupted``.
 """
 
 from __future__ import annotations
 
 import ctypes
-import signal
 import threading
 import time
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 from .errors import FmuCallError, StepTimeoutError
+from .signals import StopRequest  # noqa: F401 (its old home; signal handling lives in orchestrator.signals)
 from .status import DISCARD
 
 if TYPE_CHECKING:  # orchestrator.fmu imports the call guard from here
@@ -134,44 +130,6 @@ class Watchdog(CallGuard, threading.Thread):
                 time.sleep(0.01)
             self.on_stuck(self.fired)  # blocked in native code: save and end the process
             return
-
-
-class StopRequest:
-    """SIGINT and SIGTERM recorded, not raised, while installed (module docstring); ``signum`` is the
-    first signal received (0: none). Installs itself only in the main thread."""
-
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-    def __init__(self) -> None:
-        self.signum = 0
-        self._previous: dict[int, Any] = {}
-
-    def _handle(self, signum, frame) -> None:
-        if self.signum:
-            raise KeyboardInterrupt  # the second signal: do not wait for the current call
-        self.signum = signum
-
-    def __enter__(self) -> StopRequest:
-        if threading.current_thread() is threading.main_thread():
-            for number in self.SIGNALS:
-                try:
-                    previous = signal.getsignal(number)
-                    if previous is signal.SIG_IGN:
-                        continue  # a process that ignores it (a worker told so) keeps ignoring it
-                    signal.signal(number, self._handle)
-                    self._previous[number] = previous
-                except (ValueError, OSError):
-                    pass
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for number, previous in self._previous.items():
-            signal.signal(number, previous if previous is not None else signal.SIG_DFL)
-        self._previous.clear()
-
-    @property
-    def name(self) -> str:
-        return signal.Signals(self.signum).name if self.signum else ""
 
 
 class RetryOnDiscard:

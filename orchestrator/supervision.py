@@ -39,8 +39,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from . import signals
 from .observers import Observer
 from .outputs import write_atomic
+from .signals import STOP_SIGNALS, Handlers
 
 RELEASE_WAIT = 30.0  # seconds to wait for a crashed child's CSV writer to release results.csv
 
@@ -77,8 +79,7 @@ def _die_with_parent() -> None:
 
 
 def _child_main(target: Callable, args: tuple, shared, tmp: str, conn) -> None:
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signals.child_defaults()
     with contextlib.suppress(OSError):
         os.setpgid(0, 0)  # terminal signals go to the parent, which forwards them
     _die_with_parent()
@@ -139,7 +140,7 @@ class Supervisor:
         self.context = context or process_context()
         self.running: list[Child] = []
         self.signals: list[int] = []  # the signals received, in order
-        self._previous: dict[int, Any] = {}
+        self._handlers = Handlers(dict.fromkeys(STOP_SIGNALS, self._handle))
 
     # ----------------------------------------------------------------------------------- signals
     def _handle(self, signum, frame) -> None:
@@ -150,21 +151,14 @@ class Supervisor:
             self.signal_all(signum)
 
     def __enter__(self) -> Supervisor:
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            for number in (signal.SIGINT, signal.SIGTERM):
-                self._previous[number] = signal.getsignal(number)
-                signal.signal(number, self._handle)
+        self._handlers.__enter__()
         return self
 
     def __exit__(self, *exc) -> None:
         self.kill_all()
         for child in list(self.running):
             self._finish(child)
-        for number, previous in self._previous.items():
-            signal.signal(number, previous if previous is not None else signal.SIG_DFL)
-        self._previous.clear()
+        self._handlers.__exit__(*exc)
 
     @property
     def signum(self) -> int:

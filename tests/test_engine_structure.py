@@ -88,3 +88,58 @@ def test_every_way_of_running_returns_one_result_type_with_the_run_record(tmp_pa
     record = read_run_info(tmp_path / "o")
     assert record["status"] == ran.info["status"] == "completed" and record["steps_planned"] == 10
     assert record["columns"] == ["integrator.x"] and set(record["fmus"]) == {"integrator", "gain1"}
+
+
+def signal_installers(path: Path) -> list[int]:
+    """The lines of ``path`` that install a signal handler (``signal.signal(...)``)."""
+    import ast
+
+    tree = ast.parse(path.read_text(), filename=str(path))
+    return [
+        node.lineno
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Call) and ast.unparse(node.func) == "signal.signal"
+    ]
+
+
+def test_signal_handlers_are_installed_in_one_module():
+    found = {
+        str(path.relative_to(ROOT)): lines
+        for package in ("orchestrator", "auv_cosim", "auv_core", "fmus")
+        for path in sorted((ROOT / package).rglob("*.py"))
+        if (lines := signal_installers(path))
+    }
+    # csv_writer.py is a standalone script (python -I -S) that imports nothing of the package
+    assert sorted(found) == ["orchestrator/csv_writer.py", "orchestrator/signals.py"], found
+
+
+def test_handlers_are_restored_and_a_stop_request_leaves_an_ignored_signal_ignored():
+    import signal
+
+    from orchestrator.signals import Handlers, StopRequest
+
+    before = signal.getsignal(signal.SIGTERM)
+    calls = []
+    with Handlers({signal.SIGTERM: lambda n, f: calls.append(n)}):
+        signal.raise_signal(signal.SIGTERM)
+    assert calls == [signal.SIGTERM] and signal.getsignal(signal.SIGTERM) is before
+    custom = signal.signal(signal.SIGUSR1, lambda n, f: calls.append("mine"))
+    try:
+        with Handlers({signal.SIGUSR1: lambda n, f: calls.append("theirs")}, over_custom=False):
+            signal.raise_signal(signal.SIGUSR1)
+        assert calls[-1] == "mine"
+        signal.signal(signal.SIGUSR1, signal.SIG_IGN)
+        with StopRequest() as stop:  # SIGINT and SIGTERM noted, not raised
+            signal.raise_signal(signal.SIGTERM)
+            assert stop.signum == signal.SIGTERM and stop.name == "SIGTERM"
+            with pytest.raises(KeyboardInterrupt):
+                signal.raise_signal(signal.SIGINT)  # the second one raises at once
+        assert signal.getsignal(signal.SIGTERM) is before
+        previous_int = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            with StopRequest() as stop:
+                assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN  # a worker told to ignore it keeps ignoring
+        finally:
+            signal.signal(signal.SIGINT, previous_int)
+    finally:
+        signal.signal(signal.SIGUSR1, custom)

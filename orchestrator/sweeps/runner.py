@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import CosimError
+from ..signals import Handlers
 from .content import publish
 from .spec import Sample, Study
 from .store import ResultsFile
@@ -78,16 +79,11 @@ def local_cluster(workers: int | None = None, quiet: bool = True):
     TLS with temporary credentials (module docstring). The worker processes ignore SIGINT: a Ctrl-C at the
     terminal reaches every process of its group, and it is the sweep's to handle (it stops the sweep with
     one line), not each worker's (each would print its own tracebacks)."""
-    import threading
-
     from distributed import LocalCluster
     from distributed.security import Security
 
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.getsignal(signal.SIGINT) if main else None
-    if main:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)  # inherited by the worker processes started now
-    try:
+    # SIGINT ignored while the worker processes start: they inherit it (the sweep handles Ctrl-C)
+    with Handlers({signal.SIGINT: signal.SIG_IGN}, fallback=signal.default_int_handler):
         return LocalCluster(
             security=Security.temporary(),
             protocol="tls://",
@@ -100,9 +96,6 @@ def local_cluster(workers: int | None = None, quiet: bool = True):
             scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
             silence_logs=logging.CRITICAL if quiet else logging.WARNING,
         )
-    finally:
-        if main:
-            signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
 
 
 class _SyncCancelRace(logging.Filter):

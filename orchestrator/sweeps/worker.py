@@ -130,11 +130,10 @@ class FmuCachePlugin(WorkerPlugin):
 
     def setup(self, worker) -> None:
         import signal
-        import threading
 
-        if threading.current_thread() is threading.main_thread():
-            # A worker started after the sweep's (a restart) ignores Ctrl-C too: the sweep handles it.
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        from .. import signals
+
+        signals.ignore(signal.SIGINT)  # a worker started after the sweep's (a restart) too: the sweep handles it
         if _CACHE.workdir is None:
             folder = Path(worker.local_directory) / "auv-cosim-fmus"
             folder.mkdir(parents=True, exist_ok=True)
