@@ -56,8 +56,7 @@ def _columns(names: Sequence[str], wanted: Sequence[str]) -> list[str] | None:
 def read_track(run_dir: str | Path, label: str | None = None) -> Track:
     """The track of a saved run: the first component that recorded x ... psi (the plant) and the one that
     recorded x_d, y_d, z_d (the reference), if any."""
-    from orchestrator.errors import CosimError
-    from orchestrator.results import read_results
+    from orchestrator import CosimError, read_results
 
     from .scenarios import CONTROLLERS
 

@@ -22,7 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from orchestrator.execution import RunSettings, run_system  # noqa: E402
+from orchestrator import RunSettings, run_system  # noqa: E402
 from orchestrator.outputs import write_atomic  # noqa: E402
 
 from .metrics import flatten, run_metrics, thrust_limit, tracking_errors  # noqa: E402

@@ -227,8 +227,7 @@ def plot_results(root: str | Path, out: str | Path | None = None) -> list[Path]:
     scene. The figures go beside the results, into that folder, or under ``out`` in the same relative
     folder, so two groups never write the same file and nothing is written above ``root``.
     """
-    from orchestrator.errors import CosimError
-    from orchestrator.results import read_results, read_run_info
+    from orchestrator import CosimError, read_results, read_run_info
 
     root = Path(root)
     runs = sorted(p.parent for p in root.rglob("results.csv"))

@@ -19,9 +19,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from auv_core.names import AXES, COORDINATES
-from orchestrator.algorithms import DEFAULT_ALGORITHM
-from orchestrator.errors import SystemFileError
-from orchestrator.ssp import write_ssd, write_ssv
+from orchestrator import DEFAULT_ALGORITHM, SystemFileError, write_ssd, write_ssv
 from orchestrator.ssp_archive import fmu_connectors
 
 CONTROLLER_FMUS = {"dlismc": "DlismcController.fmu", "pid": "PidController.fmu", "dlpid": "DlpidController.fmu"}

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from auv_core.params import DATA_DIR
-from orchestrator.errors import CosimError
+from orchestrator import CosimError
 from orchestrator.outputs import check_destination, make_folder, write_atomic
 from orchestrator.sweeps.optimise import Tuning, TuningSummary, load_tuning, run_tuning
 from orchestrator.sweeps.runner import connect, run_sweep

@@ -23,8 +23,7 @@ import numpy as np
 
 from auv_cosim.cli import main as auv_cosim
 from auv_cosim.project import FMU_BUILD_DIR, SYSTEMS_DIR
-from orchestrator.execution import simulate
-from orchestrator.ssp import read_ssd, write_ssd
+from orchestrator import read_ssd, simulate, write_ssd
 
 
 def swapped_system(system: Path, component: str, fmu: Path, out: Path) -> Path:

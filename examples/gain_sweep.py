@@ -19,7 +19,7 @@ import numpy as np
 
 from auv_cosim.cli import main as auv_cosim
 from auv_cosim.scenarios import Scenario
-from orchestrator.execution import simulate
+from orchestrator import simulate
 
 
 def sweep(values: list[float], stop_time: float) -> list[tuple[float, np.ndarray]]:

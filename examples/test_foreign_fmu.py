@@ -20,8 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.errors import CosimError
-from orchestrator.testing import FmuUnderTest, assert_matches_reference
+from orchestrator import CosimError, FmuUnderTest, assert_matches_reference
 
 BUILD = Path(__file__).resolve().parent.parent / "build" / "fmus"
 RECEIVED = Path(os.environ.get("RECEIVED_FMU", BUILD / "DisturbanceC.fmu"))

@@ -21,9 +21,9 @@ from fmpy.validation import validate_fmu
 from fmu_harness import StandaloneFmu
 
 from auv_core.disturbance import AXES, Disturbance, disturbance_preset
+from fmus.build_c import HERE, _compile, build_c_fmu, c_twins, fmi_headers_dir
 from fmus.errors import BuildError
 from fmus.packaging import BUILD_INFO, ZIP_DATE
-from fmus.build_c import HERE, _compile, build_c_fmu, c_twins, fmi_headers_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 C_SOURCE = HERE / "disturbance_c" / "disturbance.c"

@@ -70,11 +70,12 @@ def test_read_system_reads_one_fmu_as_a_system_of_one_component(fmu_paths):
 
 
 def test_every_way_of_running_returns_one_result_type_with_the_run_record(tmp_path, blocks):
+    from systems_for_tests import loop_system
+
     from orchestrator.execution import Execution, run_system
     from orchestrator.observers import output_observers
     from orchestrator.results import read_results, read_run_info
     from orchestrator.run_record import RunResult
-    from systems_for_tests import loop_system
 
     path = loop_system(tmp_path / "loop.ssd", blocks, stop=1.0, step=0.1)
     ran = Execution(path, RunSettings(record=("integrator.x",)), observers=output_observers(tmp_path / "o")).run()

@@ -133,7 +133,8 @@ def test_the_cycle_finder_finds_a_cycle_through_an_import_inside_a_function(tmp_
     (pkg / "__init__.py").write_text("")
     (pkg / "a.py").write_text("from .b import f\n")
     (pkg / "b.py").write_text("def f():\n    from . import c\n")
-    (pkg / "c.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .b import f\nimport cyc.a\n")
+    (pkg / "c.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .b import f\n"
+                              "import cyc.a\n")  # fmt: skip
     (pkg / "d.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .a import x\n")
     monkeypatch.setattr(__import__(__name__), "ROOT", tmp_path)
     assert import_cycles("cyc") == [["cyc.a", "cyc.b", "cyc.c"]]
@@ -141,4 +142,5 @@ def test_the_cycle_finder_finds_a_cycle_through_an_import_inside_a_function(tmp_
 
 def test_ssp_reads_files_without_the_fmu_layer_or_the_algorithms():
     imported = module_imports(ROOT / "orchestrator" / "ssp.py")
-    assert not imported & {"orchestrator.fmu", "orchestrator.algorithms", "orchestrator.wiring", "orchestrator.exchange"}
+    engine = {"orchestrator.fmu", "orchestrator.algorithms", "orchestrator.wiring", "orchestrator.exchange"}
+    assert not imported & engine

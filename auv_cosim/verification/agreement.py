@@ -60,7 +60,7 @@ def cosimulate(
     case: Scenario, stop_time: float = 100.0, step_size: float = 0.01, **parameters: Any
 ) -> tuple[np.ndarray, dict[str, Any]]:
     """The co-simulation of ``case`` (extra ``parameters`` as ``{"plant.substeps": 2}``): results and run info."""
-    from orchestrator.execution import RunSettings, run_system
+    from orchestrator import RunSettings, run_system
 
     run = run_system(
         case.system(),

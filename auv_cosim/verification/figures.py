@@ -65,7 +65,7 @@ def roll_figures(ablation_results: Sequence[tuple], docs: Path) -> list[str]:
 def chattering_figure(out: Path, docs: Path, stop_time: float) -> str:
     """tau_u and tau_q of every controller over a short window of Scene 1, one column per preset (``paper``,
     ``tuned``, ``auto``): the DLISMC's relay beside the others' smooth thrust."""
-    from orchestrator.results import read_results
+    from orchestrator import read_results
 
     start = 0.5 * stop_time
     width = min(2.0, 0.1 * stop_time)

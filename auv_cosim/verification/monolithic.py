@@ -45,7 +45,7 @@ from auv_core.params import STATE_NAMES, VehicleParams, initial_state, vehicle_p
 from auv_core.plant import clip, state_derivative
 from auv_core.reaction_torque import reaction_torque
 from auv_core.reference import Trajectory, scene
-from orchestrator.errors import ParameterError
+from orchestrator import ParameterError
 
 RTOL = 1e-10
 ATOL = 1e-12

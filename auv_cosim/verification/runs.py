@@ -95,7 +95,7 @@ def run_record(results: np.ndarray) -> dict[str, Any]:
 
 def run_report_matrix(out: Path, stop_time: float, step_size: float, jobs: int | None, log) -> list[dict[str, Any]]:
     """The comparison matrix through ``auv_cosim.compare``; one entry per run, metrics from ``metrics.csv``."""
-    from orchestrator.results import read_results
+    from orchestrator import read_results
 
     outcomes = compare(out, SCENES, tuple(CONTROLLERS), PRESETS, stop_time, step_size, jobs, log=log,
                        parameters=ALIKE)  # fmt: skip
