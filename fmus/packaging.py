@@ -64,7 +64,6 @@ def rewrite_entry(archive: Path, dest: Path, name: str, change) -> Path:
     return dest
 
 
-
 # ------------------------------------------------------------------------------------- compiling
 def fmi_headers_dir() -> Path:
     """The FMI 2.0 headers shipped with the installed fmpy (``fmpy/c-code``)."""
