@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: run test build benchmark clean os-deps
+.PHONY: run test test-fast lint format-check build benchmark clean os-deps
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,9 +25,21 @@ os-deps:
 	    { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q libtbb12 >/dev/null 2>&1; }; }; } || \
 	  echo "warning: libtbb12 is not installed: the Ecos test will be skipped"
 
-## test: the whole test suite
-test: $(STAMP) os-deps
+## test: the linter, then the whole test suite
+test: $(STAMP) os-deps lint
 	$(BIN)/python -m pytest -q
+
+## test-fast: the linter, then the tests not marked slow (under a minute on 2 cores once the FMUs are built)
+test-fast: $(STAMP) lint
+	$(BIN)/python -m pytest -q -m "not slow"
+
+## lint: ruff check over the tree (rules and line length in pyproject.toml)
+lint: $(STAMP)
+	$(BIN)/ruff check .
+
+## format-check: what `ruff format` would change (not yet part of `test`: the tree is formatted once, then it is)
+format-check: $(STAMP)
+	$(BIN)/ruff format --check .
 
 build: $(STAMP)
 	$(BIN)/auv-cosim build
