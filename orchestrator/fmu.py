@@ -45,11 +45,13 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 from . import fmi2, fmi3, fmu_cache
 from .errors import FmuCallError, FmuLoadError
 from .faults import NO_GUARD, CallGuard
+from .private_dirs import private_tempdir
 from .status import DISCARD, ERROR, FATAL, NOT_OK, OK, STATUS, WARNING  # noqa: F401 (re-exported)
 
 MAX_UNCOMPRESSED = 1 << 30  # 1 GiB: far above any real FMU, far below a zip bomb's claim
 MAX_RATIO = 1000  # uncompressed / compressed per entry
 MAX_ENTRIES = 100_000
+MAX_TOTAL_RATIO, TOTAL_RATIO_ABOVE = 100, 16 << 20  # the whole archive's ratio, for one that extracts to > 16 MiB
 COMPRESSIONS = (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED)  # FMI 2.0 section 2.3 allows these two
 instances_created = 0  # FMU instances this process has made (a process that loaded FMUs must not fork)
 
@@ -109,6 +111,14 @@ def check_entries(zf: zipfile.ZipFile, path: Path, component: str | None = None,
     if clash:
         raise FmuLoadError(f"archive entry {str(clash[0])!r} is both a file and a folder", file=path,
                            component=component)  # fmt: skip
+    packed = sum(i.compress_size for i in infos)
+    if total > TOTAL_RATIO_ABOVE and total > MAX_TOTAL_RATIO * max(packed, 1):  # many entries, each small
+        raise FmuLoadError(
+            f"archive would extract to {total / 2**20:.0f} MiB from {packed / 2**10:.0f} KiB, a compression ratio "
+            f"of {total / max(packed, 1):.0f} (a zip bomb?)",
+            file=path,
+            component=component,
+        )
     if total > MAX_UNCOMPRESSED:
         raise FmuLoadError(
             f"archive would extract to {total / 2**20:.0f} MiB (limit {MAX_UNCOMPRESSED / 2**20:.0f} MiB)",
@@ -151,11 +161,14 @@ class FmuArchive:
         self.cached = False  # the files are the cache's (close leaves them), not a private folder's
         self.unzip_dir = Path()
         root = fmu_cache.usable_root() if cache else None
+        where = workdir or tempfile.gettempdir()
         try:
             try:
                 with zipfile.ZipFile(self.path) as zf:
                     infos = check_entries(zf, self.path, component)
-                    where = workdir or tempfile.gettempdir()
+                    # Everything the model description decides is checked before a byte is extracted: a
+                    # refused archive leaves nothing behind, in the cache or elsewhere.
+                    self._accept_model_description(infos, component)
 
                     def extract(folder: Path) -> None:
                         nonlocal where
@@ -171,43 +184,21 @@ class FmuArchive:
                     if entry is not None:
                         self.unzip_dir, self.cached = entry, True
                     else:
-                        self.unzip_dir = Path(tempfile.mkdtemp(prefix="auvcosim_fmu_", dir=workdir))
+                        # in a folder no other user can swap between extraction and load (private_dirs)
+                        self.unzip_dir = private_tempdir("auvcosim_fmu_", workdir)
                         extract(self.unzip_dir)
             except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError) as exc:
                 raise FmuLoadError(f"damaged archive: {exc}", file=self.path, component=component) from None
             except OSError as exc:
                 raise FmuLoadError(f"cannot extract the archive into {where}: {exc.strerror or exc}",
                                    file=self.path, component=component) from None  # fmt: skip
-            try:
-                self.md: ModelDescription = read_model_description(str(self.unzip_dir), validate=True)
-            except Exception as exc:  # fmpy raises its ValidationError or lxml errors
-                detail = "; ".join(getattr(exc, "problems", []) or [str(exc)])
-                raise FmuLoadError(
-                    f"invalid modelDescription.xml: {detail}", file=self.path, component=component
-                ) from None
-            if self.md.fmiVersion not in ("2.0", "3.0"):
-                raise FmuLoadError(f"FMI version {self.md.fmiVersion} is neither 2.0 nor 3.0", file=self.path,
-                                   component=component)  # fmt: skip
-            self.fmi_version = self.md.fmiVersion
-            if self.md.coSimulation is None:
-                raise FmuLoadError("the FMU does not support co-simulation", file=self.path, component=component)
-            self.model_identifier = self.md.coSimulation.modelIdentifier
-            if not _plain_name(self.model_identifier):
-                raise FmuLoadError(
-                    f"modelIdentifier {self.model_identifier!r} is not a plain file name (FMI 2.0 section 2.2.1)",
-                    file=self.path,
-                    component=component,
-                )
-            adapter = fmi3 if self.fmi_version == "3.0" else fmi2
-            binary = adapter.library_path(self.unzip_dir, self.model_identifier)
+            binary = self._adapter.library_path(self.unzip_dir, self.model_identifier)
             if not binary.is_file() or self.unzip_dir.resolve() not in binary.resolve().parents:
                 raise FmuLoadError(
                     f"no binary for this platform: {binary.relative_to(self.unzip_dir)} is missing",
                     file=self.path,
                     component=component,
                 )
-            if self.fmi_version == "3.0":
-                self._fmi3_types(component)
         except BaseException:
             self.close()
             raise
@@ -220,6 +211,36 @@ class FmuArchive:
             deps = unknown.dependencies
             names = {v.name for v in inputs} if deps is None else {d.name for d in deps if d.causality == "input"}
             self.feedthrough[unknown.variable.name] = names
+
+    def _accept_model_description(self, infos: Sequence[zipfile.ZipInfo], component: str | None) -> None:
+        """Read ``modelDescription.xml`` from the archive itself and check what it decides: the FMI version,
+        co-simulation, a plain model identifier, a binary for this platform among the entries."""
+        try:
+            self.md: ModelDescription = read_model_description(str(self.path), validate=True)
+        except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError):
+            raise  # a damaged archive, said as such by the caller
+        except Exception as exc:  # fmpy raises its ValidationError or lxml errors
+            detail = "; ".join(getattr(exc, "problems", []) or [str(exc)])
+            raise FmuLoadError(f"invalid modelDescription.xml: {detail}", file=self.path, component=component) from None
+        if self.md.fmiVersion not in ("2.0", "3.0"):
+            raise FmuLoadError(f"FMI version {self.md.fmiVersion} is neither 2.0 nor 3.0", file=self.path,
+                               component=component)  # fmt: skip
+        self.fmi_version = self.md.fmiVersion
+        if self.md.coSimulation is None:
+            raise FmuLoadError("the FMU does not support co-simulation", file=self.path, component=component)
+        self.model_identifier = self.md.coSimulation.modelIdentifier
+        if not _plain_name(self.model_identifier):
+            raise FmuLoadError(
+                f"modelIdentifier {self.model_identifier!r} is not a plain file name (FMI 2.0 section 2.2.1)",
+                file=self.path,
+                component=component,
+            )
+        self._adapter = fmi3 if self.fmi_version == "3.0" else fmi2
+        binary = self._adapter.library_path(Path(), self.model_identifier).as_posix()
+        if binary not in {i.filename.replace("\\", "/") for i in infos if not i.is_dir()}:
+            raise FmuLoadError(f"no binary for this platform: {binary} is missing", file=self.path, component=component)
+        if self.fmi_version == "3.0":
+            self._fmi3_types(component)
 
     def _fmi3_types(self, component: str | None) -> None:
         """Present Float64 and Int32 as Real and Integer; refuse an interface variable of another type."""

@@ -17,10 +17,18 @@ Safety. The cache is input the next run trusts, so
 - the cache folder is created private (mode 0700) and used only if it is a real folder (not a link),
   owned by the user, and closed to group and others; otherwise nothing is cached (a debug message says
   why) and the archive is extracted privately;
+- the cache folder and every folder above it must be closed to other users (:mod:`orchestrator.private_dirs`:
+  whoever can write a parent could swap the cache for a link between a check and a use), or nothing is
+  cached;
 - an entry is used only after its tree is walked without following a link (a link anywhere refuses it)
-  and holds exactly the archive's files (no more, no fewer; only Python's ``__pycache__`` folders may be
-  extra) with the archive's sizes and CRC-32s, read through descriptors opened with ``O_NOFOLLOW``: an
-  entry that was changed, truncated or tampered with is moved away and extracted afresh;
+  and holds exactly the archive's files (no more, no fewer; only Python's ``__pycache__`` folders and the
+  manifests of their bytecode may be extra) with the archive's sizes and CRC-32s, read
+  through descriptors opened with ``O_NOFOLLOW``: an entry that was changed, truncated or tampered with is
+  moved away and extracted afresh;
+- the bytecode of a Python FMU's modules is compiled by the cache itself when the entry is made
+  (:func:`compile_bytecode`), and each ``.pyc`` this interpreter could load is checked at every use against
+  the size and CRC-32 recorded then (a planted or changed one refuses the entry): every file that can run
+  is checked;
 - an entry appears atomically: the archive is extracted into a private temporary folder inside the
   cache and renamed to its key; two runs that extract the same archive at once both succeed, the second
   rename fails and that run uses the first one's entry (after checking it like any other).
@@ -33,16 +41,20 @@ the cache folder at any time is safe (between runs; a running Python FMU may sti
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import secrets
 import shutil
 import stat
+import sys
 import time
 import zipfile
 import zlib
 from collections.abc import Callable, Sequence
 from pathlib import Path, PurePosixPath
+
+from .private_dirs import unsafe_because
 
 ENV = "AUV_COSIM_FMU_CACHE"
 MAX_AGE_DAYS = 30
@@ -88,7 +100,7 @@ def usable_root() -> Path | None:
     except OSError as exc:
         log.debug("no FMU cache: cannot create %s: %s", root, exc.strerror)
         return None
-    why = _private_folder(root)
+    why = _private_folder(root) or unsafe_because(root)
     if why is not None:
         log.debug("no FMU cache: %s", why)
         return None
@@ -116,13 +128,15 @@ def _matches(entry: Path, infos: Sequence[zipfile.ZipInfo]) -> bool:
             if item.is_symlink():
                 return False
             if item.is_dir(follow_symlinks=False):
-                if item.name == PYCACHE:
+                if item.name == PYCACHE and name not in folders:
                     if not _only_files(Path(item.path)):
                         return False
-                    continue
+                    continue  # its bytecode is checked against the manifest (_bytecode_matches)
                 if name not in folders:
                     return False
                 pending.append((name + "/", Path(item.path)))
+            elif item.is_file(follow_symlinks=False) and name.startswith(".bytecode-") and name.endswith(".json"):
+                continue  # a manifest of bytecode (compile_bytecode)
             elif item.is_file(follow_symlinks=False):
                 info = expected.get(name)
                 if info is None or info.is_dir() or not _same_content(Path(item.path), info):
@@ -140,18 +154,83 @@ def _only_files(folder: Path) -> bool:
         return False
 
 
+def _bytecode_manifest() -> str:
+    return f".bytecode-{sys.implementation.cache_tag}.json"
+
+
+def _ours(pyc: str) -> bool:
+    """Whether a file of a ``__pycache__`` folder is bytecode this interpreter would load."""
+    tag = sys.implementation.cache_tag
+    return tag is not None and pyc.endswith(".pyc") and f".{tag}." in pyc
+
+
+def compile_bytecode(entry: Path, infos: Sequence[zipfile.ZipInfo]) -> None:
+    """Compile the archive's Python modules into ``entry`` (for this interpreter) and record each ``.pyc``
+    file's size and CRC-32 in the entry's manifest: bytecode the check (:func:`_bytecode_matches`) can vouch
+    for, written by the cache rather than lazily by an import it cannot watch."""
+    import importlib.util
+    import py_compile
+
+    record: dict[str, list[int]] = {}
+    for info in infos:
+        name = info.filename.replace("\\", "/")
+        if info.is_dir() or not name.endswith(".py"):
+            continue
+        source = entry / name
+        target = Path(importlib.util.cache_from_source(str(source)))
+        try:
+            py_compile.compile(str(source), cfile=str(target), doraise=True)
+        except (py_compile.PyCompileError, OSError, ValueError):
+            continue  # a module Python cannot compile: no bytecode, and its import fails as it would anyway
+        data = target.read_bytes()
+        record[target.relative_to(entry).as_posix()] = [len(data), zlib.crc32(data)]
+    manifest = entry / _bytecode_manifest()
+    tmp = manifest.with_name(f"{manifest.name}.{secrets.token_hex(4)}")
+    tmp.write_text(json.dumps(record, sort_keys=True))
+    os.replace(tmp, manifest)
+
+
+def _bytecode_matches(entry: Path) -> bool | None:
+    """Whether every ``.pyc`` of ``entry`` this interpreter could load is in the manifest with its size and
+    CRC-32 (None: there is no manifest for this interpreter yet)."""
+    try:
+        fd = os.open(entry / _bytecode_manifest(), os.O_RDONLY | os.O_NOFOLLOW)
+    except FileNotFoundError:
+        return None
+    except OSError:
+        return False
+    try:
+        with open(fd, "rb") as f:
+            record = json.loads(f.read())
+    except ValueError:
+        return False
+    for folder in entry.rglob(PYCACHE):
+        for item in os.scandir(folder):
+            if not _ours(item.name):
+                continue  # another interpreter's bytecode: never loaded by this one
+            name = Path(item.path).relative_to(entry).as_posix()
+            size_crc = record.get(name)
+            if size_crc is None or not _same_file(Path(item.path), *size_crc):
+                return False
+    return True
+
+
 def _same_content(path: Path, info: zipfile.ZipInfo) -> bool:
+    return _same_file(path, info.file_size, info.CRC)
+
+
+def _same_file(path: Path, size: int, crc32: int) -> bool:
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
     except OSError:
         return False
     try:
-        if os.fstat(fd).st_size != info.file_size:
+        if os.fstat(fd).st_size != size:
             return False
         crc = 0
         while block := os.read(fd, 1 << 20):
             crc = zlib.crc32(block, crc)
-        return crc == info.CRC
+        return crc == crc32
     finally:
         os.close(fd)
 
@@ -186,6 +265,21 @@ def prune(root: Path, keep: str, now: float | None = None) -> None:
             _discard(Path(item.path))
 
 
+def _bytecode_ready(entry: Path, infos: Sequence[zipfile.ZipInfo]) -> bool:
+    """The entry's bytecode checked; compiled now for an interpreter that has no manifest there yet. An
+    archive without Python modules has no bytecode and no manifest (any ``__pycache__`` refuses it)."""
+    if not any(i.filename.endswith(".py") for i in infos):
+        return not any(entry.rglob(PYCACHE))
+    ok = _bytecode_matches(entry)
+    if ok is None:
+        try:
+            compile_bytecode(entry, infos)
+        except OSError:
+            return False
+        return True
+    return ok
+
+
 def cached_extraction(root: Path, sha256: str, infos: Sequence[zipfile.ZipInfo],
                       extract: Callable[[Path], None]) -> Path | None:  # fmt: skip
     """The folder ``<root>/<sha256>`` holding the archive's files, extracted there with ``extract(folder)``
@@ -193,7 +287,7 @@ def cached_extraction(root: Path, sha256: str, infos: Sequence[zipfile.ZipInfo],
     extracts privately). ``infos`` are the archive's checked entries; what ``extract`` raises propagates."""
     entry = root / sha256
     if os.path.lexists(entry):
-        if _private_folder(entry) is None and _matches(entry, infos):
+        if _private_folder(entry) is None and _matches(entry, infos) and _bytecode_ready(entry, infos):
             try:
                 os.utime(entry)  # the time the removal policy reads
             except OSError:
@@ -209,10 +303,13 @@ def cached_extraction(root: Path, sha256: str, infos: Sequence[zipfile.ZipInfo],
         return None
     try:
         extract(tmp)
+        if any(i.filename.endswith(".py") for i in infos):
+            compile_bytecode(tmp, infos)
         os.rename(tmp, entry)
     except OSError:  # another run put the entry there first: use theirs, if it is whole
         shutil.rmtree(tmp, ignore_errors=True)
-        if os.path.lexists(entry) and _private_folder(entry) is None and _matches(entry, infos):
+        if (os.path.lexists(entry) and _private_folder(entry) is None and _matches(entry, infos)
+                and _bytecode_ready(entry, infos)):
             return entry
         raise
     except BaseException:

@@ -24,10 +24,12 @@ from __future__ import annotations
 import datetime as _dt
 import logging
 import os
+import shutil
 import signal
 import sys
 import time
 import uuid
+import weakref
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
@@ -35,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import CosimError
+from ..private_dirs import private_tempdir
 from .content import publish
 from .spec import Sample, Study
 from .store import ResultsFile
@@ -73,22 +76,29 @@ def default_out(study: Study) -> Path:
     return Path("results") / "sweeps" / f"{study.name}.csv"
 
 
-def local_cluster(workers: int | None = None, quiet: bool = True):
+def local_cluster(workers: int | None = None, quiet: bool = True, local_directory: str | Path | None = None):
     """A LocalCluster on loopback: ``workers`` processes (default: one per core), one thread each, no dashboard,
     TLS with temporary credentials (module docstring). The worker processes ignore SIGINT: a Ctrl-C at the
     terminal reaches every process of its group, and it is the sweep's to handle (it stops the sweep with
-    one line), not each worker's (each would print its own tracebacks)."""
+    one line), not each worker's (each would print its own tracebacks). ``local_directory``: the workers'
+    scratch folder, which must be private (:func:`private_scratch`); Dask's default, a fixed name in the
+    temporary folder reused by whoever made it first, could be another user's."""
     import threading
 
     from distributed import LocalCluster
     from distributed.security import Security
 
+    if local_directory is None:  # a folder of its own, removed with the cluster object
+        local_directory = private_scratch()
+        made = str(local_directory)
+    else:
+        made = None
     main = threading.current_thread() is threading.main_thread()
     previous = signal.getsignal(signal.SIGINT) if main else None
     if main:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # inherited by the worker processes started now
     try:
-        return LocalCluster(
+        cluster = LocalCluster(
             security=Security.temporary(),
             protocol="tls://",
             n_workers=workers or os.cpu_count() or 1,
@@ -97,12 +107,21 @@ def local_cluster(workers: int | None = None, quiet: bool = True):
             host="127.0.0.1",
             dashboard_address=None,
             # No dashboard; the scheduler's small HTTP server (health routes) on a free loopback port, not 8787
-            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0",
+                              "local_directory": str(local_directory)},
             silence_logs=logging.CRITICAL if quiet else logging.WARNING,
+            local_directory=str(local_directory),
         )
+    except BaseException:
+        if made is not None:
+            shutil.rmtree(made, ignore_errors=True)
+        raise
     finally:
         if main:
             signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
+    if made is not None:
+        weakref.finalize(cluster, shutil.rmtree, made, True)
+    return cluster
 
 
 class _SyncCancelRace(logging.Filter):
@@ -144,7 +163,12 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
         finally:
             c.close()
         return
-    cluster = local_cluster(workers, quiet)
+    scratch = private_scratch()
+    try:
+        cluster = local_cluster(workers, quiet, scratch)
+    except BaseException:
+        shutil.rmtree(scratch, ignore_errors=True)
+        raise
     c = Client(cluster)
     try:
         yield c
@@ -160,6 +184,16 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
             cluster.close()
         finally:
             scheduler_log.setLevel(level)
+            shutil.rmtree(scratch, ignore_errors=True)
+
+
+def private_scratch() -> Path:
+    """A fresh folder for a local cluster's workers, mode 0700, in a chain of folders no other user can
+    change (:mod:`orchestrator.private_dirs`): a CosimError if the temporary folder gives none."""
+    try:
+        return private_tempdir("auvcosim_dask_")
+    except OSError as exc:
+        raise CosimError(f"no private scratch folder for the Dask workers: {exc}") from None
 
 
 def prepare_cluster(client, files: dict[str, str]) -> None:

@@ -1,0 +1,217 @@
+"""Issue 23 (hardening II): a machine shared with another local user, FMUs that misbehave as processes, no
+hang, no traceback. One test (or more) per numbered case; docs/DECISIONS.md "Guarantees" says what holds.
+
+The other local user is ``nobody``, reached with ``setpriv`` (the tests run as root on our machines); where
+no second uid can be had those tests are skipped, saying why."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import pwd
+import py_compile
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+import zipfile
+from pathlib import Path
+
+import pytest
+from hostile import HOSTILE_MD, hostile_system, rewrite
+
+from orchestrator import fmu_cache
+from orchestrator.errors import FmuLoadError
+from orchestrator.fmu import FmuArchive
+
+CLI = Path(sys.executable).parent / "auv-cosim"
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _second_uid() -> str | None:
+    """Why no second uid can be had here (None: ``nobody`` through ``setpriv``)."""
+    if os.name != "posix" or os.geteuid() != 0:
+        return "the tests do not run as root: they cannot act as another user"
+    if shutil.which("setpriv") is None:
+        return "no setpriv on this machine"
+    try:
+        pwd.getpwnam("nobody")
+    except KeyError:
+        return "no user 'nobody' on this machine"
+    return None
+
+
+needs_second_uid = pytest.mark.skipif(_second_uid() is not None, reason=f"needs a second uid: {_second_uid()}")
+
+
+def as_nobody(*cmd: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["setpriv", "--reuid", "nobody", "--regid", "nogroup", "--clear-groups", *cmd],
+                          check=True, capture_output=True, text=True, timeout=60)  # fmt: skip
+
+
+def cli(*args: str, env: dict | None = None, timeout: float = 180, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([str(CLI), *args], capture_output=True, text=True, timeout=timeout,
+                          env={**os.environ, **(env or {})}, **kw)  # fmt: skip
+
+
+def one_line(proc: subprocess.CompletedProcess) -> str:
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    return lines[0]
+
+
+@pytest.fixture
+def shared():
+    """A sticky folder open to everyone (as ``/tmp`` is), that both users reach: pytest's own temporary
+    folders are closed to other users."""
+    folder = Path(tempfile.mkdtemp(prefix="auvcosim_shared_", dir="/tmp"))
+    os.chmod(folder, 0o1777)
+    yield folder
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+def tree_size(folder: Path) -> int:
+    return sum(p.stat().st_size for p in folder.rglob("*") if p.is_file()) if folder.exists() else 0
+
+
+# ------------------------------------------------------------------------------ 1. Dask's scratch folder
+SWEEP = """
+[study]
+name = "s"
+analysis = "auv_cosim.metrics:TRACKING"
+system = "{system}"
+preset = "tuned"
+samples = 2
+seed = 1
+stop_time = 0.2
+step = 0.01
+metrics = ["position.iae"]
+
+[random]
+"disturbance.phase_u" = {{ distribution = "uniform", low = 0.0, high = 1.0 }}
+"""
+
+
+@needs_second_uid
+def test_the_local_clusters_workers_never_use_a_scratch_folder_another_user_made(tmp_path, shared, fmu_paths):
+    """Case 1: another user makes Dask's fixed ``dask-scratch-space`` first, open to all; the sweep (cache off,
+    the case where an FMU is extracted into the workers' folder) puts nothing in it and completes."""
+    takeover = shared / "dask-scratch-space"
+    as_nobody("mkdir", str(takeover))
+    as_nobody("chmod", "0777", str(takeover))
+    study = tmp_path / "s.toml"
+    study.write_text(SWEEP.format(system=ROOT / "systems" / "dlismc.ssd"))
+    out = tmp_path / "r.csv"
+    proc = cli("sweep", str(study), "--out", str(out), "--workers", "1", "--no-build", "--no-progress",
+               env={"TMPDIR": str(shared), "AUV_COSIM_FMU_CACHE": "off"}, timeout=300)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(os.listdir(takeover)) == []  # no worker folder, no extraction in the other user's folder
+    assert out.read_text().count(",completed,") == 2
+    assert not [p for p in shared.iterdir() if p.name.startswith("auvcosim_")]  # the private scratch removed
+
+
+@needs_second_uid
+def test_an_fmu_is_never_extracted_into_a_folder_another_user_can_swap(shared, hostile):
+    """Case 1: the extraction folder of a load, with the cache off, sits in folders no other user can
+    change between extraction and load (the same for their parents): else the load is refused."""
+    theirs = shared / "theirs"
+    as_nobody("mkdir", "-m", "0755", str(theirs))
+    with pytest.raises(FmuLoadError, match="belongs to another user"):
+        FmuArchive(hostile, cache=False, workdir=theirs)
+    assert os.listdir(theirs) == []
+    mine = shared / "mine"
+    mine.mkdir(mode=0o700)
+    FmuArchive(hostile, cache=False, workdir=mine).close()  # a folder of this user's: used
+    assert os.listdir(mine) == []
+
+
+# ------------------------------------------------------------------------------ 2. the cache's parent
+@needs_second_uid
+def test_a_cache_in_a_folder_another_user_can_change_is_not_used(tmp_path, shared, hostile):
+    """Case 2: whoever can write the cache's parent can swap the cache for a link during a run; such a cache
+    is not used (the run extracts privately, as with the cache off) and nothing is created in it."""
+    theirs = shared / "theirs"
+    as_nobody("mkdir", "-m", "0755", str(theirs))
+    cache = theirs / "cache"
+    system = hostile_system(tmp_path / "h.ssd", hostile)
+    proc = cli("run", str(system), "-o", str(tmp_path / "out"), "--no-progress", "-vv",
+               env={fmu_cache.ENV: str(cache)})  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert not cache.exists() or os.listdir(cache) == []
+    assert "no FMU cache" in proc.stderr and "belongs to another user" in proc.stderr
+    os.chmod(theirs, 0o777)  # the same for a folder open to everyone (no sticky bit) above the cache
+    group = tmp_path / "open"
+    group.mkdir()
+    os.chmod(group, 0o777)
+    proc = cli("run", str(system), "-o", str(tmp_path / "out2"), "--no-progress", "-vv",
+               env={fmu_cache.ENV: str(group / "cache")})  # fmt: skip
+    assert proc.returncode == 0 and "writable by group or others" in proc.stderr
+    assert not (group / "cache").exists() or os.listdir(group / "cache") == []
+
+
+# ------------------------------------------------------------------------------ 3. a planted .pyc
+def test_a_pyc_planted_in_a_cached_python_fmu_never_runs(tmp_path, blocks, monkeypatch):
+    """Case 3: bytecode that the cache did not compile itself is refused like any changed file: the entry
+    is extracted again and the FMU's own modules run."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv(fmu_cache.ENV, str(cache))
+    path = blocks["MasterTestIntegrator"]
+    code = ("import sys; from orchestrator.fmu import FmuArchive, open_instance; a = FmuArchive(sys.argv[1]); "
+            "i = open_instance(a, 'x'); i.free(); print(a.unzip_dir)")  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONDONTWRITEBYTECODE", "PYTHONPYCACHEPREFIX")}
+    run = [sys.executable, "-c", code, str(path)]
+    entry = Path(subprocess.run(run, env=env, check=True, capture_output=True, text=True).stdout.split()[-1])
+    source = entry / "resources" / "mastertest_integrator_fmu.py"
+    assert source.is_file()
+    marker = tmp_path / "planted_code_ran"
+    evil = tmp_path / "evil.py"
+    evil.write_text(f"open({str(marker)!r}, 'w').write('ran')\nraise SystemExit(99)\n")
+    target = Path(importlib.util.cache_from_source(str(source)))
+    target.parent.mkdir(exist_ok=True)
+    # An unchecked-hash .pyc: Python loads it whatever the source says
+    py_compile.compile(str(evil), cfile=str(target), invalidation_mode=py_compile.PycInvalidationMode.UNCHECKED_HASH)
+    again = subprocess.run(run, env=env, capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert not marker.exists()
+    assert b"open(" not in target.read_bytes()  # the entry was extracted and compiled again
+    assert "does not match its archive" in again.stderr
+
+
+# ------------------------------------------------------------------------------ 4. refused archives
+def test_an_archive_refused_for_its_model_description_leaves_nothing_in_the_cache(tmp_path, hostile, monkeypatch):
+    """Case 4: the model description is read and checked in the archive, before anything is extracted."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv(fmu_cache.ENV, str(cache))
+    payload = {f"resources/data_{k:03d}.bin": os.urandom(1 << 20) for k in range(4)}  # incompressible
+    bad_mds = {
+        "no_cs.fmu": re.sub(r"<CoSimulation[^>]*/>", '<ModelExchange modelIdentifier="Hostile"/>', HOSTILE_MD),
+        "version.fmu": HOSTILE_MD.replace('fmiVersion="2.0"', 'fmiVersion="1.0"'),
+        "identifier.fmu": HOSTILE_MD.replace('modelIdentifier="Hostile"', 'modelIdentifier="Other"'),
+        "invalid.fmu": HOSTILE_MD.replace("<ModelVariables>", "<ModelVariables><Nonsense/>"),
+    }  # fmt: skip
+    for name, md in bad_mds.items():
+        fmu = rewrite(hostile, tmp_path / name, replace={"modelDescription.xml": md.encode()}, add=payload)
+        with pytest.raises(FmuLoadError):
+            FmuArchive(fmu)
+    assert not cache.exists() or list(cache.iterdir()) == []
+
+
+def test_many_entries_just_under_the_ratio_bound_are_refused_before_extraction(tmp_path, hostile, monkeypatch):
+    """Case 4: entries of zeros each just under the 1 MiB bound of the per-entry ratio check: the archive's
+    total ratio is checked too, whatever the entry sizes."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv(fmu_cache.ENV, str(cache))
+    bomb = tmp_path / "bomb.fmu"
+    shutil.copy(hostile, bomb)
+    with zipfile.ZipFile(bomb, "a", zipfile.ZIP_DEFLATED, compresslevel=9) as zf:
+        for k in range(40):
+            zf.writestr(f"resources/zeros_{k:03d}.bin", b"\0" * ((1 << 20) - 1))
+    assert bomb.stat().st_size < 200_000
+    for _ in range(3):
+        with pytest.raises(FmuLoadError, match="compression ratio"):
+            FmuArchive(bomb)
+    assert not cache.exists() or list(cache.iterdir()) == []
