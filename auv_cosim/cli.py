@@ -305,6 +305,7 @@ def _run(args: argparse.Namespace, system: str | Path) -> int:
     check = Execution(system, settings, overrides, parameter_sets=sets)  # the arguments, checked before any output
     out = Path(args.out) if args.out else default_run_out(args.system, sets, assignments)
     lock = prepare_folder(out, force=args.force)
+    shown, out = out, out.absolute()  # absolute before any FMU loads: an FMU may chdir()
     log.info("%s: %s to t = %g s, step %g s, %s; results in %s", check.system.path, check.system.name,
              check.stop_time, check.step_size, check.algorithm_name, out)  # fmt: skip
     try:
@@ -321,16 +322,22 @@ def _run(args: argparse.Namespace, system: str | Path) -> int:
     finally:
         lock.release()
     if child.crash is not None and "interrupted_by" in child.crash:  # the user's signal ended it before its result
-        print(f"auv-cosim run: {child.crash['message']}; results in {out}", file=sys.stderr)
+        print(f"auv-cosim run: {child.crash['message']}; results in {shown}", file=sys.stderr)
         return int(exit_for_signal(supervisor.signals[0]))
     if child.crash is not None:
         raise RunCrashed(child.crash["message"], file=args.system)
     payload = child.payload or {}
+    if not child.received:  # it wrote its final status, but an FMU closed the pipe of its summary
+        from orchestrator.supervision import recorded_outcome
+
+        line, good = recorded_outcome(out)
+        payload = {"out": f"{line}; results in {shown}"} if good else {"error": line, "code": Exit.ERROR}
     if payload.get("out"):
         _say(args, payload["out"])
     if payload.get("error"):
         interrupted = payload["code"] in (Exit.INTERRUPTED, Exit.TERMINATED)
-        print(f"auv-cosim run: {'' if interrupted else 'error: '}{payload['error']}; results in {out}", file=sys.stderr)
+        print(f"auv-cosim run: {'' if interrupted else 'error: '}{payload['error']}; results in {shown}",
+              file=sys.stderr)  # fmt: skip
     return child.exitcode
 
 

@@ -317,7 +317,9 @@ def compare(
     lock = prepare_folder(out, force=True, files=("metrics.csv", "metrics.md", "compare.json"), what="compare")
     try:
         t0 = time.perf_counter()
-        tasks = make_tasks(out, scenes, controllers, presets, stop_time, step_size, systems_dir, parameters)
+        # absolute: an FMU of a task may chdir() before the task opens its outputs
+        tasks = make_tasks(out.absolute(), scenes, controllers, presets, stop_time, step_size, systems_dir.absolute(),
+                           parameters)  # fmt: skip
         interrupted = None
         try:
             outcomes = run_matrix(tasks, jobs, log)

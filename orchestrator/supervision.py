@@ -76,22 +76,38 @@ def _die_with_parent() -> None:
         os.kill(os.getpid(), signal.SIGTERM)
 
 
+def _detach_from_terminal() -> None:
+    """The child in a background process group must never stop on the terminal: its standard input is
+    /dev/null (an FMU that reads it gets end-of-file, not SIGTTIN), and SIGTTOU is ignored (a terminal with
+    ``stty tostop`` then lets it write instead of stopping it)."""
+    with contextlib.suppress(OSError):
+        null = os.open(os.devnull, os.O_RDONLY)
+        if null != 0:
+            os.dup2(null, 0)
+            os.close(null)
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        signal.signal(signal.SIGTTOU, signal.SIG_IGN)
+
+
 def _child_main(target: Callable, args: tuple, shared, tmp: str, conn) -> None:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     with contextlib.suppress(OSError):
         os.setpgid(0, 0)  # terminal signals go to the parent, which forwards them
+    _detach_from_terminal()
     _die_with_parent()
     tempfile.tempdir = tmp
     os.environ["TMPDIR"] = tmp
     code = 1
     try:
         code, payload = target(*args, Heartbeat(shared))
-        conn.send(payload)
+        with contextlib.suppress(OSError, ValueError):  # an FMU closed the pipe: the parent reads run.json
+            conn.send(payload)
     except KeyboardInterrupt:  # a signal after the run had ended (it handles those during the run itself)
         code = 130
     finally:
-        conn.close()
+        with contextlib.suppress(OSError):
+            conn.close()
         shutil.rmtree(tmp, ignore_errors=True)
     # The work is done and handed back: end here, without the interpreter's finalization, in which
     # pythonfmu 0.7's prebuilt library can abort (issue 13, case 12) after everything went well.
@@ -116,6 +132,7 @@ class Child:
     received: bool = False
     exitcode: int | None = None
     crash: dict[str, Any] | None = None  # how it crashed (None: it handed back its result)
+    stopped: str | None = None  # the signal that stopped it (it was then killed: a stopped child never ends)
     started: float = field(default_factory=time.monotonic)
 
     @property
@@ -140,6 +157,7 @@ class Supervisor:
         self.running: list[Child] = []
         self.signals: list[int] = []  # the signals received, in order
         self._previous: dict[int, Any] = {}
+        self._deaf: set[int] = set()  # children whose sentinel fired while they ran on (an FMU closed it)
 
     # ----------------------------------------------------------------------------------- signals
     def _handle(self, signum, frame) -> None:
@@ -201,21 +219,29 @@ class Supervisor:
 
     def wait(self, timeout: float | None = None) -> list[Child]:
         """Wait until at least one child ends (or ``timeout``); the children that ended, their crashes
-        recorded."""
-        if not self.running:
-            return []
-        waitables = [c.process.sentinel for c in self.running] + [c.conn for c in self.running if not c.received]
-        ready = multiprocessing.connection.wait(waitables, timeout)
-        for child in self.running:
-            if not child.received and child.conn in ready:
-                try:
-                    child.payload, child.received = child.conn.recv(), True
-                except (EOFError, OSError):
-                    child.received = None  # it ended without a result
-        ended = [c for c in self.running if c.process.sentinel in ready or not c.process.is_alive()]
-        for child in ended:
-            self._finish(child)
-        return ended
+        recorded. A child's end is read from its process state, not from its pipes (a process an FMU forked
+        keeps them open), every :data:`POLL` seconds; a child that is stopped (SIGSTOP, SIGTTIN ...) is
+        killed, since nothing would ever continue it, and its run recorded as failed (:func:`record_crash`)."""
+        end = None if timeout is None else time.monotonic() + timeout
+        while self.running:
+            # A sentinel is only a hint (it wakes us at once when a child ends): an FMU may have closed it
+            waitables = [c.process.sentinel for c in self.running if c.pid not in self._deaf]
+            waitables += [c.conn for c in self.running if c.received is False]
+            left = POLL if end is None else max(0.0, min(POLL, end - time.monotonic()))
+            ready = multiprocessing.connection.wait(waitables, left) if waitables else time.sleep(left) or []
+            for child in self.running:
+                if child.received is False and child.conn in ready:
+                    try:
+                        child.payload, child.received = child.conn.recv(), True
+                    except (EOFError, OSError):
+                        child.received = None  # it ended without a result, or an FMU closed its pipe
+            ended = [c for c in self.running if _ended(c)]
+            self._deaf.update(c.pid for c in self.running if c.process.sentinel in ready and c not in ended)
+            for child in ended:
+                self._finish(child)
+            if ended or (end is not None and time.monotonic() >= end):
+                return ended
+        return []
 
     def wait_all(self) -> None:
         while self.running:
@@ -226,6 +252,8 @@ class Supervisor:
             with contextlib.suppress(EOFError, OSError):
                 if child.conn.poll():
                     child.payload, child.received = child.conn.recv(), True
+        with contextlib.suppress(OSError):  # what its FMUs started in its group (not yet reaped: still its own)
+            os.killpg(child.pid, signal.SIGKILL)
         child.process.join()
         child.exitcode = child.process.exitcode
         child.conn.close()
@@ -234,6 +262,26 @@ class Supervisor:
         if not child.received:
             child.crash = record_crash(child, self.signals)
         shutil.rmtree(child.tmp, ignore_errors=True)
+
+
+POLL = 0.25  # seconds between two looks at the children's process states
+
+
+def _ended(child: Child) -> bool:
+    """Whether the child has ended (it is not reaped here: its process group stays its own until then); a
+    stopped child is killed and noted (``child.stopped``)."""
+    try:
+        info = os.waitid(os.P_PID, child.pid, os.WEXITED | os.WSTOPPED | os.WNOHANG | os.WNOWAIT)
+    except (ChildProcessError, AttributeError, OSError):  # reaped already, or no waitid (not POSIX)
+        return not child.process.is_alive()
+    if info is None:
+        return False
+    if info.si_code == os.CLD_STOPPED:
+        child.stopped = signal_name(info.si_status)
+        with contextlib.suppress(OSError):
+            os.kill(child.pid, signal.SIGKILL)
+        return False  # its end is seen at the next look
+    return True
 
 
 def _how(exitcode: int) -> tuple[dict[str, Any], str]:
@@ -298,6 +346,11 @@ def record_crash(child: Child, signals: Sequence[int] = ()) -> dict[str, Any] | 
     the supervisor received and forwarded; a child that then ended as an interrupt ends
     (:data:`INTERRUPT_ENDINGS`) is ``interrupted``, as the command says, with how it ended recorded the same."""
     how, text = _how(child.exitcode if child.exitcode is not None else -signal.SIGKILL)
+    stopped = getattr(child, "stopped", None)
+    if stopped is not None:
+        how, text = {"stopped_by": stopped}, (
+            f"was stopped by {stopped} (an FMU that stops its process or reads the terminal, or a terminal "
+            "with `stty tostop`) and would have waited for ever: killed")
     interrupted = bool(signals) and how in INTERRUPT_ENDINGS
     steps, time_reached = int(child.shared[0]), child.shared[1]
     crash: dict[str, Any] = {**how, "message": f"the simulating process (pid {child.pid}) {text}"}
@@ -323,12 +376,15 @@ def record_crash(child: Child, signals: Sequence[int] = ()) -> dict[str, Any] | 
     if interrupted:
         crash["interrupted_by"] = signal_name(signals[0])
         crash["message"] += f", stopped by {crash['interrupted_by']}"
+    status, kind = ("interrupted", "InterruptedRun") if interrupted else ("crashed", "Crashed")
+    if stopped is not None:
+        status, kind = "failed", "StoppedProcess"
     record.update(
-        status="interrupted" if interrupted else "crashed",
+        status=status,
         steps=steps if steps >= 0 else 0,
         time_reached=time_reached if steps >= 0 else None,
         crash=crash,
-        error={"type": "InterruptedRun" if interrupted else "Crashed", "message": crash["message"],
+        error={"type": kind, "message": crash["message"],
                "file": record.get("system"), "line": None, "component": None, "variable": None,
                "time": time_reached if steps >= 0 else None,
                "text": crash["message"]},  # fmt: skip
@@ -338,3 +394,18 @@ def record_crash(child: Child, signals: Sequence[int] = ()) -> dict[str, Any] | 
         child.out_dir.mkdir(parents=True, exist_ok=True)
         write_atomic(path, json.dumps(record, indent=2, default=str) + "\n")
     return crash
+
+
+def recorded_outcome(out_dir: str | Path) -> tuple[str, bool]:
+    """The one line a child would have handed back, read from the run.json it wrote (for a child whose pipe
+    an FMU closed), and whether the run ended well (completed or terminated)."""
+    try:
+        record = json.loads((Path(out_dir) / "run.json").read_text())
+    except (OSError, ValueError):
+        return "the simulating process ended without a result or a run.json", False
+    status = record.get("status", "unknown")
+    line = f"{status}: {record.get('steps', 0)} steps to t = {record.get('time_reached')} s"
+    if record.get("error"):
+        line += f": {record['error'].get('text') or record['error'].get('message')}"
+    line += " (read from run.json: an FMU closed the pipe that hands the summary back)"
+    return line, status in ("completed", "terminated")

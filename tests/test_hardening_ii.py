@@ -215,3 +215,81 @@ def test_many_entries_just_under_the_ratio_bound_are_refused_before_extraction(t
         with pytest.raises(FmuLoadError, match="compression ratio"):
             FmuArchive(bomb)
     assert not cache.exists() or list(cache.iterdir()) == []
+
+
+# ------------------------------------------------------------------ 5-8. FMUs that misbehave as processes
+def acting(act: str) -> dict[str, str]:
+    """The environment that makes tests/test_fmus/hostile.c do ``act`` to its process in fmi2Instantiate."""
+    return {"HOSTILE_ACT": act}
+
+
+def test_an_fmu_that_changes_the_working_folder_does_not_move_the_results(tmp_path, hostile):
+    """Case 5: relative -o, and the default results/<system>, are made absolute before any FMU loads."""
+    system = hostile_system(tmp_path / "h.ssd", hostile)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    for out in (["-o", "rel/out"], []):
+        proc = cli("run", "h.ssd", *out, "--no-progress", env=acting(f"chdir:{elsewhere}"), cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+        folder = tmp_path / (out[1] if out else f"results/{system.stem}")
+        assert {p.name for p in folder.iterdir()} >= {"results.csv", "run.json", "fmu.log"}
+        assert json.loads((folder / "run.json").read_text())["status"] == "completed"
+        assert str(folder) in proc.stdout
+    assert list(elsewhere.iterdir()) == []
+
+
+@pytest.mark.parametrize("timeout", [[], ["--step-timeout", "5"]])
+def test_a_simulating_process_that_stops_ends_the_run_failed_instead_of_hanging(tmp_path, hostile, timeout):
+    """Case 6: a child stopped by SIGSTOP would wait for ever: the parent notices, kills it, and the run is
+    failed with the reason, in one line."""
+    system = hostile_system(tmp_path / "h.ssd", hostile)
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    proc = cli("run", str(system), "-o", str(out), "--no-progress", *timeout, env=acting("stop"), timeout=60)
+    assert time.monotonic() - t0 < 30
+    assert proc.returncode == 1 and "stopped by SIGSTOP" in one_line(proc)
+    record = json.loads((out / "run.json").read_text())
+    assert record["status"] == "failed" and "stopped by SIGSTOP" in record["error"]["message"]
+
+
+def test_the_simulating_process_neither_reads_the_terminal_nor_stops_on_writing_to_it(tmp_path, hostile):
+    """Case 6: its standard input is /dev/null (an FMU that reads it gets end-of-file at once, even when the
+    command's own input is a pipe that never ends), and SIGTTOU (`stty tostop`) does not stop it."""
+    system = hostile_system(tmp_path / "h.ssd", hostile)
+    reader = subprocess.Popen([str(CLI), "run", str(system), "-o", str(tmp_path / "a"), "--no-progress"],
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              env={**os.environ, **acting("stdin")})  # fmt: skip
+    try:
+        _, err = reader.communicate(timeout=60)  # the pipe stays open until the command ends
+    finally:
+        reader.kill()
+    assert reader.returncode == 0, err
+    proc = cli("run", str(system), "-o", str(tmp_path / "b"), "--no-progress", env=acting("ttou"), timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "b" / "run.json").read_text())["status"] == "completed"
+
+
+def test_a_helper_forked_by_an_fmu_neither_holds_the_command_nor_outlives_it(tmp_path, hostile):
+    """Case 7: the helper keeps every inherited descriptor (the pipes to the parent among them) and sleeps
+    30 s; the command ends when its simulation ends, and the helper with it."""
+    system = hostile_system(tmp_path / "h.ssd", hostile)
+    t0 = time.monotonic()
+    proc = cli("run", str(system), "-o", str(tmp_path / "out"), "--no-progress", env=acting("fork"), timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert time.monotonic() - t0 < 15
+    assert "completed" in proc.stdout
+    helpers = subprocess.run(["pgrep", "-f", str(system)], capture_output=True, text=True).stdout.split()
+    assert helpers == []  # the helper (a fork of the simulating process, same command line) was ended
+
+
+def test_an_fmu_that_closes_every_descriptor_gives_a_status_and_exit_code_that_agree(tmp_path, hostile):
+    """Case 8: the pipe of the child's summary is gone; the parent reads the final status from run.json and
+    says it in one line, with the exit code that goes with it."""
+    system = hostile_system(tmp_path / "h.ssd", hostile)
+    out = tmp_path / "out"
+    proc = cli("run", str(system), "-o", str(out), "--no-progress", env=acting("closefds"), timeout=60)
+    record = json.loads((out / "run.json").read_text())
+    assert "Traceback" not in proc.stderr and proc.stderr.strip() == "", proc.stderr
+    assert record["status"] == "completed" and proc.returncode == 0
+    assert len(proc.stdout.strip().splitlines()) == 1 and "completed: 10 steps" in proc.stdout
+    assert len((out / "results.csv").read_text().splitlines()) == 12  # the header and 11 rows

@@ -11,7 +11,12 @@
 
    The environment variable HOSTILE_HANG names an FMI function that never returns (it sleeps forever):
    fmi2Instantiate, fmi2SetupExperiment, fmi2ExitInitializationMode, fmi2GetReal (after initialization)
-   or fmi2Terminate; set before the master loads the FMU, as those come before any parameter. */
+   or fmi2Terminate; set before the master loads the FMU, as those come before any parameter.
+
+   HOSTILE_ACT says what fmi2Instantiate does to the process it runs in (issue 23): chdir:<folder>, stop
+   (SIGSTOP to itself), ttou (SIGTTOU to itself, as a write to the terminal with `stty tostop` does), stdin
+   (read one byte of standard input), fork (start a helper that keeps every descriptor and sleeps 30 s),
+   closefds (close every descriptor, 0 to 4095). */
 
 
 #include <math.h>
@@ -53,10 +58,23 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const 
     (void)c; (void)on; (void)n; (void)cats; return fmi2OK;
 }
 
+static void maybe_act(void) {
+    const char *act = getenv("HOSTILE_ACT");
+    char byte;
+    if (!act) return;
+    if (strncmp(act, "chdir:", 6) == 0) (void)!chdir(act + 6);
+    else if (strcmp(act, "stop") == 0) raise(SIGSTOP);
+    else if (strcmp(act, "ttou") == 0) raise(SIGTTOU);
+    else if (strcmp(act, "stdin") == 0) (void)!read(0, &byte, 1);
+    else if (strcmp(act, "fork") == 0) { if (fork() == 0) { sleep(30); _exit(0); } }
+    else if (strcmp(act, "closefds") == 0) { for (int fd = 0; fd < 4096; fd++) close(fd); }
+}
+
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean logging) {
     (void)guid; (void)resources; (void)visible; (void)logging;
     maybe_hang("fmi2Instantiate");
+    maybe_act();
     if (type != fmi2CoSimulation) return NULL;
     Instance *m = calloc(1, sizeof(Instance));
     if (!m) return NULL;
