@@ -17,6 +17,7 @@ folder, and its system file may refer to nothing outside that folder.
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 import zipfile
@@ -152,11 +153,34 @@ class SspArchive:
                 infos = check_entries(zf, self.path, required=SYSTEM_FILE, what="an SSP archive")
                 extract_entries(zf, infos, self.root, self.path)
             self.ssd = self.root / SYSTEM_FILE
+            self._check_references()
             self.system = read_ssd(self.ssd)
             self._check_inside()
         except BaseException:
             self.close()
             raise
+
+    def _check_references(self) -> None:
+        """Every file the system file names (each ``source`` attribute: FMUs, parameter sets) lies inside the
+        archive, checked on the names alone before anything they name is opened: nothing outside is read,
+        and the error does not tell whether such a file exists."""
+        from .ssp import _resolve_source
+
+        try:
+            tree = etree.parse(str(self.ssd), etree.XMLParser(resolve_entities=False, no_network=True))
+        except (etree.XMLSyntaxError, OSError):
+            return  # read_ssd says what is wrong with the file itself
+        inside = os.path.normpath(self.root)
+        base = self.ssd.parent
+        for element in tree.iter():
+            source = element.get("source") if isinstance(element.tag, str) else None
+            if source is None:
+                continue
+            path = os.path.normpath(_resolve_source(base, source, self.ssd, element.sourceline))
+            if not path.startswith(inside + os.sep):
+                raise SystemFileError(f"{source!r} lies outside the archive {self.path.name}: an SSP archive must be "
+                                      "self-contained", file=self.path, line=element.sourceline,
+                                      component=element.get("name") if element.tag.endswith("Component") else None)  # fmt: skip
 
     def _check_inside(self) -> None:
         """Every FMU and parameter set the system file names lies inside the archive."""

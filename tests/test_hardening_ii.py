@@ -293,3 +293,29 @@ def test_an_fmu_that_closes_every_descriptor_gives_a_status_and_exit_code_that_a
     assert record["status"] == "completed" and proc.returncode == 0
     assert len(proc.stdout.strip().splitlines()) == 1 and "completed: 10 steps" in proc.stdout
     assert len((out / "results.csv").read_text().splitlines()) == 12  # the header and 11 rows
+
+
+# ------------------------------------------------------------------ 9. .ssp references outside itself
+@pytest.mark.parametrize("where", ["absolute", "parent", "missing"])
+def test_an_ssp_that_names_a_file_outside_itself_is_refused_before_it_is_read(tmp_path, hostile, where):
+    """Case 9: the check that an .ssp is self-contained comes before anything it names is opened: the
+    outside file's content never reaches the message, and "exists" and "does not" read alike."""
+    from orchestrator.ssp import write_ssd
+
+    secret = tmp_path / "secret.ssv"
+    secret.write_text("TOPSECRET-api-key-12345")
+    source = {"absolute": str(secret), "parent": "../secret.ssv", "missing": "../nothing_here.ssv"}[where]
+    folder = tmp_path / "ssp"
+    (folder / "resources").mkdir(parents=True)
+    shutil.copy(hostile, folder / "resources" / "Hostile.fmu")
+    write_ssd(folder / "SystemStructure.ssd", "outside", {"h": "resources/Hostile.fmu"}, [],
+              parameter_sources={"h": [source]}, stop_time=1.0, step_size=0.1)  # fmt: skip
+    archive = tmp_path / "outside.ssp"
+    with zipfile.ZipFile(archive, "w") as zf:
+        for path in sorted(folder.rglob("*")):
+            zf.write(path, path.relative_to(folder).as_posix())
+    proc = cli("run", str(archive), "-o", str(tmp_path / "out"), "--no-progress", "--no-build")
+    line = one_line(proc)
+    assert proc.returncode == 1 and f"{source!r} lies outside the archive outside.ssp" in line
+    assert "TOPSECRET" not in line and "not found" not in line and "malformed" not in line
+    assert not (tmp_path / "out").exists()
