@@ -303,6 +303,9 @@ def _run(args: argparse.Namespace, system: str | Path) -> int:
     sets = [str(p) for p in args.parameter_set or ()]
     overrides = parameter_overrides(sets, assignments)
     check = Execution(system, settings, overrides, parameter_sets=sets)  # the arguments, checked before any output
+    from orchestrator.prechecks import check_arguments_against_fmus
+
+    check_arguments_against_fmus(check, sets)  # against the FMUs too: a bad --set or --record makes no folder
     out = Path(args.out) if args.out else default_run_out(args.system, sets, assignments)
     lock = prepare_folder(out, force=args.force)
     shown, out = out, out.absolute()  # absolute before any FMU loads: an FMU may chdir()

@@ -273,7 +273,7 @@ def prepare_folder(folder: str | Path, force: bool = False, files: Sequence[str]
     lock = FolderLock(path, what).acquire()
     try:
         previous = previous_run_files(path, files)
-        if previous and not force:
+        if previous and not force and not (what == "run" and only_a_failed_start(path)):
             raise OutputError(
                 f"holds the results of another run ({', '.join(p.name for p in previous)}): --force to replace "
                 f"them, or {option} another folder",
@@ -284,3 +284,30 @@ def prepare_folder(folder: str | Path, force: bool = False, files: Sequence[str]
         lock.release()
         raise
     return lock
+
+
+def only_a_failed_start(folder: Path) -> bool:
+    """Whether the run files in ``folder`` are only the record of a run that failed before its first step
+    (``run.json`` says ``failed`` after 0 steps, ``results.csv`` holds no row): nothing computed is lost by
+    replacing them, so they never block the next run."""
+    import json
+
+    try:
+        fd = os.open(folder / "run.json", os.O_RDONLY | _NOFOLLOW)
+        with open(fd, "rb") as f:
+            record = json.loads(f.read(1 << 20))
+    except (OSError, ValueError):
+        return False
+    if not isinstance(record, dict) or record.get("status") != "failed" or record.get("steps") not in (0, None):
+        return False
+    csv = folder / "results.csv"
+    if os.path.lexists(csv):
+        try:
+            fd = os.open(csv, os.O_RDONLY | _NOFOLLOW)
+            with open(fd, "rb") as f:
+                rows = f.read(1 << 16).count(b"\n")
+        except OSError:
+            return False
+        if rows > 1:
+            return False
+    return True

@@ -319,3 +319,41 @@ def test_an_ssp_that_names_a_file_outside_itself_is_refused_before_it_is_read(tm
     assert proc.returncode == 1 and f"{source!r} lies outside the archive outside.ssp" in line
     assert "TOPSECRET" not in line and "not found" not in line and "malformed" not in line
     assert not (tmp_path / "out").exists()
+
+
+# ------------------------------------------------------------------ 13. failed runs and their folders
+@pytest.mark.parametrize("arguments,says", [
+    (["--set", "h.nope=1"], "has no variable 'nope' to set"),
+    (["--set", "h.mode=abc"], "a String value cannot set the Integer variable 'mode'"),
+    (["--record", "h.nope"], "match no variable: h.nope"),
+    (["-p", "missing.ssv"], "not found"),
+    (["missing FMU"], "FMU file not found"),
+])  # fmt: skip
+def test_arguments_the_fmus_refuse_are_checked_before_the_output_folder_is_made(tmp_path, hostile, arguments, says):
+    """Case 13: what can be checked against the FMUs' model descriptions is checked before the folder is
+    made; the corrected command into the same folder then runs."""
+    system = hostile_system(tmp_path / "h.ssd", hostile)
+    if arguments == ["missing FMU"]:
+        broken = tmp_path / "m.ssd"
+        broken.write_text(system.read_text().replace(str(hostile), str(tmp_path / "Missing.fmu")))
+        proc = cli("run", str(broken), "-o", str(tmp_path / "out"), "--no-progress", "--no-build")
+    else:
+        proc = cli("run", str(system), "-o", str(tmp_path / "out"), "--no-progress", *arguments, cwd=tmp_path)
+    assert proc.returncode == 1 and says in one_line(proc)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_folder_holding_only_the_record_of_a_run_that_failed_at_its_start_does_not_block_the_next(tmp_path, hostile):
+    """Case 13: a run that fails in an FMU before its first step leaves its record; the corrected command
+    into the same folder is not refused (nothing computed is replaced). A run with rows still needs --force."""
+    system = hostile_system(tmp_path / "h.ssd", hostile)
+    out = tmp_path / "out"
+    failed = cli("run", str(system), "-o", str(out), "--no-progress", "--set", "h.mode=11")
+    assert failed.returncode == 1
+    record = json.loads((out / "run.json").read_text())
+    assert record["status"] == "failed" and record["steps"] == 0
+    proc = cli("run", str(system), "-o", str(out), "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((out / "run.json").read_text())["status"] == "completed"
+    again = cli("run", str(system), "-o", str(out), "--no-progress")
+    assert again.returncode == 1 and "holds the results of another run" in one_line(again)
