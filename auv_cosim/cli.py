@@ -27,6 +27,7 @@ from pathlib import Path
 from orchestrator.errors import CosimError, InterruptedRun, StepTimeoutError
 from orchestrator.limits import DEFAULT_MAX_STEPS, EXIT_STUCK, MAX_SAMPLES
 
+from .arguments import MAX_WORKERS_PER_CORE, check_workers, positive_seconds, workers
 from .project import FMU_BUILD_DIR, SYSTEMS_DIR
 from .scenarios import PRESETS
 
@@ -100,16 +101,16 @@ def _raise_terminated(signum, frame) -> None:
 
 
 def _value(text: str):
-    """A --set value: int, float, true/false, or else a string."""
-    try:
+    """A --set value: int, float, true/false, or else a string (numbers as an .ssv writes them: arguments)."""
+    from .arguments import is_integer_text, is_real_text
+
+    if is_integer_text(text):
         return int(text)
-    except ValueError:
-        pass
     try:
-        value = float(text)
+        value = float(text) if is_real_text(text) else None
     except ValueError:
-        pass
-    else:
+        value = None
+    if value is not None:
         if value in (float("inf"), float("-inf")) and "inf" not in text.lower():
             raise ValueError(f"{text} is outside the range of a Real (a 64-bit float: at most 1.8e308)")
         return value
@@ -418,6 +419,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from auv_cosim.sweep_plots import box_plots
     from orchestrator.sweeps import load_study, run_sweep
 
+    check_workers(args.workers, args.oversubscribe)
     if not args.no_build:
         _build(quiet=args.verbose < 1)
     from .metrics import TRACKING
@@ -446,6 +448,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
     from .tuning import tune
 
+    check_workers(args.workers, args.oversubscribe)
     if not args.no_build:
         _build(quiet=args.verbose < 1)
     command = shlex.join(["auv-cosim", "tune", *sys.argv[2:]]) if sys.argv[1:2] == ["tune"] else "auv-cosim tune"
@@ -667,7 +670,7 @@ def make_parser() -> argparse.ArgumentParser:
         help="a step an FMU discards: roll back and retry in smaller steps (if every FMU can), or stop "
         "(default: %(default)s)",
     )
-    p.add_argument("--step-timeout", type=float, metavar="SECONDS",
+    p.add_argument("--step-timeout", type=positive_seconds, metavar="SECONDS",
                    help="wall-clock limit of any one FMI call, from fmi2Instantiate to fmi2FreeInstance; exit status "
                         "3 when exceeded (default: none)")  # fmt: skip
     p.add_argument("--strict", action="store_true",
@@ -751,9 +754,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("spec", help="the study file, e.g. studies/robustness.toml")
     p.add_argument("-o", "--out", help="results file: .csv or .parquet (default: results/sweeps/<name>.csv)")
     p.add_argument("--scheduler", metavar="tls://HOST:PORT", help="an existing Dask scheduler; its TLS credentials "
-                   "from Dask's configuration, docs/SWEEPS.md (default: a local cluster of one worker process per "
-                   "core, on TLS with temporary credentials)")  # fmt: skip
-    p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+                   "from Dask's configuration, docs/SWEEPS.md; it must answer within 10 s (default: a local cluster "
+                   "of one worker process per core, on TLS with temporary credentials)")  # fmt: skip
+    p.add_argument("--workers", type=workers, help="worker processes of the local cluster, at least 1 (default: one "
+                   f"per core; more than {MAX_WORKERS_PER_CORE} per core only with --oversubscribe)")
+    p.add_argument("--oversubscribe", action="store_true", help=f"allow --workers above {MAX_WORKERS_PER_CORE} per "
+                   "core (default: refused)")  # fmt: skip
     p.add_argument("--samples", type=int, help="number of random draws (default: the study's `samples`)")
     p.add_argument("--preset", metavar="NAME", help="run every case with this gain preset instead of its own (the "
                    "same realisations; the study is named <name>_<NAME>, its results results/sweeps/<name>_<NAME>.csv "
@@ -794,9 +800,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--out", help="folder of the evaluations, tune.json and convergence.png (default: "
                    "results/tune/<name>)")  # fmt: skip
     p.add_argument("--scheduler", metavar="tls://HOST:PORT", help="an existing Dask scheduler (as for sweep; its "
-                   "workers need only this package: the FMUs are shipped to them; default: a local "
-                   "cluster)")  # fmt: skip
-    p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+                   "workers need only this package: the FMUs are shipped to them; it must answer within 10 s; "
+                   "default: a local cluster)")  # fmt: skip
+    p.add_argument("--workers", type=workers, help="worker processes of the local cluster, at least 1 (default: one "
+                   f"per core; more than {MAX_WORKERS_PER_CORE} per core only with --oversubscribe)")
+    p.add_argument("--oversubscribe", action="store_true", help=f"allow --workers above {MAX_WORKERS_PER_CORE} per "
+                   "core (default: refused)")  # fmt: skip
     p.add_argument("--resume", action="store_true", help="go on from the evaluations on file (a killed tuning): "
                    "finished ones are read back, not run again (default: start afresh)")  # fmt: skip
     p.add_argument("--force", action="store_true",

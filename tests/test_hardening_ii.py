@@ -6,6 +6,7 @@ no second uid can be had those tests are skipped, saying why."""
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import json
 import os
@@ -25,7 +26,7 @@ import pytest
 from hostile import HOSTILE_MD, hostile_system, rewrite
 
 from orchestrator import fmu_cache
-from orchestrator.errors import FmuLoadError
+from orchestrator.errors import CosimError, FmuLoadError
 from orchestrator.fmu import FmuArchive
 
 CLI = Path(sys.executable).parent / "auv-cosim"
@@ -357,3 +358,126 @@ def test_a_folder_holding_only_the_record_of_a_run_that_failed_at_its_start_does
     assert json.loads((out / "run.json").read_text())["status"] == "completed"
     again = cli("run", str(system), "-o", str(out), "--no-progress")
     assert again.returncode == 1 and "holds the results of another run" in one_line(again)
+
+
+# ------------------------------------------------------------------ 10. --scheduler that is not one
+@pytest.fixture
+def fake_scheduler():
+    """Servers on loopback that are not Dask schedulers: ``silent`` accepts and never answers, ``garbage``
+    answers bytes that are not Dask's protocol."""
+    import socket
+    import threading
+
+    servers, held = [], []
+
+    def serve(kind: str) -> str:
+        s = socket.socket()
+        s.bind(("127.0.0.1", 0))
+        s.listen(16)
+        servers.append(s)
+
+        def loop() -> None:
+            while True:
+                try:
+                    c, _ = s.accept()
+                except OSError:
+                    return
+                held.append(c)
+                if kind == "garbage":
+                    with contextlib.suppress(OSError):
+                        c.sendall(b"\xff" * 64 + b"garbage" * 100)
+
+        threading.Thread(target=loop, daemon=True).start()
+        return f"tcp://127.0.0.1:{s.getsockname()[1]}"
+
+    yield serve
+    for s in servers + held:
+        s.close()
+
+
+@pytest.mark.parametrize("kind,says", [
+    ("silent", "did not answer within 10 s"), ("garbage", "did not answer as a Dask scheduler does"),
+    ("http", "starts with tls:// or tcp://"),
+])  # fmt: skip
+def test_a_scheduler_address_that_is_not_a_dask_scheduler_is_one_line_and_leaves_no_results(
+    tmp_path, fake_scheduler, kind, says
+):
+    """Case 10: a connect timeout (stated in --help), one line each, no empty results file left."""
+    address = "http://127.0.0.1:9" if kind == "http" else fake_scheduler(kind)
+    out = tmp_path / "r.csv"
+    t0 = time.monotonic()
+    proc = cli("sweep", str(ROOT / "studies" / "robustness.toml"), "--scheduler", address, "-o", str(out),
+               "--no-build", "--no-progress", timeout=90)  # fmt: skip
+    assert time.monotonic() - t0 < 60
+    assert proc.returncode == 1 and says in one_line(proc)
+    assert not out.exists() and not list(tmp_path.iterdir())
+    if kind == "silent":
+        proc = cli("tune", str(ROOT / "studies" / "tune.toml"), "--scheduler", address, "-o", str(tmp_path / "t"),
+                   "--no-build", "--no-progress", timeout=90)  # fmt: skip
+        assert proc.returncode == 1 and says in one_line(proc)
+    assert "must answer within 10 s" in " ".join(cli("sweep", "--help").stdout.split())
+
+
+# ------------------------------------------------------------------ 11. --workers
+@pytest.mark.parametrize("value", ["-3", "0", "two"])
+def test_a_number_of_workers_below_one_is_refused(tmp_path, value):
+    proc = cli("sweep", str(ROOT / "studies" / "robustness.toml"), f"--workers={value}", "--no-build",
+               "-o", str(tmp_path / "r.csv"), timeout=60)  # fmt: skip
+    assert proc.returncode == 2 and "is not a number of worker processes" in proc.stderr.splitlines()[-1]
+    assert not (tmp_path / "r.csv").exists()
+
+
+def test_workers_beyond_the_cores_are_warned_of_and_beyond_the_bound_refused_unless_asked(tmp_path):
+    from auv_cosim.arguments import MAX_WORKERS_PER_CORE, check_workers
+
+    cores = os.cpu_count() or 1
+    proc = cli("sweep", str(ROOT / "studies" / "robustness.toml"), "--workers", str(20 * cores), "--no-build",
+               "-o", str(tmp_path / "r.csv"), timeout=60)  # fmt: skip
+    assert proc.returncode == 1 and f"more than {MAX_WORKERS_PER_CORE} per core" in one_line(proc)
+    assert "--oversubscribe" in proc.stderr and not (tmp_path / "r.csv").exists()
+    with pytest.raises(CosimError):
+        check_workers(MAX_WORKERS_PER_CORE * cores + 1)
+    check_workers(MAX_WORKERS_PER_CORE * cores + 1, oversubscribe=True)  # asked: allowed
+    import logging
+
+    records: list[logging.LogRecord] = []
+    handler = logging.Handler()
+    handler.emit = records.append
+    logging.getLogger("auv_cosim").addHandler(handler)
+    try:
+        check_workers(cores + 1)
+        check_workers(cores)
+    finally:
+        logging.getLogger("auv_cosim").removeHandler(handler)
+    assert len(records) == 1 and "more than the" in records[0].getMessage()
+
+
+# ------------------------------------------------------------------ 15. numbers
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "1_0", "５"])
+def test_a_step_timeout_that_is_no_time_limit_is_refused_before_any_folder(tmp_path, hostile, value):
+    system = hostile_system(tmp_path / "h.ssd", hostile)
+    proc = cli("run", str(system), "-o", str(tmp_path / "out"), f"--step-timeout={value}", "--no-progress")
+    assert proc.returncode == 2 and "is not a time limit" in proc.stderr.splitlines()[-1]
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("value", ["５００", "١٢٣", "1_000", "0x10", "１e3"])
+def test_set_accepts_exactly_the_numbers_a_parameter_set_accepts(tmp_path, hostile, value):
+    """Case 15: what the .ssv schema refuses, --set refuses too (Python's int and float take other scripts'
+    digits and underscores); the plain forms are still numbers."""
+    from orchestrator.ssp import read_ssv
+
+    system = hostile_system(tmp_path / "h.ssd", hostile)
+    proc = cli("run", str(system), "-o", str(tmp_path / "out"), "--set", f"h.trigger_time={value}", "--no-progress")
+    assert proc.returncode == 1 and "a String value cannot set the Real variable 'trigger_time'" in one_line(proc)
+    ssv = tmp_path / "p.ssv"
+    ssv.write_text('<?xml version="1.0" encoding="UTF-8"?>\n<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/'
+                   'SSP1/SystemStructureParameterValues" version="1.0" name="p"><ssv:Parameters><ssv:Parameter '
+                   f'name="h.trigger_time"><ssv:Real value="{value}"/></ssv:Parameter></ssv:Parameters>'
+                   "</ssv:ParameterSet>", encoding="utf-8")  # fmt: skip
+    with pytest.raises(CosimError):
+        read_ssv(ssv)
+    for plain in ("500", "+1.5e2", "-.5", "7."):
+        proc = cli("run", str(system), "-o", str(tmp_path / plain), "--set", f"h.trigger_time={plain}",
+                   "--no-progress")  # fmt: skip
+        assert proc.returncode == 0, proc.stderr

@@ -153,11 +153,7 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
         yield client
         return
     if scheduler is not None:
-        try:
-            c = Client(scheduler, timeout="20s")
-        except (OSError, TypeError) as exc:  # TypeError: a tls:// address without TLS credentials
-            raise CosimError(f"cannot reach the Dask scheduler at {scheduler}: {exc} (for tls://, give the "
-                             "credentials in Dask's configuration: docs/SWEEPS.md)") from None  # fmt: skip
+        c = _client_of(scheduler)
         try:
             yield c
         finally:
@@ -194,6 +190,47 @@ def private_scratch() -> Path:
         return private_tempdir("auvcosim_dask_")
     except OSError as exc:
         raise CosimError(f"no private scratch folder for the Dask workers: {exc}") from None
+
+
+CONNECT_TIMEOUT = 10.0
+"""Seconds a scheduler given by address has to answer (``--scheduler``): a port that accepts and never
+answers must not hang the command."""
+SCHEMES = ("tcp://", "tls://")
+
+
+def _client_of(scheduler: str):
+    """A client of the scheduler at ``scheduler``, or a CosimError in one line: an address that is not
+    tcp:// or tls://, no answer within :data:`CONNECT_TIMEOUT`, or an answer that is not Dask's."""
+    import threading
+
+    from distributed import Client
+
+    if not scheduler.startswith(SCHEMES):
+        raise CosimError(f"--scheduler {scheduler!r}: the address of a Dask scheduler starts with tls:// or tcp://")
+    made: dict[str, Any] = {}
+
+    def make() -> None:  # in a thread of its own: distributed's handshake has no timeout of its own
+        try:
+            made["client"] = Client(scheduler, timeout=f"{CONNECT_TIMEOUT}s")
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller, which says it in one line
+            made["error"] = exc
+
+    thread = threading.Thread(target=make, name="auv-cosim-connect", daemon=True)
+    thread.start()
+    thread.join(CONNECT_TIMEOUT)
+    if thread.is_alive():
+        raise CosimError(f"the Dask scheduler at {scheduler} did not answer within {CONNECT_TIMEOUT:g} s (a port "
+                         "that accepts but is not a Dask scheduler?)")  # fmt: skip
+    exc = made.get("error")
+    if isinstance(exc, (OSError, TypeError)):  # TypeError: a tls:// address without TLS credentials
+        raise CosimError(f"cannot reach the Dask scheduler at {scheduler}: {exc} (for tls://, give the "
+                         "credentials in Dask's configuration: docs/SWEEPS.md)") from None  # fmt: skip
+    if isinstance(exc, Exception):
+        raise CosimError(f"{scheduler} did not answer as a Dask scheduler does ({type(exc).__name__}: "
+                         f"{str(exc)[:200]})") from None  # fmt: skip
+    if exc is not None:
+        raise exc
+    return made["client"]
 
 
 def prepare_cluster(client, files: dict[str, str]) -> None:
