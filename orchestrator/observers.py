@@ -281,6 +281,11 @@ class RunRecord(Observer):
         self._write({**self.info, **status})
 
 
+PROXY_MESSAGE_LIMIT = 2047
+"""Bytes of one FMU message that reach the master: fmpy's native logger proxy formats each into a buffer
+of 2048 bytes and passes on what fits; a message that arrives this long was (almost surely) cut."""
+
+
 class FmuLog(Observer):
     """``fmu.log``: every message the FMUs log, one line each, as ``[component] status N (category): text``,
     up to ``limit`` bytes; past it the messages are counted, not written, and the run record says so."""
@@ -291,6 +296,7 @@ class FmuLog(Observer):
         self._file: TextIO | None = None
         self._size = 0
         self._dropped = 0
+        self._cut_by_proxy = 0  # messages that reached the logger proxy's limit (PROXY_MESSAGE_LIMIT)
         self._failed: RecordingError | None = None
 
     def _open(self) -> None:
@@ -302,6 +308,8 @@ class FmuLog(Observer):
             self._open()
 
     def log(self, component: str, status: int, category: str, message: str) -> None:
+        if len(message) >= PROXY_MESSAGE_LIMIT // 4 and len(message.encode("utf-8", "replace")) >= PROXY_MESSAGE_LIMIT:
+            self._cut_by_proxy += 1
         if self._failed is not None:
             return
         if self._size >= self.limit - 1:
@@ -335,6 +343,9 @@ class FmuLog(Observer):
         if self._dropped:
             notes.append(f"fmu.log stopped at its limit of {self.limit / 2**20:g} MiB: {self._dropped} later "
                          "message(s) were cut or not written")  # fmt: skip
+        if self._cut_by_proxy:
+            notes.append(f"{self._cut_by_proxy} FMU message(s) reached {PROXY_MESSAGE_LIMIT} bytes, the most fmpy's "
+                         "logger proxy passes on (it formats an FMU's printf-style message in C): they were cut there")
         if self._failed is not None:
             notes.append(f"fmu.log is incomplete: {self._failed}")
 

@@ -481,3 +481,21 @@ def test_set_accepts_exactly_the_numbers_a_parameter_set_accepts(tmp_path, hosti
         proc = cli("run", str(system), "-o", str(tmp_path / plain), "--set", f"h.trigger_time={plain}",
                    "--no-progress")  # fmt: skip
         assert proc.returncode == 0, proc.stderr
+
+
+# ------------------------------------------------------------------ 17. log messages that were cut
+def test_messages_cut_on_their_way_from_the_fmu_are_counted_in_the_run_record(tmp_path, hostile):
+    """Case 17: hostile mode 10 logs a message of 64 KiB at every step; what reaches the master is cut to
+    2047 bytes (fmpy's logger proxy): run.json's notes say so, and how many."""
+    system = hostile_system(tmp_path / "h.ssd", hostile, mode=10)
+    out = tmp_path / "out"
+    proc = cli("run", str(system), "-o", str(out), "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    notes = json.loads((out / "run.json").read_text())["notes"]
+    lines = (out / "fmu.log").read_text().splitlines()
+    assert len(lines) == 10 and all(len(line.split(": ", 1)[1]) == 2047 for line in lines)
+    assert any(note.startswith("10 FMU message(s) reached 2047 bytes") and "cut" in note for note in notes), notes
+    plain = cli("run", str(hostile_system(tmp_path / "p.ssd", hostile, mode=0)), "-o", str(tmp_path / "p"),
+                "--no-progress")  # fmt: skip
+    assert plain.returncode == 0
+    assert not any("reached 2047 bytes" in n for n in json.loads((tmp_path / "p" / "run.json").read_text())["notes"])
