@@ -124,10 +124,23 @@ def _pythonfmu_build(source: FmuSource, workdir: Path) -> Path:
     return built
 
 
+CORE_FILES = (".py", ".toml")
+"""What the bundled auv_core is made of: its modules and its data files. pythonfmu copies the whole folder,
+so anything else that lies there (a run's results.csv, a .pyc, an editor's backup) is left out."""
+
+
+def _made_of(entry: str) -> bool:
+    """Whether an entry of pythonfmu's archive is one of the files the FMU is made of."""
+    if entry.startswith("resources/auv_core/"):
+        return entry.endswith(CORE_FILES) and "/__pycache__/" not in entry
+    return "/__pycache__/" not in entry and not entry.endswith(".pyc")
+
+
 def _repack(raw: Path, dest: Path, source: FmuSource, digest: str) -> None:
     """Rewrite pythonfmu's archive deterministically, with a digest-derived GUID and the build info."""
     with zipfile.ZipFile(raw) as zf:
-        entries = {info.filename: zf.read(info.filename) for info in zf.infolist() if not info.is_dir()}
+        entries = {info.filename: zf.read(info.filename) for info in zf.infolist()
+                   if not info.is_dir() and _made_of(info.filename)}  # fmt: skip
     root = ElementTree.fromstring(entries["modelDescription.xml"])
     root.set("guid", "{" + str(uuid.uuid5(GUID_NAMESPACE, digest)) + "}")
     root.attrib.pop("generationDateAndTime", None)

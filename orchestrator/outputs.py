@@ -71,9 +71,25 @@ def check_destination(folder: str | Path, option: str = "--out") -> Path:
     for system in SYSTEM_FOLDERS:
         if resolved == Path(system) or Path(system) in resolved.parents:
             raise OutputError(f"{option} {folder}: refusing to write into the system folder {system}")
+    for source, exact in PROTECTED:
+        if resolved == source or (not exact and source in resolved.parents):
+            raise OutputError(f"{option} {folder}: refusing to write into the project's own source folder {source} "
+                              "(its files go into FMUs and releases): use results/ or a folder of your own")  # fmt: skip
     if path.exists() and not path.is_dir():
         raise OutputError(f"{option} {folder}: is an existing file, not a folder")
     return path
+
+
+PROTECTED: list[tuple[Path, bool]] = []
+"""Folders no output goes into (resolved, and whether only the folder itself, not what is under it): the
+application registers its source tree (:func:`protect`)."""
+
+
+def protect(folder: str | Path, exact: bool = False) -> None:
+    """Refuse ``folder`` (and, unless ``exact``, everything under it) as an output folder."""
+    entry = (Path(os.path.realpath(folder)), exact)
+    if entry not in PROTECTED:
+        PROTECTED.append(entry)
 
 
 def previous_run_files(folder: Path, names: Sequence[str] = RUN_FILES) -> list[Path]:

@@ -499,3 +499,40 @@ def test_messages_cut_on_their_way_from_the_fmu_are_counted_in_the_run_record(tm
                 "--no-progress")  # fmt: skip
     assert plain.returncode == 0
     assert not any("reached 2047 bytes" in n for n in json.loads((tmp_path / "p" / "run.json").read_text())["notes"])
+
+
+# ------------------------------------------------------------------ 16. outputs into the source tree
+@pytest.mark.parametrize("folder", ["systems", ".", "auv_core", "auv_core/data", ".git", "fmus/reference"])
+def test_the_projects_own_source_folders_are_refused_as_outputs(tmp_path, hostile, folder):
+    system = hostile_system(tmp_path / "h.ssd", hostile)
+
+    def content(path: Path):  # a worktree's .git is a file
+        return sorted(p.name for p in path.iterdir()) if path.is_dir() else path.read_bytes()
+
+    before = content(ROOT / folder)
+    proc = cli("run", str(system), "-o", folder, "--no-progress", cwd=ROOT)
+    assert proc.returncode == 1 and "refusing to write into the project's own source folder" in one_line(proc)
+    assert content(ROOT / folder) == before
+
+
+def test_an_fmu_is_built_only_from_the_files_it_is_made_of(tmp_path):
+    """Case 16: files that happen to lie in auv_core (a run's outputs written there before this check, a
+    .pyc) are not packed into the Python FMUs."""
+    from fmus.build import FmuSource, build_fmu
+
+    strays = [ROOT / "auv_core" / "data" / "run.json", ROOT / "auv_core" / "results.csv", ROOT / "auv_core" / "fmu.log"]
+    for stray in strays:
+        assert not stray.exists()
+    try:
+        for stray in strays:
+            stray.write_text("a stray output")
+        fmu, _ = build_fmu(FmuSource(ROOT / "fmus" / "reference" / "reference_fmu.py", "Reference"), tmp_path,
+                           force=True)  # fmt: skip
+    finally:
+        for stray in strays:
+            stray.unlink(missing_ok=True)
+    with zipfile.ZipFile(fmu) as zf:
+        names = zf.namelist()
+    core = [n for n in names if n.startswith("resources/auv_core/")]
+    assert core and all(n.endswith((".py", ".toml")) for n in core), core
+    assert "resources/auv_core/dynamics.py" in core and "resources/auv_core/data/controllers.toml" in core
