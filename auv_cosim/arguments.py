@@ -65,3 +65,12 @@ def positive_seconds(text: str) -> float:
     if not is_real_text(text.strip()) or not math.isfinite(value) or value <= 0:
         raise argparse.ArgumentTypeError(f"{text!r} is not a time limit (a finite number of seconds above 0)")
     return value
+
+
+def file_system_error(exc: OSError) -> str:
+    """An OSError as one line naming the file and what the system said (a read-only folder, a name too
+    long, a file that is not there), for the command's error line."""
+    from orchestrator.outputs import os_error
+
+    name = exc.filename if exc.filename is not None else "a file"
+    return str(os_error(exc, name, "reading or writing"))

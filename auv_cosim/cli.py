@@ -27,7 +27,7 @@ from pathlib import Path
 from orchestrator.errors import CosimError, InterruptedRun, StepTimeoutError
 from orchestrator.limits import DEFAULT_MAX_STEPS, EXIT_STUCK, MAX_SAMPLES
 
-from .arguments import MAX_WORKERS_PER_CORE, check_workers, positive_seconds, workers
+from .arguments import MAX_WORKERS_PER_CORE, check_workers, file_system_error, positive_seconds, workers
 from .project import FMU_BUILD_DIR, SYSTEMS_DIR
 from .scenarios import PRESETS
 
@@ -916,6 +916,11 @@ def main(argv: list[str] | None = None) -> int:
             traceback.print_exc()
         print(f"auv-cosim {args.command}: error: {exc}", file=sys.stderr)
         return int(exit_for_error(exc))
+    except OSError as exc:  # the file system said no (read-only, a name too long, a file missing): not a bug
+        if args.debug:
+            traceback.print_exc()
+        print(f"auv-cosim {args.command}: error: {file_system_error(exc)}", file=sys.stderr)
+        return int(Exit.ERROR)
     except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM (Terminated), or an interrupted compare or sweep
         if args.debug:
             traceback.print_exc()

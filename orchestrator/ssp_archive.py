@@ -21,6 +21,7 @@ import os
 import shutil
 import tempfile
 import zipfile
+import zlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -86,6 +87,10 @@ def export_ssp(
             components[name] = sources[fmu]
             connectors[name] = fmu_connectors(fmu)
             if values.get(name):
+                if not _plain_file_name(name):
+                    raise SystemFileError(f"component name {name!r} cannot name its parameter set in the archive "
+                                          "(resources/<component>.ssv): rename the component", file=description.path,
+                                          line=component.line, component=name)  # fmt: skip
                 ssv = f"resources/{name}.ssv"
                 write_ssv(root / ssv, set_name, {k: v.value for k, v in values[name].items()},
                           f"parameters of component {name} of {description.name}, exported by auv-cosim")  # fmt: skip
@@ -124,6 +129,10 @@ def _values(system: SystemDescription, parameter_sets: Sequence[str | Path],
     return out
 
 
+def _plain_file_name(name: str) -> bool:
+    return bool(name) and name not in (".", "..") and not any(c in name for c in '/\\\0:') and len(name.encode()) < 250
+
+
 def _step_size_hints(ssd: Path, steps: Mapping[str, float]) -> None:
     """libcosim's per-component step: an ``osp:StepSizeHint`` annotation of the component."""
     tree = etree.parse(str(ssd))
@@ -149,9 +158,14 @@ class SspArchive:
             raise FmuLoadError("not a zip archive: not an SSP archive", file=self.path)
         self.root = Path(tempfile.mkdtemp(prefix="auvcosim_ssp_", dir=workdir))
         try:
-            with zipfile.ZipFile(self.path) as zf:
-                infos = check_entries(zf, self.path, required=SYSTEM_FILE, what="an SSP archive")
-                extract_entries(zf, infos, self.root, self.path)
+            try:
+                with zipfile.ZipFile(self.path) as zf:
+                    infos = check_entries(zf, self.path, required=SYSTEM_FILE, what="an SSP archive")
+                    extract_entries(zf, infos, self.root, self.path)
+            except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError) as exc:
+                raise FmuLoadError(f"damaged archive: {exc}", file=self.path) from None
+            except OSError as exc:  # a name too long for this file system, a full disk
+                raise FmuLoadError(f"cannot extract the archive: {exc.strerror or exc}", file=self.path) from None
             self.ssd = self.root / SYSTEM_FILE
             self._check_references()
             self.system = read_ssd(self.ssd)

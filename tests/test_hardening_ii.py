@@ -536,3 +536,50 @@ def test_an_fmu_is_built_only_from_the_files_it_is_made_of(tmp_path):
     core = [n for n in names if n.startswith("resources/auv_core/")]
     assert core and all(n.endswith((".py", ".toml")) for n in core), core
     assert "resources/auv_core/dynamics.py" in core and "resources/auv_core/data/controllers.toml" in core
+
+
+# ------------------------------------------------------------------ 12. one line, not a traceback
+def test_a_damaged_ssp_and_an_entry_name_too_long_are_one_line(tmp_path, hostile):
+    from hostile import with_bad_crc
+
+    from orchestrator.ssp_archive import export_ssp
+
+    system = hostile_system(tmp_path / "h.ssd", hostile)
+    good = export_ssp(system, tmp_path / "h.ssp")
+    bad = with_bad_crc(good, tmp_path / "crc.ssp", "SystemStructure.ssd")
+    proc = cli("run", str(bad), "-o", str(tmp_path / "o"), "--no-progress")
+    assert proc.returncode == 1 and "damaged archive: Bad CRC-32" in one_line(proc)
+    long = rewrite(good, tmp_path / "long.ssp", add={"resources/" + "n" * 300 + ".txt": b"x"})
+    proc = cli("run", str(long), "-o", str(tmp_path / "o"), "--no-progress")
+    assert proc.returncode == 1 and "cannot extract the archive: File name too long" in one_line(proc)
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_name_too_long_a_component_named_like_a_path_and_a_folder_that_is_not_a_run_are_one_line(tmp_path, hostile):
+    system = hostile_system(tmp_path / "h.ssd", hostile)
+    proc = cli("run", str(system), "-o", str(tmp_path / ("x" * 300)), "--no-progress")
+    assert proc.returncode == 1 and "File name too long" in one_line(proc)
+    slashed = tmp_path / "slash.ssd"
+    slashed.write_text(system.read_text().replace('name="h"', 'name="a/b"').replace('"h.', '"a/b.'))
+    proc = cli("export", str(slashed), "-o", str(tmp_path / "x.ssp"), "--no-build", "--set", "a/b.mode=0")
+    assert proc.returncode == 1 and "component name 'a/b' cannot name its parameter set" in one_line(proc)
+    (tmp_path / "compare").mkdir()
+    proc = cli("animate", str(tmp_path / "compare"))
+    assert proc.returncode == 1 and "results.csv" in one_line(proc) and "No such file" in proc.stderr
+
+
+@needs_second_uid
+def test_commands_on_a_folder_they_cannot_write_are_one_line(tmp_path, shared, fmu_paths):
+    """Case 12: plot and animate on a folder their user cannot write (here: another user's)."""
+    run = shared / "run"
+    proc = cli("run", "systems/dlismc.ssd", "--stop-time", "1", "-o", str(run), "--no-build", "-q", cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    for path in run.iterdir():
+        os.chmod(path, 0o644)
+    os.chmod(run, 0o755)
+    env = {"HOME": str(shared), "MPLCONFIGDIR": str(shared / "mpl"), "AUV_COSIM_FMU_CACHE": "off"}
+    for args in (["plot", str(run)], ["animate", str(run)]):
+        proc = subprocess.run(["setpriv", "--reuid", "nobody", "--regid", "nogroup", "--clear-groups", str(CLI),
+                               *args], capture_output=True, text=True, timeout=180,
+                              env={**os.environ, **env}, cwd=shared)  # fmt: skip
+        assert proc.returncode == 1 and "permission denied" in one_line(proc), (args, proc.stderr)
