@@ -583,3 +583,35 @@ def test_commands_on_a_folder_they_cannot_write_are_one_line(tmp_path, shared, f
                                *args], capture_output=True, text=True, timeout=180,
                               env={**os.environ, **env}, cwd=shared)  # fmt: skip
         assert proc.returncode == 1 and "permission denied" in one_line(proc), (args, proc.stderr)
+
+
+COLUMNS = {"sample": "int", "key": "str", "status": "str", "iae": "float"}
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+def test_hand_edited_or_damaged_sweep_results_are_one_line_errors_on_resume_and_plot(tmp_path, suffix):
+    """Case 12: text in a metric of a hand-edited CSV, a garbage .study.json, a truncated or foreign Parquet
+    part: --resume and sweep-plot say so in one line (a StudyError naming the file), no traceback."""
+    from orchestrator.sweeps.spec import StudyError
+    from orchestrator.sweeps.store import ResultsFile, meta_path, read_rows
+
+    path = tmp_path / f"r{suffix}"
+    store, _ = ResultsFile.open(path, COLUMNS, {}, None)
+    store.write({"sample": 0, "key": "k0", "status": "completed", "iae": 1.5})
+    store.close()
+    if suffix == ".csv":
+        path.write_text(path.read_text().replace("1.5", "one and a half"))
+        with pytest.raises(StudyError, match="line 2: iae = 'one and a half' is not a float"):
+            ResultsFile.open(path, COLUMNS, {}, None, resume=True)
+    else:
+        part = next(path.glob("part-*.parquet"))
+        part.write_bytes(part.read_bytes()[:40])  # cut short
+        with pytest.raises(StudyError, match="cannot be read as Parquet"):
+            read_rows(path)
+    proc = cli("sweep-plot", str(path), "-o", str(tmp_path / "plots"))
+    assert proc.returncode == 1 and str(path) in one_line(proc)
+    meta_path(path).write_text("{ this is not json")
+    with pytest.raises(StudyError, match="is not the study record a sweep writes"):
+        ResultsFile.open(path, COLUMNS, {}, None, resume=True)
+    proc = cli("sweep-plot", str(path), "-o", str(tmp_path / "plots"))
+    assert proc.returncode == 1 and "is not the study record a sweep writes" in one_line(proc)

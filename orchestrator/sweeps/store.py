@@ -50,7 +50,13 @@ def read_meta(path: str | Path) -> dict[str, Any]:
     m = meta_path(path)
     if not m.is_file():
         raise StudyError(f"no {m.name} beside the results: not the output of `auv-cosim sweep`", file=path)
-    return json.loads(m.read_text())
+    try:
+        meta = json.loads(m.read_text())
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise StudyError(f"is not the study record a sweep writes ({exc}): --force to start afresh", file=m) from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("columns", {}), dict):
+        raise StudyError("is not the study record a sweep writes: --force to start afresh", file=m)
+    return meta
 
 
 def _write_json(path: Path, data: Mapping[str, Any]) -> None:
@@ -134,8 +140,21 @@ def _read_csv(path: Path, columns: Mapping[str, str]) -> list[dict[str, Any]]:
             if k == len(lines):
                 break  # a cut-off last line
             raise StudyError(f"line {k} has {len(cells)} fields, expected {len(header)}", file=path)
-        rows.append({name: _from_csv(c, kind) for name, c, kind in zip(header, cells, kinds, strict=True)})
+        try:
+            rows.append({name: _from_csv(c, kind) for name, c, kind in zip(header, cells, kinds, strict=True)})
+        except ValueError:
+            bad = next(n for n, c, kind in zip(header, cells, kinds, strict=True) if not _reads_as(c, kind))
+            raise StudyError(f"line {k}: {bad} = {cells[header.index(bad)]!r} is not a {columns[bad]} (was the file "
+                             "edited?): --force to start afresh", file=path) from None  # fmt: skip
     return rows
+
+
+def _reads_as(text: str, kind: str) -> bool:
+    try:
+        _from_csv(text, kind)
+    except ValueError:
+        return False
+    return True
 
 
 # ------------------------------------------------------------------------------------------ Parquet
@@ -153,8 +172,14 @@ def _read_parquet(folder: Path, columns: Mapping[str, str]) -> list[dict[str, An
     import pyarrow.parquet as pq
 
     rows = []
+    import pyarrow as pa
+
     for part in _parts(folder):
-        table = pq.read_table(part)
+        try:
+            table = pq.read_table(part)
+        except (pa.ArrowException, OSError) as exc:  # a part cut short, or not Parquet at all
+            raise StudyError(f"{part.name} cannot be read as Parquet ({str(exc)[:160]}): remove it, or --force to "
+                             "start afresh", file=folder) from None  # fmt: skip
         if table.column_names != list(columns):
             raise StudyError(
                 f"{part.name} has columns ({', '.join(table.column_names)}) that are not those of this study: "
