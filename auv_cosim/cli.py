@@ -26,6 +26,7 @@ from pathlib import Path
 from orchestrator.errors import CosimError, InterruptedRun, StepTimeoutError
 from orchestrator.limits import DEFAULT_MAX_STEPS, EXIT_STUCK, MAX_SAMPLES
 
+from .arguments import MAX_WORKERS_PER_CORE, check_workers, file_system_error, positive_seconds, workers
 from .project import FMU_BUILD_DIR, SYSTEMS_DIR
 from .scenarios import PRESETS
 
@@ -99,16 +100,16 @@ def _raise_terminated(signum, frame) -> None:
 
 
 def _value(text: str):
-    """A --set value: int, float, true/false, or else a string."""
-    try:
+    """A --set value: int, float, true/false, or else a string (numbers as an .ssv writes them: arguments)."""
+    from .arguments import is_integer_text, is_real_text
+
+    if is_integer_text(text):
         return int(text)
-    except ValueError:
-        pass
     try:
-        value = float(text)
+        value = float(text) if is_real_text(text) else None
     except ValueError:
-        pass
-    else:
+        value = None
+    if value is not None:
         if value in (float("inf"), float("-inf")) and "inf" not in text.lower():
             raise ValueError(f"{text} is outside the range of a Real (a 64-bit float: at most 1.8e308)")
         return value
@@ -302,8 +303,12 @@ def _run(args: argparse.Namespace, system: str | Path) -> int:
     sets = [str(p) for p in args.parameter_set or ()]
     overrides = parameter_overrides(sets, assignments)
     check = Execution(system, settings, overrides, parameter_sets=sets)  # the arguments, checked before any output
+    from orchestrator.prechecks import check_arguments_against_fmus
+
+    check_arguments_against_fmus(check, sets)  # against the FMUs too: a bad --set or --record makes no folder
     out = Path(args.out) if args.out else default_run_out(args.system, sets, assignments)
     lock = prepare_folder(out, force=args.force)
+    shown, out = out, out.absolute()  # absolute before any FMU loads: an FMU may chdir()
     log.info("%s: %s to t = %g s, step %g s, %s; results in %s", check.system.path, check.system.name,
              check.stop_time, check.step_size, check.algorithm_name, out)  # fmt: skip
     try:
@@ -320,16 +325,22 @@ def _run(args: argparse.Namespace, system: str | Path) -> int:
     finally:
         lock.release()
     if child.crash is not None and "interrupted_by" in child.crash:  # the user's signal ended it before its result
-        print(f"auv-cosim run: {child.crash['message']}; results in {out}", file=sys.stderr)
+        print(f"auv-cosim run: {child.crash['message']}; results in {shown}", file=sys.stderr)
         return int(exit_for_signal(supervisor.signals[0]))
     if child.crash is not None:
         raise RunCrashed(child.crash["message"], file=args.system)
     payload = child.payload or {}
+    if not child.received:  # it wrote its final status, but an FMU closed the pipe of its summary
+        from orchestrator.supervision import recorded_outcome
+
+        line, good = recorded_outcome(out)
+        payload = {"out": f"{line}; results in {shown}"} if good else {"error": line, "code": Exit.ERROR}
     if payload.get("out"):
         _say(args, payload["out"])
     if payload.get("error"):
         interrupted = payload["code"] in (Exit.INTERRUPTED, Exit.TERMINATED)
-        print(f"auv-cosim run: {'' if interrupted else 'error: '}{payload['error']}; results in {out}", file=sys.stderr)
+        print(f"auv-cosim run: {'' if interrupted else 'error: '}{payload['error']}; results in {shown}",
+              file=sys.stderr)  # fmt: skip
     return child.exitcode
 
 
@@ -407,6 +418,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from auv_cosim.sweep_plots import box_plots
     from orchestrator.sweeps import load_study, run_sweep
 
+    check_workers(args.workers, args.oversubscribe)
     if not args.no_build:
         _build(quiet=args.verbose < 1)
     from .metrics import TRACKING
@@ -435,6 +447,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
     from .tuning import tune
 
+    check_workers(args.workers, args.oversubscribe)
     if not args.no_build:
         _build(quiet=args.verbose < 1)
     command = shlex.join(["auv-cosim", "tune", *sys.argv[2:]]) if sys.argv[1:2] == ["tune"] else "auv-cosim tune"
@@ -656,7 +669,7 @@ def make_parser() -> argparse.ArgumentParser:
         help="a step an FMU discards: roll back and retry in smaller steps (if every FMU can), or stop "
         "(default: %(default)s)",
     )
-    p.add_argument("--step-timeout", type=float, metavar="SECONDS",
+    p.add_argument("--step-timeout", type=positive_seconds, metavar="SECONDS",
                    help="wall-clock limit of any one FMI call, from fmi2Instantiate to fmi2FreeInstance; exit status "
                         "3 when exceeded (default: none)")  # fmt: skip
     p.add_argument("--strict", action="store_true",
@@ -740,9 +753,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("spec", help="the study file, e.g. studies/robustness.toml")
     p.add_argument("-o", "--out", help="results file: .csv or .parquet (default: results/sweeps/<name>.csv)")
     p.add_argument("--scheduler", metavar="tls://HOST:PORT", help="an existing Dask scheduler; its TLS credentials "
-                   "from Dask's configuration, docs/SWEEPS.md (default: a local cluster of one worker process per "
-                   "core, on TLS with temporary credentials)")  # fmt: skip
-    p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+                   "from Dask's configuration, docs/SWEEPS.md; it must answer within 10 s (default: a local cluster "
+                   "of one worker process per core, on TLS with temporary credentials)")  # fmt: skip
+    p.add_argument("--workers", type=workers, help="worker processes of the local cluster, at least 1 (default: one "
+                   f"per core; more than {MAX_WORKERS_PER_CORE} per core only with --oversubscribe)")
+    p.add_argument("--oversubscribe", action="store_true", help=f"allow --workers above {MAX_WORKERS_PER_CORE} per "
+                   "core (default: refused)")  # fmt: skip
     p.add_argument("--samples", type=int, help="number of random draws (default: the study's `samples`)")
     p.add_argument("--preset", metavar="NAME", help="run every case with this gain preset instead of its own (the "
                    "same realisations; the study is named <name>_<NAME>, its results results/sweeps/<name>_<NAME>.csv "
@@ -783,9 +799,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--out", help="folder of the evaluations, tune.json and convergence.png (default: "
                    "results/tune/<name>)")  # fmt: skip
     p.add_argument("--scheduler", metavar="tls://HOST:PORT", help="an existing Dask scheduler (as for sweep; its "
-                   "workers need only this package: the FMUs are shipped to them; default: a local "
-                   "cluster)")  # fmt: skip
-    p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+                   "workers need only this package: the FMUs are shipped to them; it must answer within 10 s; "
+                   "default: a local cluster)")  # fmt: skip
+    p.add_argument("--workers", type=workers, help="worker processes of the local cluster, at least 1 (default: one "
+                   f"per core; more than {MAX_WORKERS_PER_CORE} per core only with --oversubscribe)")
+    p.add_argument("--oversubscribe", action="store_true", help=f"allow --workers above {MAX_WORKERS_PER_CORE} per "
+                   "core (default: refused)")  # fmt: skip
     p.add_argument("--resume", action="store_true", help="go on from the evaluations on file (a killed tuning): "
                    "finished ones are read back, not run again (default: start afresh)")  # fmt: skip
     p.add_argument("--force", action="store_true",
@@ -894,6 +913,11 @@ def main(argv: list[str] | None = None) -> int:
             traceback.print_exc()
         print(f"auv-cosim {args.command}: error: {exc}", file=sys.stderr)
         return int(exit_for_error(exc))
+    except OSError as exc:  # the file system said no (read-only, a name too long, a file missing): not a bug
+        if args.debug:
+            traceback.print_exc()
+        print(f"auv-cosim {args.command}: error: {file_system_error(exc)}", file=sys.stderr)
+        return int(Exit.ERROR)
     except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM (Terminated), or an interrupted compare or sweep
         if args.debug:
             traceback.print_exc()

@@ -71,9 +71,25 @@ def check_destination(folder: str | Path, option: str = "--out") -> Path:
     for system in SYSTEM_FOLDERS:
         if resolved == Path(system) or Path(system) in resolved.parents:
             raise OutputError(f"{option} {folder}: refusing to write into the system folder {system}")
+    for source, exact in PROTECTED:
+        if resolved == source or (not exact and source in resolved.parents):
+            raise OutputError(f"{option} {folder}: refusing to write into the project's own source folder {source} "
+                              "(its files go into FMUs and releases): use results/ or a folder of your own")  # fmt: skip
     if path.exists() and not path.is_dir():
         raise OutputError(f"{option} {folder}: is an existing file, not a folder")
     return path
+
+
+PROTECTED: list[tuple[Path, bool]] = []
+"""Folders no output goes into (resolved, and whether only the folder itself, not what is under it): the
+application registers its source tree (:func:`protect`)."""
+
+
+def protect(folder: str | Path, exact: bool = False) -> None:
+    """Refuse ``folder`` (and, unless ``exact``, everything under it) as an output folder."""
+    entry = (Path(os.path.realpath(folder)), exact)
+    if entry not in PROTECTED:
+        PROTECTED.append(entry)
 
 
 def previous_run_files(folder: Path, names: Sequence[str] = RUN_FILES) -> list[Path]:
@@ -273,7 +289,7 @@ def prepare_folder(folder: str | Path, force: bool = False, files: Sequence[str]
     lock = FolderLock(path, what).acquire()
     try:
         previous = previous_run_files(path, files)
-        if previous and not force:
+        if previous and not force and not (what == "run" and only_a_failed_start(path)):
             raise OutputError(
                 f"holds the results of another run ({', '.join(p.name for p in previous)}): --force to replace "
                 f"them, or {option} another folder",
@@ -284,3 +300,30 @@ def prepare_folder(folder: str | Path, force: bool = False, files: Sequence[str]
         lock.release()
         raise
     return lock
+
+
+def only_a_failed_start(folder: Path) -> bool:
+    """Whether the run files in ``folder`` are only the record of a run that failed before its first step
+    (``run.json`` says ``failed`` after 0 steps, ``results.csv`` holds no row): nothing computed is lost by
+    replacing them, so they never block the next run."""
+    import json
+
+    try:
+        fd = os.open(folder / "run.json", os.O_RDONLY | _NOFOLLOW)
+        with open(fd, "rb") as f:
+            record = json.loads(f.read(1 << 20))
+    except (OSError, ValueError):
+        return False
+    if not isinstance(record, dict) or record.get("status") != "failed" or record.get("steps") not in (0, None):
+        return False
+    csv = folder / "results.csv"
+    if os.path.lexists(csv):
+        try:
+            fd = os.open(csv, os.O_RDONLY | _NOFOLLOW)
+            with open(fd, "rb") as f:
+                rows = f.read(1 << 16).count(b"\n")
+        except OSError:
+            return False
+        if rows > 1:
+            return False
+    return True

@@ -17,9 +17,11 @@ folder, and its system file may refer to nothing outside that folder.
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 import zipfile
+import zlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -85,6 +87,10 @@ def export_ssp(
             components[name] = sources[fmu]
             connectors[name] = fmu_connectors(fmu)
             if values.get(name):
+                if not _plain_file_name(name):
+                    raise SystemFileError(f"component name {name!r} cannot name its parameter set in the archive "
+                                          "(resources/<component>.ssv): rename the component", file=description.path,
+                                          line=component.line, component=name)  # fmt: skip
                 ssv = f"resources/{name}.ssv"
                 write_ssv(root / ssv, set_name, {k: v.value for k, v in values[name].items()},
                           f"parameters of component {name} of {description.name}, exported by auv-cosim")  # fmt: skip
@@ -123,6 +129,10 @@ def _values(system: SystemDescription, parameter_sets: Sequence[str | Path],
     return out
 
 
+def _plain_file_name(name: str) -> bool:
+    return bool(name) and name not in (".", "..") and not any(c in name for c in '/\\\0:') and len(name.encode()) < 250
+
+
 def _step_size_hints(ssd: Path, steps: Mapping[str, float]) -> None:
     """libcosim's per-component step: an ``osp:StepSizeHint`` annotation of the component."""
     tree = etree.parse(str(ssd))
@@ -148,15 +158,43 @@ class SspArchive:
             raise FmuLoadError("not a zip archive: not an SSP archive", file=self.path)
         self.root = Path(tempfile.mkdtemp(prefix="auvcosim_ssp_", dir=workdir))
         try:
-            with zipfile.ZipFile(self.path) as zf:
-                infos = check_entries(zf, self.path, required=SYSTEM_FILE, what="an SSP archive")
-                extract_entries(zf, infos, self.root, self.path)
+            try:
+                with zipfile.ZipFile(self.path) as zf:
+                    infos = check_entries(zf, self.path, required=SYSTEM_FILE, what="an SSP archive")
+                    extract_entries(zf, infos, self.root, self.path)
+            except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError) as exc:
+                raise FmuLoadError(f"damaged archive: {exc}", file=self.path) from None
+            except OSError as exc:  # a name too long for this file system, a full disk
+                raise FmuLoadError(f"cannot extract the archive: {exc.strerror or exc}", file=self.path) from None
             self.ssd = self.root / SYSTEM_FILE
+            self._check_references()
             self.system = read_ssd(self.ssd)
             self._check_inside()
         except BaseException:
             self.close()
             raise
+
+    def _check_references(self) -> None:
+        """Every file the system file names (each ``source`` attribute: FMUs, parameter sets) lies inside the
+        archive, checked on the names alone before anything they name is opened: nothing outside is read,
+        and the error does not tell whether such a file exists."""
+        from .ssp import _resolve_source
+
+        try:
+            tree = etree.parse(str(self.ssd), etree.XMLParser(resolve_entities=False, no_network=True))
+        except (etree.XMLSyntaxError, OSError):
+            return  # read_ssd says what is wrong with the file itself
+        inside = os.path.normpath(self.root)
+        base = self.ssd.parent
+        for element in tree.iter():
+            source = element.get("source") if isinstance(element.tag, str) else None
+            if source is None:
+                continue
+            path = os.path.normpath(_resolve_source(base, source, self.ssd, element.sourceline))
+            if not path.startswith(inside + os.sep):
+                raise SystemFileError(f"{source!r} lies outside the archive {self.path.name}: an SSP archive must be "
+                                      "self-contained", file=self.path, line=element.sourceline,
+                                      component=element.get("name") if element.tag.endswith("Component") else None)  # fmt: skip
 
     def _check_inside(self) -> None:
         """Every FMU and parameter set the system file names lies inside the archive."""

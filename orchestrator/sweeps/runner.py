@@ -24,10 +24,12 @@ from __future__ import annotations
 import datetime as _dt
 import logging
 import os
+import shutil
 import signal
 import sys
 import time
 import uuid
+import weakref
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
@@ -35,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import CosimError
+from ..private_dirs import private_tempdir
 from ..signals import Handlers
 from .content import publish
 from .spec import Sample, Study
@@ -74,28 +77,45 @@ def default_out(study: Study) -> Path:
     return Path("results") / "sweeps" / f"{study.name}.csv"
 
 
-def local_cluster(workers: int | None = None, quiet: bool = True):
+def local_cluster(workers: int | None = None, quiet: bool = True, local_directory: str | Path | None = None):
     """A LocalCluster on loopback: ``workers`` processes (default: one per core), one thread each, no dashboard,
     TLS with temporary credentials (module docstring). The worker processes ignore SIGINT: a Ctrl-C at the
     terminal reaches every process of its group, and it is the sweep's to handle (it stops the sweep with
-    one line), not each worker's (each would print its own tracebacks)."""
+    one line), not each worker's (each would print its own tracebacks). ``local_directory``: the workers'
+    scratch folder, which must be private (:func:`private_scratch`); Dask's default, a fixed name in the
+    temporary folder reused by whoever made it first, could be another user's."""
     from distributed import LocalCluster
     from distributed.security import Security
 
+    if local_directory is None:  # a folder of its own, removed with the cluster object
+        local_directory = private_scratch()
+        made = str(local_directory)
+    else:
+        made = None
     # SIGINT ignored while the worker processes start: they inherit it (the sweep handles Ctrl-C)
-    with Handlers({signal.SIGINT: signal.SIG_IGN}, fallback=signal.default_int_handler):
-        return LocalCluster(
-            security=Security.temporary(),
-            protocol="tls://",
-            n_workers=workers or os.cpu_count() or 1,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            # No dashboard; the scheduler's small HTTP server (health routes) on a free loopback port, not 8787
-            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
-            silence_logs=logging.CRITICAL if quiet else logging.WARNING,
-        )
+    try:
+        with Handlers({signal.SIGINT: signal.SIG_IGN}, fallback=signal.default_int_handler):
+            cluster = LocalCluster(
+                security=Security.temporary(),
+                protocol="tls://",
+                n_workers=workers or os.cpu_count() or 1,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                # No dashboard; the scheduler's small HTTP server (health routes) on a free loopback port, not 8787
+                scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0",
+                                  "local_directory": str(local_directory)},
+                silence_logs=logging.CRITICAL if quiet else logging.WARNING,
+                local_directory=str(local_directory),
+            )
+    except BaseException:
+        if made is not None:
+            shutil.rmtree(made, ignore_errors=True)
+        raise
+    if made is not None:
+        weakref.finalize(cluster, shutil.rmtree, made, True)
+    return cluster
 
 
 class _SyncCancelRace(logging.Filter):
@@ -127,17 +147,18 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
         yield client
         return
     if scheduler is not None:
-        try:
-            c = Client(scheduler, timeout="20s")
-        except (OSError, TypeError) as exc:  # TypeError: a tls:// address without TLS credentials
-            raise CosimError(f"cannot reach the Dask scheduler at {scheduler}: {exc} (for tls://, give the "
-                             "credentials in Dask's configuration: docs/SWEEPS.md)") from None  # fmt: skip
+        c = _client_of(scheduler)
         try:
             yield c
         finally:
             c.close()
         return
-    cluster = local_cluster(workers, quiet)
+    scratch = private_scratch()
+    try:
+        cluster = local_cluster(workers, quiet, scratch)
+    except BaseException:
+        shutil.rmtree(scratch, ignore_errors=True)
+        raise
     c = Client(cluster)
     try:
         yield c
@@ -153,6 +174,57 @@ def connect(scheduler: str | None = None, workers: int | None = None, client=Non
             cluster.close()
         finally:
             scheduler_log.setLevel(level)
+            shutil.rmtree(scratch, ignore_errors=True)
+
+
+def private_scratch() -> Path:
+    """A fresh folder for a local cluster's workers, mode 0700, in a chain of folders no other user can
+    change (:mod:`orchestrator.private_dirs`): a CosimError if the temporary folder gives none."""
+    try:
+        return private_tempdir("auvcosim_dask_")
+    except OSError as exc:
+        raise CosimError(f"no private scratch folder for the Dask workers: {exc}") from None
+
+
+CONNECT_TIMEOUT = 10.0
+"""Seconds a scheduler given by address has to answer (``--scheduler``): a port that accepts and never
+answers must not hang the command."""
+SCHEMES = ("tcp://", "tls://")
+
+
+def _client_of(scheduler: str):
+    """A client of the scheduler at ``scheduler``, or a CosimError in one line: an address that is not
+    tcp:// or tls://, no answer within :data:`CONNECT_TIMEOUT`, or an answer that is not Dask's."""
+    import threading
+
+    from distributed import Client
+
+    if not scheduler.startswith(SCHEMES):
+        raise CosimError(f"--scheduler {scheduler!r}: the address of a Dask scheduler starts with tls:// or tcp://")
+    made: dict[str, Any] = {}
+
+    def make() -> None:  # in a thread of its own: distributed's handshake has no timeout of its own
+        try:
+            made["client"] = Client(scheduler, timeout=f"{CONNECT_TIMEOUT}s")
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller, which says it in one line
+            made["error"] = exc
+
+    thread = threading.Thread(target=make, name="auv-cosim-connect", daemon=True)
+    thread.start()
+    thread.join(CONNECT_TIMEOUT)
+    if thread.is_alive():
+        raise CosimError(f"the Dask scheduler at {scheduler} did not answer within {CONNECT_TIMEOUT:g} s (a port "
+                         "that accepts but is not a Dask scheduler?)")  # fmt: skip
+    exc = made.get("error")
+    if isinstance(exc, (OSError, TypeError)):  # TypeError: a tls:// address without TLS credentials
+        raise CosimError(f"cannot reach the Dask scheduler at {scheduler}: {exc} (for tls://, give the "
+                         "credentials in Dask's configuration: docs/SWEEPS.md)") from None  # fmt: skip
+    if isinstance(exc, Exception):
+        raise CosimError(f"{scheduler} did not answer as a Dask scheduler does ({type(exc).__name__}: "
+                         f"{str(exc)[:200]})") from None  # fmt: skip
+    if exc is not None:
+        raise exc
+    return made["client"]
 
 
 def prepare_cluster(client, files: dict[str, str]) -> None:
