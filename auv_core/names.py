@@ -172,8 +172,11 @@ def controller_units(kind: str) -> dict[str, str]:
         elif kind == "dlpid":
             add(("Kp", "Ki", "Kd"), _pid_units(position, derivative_unit(position, 1)), c)
             add(("Kp", "Ki", "Kd"), _pid_units(velocity, FORCE_UNITS[axis]), axis)
-        else:
-            raise KeyError(f"no controller {kind!r} (dlismc, pid, dlpid)")
+        else:  # a controller added to the registry declares its gains' units itself (docs/EXTENDING.md)
+            from .control.registry import controller
+
+            gains = dict(controller(kind).module.GAIN_UNITS)
+            break
     return {**gains, **OPTION_UNITS, **VEHICLE_UNITS}
 
 

@@ -28,7 +28,7 @@ from orchestrator.errors import CosimError, InterruptedRun, StepTimeoutError
 from orchestrator.limits import DEFAULT_MAX_STEPS, EXIT_STUCK, MAX_SAMPLES
 
 from .project import FMU_BUILD_DIR, SYSTEMS_DIR
-from .scenarios import PRESETS
+from .scenarios import CONTROLLERS, PRESETS, SCENES
 
 # Every command imports what it needs inside its function: importing the engine (fmpy, numpy, lxml) or the
 # builders (pythonfmu) is a good part of a short command's start-up, and most commands need only some of it.
@@ -476,9 +476,10 @@ ABOUT = {
         ],
     ),
     "compare": (
-        "The paper's comparison matrix: scenes x DLISMC, PID and DLPID (x gain presets), in parallel worker "
-        "processes; then metrics.csv, metrics.md and the paper's figure set for each scene (Figures 7-13 "
-        "for Scene 1, 14-20 for Scene 2), and with --animate the three controllers side by side as a GIF.",
+        "The paper's comparison matrix: scenes x controllers (DLISMC, PID, DLPID and any other of the registry, "
+        "docs/EXTENDING.md) x gain presets, in parallel worker processes; then metrics.csv, metrics.md and the "
+        "paper's figure set for each scene (Figures 7-13 for Scene 1, 14-20 for Scene 2), and with --animate "
+        "the controllers side by side as a GIF.",
         ["auv-cosim compare --presets paper tuned",
          "auv-cosim compare --scenes 2 --stop-time 20 --animate -o results/quick"],
     ),
@@ -684,9 +685,12 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("compare", help="the paper's matrix: scenes x controllers (x presets), in parallel")
     p.add_argument("-o", "--out", default="results", help="output folder (default: %(default)s)")
-    p.add_argument("--scenes", type=int, nargs="+", default=[1, 2], help="paper scenes to run (default: 1 2)")
-    p.add_argument("--controllers", nargs="+", default=["dlismc", "pid", "dlpid"], choices=["dlismc", "pid", "dlpid"],
-                   help="controllers to run (default: dlismc pid dlpid)")  # fmt: skip
+    p.add_argument("--scenes", type=int, nargs="+", default=list(SCENES), choices=SCENES, metavar="K",
+                   help=f"scenes to run, of auv_core/data/scenes.toml: {' '.join(map(str, SCENES))} (default: "
+                        "all)")  # fmt: skip
+    p.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS, metavar="KIND",
+                   help=f"controllers to run, of auv_core/data/controllers.toml: {' '.join(CONTROLLERS)} (default: "
+                        "all)")  # fmt: skip
     p.add_argument("--presets", nargs="+", default=["paper"], choices=PRESETS,
                    help="gain presets; a controller without the preset runs its 'paper' gains (default: "
                         "paper)")  # fmt: skip

@@ -4,7 +4,8 @@ the figure set per scene and the metrics table.
 Layout of the output folder::
 
     OUT/<preset>/scene<k>/<controller>/results.csv, run.json, fmu.log
-    OUT/<preset>/scene<k>/fig07_trajectory.png ...      (Figures 7-13 for Scene 1, 14-20 for Scene 2)
+    OUT/<preset>/scene<k>/fig07_trajectory.png ...      (Figures 7-13 for Scene 1, 14-20 for Scene 2; figNN from
+                                                          the scene's first_figure in scenes.toml)
     OUT/metrics.csv, OUT/metrics.md, OUT/compare.json
 """
 
@@ -31,7 +32,7 @@ from .metrics import (
     tracks,
 )
 from .project import SYSTEMS_DIR
-from .scenarios import CONTROLLERS, Scenario, preset_file
+from .scenarios import CONTROLLERS, SCENES, Scenario, preset_file
 
 METRIC_COLUMNS = ("convergence_time", "iae", "rmse", "max_abs", "final_rms", "final_max", "effort",
                   "saturated_fraction", "chattering")  # fmt: skip
@@ -67,7 +68,7 @@ class Outcome:
 
 def make_tasks(
     out: Path,
-    scenes: Sequence[int] = (1, 2),
+    scenes: Sequence[int] = SCENES,
     controllers: Sequence[str] = tuple(CONTROLLERS),
     presets: Sequence[str] = ("paper",),
     stop_time: float = 100.0,
@@ -296,7 +297,7 @@ def figures(outcomes: Sequence[Outcome], out: Path) -> list[Path]:
 
 def compare(
     out: str | Path = "results",
-    scenes: Sequence[int] = (1, 2),
+    scenes: Sequence[int] = SCENES,
     controllers: Sequence[str] = tuple(CONTROLLERS),
     presets: Sequence[str] = ("paper",),
     stop_time: float = 100.0,

@@ -27,8 +27,12 @@ from auv_core.names import AXES, COORDINATES, FORCE_UNITS, UNITS  # noqa: E402
 
 from .metrics import Errors, tracking_errors  # noqa: E402
 
-FIRST_FIGURE = {1: 7, 2: 14}
-STYLE = {"DLISMC": "tab:red", "PID": "tab:blue", "DLPID": "tab:green"}
+from .scenarios import COLORS, SCENES, first_figure  # noqa: E402
+
+FIRST_FIGURE = {scene: first_figure(scene) for scene in SCENES}
+"""The paper's number of each scene's first figure (``first_figure`` of scenes.toml; 1 for a scene of your own)."""
+STYLE = dict(COLORS)
+"""Controller label -> colour, from the registry (``color`` in controllers.toml)."""
 GREEK = {"phi": r"\phi", "theta": r"\theta", "psi": r"\psi"}
 CHATTER_JUMPS = 2.0
 """A series chatters when it jumps (see :func:`chatters`) more often than this per second."""
@@ -109,7 +113,7 @@ def _title(number: int, what: str, scene: int, suffix: str) -> str:
 
 def figure_set(runs: Mapping[str, np.ndarray], scene: int, title_suffix: str = "") -> dict[str, Figure]:
     """The figures of ``scene`` for the runs (label -> recorded results), by file stem (``fig07_trajectory``)."""
-    first = FIRST_FIGURE.get(scene, 7)
+    first = FIRST_FIGURE.get(scene, first_figure(scene))
     errors: dict[str, Errors] = {label: tracking_errors(r) for label, r in runs.items()}
     figures: dict[str, Figure] = {}
 

@@ -12,11 +12,38 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from auv_core.control.registry import controllers
+from auv_core.params import load_toml
+
 from .project import SYSTEMS_DIR
 
-CONTROLLERS = {"dlismc": "DLISMC", "pid": "PID", "dlpid": "DLPID"}
-"""Controller kinds (system file stems) and their labels in tables and figures."""
-SCENES = (1, 2)
+# The two registries every command, figure and report reads (docs/EXTENDING.md): the controllers of
+# auv_core/data/controllers.toml ([<kind>] tables, auv_core.control.registry) and the scenes of
+# auv_core/data/scenes.toml ([scene.<k>] tables).
+CONTROLLERS = {kind: entry.label for kind, entry in controllers().items()}
+"""Every registered controller kind (system file stem) and its label in tables and figures."""
+PAPER_CONTROLLERS = {kind: entry.label for kind, entry in controllers().items() if entry.report}
+"""The controllers the reproduction report runs (``report = true``): the paper's DLISMC, PID and DLPID."""
+COLORS = {entry.label: entry.color for entry in controllers().values() if entry.color}
+"""Label -> matplotlib colour of each controller that names one."""
+SCENE_TABLES: dict[int, dict[str, Any]] = {int(k): v for k, v in sorted(load_toml("scenes.toml")["scene"].items(),
+                                                                         key=lambda kv: int(kv[0]))}  # fmt: skip
+SCENES = tuple(SCENE_TABLES)
+"""Every scene of scenes.toml, ascending."""
+PAPER_SCENES = tuple(k for k, v in SCENE_TABLES.items() if v.get("report"))
+"""The scenes the reproduction report runs (``report = true``): the paper's Scenes 1 and 2."""
+
+
+def first_figure(scene: int) -> int:
+    """The paper's number of the scene's first figure (7 for Scene 1, 14 for Scene 2); 1 for a scene the paper
+    does not have."""
+    return int(SCENE_TABLES.get(scene, {}).get("first_figure", 1))
+
+
+def scene_description(scene: int) -> str:
+    return str(SCENE_TABLES.get(scene, {}).get("description", f"Scene {scene}"))
+
+
 PRESETS = ("paper", "tuned", "auto")
 """Gain presets of ``auv_core/data/controllers.toml`` that the comparison runs: the paper's Table 2, the
 hand-set ``tuned`` ones (docs/MODEL.md 7.1, 7.3) and ``auto``, each controller at its best by automatic
@@ -33,7 +60,7 @@ def gains_run(controller: str, preset: str) -> str:
 
 def paper_gains_note(preset: str) -> str:
     """`` (PID: paper gains)`` for a preset some controllers lack, to go into a figure's title; else ``""``."""
-    lacking = [label for kind, label in CONTROLLERS.items() if gains_run(kind, preset) != preset]
+    lacking = [label for kind, label in PAPER_CONTROLLERS.items() if gains_run(kind, preset) != preset]
     return f" ({', '.join(lacking)}: paper gains)" if lacking else ""
 
 

@@ -24,7 +24,12 @@ from orchestrator.errors import SystemFileError
 from orchestrator.ssp import write_ssd, write_ssv
 from orchestrator.ssp_archive import fmu_connectors
 
-CONTROLLER_FMUS = {"dlismc": "DlismcController.fmu", "pid": "PidController.fmu", "dlpid": "DlpidController.fmu"}
+from auv_core.control.registry import controllers
+
+CONTROLLER_FMUS = {kind: entry.fmu_file for kind, entry in controllers().items()}
+"""Each registered controller's FMU (auv_core/data/controllers.toml): one closed loop ``<kind>.ssd`` each."""
+C_CONTROLLERS = tuple(kind for kind, entry in controllers().items() if entry.c_twin)
+"""The controllers with a C twin: their loops on the C twins are in systems/c/."""
 FMU_DIR = "../build/fmus"
 COMPONENT_FMUS = {"plant": "AuvPlant", "disturbance": "Disturbance", "reference": "Reference"}
 """The FMU (model identifier) of each component but the controller; a C twin's identifier adds ``C``."""
@@ -79,15 +84,18 @@ def write_paper_system(
 def write_parameter_sets(directory: Path) -> list[Path]:
     """Scene selection and every controller preset of controllers.toml as system-level .ssv files."""
     from auv_core.control.presets import available_presets, controller_preset
+    from auv_core.params import load_toml
     from auv_core.reference import available_scenes
 
     directory.mkdir(parents=True, exist_ok=True)
     paths = []
     for scene in available_scenes():
         path = directory / f"scene{scene}.ssv"
-        write_ssv(path, f"scene{scene}", {"reference.scene": scene}, f"Scene {scene} of the paper (scenes.toml)")
+        paper = " of the paper" if load_toml("scenes.toml")["scene"][str(scene)].get("report") else ""
+        write_ssv(path, f"scene{scene}", {"reference.scene": scene}, f"Scene {scene}{paper} (scenes.toml)")
         paths.append(path)
-    for kind in CONTROLLER_FMUS:
+    kinds = C_CONTROLLERS if directory.parent.name == C_SYSTEMS else tuple(CONTROLLER_FMUS)
+    for kind in kinds:
         for preset in available_presets(kind):
             values = controller_preset(kind, preset)
             path = directory / f"{kind}_{preset}.ssv"
@@ -125,7 +133,7 @@ def write_c_systems(directory: Path, fmu_dir: str | None = None) -> list[Path]:
     directory.mkdir(parents=True, exist_ok=True)
     fmu_dir = fmu_dir or fmu_dir_for(directory)
     paths = []
-    for controller in CONTROLLER_FMUS:
+    for controller in C_CONTROLLERS:
         path = directory / f"{controller}.ssd"
         write_paper_system(path, controller, fmu_dir, tuple(COMPONENT_FMUS) + ("controller",),
                            f"auv_{controller}_c")  # fmt: skip

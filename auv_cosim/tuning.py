@@ -36,7 +36,8 @@ from orchestrator.sweeps.store import read_rows
 
 from .metrics import TRACKING
 from .project import PROJECT_ROOT, SYSTEMS_DIR
-from .scenarios import CONTROLLERS, SCENES, preset_file, scene_file, system_file
+from .scenarios import CONTROLLERS, preset_file, scene_file, system_file
+from .scenarios import PAPER_SCENES as SCENES
 
 QUICK = {"population": 5, "generations": 1, "stop_time": 5.0}
 """``--quick``: the smallest run of the whole chain (5 x 2 evaluations of 5 s per case)."""

@@ -175,6 +175,7 @@ def _core(glue: str) -> tuple[str, ...]:
 def c_twins() -> dict[str, CTwin]:
     """Every C twin of the project, by model identifier."""
     from auv_core.control.common import MEASURED, REFERENCE
+    from auv_core.control.registry import controllers
     from auv_core.names import AXES, COORDINATES
     from auv_core.params import STATE_NAMES
     from auv_core.reference import COEFFICIENTS
@@ -208,14 +209,16 @@ def c_twins() -> dict[str, CTwin]:
             _core("auv_plant_c/plant_fmu.c"),
             blocks=(_names("tau_{}", AXES), _names("tau_d_{}", AXES), STATE_NAMES, _names("tau_applied_{}", AXES)),
         ),
-        *(
+        *(  # every controller of the registry (auv_core/data/controllers.toml) with c_twin = true
             CTwin(
-                f"{kind}ControllerC",
-                f"{kind}Controller",
-                _core(f"controllers_c/{kind.lower()}_fmu.c") + ("controllers_c/controller_glue.h",),
-                blocks=(MEASURED, REFERENCE, _names("tau_{}", AXES), *([_names("{}_d", AXES)] if nu_d else [])),
+                f"{c.fmu}C",
+                c.fmu,
+                _core(f"controllers_c/{c.kind}_fmu.c") + ("controllers_c/controller_glue.h",),
+                blocks=(MEASURED, REFERENCE, _names("tau_{}", AXES),
+                        *([_names("{}_d", AXES)] if "u_d" in c.module.OUTPUT_DEPENDENCIES else [])),
             )
-            for kind, nu_d in (("Dlismc", True), ("Pid", False), ("Dlpid", True))
+            for c in controllers().values()
+            if c.c_twin
         ),
     )
     return {t.model_identifier: t for t in twins}

@@ -1,6 +1,6 @@
 """Controller parameter presets from ``auv_core/data/controllers.toml`` (docs/MODEL.md sections 7.1-7.3).
 
-Each controller kind (``dlismc``, ``pid``, ``dlpid``) has a ``defaults`` table of options shared by its
+Each controller kind of the registry (``dlismc``, ``pid``, ``dlpid``, ...) has a ``defaults`` table of options shared by its
 presets (filter time constants, limits, anti-windup, compensation) and one table per preset (``paper``,
 ``tuned``) with the gains, which may also override options. :func:`controller_preset` merges them with
 the vehicle model parameters the controller carries and returns the complete FMU parameter set,
@@ -13,13 +13,14 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..params import ParameterError, load_toml, vehicle_preset
-from . import dlismc, dlpid, pid
 from .common import ParameterSpec, validate_parameters
+from .registry import controllers
 
-CONTROLLERS = {"dlismc": dlismc, "pid": pid, "dlpid": dlpid}
-"""Controller kind -> its core module (with ``PARAMETERS`` and ``OUTPUT_DEPENDENCIES``)."""
+CONTROLLERS = {kind: entry.module for kind, entry in controllers().items()}
+"""Controller kind -> its core module (with ``PARAMETERS`` and ``OUTPUT_DEPENDENCIES``), from the registry
+(:mod:`auv_core.control.registry`)."""
 
-CLASSES = {"dlismc": dlismc.Dlismc, "pid": pid.Pid, "dlpid": dlpid.Dlpid}
+CLASSES = {kind: entry.core_class for kind, entry in controllers().items()}
 """Controller kind -> its core class."""
 
 DATA_FILE = "controllers.toml"

@@ -14,7 +14,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from auv_cosim.plots import STYLE, save_figure  # noqa: E402
-from auv_cosim.scenarios import CONTROLLERS, PRESETS, SCENES, paper_gains_note  # noqa: E402
+from auv_cosim.scenarios import PAPER_CONTROLLERS as CONTROLLERS  # noqa: E402
+from auv_cosim.scenarios import PAPER_SCENES as SCENES  # noqa: E402
+from auv_cosim.scenarios import PRESETS, paper_gains_note  # noqa: E402
 
 DATA_DIR = "reproduction"
 

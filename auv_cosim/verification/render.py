@@ -18,7 +18,7 @@ from typing import Any
 
 from auv_core.names import AXES
 from auv_cosim.metrics import ANGULAR_PER_METRE, Convergence
-from auv_cosim.scenarios import CONTROLLERS, PRESETS, SCENES
+from auv_cosim.scenarios import PAPER_CONTROLLERS as CONTROLLERS, PRESETS, PAPER_SCENES as SCENES
 
 TEMPLATE = Path(__file__).resolve().parent / "templates" / "REPRODUCTION.md"
 MULTIRATE_SMALL = 5.0
