@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 ## gains; figures and metrics in results/)
 run: $(STAMP)
 	$(BIN)/auv-cosim build
-	$(BIN)/auv-cosim compare --presets paper tuned auto --out results
+	$(BIN)/auv-cosim compare --presets paper tuned auto --out results --force
 
 ## os-deps: libtbb12, which Ecos's native library (ecospy, a test dependency) needs; with apt-get where it can
 os-deps:

@@ -234,15 +234,24 @@ def default_run_out(system: str | Path, parameter_sets, assignments) -> Path:
     return Path("results") / f"{stem}_{digest}"
 
 
-def _simulate(system, settings, overrides, parameter_sets, out, csv_process, progress, quiet, log_setup, heartbeat):
+def _simulate(system, settings, overrides, parameter_sets, out, csv_process, progress, quiet, log_setup, real_time,
+              heartbeat):  # fmt: skip
     """The child side of ``auv-cosim run`` (see orchestrator.supervision): the run, and what to print. The
-    child logs to the stderr it shares with its parent, at the parent's levels (``log_setup``)."""
+    child logs to the stderr it shares with its parent, at the parent's levels (``log_setup``). ``real_time``:
+    (factor, strict) to pace the run against the wall clock (orchestrator.realtime), or None."""
     from orchestrator.execution import Execution
     from orchestrator.observers import FmuMessages, ProgressBar, output_observers
 
     configure_logging(*log_setup)
     execution = Execution(system, settings, overrides, parameter_sets=parameter_sets)
-    execution.observers = [*output_observers(out, csv_process=csv_process), FmuMessages(), heartbeat]
+    outputs = output_observers(out, csv_process=csv_process)
+    pacer = None
+    if real_time is not None:  # before the run record (the last), which writes what the pacer measured
+        from orchestrator.realtime import RealTime
+
+        pacer = RealTime(*real_time, record=outputs[-1])
+        outputs.insert(len(outputs) - 1, pacer)
+    execution.observers = [*outputs, FmuMessages(), heartbeat]
     if progress:
         execution.observers.append(ProgressBar(execution.n_steps, label=execution.system.name, quiet=quiet))
     try:
@@ -255,6 +264,10 @@ def _simulate(system, settings, overrides, parameter_sets, out, csv_process, pro
         ended += f" by {who['component']} at t = {who['time']:g} s"
     line = (f"{ended}: {summary.steps} steps to t = {summary.time:g} s in {summary.wall_time:.2f} s "
             f"({summary.steps / max(summary.wall_time, 1e-9):.0f} steps/s); results in {out}")  # fmt: skip
+    paced = pacer.summary if pacer is not None else {}
+    if paced.get("achieved_factor"):
+        line += (f"; {paced['achieved_factor']:.3g} x real time (target {paced['factor']:g}, largest lag "
+                 f"{paced['largest_lag_s']:.3g} s)")  # fmt: skip
     return int(Exit.DONE), {"out": line}
 
 
@@ -301,7 +314,14 @@ def _run(args: argparse.Namespace, system: str | Path) -> int:
     )
     assignments = _assignments(args.set or [], component)
     sets = [str(p) for p in args.parameter_set or ()]
-    overrides = parameter_overrides(sets, assignments)
+    overrides = parameter_overrides(sets, assignments, source="--set")
+    real_time = None
+    if args.real_time is not None or args.real_time_strict:
+        from orchestrator.realtime import RealTime
+
+        factor = 1.0 if args.real_time is None else args.real_time
+        RealTime(factor)  # checks the factor before any output
+        real_time = (factor, args.real_time_strict)
     check = Execution(system, settings, overrides, parameter_sets=sets)  # the arguments, checked before any output
     out = Path(args.out) if args.out else default_run_out(args.system, sets, assignments)
     lock = prepare_folder(out, force=args.force)
@@ -313,7 +333,7 @@ def _run(args: argparse.Namespace, system: str | Path) -> int:
                 _simulate,
                 (system if component is not None else str(system), settings, overrides, sets, str(out),
                  not args.inline_csv, not args.no_progress and not args.quiet, args.quiet,
-                 (args.command, args.quiet, args.verbose)),
+                 (args.command, args.quiet, args.verbose), real_time),
                 out_dir=out,
                 record={"system": str(args.system), "parameter_sets": sets},
             )  # fmt: skip
@@ -345,8 +365,11 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    import time
+
     from .compare import compare
 
+    started = time.perf_counter()
     if not args.no_build:
         _build(quiet=args.verbose < 1)
     outcomes = compare(
@@ -360,6 +383,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         systems_dir=Path(args.systems) if args.systems else SYSTEMS_DIR,
         plots=not args.no_plots,
         log=None if args.quiet else print,
+        force=args.force,
     )
     if args.animate:
         from .animate import animate_runs
@@ -368,9 +392,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
         for o in outcomes:
             if o.status == "completed":
                 scenes.setdefault(Path(o.task.out_dir).parent, []).append(Path(o.task.out_dir))
-        for folder, runs in scenes.items():
+        for k, (folder, runs) in enumerate(scenes.items(), 1):
+            _say(args, f"animation [{k}/{len(scenes)}]: {folder} ({len(runs)} runs, {args.frames} frames)")
             for path in animate_runs(runs, folder / "animation", fps=args.fps, frames=args.frames):
                 _say(args, f"wrote {path}")
+    _say(args, f"compare done in {time.perf_counter() - started:.1f} s in all")
     return 0 if all(o.status == "completed" for o in outcomes) else 1
 
 
@@ -387,6 +413,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
     runs = [Path(r) for r in args.runs]
     out = Path(args.out) if args.out else (runs[0] if len(runs) == 1 else runs[0].parent) / "animation"
+    _say(args, f"animating {len(runs)} run(s), {args.frames} frames, into {out}.gif")
     for path in animate_runs(runs, out, fps=args.fps, frames=args.frames, mp4=not args.no_mp4):
         _say(args, f"wrote {path}")
     return 0
@@ -398,6 +425,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     paths = [Path(p) for p in args.paths] or [
         *sorted(FMU_BUILD_DIR.glob("*.fmu")),
         *sorted(SYSTEMS_DIR.glob("*.ssd")),
+        *sorted((SYSTEMS_DIR / "c").glob("*.ssd")),
     ]
     problems = validate_paths(paths, log=None if args.quiet else print)
     _say(args, f"{len(paths)} file(s) checked, {problems} with problems")
@@ -458,9 +486,10 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 ABOUT = {
     "build": (
-        "Build every FMU of the project into build/fmus: the Python FMUs with pythonfmu, the C disturbance "
-        "with gcc. The same sources give the same bytes, and an FMU whose sources have not changed is not "
-        "rebuilt; run, compare and sweep build what they need themselves.",
+        "Build every FMU of the project into build/fmus: the Python FMUs with pythonfmu, their C twins (plant, "
+        "disturbance, reference and the controllers that have one) with gcc. The same sources give the same "
+        "bytes, and an FMU whose sources have not changed is not rebuilt; run, compare and sweep build what "
+        "they need themselves.",
         ["auv-cosim build", "auv-cosim build --force -o /tmp/fmus"],
     ),
     "run": (
@@ -525,8 +554,9 @@ ABOUT = {
         "the parameter values under resources/, bound on each component where other SSP tools apply them "
         "(libcosim, Ecos; FMPy's simulate_ssp ignores them, see the README). `auv-cosim run NAME.ssp` runs "
         "the archive.",
-        ["auv-cosim export systems/dlismc.ssd -o dlismc.ssp",
-         "auv-cosim export systems/dlismc.ssd -p systems/parameters/dlismc_tuned.ssv --set-name tuned -o tuned.ssp"],
+        ["auv-cosim export systems/dlismc.ssd -o results/dlismc.ssp",
+         "auv-cosim export systems/dlismc.ssd -p systems/parameters/dlismc_tuned.ssv --set-name tuned "
+         "-o results/tuned.ssp"],
     ),
     "multirate": (
         "DLISMC (tuned gains, Scene 1) with the controller sampling slower than the plant integrates (the "
@@ -597,10 +627,44 @@ def cmd_multirate(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, with a suggestion for a mistyped option (``--stop-tme``: did you mean --stop-time?)."""
+
+    _argv: list[str] = []
+
+    def parse_args(self, args=None, namespace=None):  # the top-level parser's: the whole command line
+        self._argv = list(sys.argv[1:] if args is None else args)
+        return super().parse_args(args, namespace)
+
+    def _options(self) -> list[str]:
+        """The option strings of the command being parsed (this parser's when it is a subcommand's)."""
+        subparsers = [a for a in self._actions if isinstance(a, argparse._SubParsersAction)]
+        parser: argparse.ArgumentParser = self
+        for action in subparsers:
+            command = next((a for a in self._argv if a in action.choices), None)
+            if command is not None:
+                parser = action.choices[command]
+        return [o for a in parser._actions for o in a.option_strings if o.startswith("--")]
+
+    def error(self, message: str):
+        import difflib
+
+        if message.startswith("unrecognized arguments: "):
+            hints = []
+            for token in message.removeprefix("unrecognized arguments: ").split():
+                if token.startswith("--"):
+                    close = difflib.get_close_matches(token.split("=", 1)[0], self._options(), n=1)
+                    hints += [f"{token}: did you mean {close[0]}?"] if close else []
+            if hints:
+                message += " (" + "; ".join(hints) + ")"
+        super().error(message)
+
+
 def make_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="auv-cosim",
-        description="Co-simulation of a 6-DOF AUV with DLISMC, PID and DLPID (FMI 2.0).",
+        description="Co-simulation of a 6-DOF AUV with DLISMC, PID and DLPID: FMI 2.0 co-simulation FMUs\n"
+                    "(FMI 3.0 ones too) wired by SSP system files.",
         epilog="`auv-cosim COMMAND --help` describes each command, with examples.\n\n" + exit_codes_text(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -664,6 +728,14 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--strict", action="store_true",
                    help="refuse an input that is neither connected nor given a value (default: it keeps its start "
                         "value, with a warning)")  # fmt: skip
+    p.add_argument("--real-time", type=float, nargs="?", const=1.0, metavar="FACTOR",
+                   help="pace the run against the wall clock, FACTOR times real time (soft real time, for "
+                        "hardware in the loop and demonstrations; FACTOR defaults to 1); run.json records the "
+                        "achieved factor and the largest lag; a run that cannot keep up says so once and goes on "
+                        "(default: as fast as it can)")  # fmt: skip
+    p.add_argument("--real-time-strict", action="store_true",
+                   help="with --real-time: stop the run (as failed) when it falls more than 0.1 s behind the "
+                        "wall clock (default: go on)")  # fmt: skip
     p.add_argument("--inline-csv", action="store_true",
                    help="format results.csv in this process (default: a writer process on a spare core)")  # fmt: skip
     p.set_defaults(func=cmd_run)
@@ -698,6 +770,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--step", type=float, default=0.01, help="communication step [s] (default: %(default)g)")
     p.add_argument("--jobs", type=int, help="worker processes (default: one per core)")
     p.add_argument("--systems", help="folder of the system files (default: the project's systems/)")
+    p.add_argument("--force", action="store_true",
+                   help="replace a previous compare's output in --out: its metrics, compare.json, figures, "
+                        "animations and run folders' files, nothing else (default: refuse)")  # fmt: skip
     p.add_argument("--no-plots", action="store_true", help="no figures (default: the figure set of every scene)")
     p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first (default: build)")
     p.add_argument("--animate", action="store_true",
@@ -727,7 +802,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_animate)
 
     p = sub.add_parser("validate", help="check FMUs and system files")
-    p.add_argument("paths", nargs="*", help=".fmu and .ssd files (default: build/fmus/*.fmu and systems/*.ssd)")
+    p.add_argument("paths", nargs="*",
+                   help=".fmu and .ssd files (default: build/fmus/*.fmu, systems/*.ssd and systems/c/*.ssd)")
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("systems", help="write the paper's systems (.ssd) and parameter sets from the data files")

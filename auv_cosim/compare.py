@@ -32,7 +32,7 @@ from .metrics import (
     tracks,
 )
 from .project import SYSTEMS_DIR
-from .scenarios import CONTROLLERS, SCENES, Scenario, preset_file
+from .scenarios import CONTROLLERS, PRESETS, SCENES, Scenario, preset_file
 
 METRIC_COLUMNS = ("convergence_time", "iae", "rmse", "max_abs", "final_rms", "final_max", "effort",
                   "saturated_fraction", "chattering")  # fmt: skip
@@ -272,8 +272,9 @@ def summary_markdown(rows: Sequence[dict]) -> str:
     return text + markdown_table(summary_rows(rows), SUMMARY_COLUMNS)
 
 
-def figures(outcomes: Sequence[Outcome], out: Path) -> list[Path]:
-    """The figure set of every (preset, scene) from the saved results."""
+def figures(outcomes: Sequence[Outcome], out: Path, log=None) -> list[Path]:
+    """The figure set of every (preset, scene) from the saved results; ``log`` hears of each set as it starts
+    (a few seconds each)."""
     from orchestrator.results import read_results
 
     from .plots import scene_figures
@@ -290,9 +291,35 @@ def figures(outcomes: Sequence[Outcome], out: Path) -> list[Path]:
                     label = f"{label} ({t.gains} gains)"
                 groups.setdefault((t.preset, t.scene), {})[label] = results
     paths = []
-    for (preset, scene), runs in groups.items():
+    for k, ((preset, scene), runs) in enumerate(groups.items(), 1):
+        if log is not None:
+            log(f"figures [{k}/{len(groups)}]: {preset} gains, scene {scene} ({len(runs)} runs)")
         paths += scene_figures(runs, scene, out / preset / f"scene{scene}", title_suffix=f"{preset} gains")
     return paths
+
+
+COMPARE_FILES = ("metrics.csv", "metrics.md", "compare.json")
+"""What compare writes at the top of its folder."""
+SCENE_FILES = ("fig*.png", "animation.gif", "animation.mp4")
+"""What it writes beside the runs of a scene (the figure set, the animation of --animate)."""
+
+
+def previous_outputs(out: Path) -> list[Path]:
+    """Every file a previous compare wrote into ``out``: its metrics and compare.json, and under
+    ``<preset>/scene<k>/`` (for the presets of :data:`~auv_cosim.scenarios.PRESETS`) the figures, the animation
+    and each run folder's files (results.csv, run.json, fmu.log). Nothing else in ``out`` is a compare's."""
+    from orchestrator.outputs import RUN_FILES, previous_run_files
+
+    files = previous_run_files(out, COMPARE_FILES)
+    for preset in PRESETS:
+        folder = out / preset
+        if not folder.is_dir() or folder.is_symlink():
+            continue
+        for scene_dir in sorted(p for p in folder.glob("scene*") if p.is_dir() and not p.is_symlink()):
+            files += [p for pattern in SCENE_FILES for p in sorted(scene_dir.glob(pattern)) if not p.is_dir()]
+            for run_dir in sorted(p for p in scene_dir.iterdir() if p.is_dir() and not p.is_symlink()):
+                files += previous_run_files(run_dir, RUN_FILES)
+    return files
 
 
 def compare(
@@ -307,15 +334,28 @@ def compare(
     plots: bool = True,
     log=print,
     parameters: dict[str, Any] | None = None,
+    force: bool = False,
 ) -> list[Outcome]:
     """Run the matrix, then write metrics and figures; return the outcomes. ``parameters``:
     ``component.variable`` overrides applied to every run (after the scene's and the preset's sets). ``out`` is
-    locked while the matrix runs (a second compare into it is refused); on Ctrl-C the metrics and compare.json
-    of what finished are written, then :class:`MatrixInterrupted` propagates."""
-    from orchestrator.outputs import prepare_folder, write_atomic
+    locked while the matrix runs (a second compare into it is refused); a folder that holds a previous
+    compare's output (:func:`previous_outputs`) is refused unless ``force``, which removes those files and only
+    those, so that no stale figure or run sits beside the new ones. On Ctrl-C the metrics and compare.json of
+    what finished are written, then :class:`MatrixInterrupted` propagates."""
+    from orchestrator.outputs import OutputError, prepare_folder, remove_files, write_atomic
 
     out = Path(out)
-    lock = prepare_folder(out, force=True, files=("metrics.csv", "metrics.md", "compare.json"), what="compare")
+    lock = prepare_folder(out, force=False, files=(), what="compare")
+    try:
+        previous = previous_outputs(out)
+        if previous and not force:
+            names = ", ".join(sorted({p.name for p in previous})[:4])
+            raise OutputError(f"holds the output of a previous compare ({len(previous)} files: {names}, ...): --force "
+                              "to replace them (only what compare writes), or --out another folder", file=out)  # fmt: skip
+        remove_files(previous)
+    except BaseException:
+        lock.release()
+        raise
     try:
         t0 = time.perf_counter()
         tasks = make_tasks(out, scenes, controllers, presets, stop_time, step_size, systems_dir, parameters)
@@ -327,7 +367,8 @@ def compare(
         wall = time.perf_counter() - t0
         rows = metric_rows(outcomes)
         csv_path, md_path = write_metrics(rows, out)
-        figure_paths = figures(outcomes, out) if plots and interrupted is None else []
+        figure_paths = figures(outcomes, out, log) if plots and interrupted is None else []
+        drawing = time.perf_counter() - t0 - wall
         summary = {
             "wall_time_s": wall,
             "jobs": jobs or os.cpu_count(),
@@ -347,7 +388,7 @@ def compare(
     if log is not None:
         failed = [o for o in outcomes if o.status != "completed"]
         log(f"{len(outcomes)} runs in {wall:.1f} s ({len(failed)} not completed); metrics: {md_path}; "
-            f"{len(figure_paths)} figures under {out}")  # fmt: skip
+            f"{len(figure_paths)} figures in {drawing:.1f} s under {out}")  # fmt: skip
     return outcomes
 
 

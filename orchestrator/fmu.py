@@ -144,7 +144,10 @@ class FmuArchive:
         extraction cache when it is on (:mod:`orchestrator.fmu_cache`)."""
         self.path = Path(path)
         if not self.path.is_file():
-            raise FmuLoadError("FMU file not found", file=self.path, component=component)
+            # The project's own FMUs are built, not committed: on a fresh clone, say how to get them.
+            built = self.path.parent.name == "fmus" and self.path.parent.parent.name == "build"
+            how = " (build the project's FMUs first: `auv-cosim build`)" if built else ""
+            raise FmuLoadError(f"FMU file not found{how}", file=self.path, component=component)
         if not zipfile.is_zipfile(self.path):
             raise FmuLoadError("not a zip archive: not an FMU", file=self.path, component=component)
         self.sha256 = sha256_file(self.path)

@@ -446,14 +446,15 @@ def value_type(value: Any) -> tuple[str, str]:
 
 
 def parameter_overrides(
-    parameter_sets: Iterable[str | Path] = (), values: Mapping[str, Any] | None = None
+    parameter_sets: Iterable[str | Path] = (), values: Mapping[str, Any] | None = None, source: str = "parameters"
 ) -> dict[str, ParameterValue]:
-    """``component.variable`` values from SSV files (later ones win), then from a plain mapping."""
+    """``component.variable`` values from SSV files (later ones win), then from a plain mapping; ``source``
+    names where the mapping came from in error messages (the command line passes ``--set``)."""
     out: dict[str, ParameterValue] = {}
     for path in parameter_sets:
         out.update(read_ssv(path))
     for name, value in (values or {}).items():
-        out[name] = ParameterValue(name, value_type(value)[0], value, "<command line>", None)
+        out[name] = ParameterValue(name, value_type(value)[0], value, source, None)
     return out
 
 

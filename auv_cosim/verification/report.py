@@ -214,15 +214,15 @@ def run_from_args(args: argparse.Namespace, prog: str = "python -m auv_cosim.ver
         return 2
     monte_carlo_auto = None if args.no_monte_carlo else Path(args.monte_carlo_auto)
     tuning = Path(args.tuning)
-    for what, given, how in (("the Monte Carlo study with the auto presets", monte_carlo_auto,
+    for what, given, how in (("Monte Carlo study with the auto presets", monte_carlo_auto,
                               "`auv-cosim sweep studies/robustness.toml --preset auto`"),
-                             ("the tuning summary", tuning, "`auv-cosim tune studies/tune.toml`")):  # fmt: skip
+                             ("tuning summary", tuning, "`auv-cosim tune studies/tune.toml`")):  # fmt: skip
         if given is not None and not given.is_file():
             if args.docs:
                 print(f"{prog}: error: {given}: no {what}; run {how} first (the committed report is complete)",
                       file=sys.stderr)  # fmt: skip
                 return 2
-            print(f"{prog}: {given}: no {what} ({how}); the report goes without it", file=sys.stderr)
+            print(f"{prog}: warning: {given}: no {what} ({how}); the report goes without it", file=sys.stderr)
     monte_carlo_auto = monte_carlo_auto if monte_carlo_auto is not None and monte_carlo_auto.is_file() else None
     tuning = tuning if tuning.is_file() else None
     if not args.no_build:

@@ -98,7 +98,7 @@ def run_report_matrix(out: Path, stop_time: float, step_size: float, jobs: int |
     from orchestrator.results import read_results
 
     outcomes = compare(out, SCENES, tuple(CONTROLLERS), PRESETS, stop_time, step_size, jobs, log=log,
-                       parameters=ALIKE)  # fmt: skip
+                       parameters=ALIKE, force=True)  # fmt: skip
     metrics = claims_mod.read_metrics_csv(out / "metrics.csv")
     runs = []
     for outcome in outcomes:
