@@ -170,12 +170,20 @@ class Animation:
         self.fig.canvas.draw()
         return np.asarray(self.fig.canvas.buffer_rgba()).copy()
 
-    def save(self, out: Path, fps: float = 10.0, mp4: bool = True) -> list[Path]:
-        """``out``.gif, and ``out``.mp4 where ffmpeg is available; the paths written."""
+    def save(self, out: Path, fps: float = 10.0, mp4: bool = True, progress: bool = True) -> list[Path]:
+        """``out``.gif, and ``out``.mp4 where ffmpeg is available; the paths written. ``progress``: show the
+        frames drawn on stderr (:class:`~orchestrator.observers.ProgressBar`)."""
         out.parent.mkdir(parents=True, exist_ok=True)
         writers = [(out.with_suffix(".gif"), animation.PillowWriter(fps=fps))]
         if mp4 and animation.writers.is_available("ffmpeg"):
             writers.append((out.with_suffix(".mp4"), animation.FFMpegWriter(fps=fps)))
+        from orchestrator.observers import ProgressBar
+
+        # Drawing the frames takes seconds (10-20 s for 120): a bar on a terminal, a line every 5 s in a log.
+        total = len(self.times) * len(writers)
+        bar = ProgressBar(total, label=f"animation {out.name}", quiet=not progress)
+        bar.start([], {})
+        done = 0
         for path, writer in writers:
             # Into a private name with the same suffix (the writers choose the format by it), renamed over
             # the path at the end: a link planted at the path is replaced, never written through.
@@ -186,9 +194,12 @@ class Animation:
                     for frame in range(len(self.times)):
                         self.draw(frame)
                         writer.grab_frame()
+                        done += 1
+                        bar.sample(done, 0.0, ())
                 os.replace(tmp, path)
             finally:
                 tmp.unlink(missing_ok=True)
+        bar.finish({"steps": total})
         return [path for path, _ in writers]
 
     def close(self) -> None:
@@ -196,14 +207,15 @@ class Animation:
 
 
 def animate_runs(runs: Sequence[str | Path], out: str | Path, fps: float = 10.0, frames: int = 120,
-                 mp4: bool = True) -> list[Path]:  # fmt: skip
+                 mp4: bool = True, progress: bool = True) -> list[Path]:  # fmt: skip
     """Animate saved runs side by side into ``out``.gif (and ``out``.mp4 where ffmpeg exists); a ``.gif``
-    or ``.mp4`` suffix of ``out`` is dropped first. Returns the paths written."""
+    or ``.mp4`` suffix of ``out`` is dropped first; ``progress``: the frames drawn, on stderr. Returns the
+    paths written."""
     out = Path(out)
     if out.suffix.lower() in (".gif", ".mp4"):
         out = out.with_suffix("")
     movie = Animation([read_track(r) for r in runs], frames=frames)
     try:
-        return movie.save(out, fps=fps, mp4=mp4)
+        return movie.save(out, fps=fps, mp4=mp4, progress=progress)
     finally:
         movie.close()

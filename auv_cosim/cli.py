@@ -394,7 +394,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
                 scenes.setdefault(Path(o.task.out_dir).parent, []).append(Path(o.task.out_dir))
         for k, (folder, runs) in enumerate(scenes.items(), 1):
             _say(args, f"animation [{k}/{len(scenes)}]: {folder} ({len(runs)} runs, {args.frames} frames)")
-            for path in animate_runs(runs, folder / "animation", fps=args.fps, frames=args.frames):
+            for path in animate_runs(runs, folder / "animation", fps=args.fps, frames=args.frames,
+                                     progress=not args.quiet):  # fmt: skip
                 _say(args, f"wrote {path}")
     _say(args, f"compare done in {time.perf_counter() - started:.1f} s in all")
     return 0 if all(o.status == "completed" for o in outcomes) else 1
@@ -414,7 +415,8 @@ def cmd_animate(args: argparse.Namespace) -> int:
     runs = [Path(r) for r in args.runs]
     out = Path(args.out) if args.out else (runs[0] if len(runs) == 1 else runs[0].parent) / "animation"
     _say(args, f"animating {len(runs)} run(s), {args.frames} frames, into {out}.gif")
-    for path in animate_runs(runs, out, fps=args.fps, frames=args.frames, mp4=not args.no_mp4):
+    for path in animate_runs(runs, out, fps=args.fps, frames=args.frames, mp4=not args.no_mp4,
+                             progress=not args.quiet):  # fmt: skip
         _say(args, f"wrote {path}")
     return 0
 

@@ -34,3 +34,15 @@ def test_compare_refuses_a_previous_compares_folder_and_force_replaces_only_its_
     assert not stale.exists()
     assert all(path.read_text() == "the user's" for path in mine)
     assert (run_dir / "results.csv").is_file() and (out / "compare.json").is_file()
+
+
+def test_compare_says_when_it_draws_each_figure_set_and_how_long_the_whole_command_took(tmp_path, capsys):
+    lines = []
+    compare(tmp_path / "cmp", scenes=(1, 2), controllers=("pid",), stop_time=0.2, jobs=2, log=lines.append)
+    figures = [line for line in lines if line.startswith("figures [")]
+    assert figures == ["figures [1/2]: paper gains, scene 1 (1 runs)", "figures [2/2]: paper gains, scene 2 (1 runs)"]
+    assert lines[-1].startswith("2 runs in ") and " figures in " in lines[-1]
+
+    assert main(["compare", "-o", str(tmp_path / "cli"), "--scenes", "1", "--controllers", "pid", "--stop-time",
+                 "0.2", "--no-plots", "--no-build"]) == 0  # fmt: skip
+    assert capsys.readouterr().out.splitlines()[-1].startswith("compare done in ")
