@@ -350,8 +350,9 @@ def compare(
         previous = previous_outputs(out)
         if previous and not force:
             names = ", ".join(sorted({p.name for p in previous})[:4])
-            raise OutputError(f"holds the output of a previous compare ({len(previous)} files: {names}, ...): --force "
-                              "to replace them (only what compare writes), or --out another folder", file=out)  # fmt: skip
+            raise OutputError(f"holds the output of a previous compare ({len(previous)} files: {names}, ...): "
+                              "--force to replace them (only what compare writes), or --out another folder",
+                              file=out)  # fmt: skip
         remove_files(previous)
     except BaseException:
         lock.release()

@@ -1,8 +1,8 @@
 """Controller parameter presets from ``auv_core/data/controllers.toml`` (docs/MODEL.md sections 7.1-7.3).
 
-Each controller kind of the registry (``dlismc``, ``pid``, ``dlpid``, ...) has a ``defaults`` table of options shared by its
-presets (filter time constants, limits, anti-windup, compensation) and one table per preset (``paper``,
-``tuned``) with the gains, which may also override options. :func:`controller_preset` merges them with
+Each controller kind of the registry (``dlismc``, ``pid``, ``dlpid``, ...) has a ``defaults`` table of options
+shared by its presets (filter time constants, limits, anti-windup, compensation) and one table per preset
+(``paper``, ``tuned``) with the gains, which may also override options. :func:`controller_preset` merges them with
 the vehicle model parameters the controller carries and returns the complete FMU parameter set,
 validated. The FMUs' start values are the ``paper`` presets.
 """
