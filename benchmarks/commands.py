@@ -107,8 +107,9 @@ class LoadSampler(threading.Thread):
             self.samples.append(os.getloadavg()[0])
 
 
-def measure(command: Command, tmp: Path) -> dict:
-    """Run one command; its wall and CPU time, exit code and the load while it ran."""
+def measure(command: Command, tmp: Path, logs: Path | None = None) -> dict:
+    """Run one command; its wall and CPU time, exit code and the load while it ran (its output into
+    ``logs/<name>.log`` when given)."""
     if command.argv == ("make-test",):
         argv = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"]
     else:
@@ -123,12 +124,15 @@ def measure(command: Command, tmp: Path) -> dict:
     sampler.join()
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    if logs is not None:
+        logs.mkdir(parents=True, exist_ok=True)
+        (logs / f"{command.name}.log").write_text(proc.stdout + proc.stderr)
     return {"command": command.shown, "what": command.what, "exit": proc.returncode, "wall_s": wall, "cpu_s": cpu,
             "load_mean": statistics.fmean(sampler.samples), "load_max": max(sampler.samples),
             "tail": (proc.stdout + proc.stderr).strip().splitlines()[-1:] or [""]}  # fmt: skip
 
 
-def run_all(names: list[str] | None, busy: int) -> dict[str, dict]:
+def run_all(names: list[str] | None, busy: int, logs: Path | None = None) -> dict[str, dict]:
     chosen = [c for c in COMMANDS if (c.name in names if names else not c.long)]
     spinners = [multiprocessing.Process(target=_spin, daemon=True) for _ in range(busy)]
     for s in spinners:
@@ -142,7 +146,7 @@ def run_all(names: list[str] | None, busy: int) -> dict[str, dict]:
             if names and "sweep-plot" in names and "sweep" not in names:
                 chosen.insert(0, next(c for c in COMMANDS if c.name == "sweep"))
             for command in chosen:
-                result = measure(command, Path(tmp))
+                result = measure(command, Path(tmp), logs)
                 out[command.name] = {**result, "busy": busy}
                 print(f"{command.name:14s} exit {result['exit']}  wall {result['wall_s']:7.1f} s  cpu "
                       f"{result['cpu_s']:7.1f} s  load {result['load_mean']:.1f} (max {result['load_max']:.1f})"
@@ -178,6 +182,17 @@ def table(data: dict, labels: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
+README_LABELS = "readme"
+"""The key of commands.json that lists the measurements the README's table shows."""
+
+
+def with_table(readme: str, text: str) -> str:
+    """``readme`` with ``text`` between its markers."""
+    before, rest = readme.split(BEGIN + "\n", 1)
+    _, after = rest.split(END, 1)
+    return before + BEGIN + "\n" + text + END + after
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--label", default="idle", help="the measurement's name in the file (default: idle)")
@@ -185,6 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="+", metavar="NAME", choices=[c.name for c in COMMANDS],
                         help="these commands only (the long ones, report, sweep-full and test, run only when named)")
     parser.add_argument("--file", type=Path, default=DEFAULT_FILE, help=f"the measurements (default: {DEFAULT_FILE})")
+    parser.add_argument("--logs", type=Path, metavar="DIR", help="keep each command's output as DIR/<name>.log")
     parser.add_argument("--table", nargs="+", metavar="LABEL", help="print the table of these labels, run nothing")
     parser.add_argument("--write-readme", action="store_true", help="with --table: put it into README.md")
     args = parser.parse_args(argv)
@@ -193,14 +209,15 @@ def main(argv: list[str] | None = None) -> int:
         text = table(data, args.table)
         print(text, end="")
         if args.write_readme:
+            data[README_LABELS] = args.table  # which measurements the README shows (a test checks it is current)
+            args.file.write_text(json.dumps(data, indent=2) + "\n")
             readme = ROOT / "README.md"
-            before, rest = readme.read_text().split(BEGIN + "\n", 1)
-            _, after = rest.split(END, 1)
-            readme.write_text(before + BEGIN + "\n" + text + END + after)
+            readme.write_text(with_table(readme.read_text(), text))
         return 0
     print(f"{len(os.sched_getaffinity(0))} cores, load {os.getloadavg()[0]:.1f} at the start; {args.busy} busy "
           "processes", flush=True)  # fmt: skip
-    results = run_all(args.only, args.busy)
+    results = run_all(args.only, args.busy, args.logs)
+    data = json.loads(args.file.read_text()) if args.file.is_file() else {}  # another measurement may have ended
     data.setdefault(args.label, {}).update(results)
     args.file.parent.mkdir(parents=True, exist_ok=True)
     tmp = args.file.with_suffix(".tmp")

@@ -140,3 +140,21 @@ def test_a_broken_link_a_missing_anchor_and_a_missing_section_are_caught(tmp_pat
     assert [m.group(1) for m in SECTION.finditer("see docs/MODEL.md sections 7.1-7.3 and MODEL.md 8.10")] == [
         "7.1-7.3", "8.10"]  # fmt: skip
     assert slug("7.3 DLPID (dual loop, Table 2)") == "73-dlpid-dual-loop-table-2"
+
+
+def test_the_readmes_table_of_command_times_is_the_rendering_of_the_measurements():
+    """README's times come from benchmarks/commands.py (issue 26): the table is what its measurements render to."""
+    import importlib.util
+    import json
+    import sys
+
+    spec = importlib.util.spec_from_file_location("commands_benchmark", ROOT / "benchmarks" / "commands.py")
+    commands = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = commands  # its dataclasses look their module up there
+    spec.loader.exec_module(commands)
+    data = json.loads((ROOT / "benchmarks" / "commands.json").read_text())
+    readme = (ROOT / "README.md").read_text()
+    labels = data[commands.README_LABELS]
+    assert readme == commands.with_table(readme, commands.table(data, labels)), "run benchmarks/commands.py --table"
+    shown = {c.name for c in commands.COMMANDS if any(c.name in data[label] for label in labels)}
+    assert {"build", "run", "compare", "plot", "animate", "sweep", "tune"} <= shown
