@@ -27,7 +27,7 @@ import numpy as np
 from auv_cosim.compare import compare
 from auv_cosim.metrics import convergence_grid, tracking_errors
 from auv_cosim.project import PROJECT_ROOT
-from auv_cosim.scenarios import CONTROLLERS, PRESETS, SCENES
+from auv_cosim.scenarios import PAPER_CONTROLLERS as CONTROLLERS, PRESETS, PAPER_SCENES as SCENES
 
 from . import ablation as ablation_mod
 from . import agreement as agree
@@ -98,7 +98,7 @@ def run_report_matrix(out: Path, stop_time: float, step_size: float, jobs: int |
     from orchestrator import read_results
 
     outcomes = compare(out, SCENES, tuple(CONTROLLERS), PRESETS, stop_time, step_size, jobs, log=log,
-                       parameters=ALIKE)  # fmt: skip
+                       parameters=ALIKE, force=True)  # fmt: skip
     metrics = claims_mod.read_metrics_csv(out / "metrics.csv")
     runs = []
     for outcome in outcomes:
