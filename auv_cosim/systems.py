@@ -12,6 +12,7 @@ as other SSP tools (libcosim, pyssp-standard) need it.
 all in C, ``<controller>_c_plant.ssd`` a C plant under the Python controller and ``<controller>_c_controller.ssd``
 the C controller on the Python plant, with a copy of the parameter sets in ``systems/c/parameters/`` so that
 the folder works wherever ``systems/`` does (``compare --systems systems/c``, the presets' naming convention).
+``systems/c3/`` holds the all-C closed loops on the FMI 3.0 twins (``AuvPlantC3.fmu``, ...) the same way.
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ C_SYSTEMS = "c"
 """The folder of ``systems/`` with the closed loops on the C twins."""
 MIXED_C_SYSTEMS = {"c_plant": ("plant",), "c_controller": ("controller",)}
 """The mixed closed loops of systems/c/: file suffix -> the components that are C twins."""
+C3_SYSTEMS = "c3"
+"""The folder of ``systems/`` with the closed loops on the FMI 3.0 C twins (identifier + ``C3``)."""
 
 
 def paper_connections() -> list[tuple[str, str, str, str]]:
@@ -58,11 +61,13 @@ def component_connectors(path: Path, components: dict[str, str]) -> dict[str, li
 
 
 def write_paper_system(
-    path: Path, controller: str, fmu_dir: str = FMU_DIR, in_c: tuple[str, ...] = (), name: str | None = None
+    path: Path, controller: str, fmu_dir: str = FMU_DIR, in_c: tuple[str, ...] = (), name: str | None = None,
+    c_suffix: str = "C",
 ) -> None:
-    """The closed loop of Figure 6 with ``controller``; the components named in ``in_c`` are C twins."""
+    """The closed loop of Figure 6 with ``controller``; the components named in ``in_c`` are C twins (their
+    identifier + ``c_suffix``: ``C`` for FMI 2.0, ``C3`` for FMI 3.0)."""
     identifiers = {**COMPONENT_FMUS, "controller": CONTROLLER_FMUS[controller].removesuffix(".fmu")}
-    components = {comp: f"{fmu_dir}/{fmu}{'C' if comp in in_c else ''}.fmu" for comp, fmu in identifiers.items()}
+    components = {comp: f"{fmu_dir}/{fmu}{c_suffix if comp in in_c else ''}.fmu" for comp, fmu in identifiers.items()}
     write_ssd(
         path,
         name or f"auv_{controller}",
@@ -105,7 +110,8 @@ def write_all_parameter_sets(systems_dir: Path) -> list[Path]:
     """The parameter sets beside both kinds of system: ``parameters/`` and ``c/parameters/`` of ``systems_dir``
     (what :func:`write_all` writes of them)."""
     python = write_parameter_sets(systems_dir / "parameters")
-    return python + write_parameter_sets(systems_dir / C_SYSTEMS / "parameters")
+    c = write_parameter_sets(systems_dir / C_SYSTEMS / "parameters")
+    return python + c + write_parameter_sets(systems_dir / C3_SYSTEMS / "parameters")
 
 
 def fmu_dir_for(folder: Path) -> str:
@@ -137,6 +143,19 @@ def write_c_systems(directory: Path, fmu_dir: str | None = None) -> list[Path]:
     return paths + write_parameter_sets(directory / "parameters")
 
 
+def write_c3_systems(directory: Path, fmu_dir: str | None = None) -> list[Path]:
+    """``systems/c3/``: every closed loop all in C on the FMI 3.0 twins, and the parameter sets beside them."""
+    directory.mkdir(parents=True, exist_ok=True)
+    fmu_dir = fmu_dir or fmu_dir_for(directory)
+    paths = []
+    for controller in CONTROLLER_FMUS:
+        path = directory / f"{controller}.ssd"
+        write_paper_system(path, controller, fmu_dir, tuple(COMPONENT_FMUS) + ("controller",),
+                           f"auv_{controller}_c3", c_suffix="C3")  # fmt: skip
+        paths.append(path)
+    return paths + write_parameter_sets(directory / "parameters")
+
+
 def write_all(systems_dir: Path) -> list[Path]:
     """The three systems and their parameter sets into ``systems_dir``; each names the FMUs by
     :func:`fmu_dir_for`, so it runs from wherever it is written."""
@@ -146,4 +165,5 @@ def write_all(systems_dir: Path) -> list[Path]:
         path = systems_dir / f"{controller}.ssd"
         write_paper_system(path, controller, fmu_dir_for(systems_dir))
         paths.append(path)
-    return paths + write_parameter_sets(systems_dir / "parameters") + write_c_systems(systems_dir / C_SYSTEMS)
+    paths += write_parameter_sets(systems_dir / "parameters") + write_c_systems(systems_dir / C_SYSTEMS)
+    return paths + write_c3_systems(systems_dir / C3_SYSTEMS)

@@ -21,6 +21,7 @@ builder, the FMI headers, the compiler's identity and flags). That digest is sto
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 import json
 import shutil
@@ -50,11 +51,17 @@ from .build import (
 )
 
 HERE = Path(__file__).resolve().parent
-LAYER = ("c_fmu/fmi2_layer.c", "c_fmu/fmi2_layer.h", "c_core/params.c", "c_core/params.h", "c_core/internal.h")
-"""The generic FMI 2.0 layer every C twin is compiled with (paths relative to ``fmus/``), with the C cores'
-messages it spells numbers with (``auv_format_repr``, Python's repr)."""
+ENGINE = ("c_fmu/fmu_layer.c", "c_fmu/fmu_layer.h", "c_core/params.c", "c_core/params.h", "c_core/internal.h")
+"""The generic co-simulation engine every C twin is compiled with (paths relative to ``fmus/``), with the C
+cores' messages it spells numbers with (``auv_format_repr``, Python's repr)."""
+API = {"2.0": "c_fmu/fmi2_layer.c", "3.0": "c_fmu/fmi3_layer.c"}
+"""The FMI API over the engine, by FMI version: a twin is compiled with one."""
+FMI_VERSIONS = tuple(API)
 TABLE_HEADER, TABLE_SOURCE = "fmu_table.h", "fmu_table.c"
+BUILD_DESCRIPTION = "buildDescription.xml"
 PLATFORM = "linux64"
+PLATFORMS = {"2.0": {"linux64": "linux64", "win64": "win64"}, "3.0": {"linux64": "x86_64-linux", "win64": "x86_64-windows"}}
+"""The binaries/ folder of each target (named as in FMI 2.0) in each FMI version (FMI 3.0 section 2.5.1.1)."""
 
 # -ffp-contract=off: no fused multiply-add, so every operation rounds as in the Python model.
 # -fvisibility=hidden: only the fmi2* functions (declared FMI2_Export by the headers) are exported.
@@ -116,15 +123,21 @@ class CTwin:
     blocks: tuple[tuple[str, ...], ...] = ()
     clock: tuple[str, str] = ("1e-12", "1.0")
     data: Callable[[], tuple[str, str]] | None = field(default=None, compare=False)
+    fmi_version: str = "2.0"
 
     @property
     def filename(self) -> str:
         return f"{self.model_identifier}.fmu"
 
     @property
+    def layer(self) -> tuple[str, ...]:
+        """The engine and the FMI API of this twin's version (paths relative to ``fmus/``)."""
+        return (*ENGINE, API[self.fmi_version])
+
+    @property
     def c_files(self) -> list[str]:
         """The translation units, in compile order: the layer, the table, the block's sources."""
-        return [*(s for s in (*LAYER, TABLE_SOURCE, *self.sources) if s.endswith(".c"))]
+        return [*(s for s in (*self.layer, TABLE_SOURCE, *self.sources) if s.endswith(".c"))]
 
 
 # ---------------------------------------------------------------------------------------- the twins
@@ -166,14 +179,22 @@ def _core(glue: str) -> tuple[str, ...]:
     """A block's glue over the C cores: the glue, the parameter helper and every file of fmus/c_core/ (those
     the layer brings are not listed twice)."""
     core = sorted(p.relative_to(HERE).as_posix() for p in (HERE / "c_core").glob("*.[ch]"))
-    core = [c for c in core if c not in LAYER]
+    core = [c for c in core if c not in ENGINE]
     if not any(c.endswith(".c") for c in core):
         raise BuildError(f"the C cores are missing: no .c file in {HERE / 'c_core'}")
     return (glue, "c_fmu/core_glue.c", "c_fmu/core_glue.h", *core)
 
 
-def c_twins() -> dict[str, CTwin]:
-    """Every C twin of the project, by model identifier."""
+FMI3_SUFFIX = "3"
+"""An FMI 3.0 twin's model identifier is its FMI 2.0 twin's with this suffix (AuvPlantC3): both can sit in one
+folder, one system file and one process."""
+
+
+def c_twins(fmi_version: str | None = None) -> dict[str, CTwin]:
+    """Every C twin of the project, by model identifier: the FMI 2.0 and the FMI 3.0 twin of each block (the
+    same sources, interface and numbers), or those of one ``fmi_version``."""
+    if fmi_version is not None and fmi_version not in API:
+        raise BuildError(f"no FMI version {fmi_version!r} for the C twins (have {', '.join(API)})")
     from auv_core.control.common import MEASURED, REFERENCE
     from auv_core.names import AXES, COORDINATES
     from auv_core.params import STATE_NAMES
@@ -218,7 +239,9 @@ def c_twins() -> dict[str, CTwin]:
             for kind, nu_d in (("Dlismc", True), ("Pid", False), ("Dlpid", True))
         ),
     )
-    return {t.model_identifier: t for t in twins}
+    twins += tuple(dataclasses.replace(t, model_identifier=t.model_identifier + FMI3_SUFFIX, fmi_version="3.0")
+                   for t in twins)  # fmt: skip
+    return {t.model_identifier: t for t in twins if fmi_version in (None, t.fmi_version)}
 
 
 # ------------------------------------------------------------------------ the Python twin's interface
@@ -339,7 +362,7 @@ def generated_table(twin: CTwin, variables: list[Variable], has_feedthrough: boo
         f"/* {origin} */",
         "#include <math.h>",
         "",
-        '#include "fmi2_layer.h"',
+        '#include "fmu_layer.h"',
         "",
         "const FmuVariable fmu_variables[FMU_N_VARIABLES] = {",
         *(
@@ -349,11 +372,11 @@ def generated_table(twin: CTwin, variables: list[Variable], has_feedthrough: boo
         ),
         "};",
         "",
-        "const fmi2Real fmu_real_start[FMU_N_VARIABLES] = {",
+        "const double fmu_real_start[FMU_N_VARIABLES] = {",
         *(f"    {_start_real(v)}, /* {v.name} */" for v in variables),
         "};",
         "",
-        "const fmi2Integer fmu_integer_start[FMU_N_VARIABLES] = {",
+        "const int32_t fmu_integer_start[FMU_N_VARIABLES] = {",
         *(f"    {_start_integer(v)}, /* {v.name} */" for v in variables),
         "};",
         "",
@@ -371,6 +394,8 @@ def generated_table(twin: CTwin, variables: list[Variable], has_feedthrough: boo
 # ------------------------------------------------------------------------------- modelDescription
 def model_description(twin: CTwin, python_root: Element, guid: str) -> bytes:
     """The C twin's ``modelDescription.xml``: the Python twin's interface, this FMU's capabilities."""
+    if twin.fmi_version == "3.0":
+        return fmi3_model_description(twin, python_root, guid)
     root = Element("fmiModelDescription", dict(python_root.attrib))
     root.attrib.pop("generationDateAndTime", None)
     root.set("modelName", twin.model_identifier)
@@ -407,17 +432,131 @@ def model_description(twin: CTwin, python_root: Element, guid: str) -> bytes:
     return ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
+FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
+"""The FMI 3.0 element that carries each FMI 2.0 type of the Python twin."""
+FMI3_TYPE_ATTRIBUTES = ("declaredType", "quantity", "unit", "displayUnit", "relativeQuantity", "min", "max", "nominal",
+                        "unbounded", "start", "reinit")  # fmt: skip
+
+
+def _xml_bool(value: bool) -> str:
+    return "true" if value else "false"
+
+
+def fmi3_model_description(twin: CTwin, python_root: Element, guid: str) -> bytes:
+    """The FMI 3.0 twin's ``modelDescription.xml``, translated element for element from the Python twin's FMI
+    2.0 one: the same variables (value references, causalities, variabilities, ``initial``, start values,
+    descriptions, units, min/max), Float64 for Real and Int32 for Integer, the same units, default experiment
+    and ModelStructure (FMI 2.0's 1-based indices become value references), and the independent variable
+    ``time`` FMI 3.0 requires, after them."""
+    where = f"{twin.python_twin}.fmu (Python twin of {twin.model_identifier})"
+    attributes = {k: v for k, v in python_root.attrib.items()
+                  if k not in ("fmiVersion", "guid", "generationDateAndTime", "numberOfEventIndicators")}  # fmt: skip
+    root = Element("fmiModelDescription", {"fmiVersion": "3.0", **attributes})
+    root.set("modelName", twin.model_identifier)
+    root.set("instantiationToken", guid)
+    root.set("generationTool", "auv-cosim fmus/build_c.py")
+    root.set("description", f"{python_root.get('description', twin.python_twin)} (in C, FMI 3.0)")
+    SubElement(
+        root,
+        "CoSimulation",
+        modelIdentifier=twin.model_identifier,
+        needsExecutionTool="false",
+        canBeInstantiatedOnlyOncePerProcess="false",
+        canGetAndSetFMUState="true",
+        canSerializeFMUState="true",
+        providesDirectionalDerivatives="false",
+        providesAdjointDerivatives="false",
+        providesPerElementDependencies="false",
+        canHandleVariableCommunicationStepSize="true",
+        maxOutputDerivativeOrder="0",
+        providesIntermediateUpdate="false",
+        mightReturnEarlyFromDoStep="false",
+        canReturnEarlyAfterIntermediateUpdate="false",
+        hasEventMode="false",
+        providesEvaluateDiscreteStates="false",
+    )
+    units = python_root.find("UnitDefinitions")
+    if units is not None:  # Unit, BaseUnit and DisplayUnit read the same in FMI 3.0
+        root.append(copy.deepcopy(units))
+    types = python_root.find("TypeDefinitions")
+    if types is not None and len(types):
+        out = SubElement(root, "TypeDefinitions")
+        for simple in types:
+            typed = [c for c in simple if c.tag in FMI3_TYPES]
+            if not typed:
+                raise BuildError(f"{where}: type {simple.get('name')!r} has no Real/Integer/Boolean/String element")
+            SubElement(out, f"{FMI3_TYPES[typed[0].tag]}Type", {**simple.attrib, **typed[0].attrib})
+    categories = SubElement(root, "LogCategories")
+    for name, description in LOG_CATEGORIES:
+        SubElement(categories, "Category", name=name, description=description)
+    experiment = python_root.find("DefaultExperiment")
+    if experiment is not None:
+        root.append(copy.deepcopy(experiment))
+    variables = SubElement(root, "ModelVariables")
+    vr_of_index = {}
+    for index, sv in enumerate(python_root.iter("ScalarVariable"), start=1):
+        vr_of_index[str(index)] = sv.get("valueReference")
+        typed = next(c for c in sv if c.tag in FMI3_TYPES)
+        element = SubElement(variables, FMI3_TYPES[typed.tag])
+        for key in ("name", "valueReference", "description", "causality", "variability", "initial"):
+            if sv.get(key) is not None:
+                element.set(key, sv.get(key))
+        for key in FMI3_TYPE_ATTRIBUTES:
+            if typed.get(key) is not None and not (typed.tag == "String" and key == "start"):
+                element.set(key, typed.get(key))
+        if typed.get("derivative") is not None:
+            raise BuildError(f"{where}: variable {sv.get('name')!r} is a derivative: the C twins have no states")
+        if typed.tag == "String" and typed.get("start") is not None:
+            SubElement(element, "Start", value=typed.get("start"))
+    # FMI 3.0 requires exactly one independent variable; it takes the first free value reference (the table's
+    # FMU_N_VARIABLES), which fmi3GetFloat64 answers with the FMU's time.
+    time = SubElement(variables, "Float64", name="time", valueReference=str(len(vr_of_index)),
+                      causality="independent", variability="continuous", description="simulation time [s]")  # fmt: skip
+    if units is not None and any(u.get("name") == "s" for u in units):
+        time.set("unit", "s")
+
+    def refs(indices: str | None) -> str | None:
+        return None if indices is None else " ".join(vr_of_index[i] for i in indices.split())
+
+    structure = SubElement(root, "ModelStructure")
+    for group, tag in (("Outputs", "Output"), ("Derivatives", "ContinuousStateDerivative"),
+                       ("InitialUnknowns", "InitialUnknown")):  # fmt: skip
+        for unknown in python_root.iterfind(f"ModelStructure/{group}/Unknown"):
+            element = SubElement(structure, tag, valueReference=vr_of_index[unknown.get("index")])
+            if unknown.get("dependencies") is not None:
+                element.set("dependencies", refs(unknown.get("dependencies")))
+            if unknown.get("dependenciesKind") is not None:
+                element.set("dependenciesKind", unknown.get("dependenciesKind"))
+    ElementTree.indent(root, space="  ")
+    return ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
+def build_description(twin: CTwin) -> bytes:
+    """``sources/buildDescription.xml`` (FMI 3.0 section 2.5.1.3): one C99 source file set, the flat
+    ``sources/`` folder as include directory, libm; the FMI 3.0 headers are the importer's."""
+    root = Element("fmiBuildDescription", fmiVersion="3.0")
+    config = SubElement(root, "BuildConfiguration", modelIdentifier=twin.model_identifier,
+                        description="Portable C99 with libc and libm only (fmus/build_c.py; docs/C_FMU.md)")  # fmt: skip
+    files = SubElement(config, "SourceFileSet", language="C99")
+    for name in twin.c_files:
+        SubElement(files, "SourceFile", name=Path(name).name)
+    SubElement(files, "IncludeDirectory", name=".")
+    SubElement(config, "Library", name="m", description="the C math library (sin, cos, exp, sqrt, ...)")
+    ElementTree.indent(root, space="  ")
+    return ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
 # ------------------------------------------------------------------------------------- compiling
 def fmi_headers_dir() -> Path:
     """The FMI 2.0 headers shipped with the installed fmpy (``fmpy/c-code``)."""
     import fmpy
 
     headers = Path(fmpy.__file__).resolve().parent / "c-code"
-    missing = [
-        h for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h") if not (headers / h).is_file()
-    ]
+    names = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "fmi3Functions.h",
+             "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")  # fmt: skip
+    missing = [h for h in names if not (headers / h).is_file()]
     if missing:
-        raise BuildError(f"the installed fmpy {fmpy.__version__} has no FMI 2.0 headers {missing} in {headers}")
+        raise BuildError(f"the installed fmpy {fmpy.__version__} has no FMI headers {missing} in {headers}")
     return headers
 
 
@@ -452,7 +591,7 @@ def compiler_identity(compiler: str = "gcc", what: str = "the C twins (fmus/*_c/
 def source_files(twin: CTwin) -> dict[str, bytes]:
     """The hand-written C files of a twin (layer and block), by their flat name in ``sources/``."""
     out: dict[str, bytes] = {}
-    for rel in (*LAYER, *twin.sources):
+    for rel in (*twin.layer, *twin.sources):
         path = HERE / rel
         if not path.is_file():
             raise BuildError(f"{twin.model_identifier}: source file {path} is missing")
@@ -469,7 +608,7 @@ def source_digest(twin: CTwin, files: dict[str, bytes], table: tuple[str, str], 
     h.update(f"{twin.model_identifier} {PLATFORM}\n{compiler_id}\n{json.dumps([*CFLAGS, *LDLIBS])}\n".encode())
     for name, content in sorted(files.items()):
         h.update(name.encode() + b"\0" + hashlib.sha256(content).digest())
-    for path in (Path(__file__).resolve(), HERE / "build.py", *sorted(headers.glob("fmi2*.h"))):
+    for path in (Path(__file__).resolve(), HERE / "build.py", *sorted(headers.glob(f"fmi{twin.fmi_version[0]}*.h"))):
         h.update(path.name.encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
     for part in (*table, xml.decode()):
         h.update(hashlib.sha256(part.encode()).digest())
@@ -548,8 +687,9 @@ def build_c_fmu(
     }
     entries = {
         "modelDescription.xml": model_description(twin, python_root, guid),
-        f"binaries/{PLATFORM}/{twin.model_identifier}.so": library,
+        f"binaries/{PLATFORMS[twin.fmi_version][PLATFORM]}/{twin.model_identifier}.so": library,
         **{f"sources/{name}": content for name, content in sources.items()},
+        **({f"sources/{BUILD_DESCRIPTION}": build_description(twin)} if twin.fmi_version == "3.0" else {}),
         BUILD_INFO: (json.dumps(info, indent=2, sort_keys=True) + "\n").encode(),
     }
     dest_dir.mkdir(parents=True, exist_ok=True)

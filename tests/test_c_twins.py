@@ -40,7 +40,7 @@ from orchestrator.execution import simulate
 ROOT = Path(__file__).resolve().parents[1]
 SYSTEMS = ROOT / "systems"
 C_DIR = SYSTEMS / C_SYSTEMS
-TWINS = c_twins()
+TWINS = c_twins("2.0")
 H = 0.01
 STOP = 100.0
 FMI2_ERROR = 3

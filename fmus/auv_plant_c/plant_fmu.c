@@ -1,9 +1,9 @@
 /*
  * AuvPlantC.fmu: the 6-DOF AUV (paper Eqs. 1-10, docs/MODEL.md sections 1-3), the C core of
- * fmus/c_core/plant.h on the generic FMI 2.0 layer (fmus/c_fmu/fmi2_layer.c); the C twin of the pythonfmu
+ * fmus/c_core/plant.h on the generic FMI layer (fmus/c_fmu/fmu_layer.c); the C twin of the pythonfmu
  * AuvPlant.fmu (fmus/auv_plant/auv_plant_fmu.py), which it follows call for call.
  *
- * Fixed-step RK4 inside fmi2DoStep with `substeps` internal steps; the commanded thrust clipped to
+ * Fixed-step RK4 inside each DoStep with `substeps` internal steps; the commanded thrust clipped to
  * +-tau_max and held with the disturbance over the step. No output depends on an input at the same
  * instant: tau_applied_* and reaction_torque report what was applied over the step that ended at the
  * current communication point (zero before the first step). The builder checks the layout used here:
@@ -14,7 +14,7 @@
 #include <string.h>
 
 #include "core_glue.h"
-#include "fmi2_layer.h"
+#include "fmu_layer.h"
 #include "plant.h"
 
 const size_t model_state_size = sizeof(AuvPlantState);

@@ -9,7 +9,7 @@
 
 #include <stddef.h>
 
-#include "fmi2_layer.h"
+#include "fmu_layer.h"
 #include "params.h"
 
 /*

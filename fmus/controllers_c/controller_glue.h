@@ -1,11 +1,11 @@
 /*
  * The glue of the three controller C twins (DlismcControllerC, PidControllerC, DlpidControllerC): a
- * sampled-data controller core of fmus/c_core/ on the generic FMI 2.0 layer, as the Python twins'
+ * sampled-data controller core of fmus/c_core/ on the generic FMI layer, as the Python twins'
  * fmus/auvfmu.py ControllerSlave does it over auv_core.control.
  *
  * The controller samples at the communication points: its outputs at t_n follow from the inputs set at
- * t_n and the state committed by the previous fmi2DoStep (direct feedthrough, FMU_FEEDTHROUGH), and are
- * held over [t_n, t_n + h); fmi2DoStep commits the core's state from the sample at t_n, computing the
+ * t_n and the state committed by the previous DoStep (direct feedthrough, FMU_FEEDTHROUGH), and are
+ * held over [t_n, t_n + h); DoStep commits the core's state from the sample at t_n, computing the
  * sample first when none is pending (e.g. right after an FMU state was restored).
  *
  * A controller's file defines the names below and includes this one (the cores share one API, so the
@@ -21,7 +21,7 @@
 #include <string.h>
 
 #include "core_glue.h"
-#include "fmi2_layer.h"
+#include "fmu_layer.h"
 
 const size_t model_state_size = sizeof(CONTROLLER_STATE);
 

@@ -1,6 +1,6 @@
 /*
  * DisturbanceC.fmu: the ocean disturbance tau_d(t) (paper Section 4.1, docs/MODEL.md section 4), the
- * block's model on the generic FMI 2.0 layer (fmus/c_fmu/fmi2_layer.c); a drop-in replacement for the
+ * block's model on the generic FMI layer (fmus/c_fmu/fmu_layer.c); a drop-in replacement for the
  * pythonfmu Disturbance.fmu.
  *
  * Per axis j in (u, v, w, p, q, r):
@@ -24,7 +24,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#include "fmi2_layer.h"
+#include "fmu_layer.h"
 
 #define TWO_PI (2.0 * 3.141592653589793) /* 2.0 * math.pi, exactly as in Python */
 #define N_AXES 6

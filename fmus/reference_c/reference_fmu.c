@@ -1,7 +1,7 @@
 /*
  * ReferenceC.fmu: the reference path eta_d(t) with its analytic first and second derivatives (paper
- * Sections 4.2-4.3, docs/MODEL.md section 5), the C core of fmus/c_core/reference.h on the generic FMI 2.0
- * layer (fmus/c_fmu/fmi2_layer.c); the C twin of the pythonfmu Reference.fmu.
+ * Sections 4.2-4.3, docs/MODEL.md section 5), the C core of fmus/c_core/reference.h on the generic FMI
+ * layer (fmus/c_fmu/fmu_layer.c); the C twin of the pythonfmu Reference.fmu.
  *
  * scene = 1 or 2 selects the paper's scenes, which fmus/build_c.py generates from auv_core/data/scenes.toml
  * into fmu_table.c (fmu_scene_table); scene = 0 builds the path from the coefficient parameters. The core
@@ -11,7 +11,7 @@
  */
 
 #include "core_glue.h"
-#include "fmi2_layer.h"
+#include "fmu_layer.h"
 #include "reference.h"
 
 FMU_STATELESS_HOOKS
