@@ -18,12 +18,19 @@ run: $(STAMP)
 	$(BIN)/auv-cosim build
 	$(BIN)/auv-cosim compare --presets paper tuned auto --out results
 
-## os-deps: libtbb12, which Ecos's native library (ecospy, a test dependency) needs; with apt-get where it can
+## os-deps: libtbb12, which Ecos's native library (ecospy, a test dependency) needs, and the MinGW-w64 cross
+## compiler and Wine, which build and test the C twins' win64 DLLs; with apt-get where it can
+WINDOWS_DEBS := gcc-mingw-w64-x86-64 wine64
 os-deps:
 	@ldconfig -p | grep -q 'libtbb\.so\.12' || { command -v apt-get >/dev/null && \
 	  { apt-get install -y -q libtbb12 >/dev/null 2>&1 || \
 	    { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q libtbb12 >/dev/null 2>&1; }; }; } || \
 	  echo "warning: libtbb12 is not installed: the Ecos test will be skipped"
+	@{ command -v x86_64-w64-mingw32-gcc >/dev/null && { command -v wine64 >/dev/null || test -x /usr/lib/wine/wine64; }; } || \
+	  { command -v apt-get >/dev/null && export DEBIAN_FRONTEND=noninteractive && \
+	    { apt-get install -y -q --no-install-recommends $(WINDOWS_DEBS) >/dev/null 2>&1 || \
+	      { apt-get update -q >/dev/null 2>&1 && apt-get install -y -q --no-install-recommends $(WINDOWS_DEBS) >/dev/null 2>&1; }; }; } || \
+	  echo "warning: $(WINDOWS_DEBS) not installed: the C twins are built for linux64 only, the Windows tests skipped"
 
 ## test: the whole test suite
 test: $(STAMP) os-deps

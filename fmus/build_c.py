@@ -77,6 +77,17 @@ CFLAGS = (
     "-Werror",
 )
 LDLIBS = ("-lm",)
+WINDOWS_COMPILER = "x86_64-w64-mingw32-gcc"
+"""The MinGW-w64 cross compiler (Debian's gcc-mingw-w64-x86-64, ``make os-deps``) that builds the win64 DLLs."""
+# -static: libgcc (and winpthread, were it used) linked in, so the DLL imports only KERNEL32 and msvcrt;
+# --no-insert-timestamp: no link time in the PE header, so the DLL is reproducible byte for byte. No
+# -fvisibility: a DLL exports what is declared __declspec(dllexport), the fmi* functions only.
+WINDOWS_CFLAGS = ("-std=c99", "-O2", "-shared", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror", "-static")
+WINDOWS_LDLIBS = ("-lm", "-Wl,--no-insert-timestamp")
+WINDOWS_MISSING = (
+    f"win64: the MinGW-w64 cross compiler {WINDOWS_COMPILER} is not on PATH, so the C twins carry linux64 "
+    "binaries only; install it with `make os-deps` (apt-get install gcc-mingw-w64-x86-64) and rebuild"
+)
 
 LOG_CATEGORIES = (
     ("logStatusWarning", "Status queries the FMU cannot answer (fmi2Discard)"),
@@ -588,6 +599,22 @@ def compiler_identity(compiler: str = "gcc", what: str = "the C twins (fmus/*_c/
     return f"{version.splitlines()[0].strip()} / {target}"
 
 
+def windows_compiler_identity(compiler: str = WINDOWS_COMPILER) -> str | None:
+    """``<--version> / <target>`` of the MinGW-w64 cross compiler, or None if it is not installed (the twins
+    are then built for linux64 only, and :func:`build_c_fmus` says so); BuildError if it does not run or
+    targets anything but 64-bit Windows."""
+    path = shutil.which(compiler)
+    if path is None:
+        return None
+    try:
+        version, target = _ask_compiler(path)
+    except (OSError, subprocess.CalledProcessError) as exc:
+        raise BuildError(f"C compiler {path} does not run: {exc}") from exc
+    if not target.startswith("x86_64") or "mingw" not in target:
+        raise BuildError(f"{compiler} is to build the win64 DLLs, but {path} targets {target!r}")
+    return f"{version.splitlines()[0].strip()} / {target}"
+
+
 def source_files(twin: CTwin) -> dict[str, bytes]:
     """The hand-written C files of a twin (layer and block), by their flat name in ``sources/``."""
     out: dict[str, bytes] = {}
@@ -602,10 +629,13 @@ def source_files(twin: CTwin) -> dict[str, bytes]:
 
 
 def source_digest(twin: CTwin, files: dict[str, bytes], table: tuple[str, str], xml: bytes, compiler_id: str,
-                  headers: Path) -> str:  # fmt: skip
-    """Digest of everything that determines the FMU's bytes (the table and XML with a placeholder GUID)."""
+                  headers: Path, windows_id: str | None = None) -> str:  # fmt: skip
+    """Digest of everything that determines the FMU's bytes (the table and XML with a placeholder GUID); with
+    the cross compiler's identity when the archive carries win64 binaries."""
     h = hashlib.sha256()
     h.update(f"{twin.model_identifier} {PLATFORM}\n{compiler_id}\n{json.dumps([*CFLAGS, *LDLIBS])}\n".encode())
+    if windows_id is not None:
+        h.update(f"win64\n{windows_id}\n{json.dumps([*WINDOWS_CFLAGS, *WINDOWS_LDLIBS])}\n".encode())
     for name, content in sorted(files.items()):
         h.update(name.encode() + b"\0" + hashlib.sha256(content).digest())
     for path in (Path(__file__).resolve(), HERE / "build.py", *sorted(headers.glob(f"fmi{twin.fmi_version[0]}*.h"))):
@@ -615,21 +645,26 @@ def source_digest(twin: CTwin, files: dict[str, bytes], table: tuple[str, str], 
     return h.hexdigest()
 
 
-def compile_command(twin: CTwin, headers: Path | str, compiler: str = "gcc") -> list[str]:
-    """The gcc command that builds the twin's library in a folder holding its flat sources."""
+def compile_command(twin: CTwin, headers: Path | str, compiler: str = "gcc", target: str = PLATFORM) -> list[str]:
+    """The gcc command that builds the twin's library for ``target`` (linux64, or win64 with MinGW-w64) in a
+    folder holding its flat sources."""
     names = [Path(f).name for f in twin.c_files]
+    if target == "win64":
+        output = f"{twin.model_identifier}.dll"
+        return [compiler, *WINDOWS_CFLAGS, "-I.", f"-I{headers}", *names, "-o", output, *WINDOWS_LDLIBS]
     return [compiler, *CFLAGS, "-I.", f"-I{headers}", *names, "-o", f"{twin.model_identifier}.so", *LDLIBS]
 
 
-def _compile(work: Path, headers: Path, compiler: str, twin: CTwin) -> bytes:
+def _compile(work: Path, headers: Path, compiler: str, twin: CTwin, target: str = PLATFORM) -> bytes:
     """Compile a twin in ``work`` (relative paths, so no build folder leaks into the binary)."""
-    cmd = compile_command(twin, headers, compiler)
+    cmd = compile_command(twin, headers, compiler, target)
     proc = subprocess.run(cmd, cwd=work, capture_output=True, text=True)
     if proc.returncode != 0:
         raise BuildError(
-            f"{compiler} failed to compile {twin.model_identifier} ({' '.join(cmd)}):\n{proc.stdout}{proc.stderr}"
+            f"{compiler} failed to compile {twin.model_identifier} for {target} ({' '.join(cmd)}):\n"
+            f"{proc.stdout}{proc.stderr}"
         )
-    return (work / f"{twin.model_identifier}.so").read_bytes()
+    return (work / cmd[cmd.index("-o") + 1]).read_bytes()
 
 
 # ------------------------------------------------------------------------------------------ build
@@ -637,10 +672,13 @@ GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 
 
 def build_c_fmu(
-    twin: CTwin | str, dest_dir: Path | str = DEFAULT_DEST, force: bool = False, compiler: str = "gcc"
+    twin: CTwin | str, dest_dir: Path | str = DEFAULT_DEST, force: bool = False, compiler: str = "gcc",
+    windows_compiler: str | None = WINDOWS_COMPILER,
 ) -> tuple[Path, bool]:
     """Build one C twin (a :class:`CTwin` or its model identifier) into ``dest_dir``; return its path and
-    whether it was (re)built. Its Python twin is built (or found current) in ``dest_dir`` first."""
+    whether it was (re)built. Its Python twin is built (or found current) in ``dest_dir`` first. The archive
+    carries the linux64 binary, and the win64 DLL when ``windows_compiler`` (MinGW-w64) is installed (None:
+    linux64 only)."""
     import fmpy
 
     if isinstance(twin, str):
@@ -651,6 +689,7 @@ def build_c_fmu(
     dest_dir = Path(dest_dir)
     dest = dest_dir / twin.filename
     compiler_id = compiler_identity(compiler, f"{twin.filename} (fmus/*_c/)")
+    windows_id = windows_compiler_identity(windows_compiler) if windows_compiler else None
     headers = fmi_headers_dir()
     python_root = python_model_description(twin, dest_dir)
     where = f"{twin.python_twin}.fmu (Python twin of {twin.model_identifier})"
@@ -664,6 +703,7 @@ def build_c_fmu(
         model_description(twin, python_root, GUID_PLACEHOLDER),
         compiler_id,
         headers,
+        windows_id,
     )
     if not force and dest.exists() and stored_digest(dest) == digest:
         return dest, False
@@ -675,6 +715,7 @@ def build_c_fmu(
         for name, content in sources.items():
             (work / name).write_bytes(content)
         library = _compile(work, headers, compiler, twin)
+        dll = _compile(work, headers, windows_compiler, twin, "win64") if windows_id else None
     info = {
         "model_identifier": twin.model_identifier,
         "python_twin": twin.python_twin,
@@ -684,10 +725,15 @@ def build_c_fmu(
         "compile": " ".join(compile_command(twin, "<fmpy>/c-code")),
         "fmi_headers": f"fmpy {fmpy.__version__} c-code",
         "interface_from": f"{twin.python_twin}.fmu modelDescription.xml",
+        **({"win64": {"compiler": windows_id, "flags": [*WINDOWS_CFLAGS, *WINDOWS_LDLIBS],
+                      "compile": " ".join(compile_command(twin, "<fmpy>/c-code", WINDOWS_COMPILER, "win64"))}}
+           if windows_id else {}),  # fmt: skip
     }
+    platforms = PLATFORMS[twin.fmi_version]
     entries = {
         "modelDescription.xml": model_description(twin, python_root, guid),
-        f"binaries/{PLATFORMS[twin.fmi_version][PLATFORM]}/{twin.model_identifier}.so": library,
+        f"binaries/{platforms[PLATFORM]}/{twin.model_identifier}.so": library,
+        **({f"binaries/{platforms['win64']}/{twin.model_identifier}.dll": dll} if dll is not None else {}),
         **{f"sources/{name}": content for name, content in sources.items()},
         **({f"sources/{BUILD_DESCRIPTION}": build_description(twin)} if twin.fmi_version == "3.0" else {}),
         BUILD_INFO: (json.dumps(info, indent=2, sort_keys=True) + "\n").encode(),
@@ -703,8 +749,11 @@ def build_c_fmus(
     log: Callable[[str], object] | None = print,
     compiler: str = "gcc",
 ) -> list[Path]:
-    """Build every C twin of the project into ``dest_dir`` (their Python twins too, when not current);
-    return their paths."""
+    """Build every C twin of the project, FMI 2.0 and 3.0, into ``dest_dir`` (their Python twins too, when not
+    current) for linux64, and for win64 where MinGW-w64 is installed (``log`` says when it is not); return
+    their paths."""
+    if log is not None and windows_compiler_identity() is None:
+        log(f"note: {WINDOWS_MISSING}")
     paths = []
     for twin in c_twins().values():
         path, rebuilt = build_c_fmu(twin, dest_dir, force, compiler)

@@ -313,3 +313,18 @@ def test_the_committed_c3_systems_are_current(tmp_path):
         assert path.read_text() == text.replace('source="../../build/fmus/', f'source="{FMU_BUILD_DIR.as_posix()}/'), (
             f"systems/c3/{path.relative_to(tmp_path)} is stale: run `auv-cosim systems --refresh`"
         )
+
+
+def test_an_fmi3_twin_builds_byte_for_byte_reproducibly(fmu_paths, c_fmus, tmp_path):
+    """Rebuilt from scratch (every binary it carries, the win64 DLL where MinGW-w64 is installed), the FMI 3.0
+    plant is the one in build/fmus byte for byte (the FMI 2.0 twins: tests/test_c_twins.py)."""
+    import hashlib
+    import shutil
+
+    from fmus.build_c import build_c_fmu
+
+    shutil.copy(fmu_paths["AuvPlant"], tmp_path)
+    name = "AuvPlantC" + FMI3_SUFFIX
+    fresh, rebuilt = build_c_fmu(name, tmp_path, force=True)
+    assert rebuilt and hashlib.sha256(fresh.read_bytes()).digest() == hashlib.sha256(c_fmus[name].read_bytes()).digest()
+    assert "sources/buildDescription.xml" in zipfile.ZipFile(fresh).namelist()

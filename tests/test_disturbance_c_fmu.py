@@ -303,7 +303,7 @@ def test_archive_is_deterministic_and_its_sources_rebuild_the_binary(c_fmu_path,
     with zipfile.ZipFile(c_fmu_path) as zf:
         infos = zf.infolist()
         assert [i.filename for i in infos] == sorted(i.filename for i in infos)
-        assert {i.filename for i in infos} == {
+        assert {i.filename for i in infos} - {"binaries/win64/DisturbanceC.dll"} == {  # the DLL: where MinGW is
             "binaries/linux64/DisturbanceC.so",
             "modelDescription.xml",
             BUILD_INFO,

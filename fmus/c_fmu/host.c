@@ -1,14 +1,18 @@
 /*
  * A small FMI 2.0 co-simulation host in plain C, with no Python in the process: it loads the C twins (or
- * any FMI 2.0 co-simulation FMU for linux64), wires them, runs them and prints what it recorded, so that a
- * test can compare the numbers with the Python FMUs' and run the whole thing under valgrind.
+ * any FMI 2.0 co-simulation FMU for linux64 or win64), wires them, runs them and prints what it recorded, so
+ * that a test can compare the numbers with the Python FMUs' and run the whole thing under valgrind, or as a
+ * Windows program under Wine (dlopen/dlsym on Linux, LoadLibrary/GetProcAddress on Windows).
  *
  *     gcc -std=c99 -Wall -Wextra -Werror -I<fmpy>/c-code fmus/c_fmu/host.c -o host -ldl
  *     valgrind --leak-check=full --error-exitcode=99 ./host plan.txt
+ *     x86_64-w64-mingw32-gcc -std=c99 -O2 -static -I<fmpy>/c-code fmus/c_fmu/host.c -o host.exe
+ *     wine host.exe plan.txt
  *
  * The plan is a text file of commands, one per line ('#' starts a comment):
  *
  *     load NAME DIR MODEL_IDENTIFIER GUID   instantiate DIR/binaries/linux64/MODEL_IDENTIFIER.so as NAME
+ *                                           (binaries/win64/MODEL_IDENTIFIER.dll on Windows)
  *     set NAME real|integer|boolean|string VR VALUE     before init: parameters and inputs
  *     init T0                               fmi2SetupExperiment(T0), enter and exit initialization, all
  *     connect SRC VR DST VR                 a Real connection
@@ -21,7 +25,9 @@
  *                                           a fresh instance: the bad value fails initialization, then
  *                                           reset, a skipped step, a model-exchange call and a wrong GUID
  *                                           are refused; each error is logged and the instance freed
- *     free                                  terminate and free every instance
+ *     free                                  terminate and free every instance (a plan may go on with
+ *                                           another system)
+ *     mark TEXT                             print "mark TEXT" (to tell the runs of one plan apart)
  *
  * A row is "row T V1 V2 ..." with every value as %.17g (it reads back exactly). Exchange as the project's
  * master does it (orchestrator/algorithms.py): Gauss-Seidel sets an input right before its component's
@@ -30,7 +36,21 @@
  */
 
 #define _POSIX_C_SOURCE 200809L
+#ifdef _WIN32
+#include <windows.h>
+#define LIBRARY_PATH "%s/binaries/win64/%s.dll"
+static void *library_open(const char *path) { return (void *)LoadLibraryA(path); }
+static void *library_symbol(void *lib, const char *name) { return (void *)GetProcAddress((HMODULE)lib, name); }
+static void library_close(void *lib) { FreeLibrary((HMODULE)lib); }
+static const char *library_error(void) { return "LoadLibrary failed"; }
+#else
 #include <dlfcn.h>
+#define LIBRARY_PATH "%s/binaries/linux64/%s.so"
+static void *library_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
+static void *library_symbol(void *lib, const char *name) { return dlsym(lib, name); }
+static void library_close(void *lib) { dlclose(lib); }
+static const char *library_error(void) { return dlerror(); }
+#endif
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -127,16 +147,16 @@ static void die(const char *format, ...) {
 }
 
 static void *symbol(void *lib, const char *name) {
-    void *f = dlsym(lib, name);
+    void *f = library_symbol(lib, name);
     if (f == NULL) die("missing symbol %s", name);
     return f;
 }
 
 static void *open_library(const char *dir, const char *model_identifier, Api *api) {
     char path[4096];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", dir, model_identifier);
-    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
-    if (lib == NULL) die("%s", dlerror());
+    snprintf(path, sizeof path, LIBRARY_PATH, dir, model_identifier);
+    void *lib = library_open(path);
+    if (lib == NULL) die("%s: %s", path, library_error());
     *(void **)&api->instantiate = symbol(lib, "fmi2Instantiate");
     *(void **)&api->free_instance = symbol(lib, "fmi2FreeInstance");
     *(void **)&api->setup = symbol(lib, "fmi2SetupExperiment");
@@ -314,7 +334,7 @@ static void check_errors(const char *dir, const char *model_identifier, const ch
     CHECK(api.instantiate("guid", fmi2CoSimulation, "{wrong}", "", &callbacks, fmi2False, fmi2False) == NULL);
     CHECK(errors_logged - logged == 5);
     printf("errors %s %d logged\n", model_identifier, errors_logged - logged);
-    dlclose(lib);
+    library_close(lib);
 }
 
 /* The next whitespace-separated word of a line, or NULL. */
@@ -413,11 +433,13 @@ int main(int argc, char **argv) {
             char *guid = need(&cursor, "GUID"), *type = need(&cursor, "type");
             fmi2ValueReference vr = (fmi2ValueReference)strtoul(need(&cursor, "value reference"), NULL, 10);
             check_errors(dir, model_identifier, guid, type, vr, need(&cursor, "bad value"));
+        } else if (strcmp(command, "mark") == 0) {
+            printf("mark %s\n", need(&cursor, "text"));
         } else if (strcmp(command, "free") == 0) {
             for (int k = 0; k < n_instances; k++) {
                 CHECK(instances[k].api.terminate(instances[k].c) == fmi2OK);
                 instances[k].api.free_instance(instances[k].c);
-                dlclose(instances[k].library);
+                library_close(instances[k].library);
             }
             n_instances = n_order = n_links = n_record = 0;
         } else {
