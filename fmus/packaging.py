@@ -66,15 +66,15 @@ def rewrite_entry(archive: Path, dest: Path, name: str, change) -> Path:
 
 # ------------------------------------------------------------------------------------- compiling
 def fmi_headers_dir() -> Path:
-    """The FMI 2.0 headers shipped with the installed fmpy (``fmpy/c-code``)."""
+    """The FMI 2.0 and 3.0 headers shipped with the installed fmpy (``fmpy/c-code``)."""
     import fmpy
 
     headers = Path(fmpy.__file__).resolve().parent / "c-code"
-    missing = [
-        h for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h") if not (headers / h).is_file()
-    ]
+    names = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "fmi3Functions.h",
+             "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")  # fmt: skip
+    missing = [h for h in names if not (headers / h).is_file()]
     if missing:
-        raise BuildError(f"the installed fmpy {fmpy.__version__} has no FMI 2.0 headers {missing} in {headers}")
+        raise BuildError(f"the installed fmpy {fmpy.__version__} has no FMI headers {missing} in {headers}")
     return headers
 
 
