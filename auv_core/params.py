@@ -6,17 +6,13 @@ torque model and the controllers' internal models, so every equation reads the s
 
 from __future__ import annotations
 
-import copy
 import math
-import tomllib
 from dataclasses import dataclass, fields, replace
 from functools import cached_property
-from pathlib import Path
 from typing import Any
 
+from .data_files import DATA_DIR, load_toml  # noqa: F401 (both used here and re-exported)
 from .names import NO_SINGLE_UNIT, VEHICLE_UNITS
-
-DATA_DIR = Path(__file__).resolve().parent / "data"
 
 REACTION_TORQUE_MODES = ("propeller", "paper", "off")
 
@@ -83,29 +79,6 @@ class ParameterError(ValueError):
         self.owner = owner
         where = f"{owner}: " if owner else ""
         super().__init__(f"{where}parameter {name} = {value!r} {reason}")
-
-
-def _read_data_files() -> dict[str, dict[str, Any]]:
-    tables = {}
-    for path in sorted(DATA_DIR.glob("*.toml")):
-        with path.open("rb") as f:
-            try:
-                tables[path.name] = tomllib.load(f)
-            except tomllib.TOMLDecodeError as exc:
-                raise ValueError(f"{path}: {exc}") from exc
-    return tables
-
-
-# Read once, at import: inside an FMU this package is imported from an extraction folder that the
-# importer may delete once that instance is freed, while other FMUs of the process still use the module.
-_DATA = _read_data_files()
-
-
-def load_toml(filename: str) -> dict[str, Any]:
-    """One of the bundled data files (``auv_core/data/<filename>``), as a fresh copy."""
-    if filename not in _DATA:
-        raise FileNotFoundError(f"{DATA_DIR / filename}: no such data file (have: {', '.join(_DATA)})")
-    return copy.deepcopy(_DATA[filename])
 
 
 @dataclass(frozen=True)

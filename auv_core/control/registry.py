@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from functools import cache
 from typing import Any
 
-from ..params import load_toml
+from ..data_files import load_toml
 
 DATA_FILE = "controllers.toml"
 KEYS = {"label": str, "core": str, "fmu": str, "color": str, "c_twin": bool, "report": bool}
