@@ -748,19 +748,25 @@ def build_c_fmus(
     force: bool = False,
     log: Callable[[str], object] | None = print,
     compiler: str = "gcc",
+    jobs: int = 2,
 ) -> list[Path]:
     """Build every C twin of the project, FMI 2.0 and 3.0, into ``dest_dir`` (their Python twins too, when not
     current) for linux64, and for win64 where MinGW-w64 is installed (``log`` says when it is not); return
     their paths."""
+    from concurrent.futures import ThreadPoolExecutor
+
     if log is not None and windows_compiler_identity() is None:
         log(f"note: {WINDOWS_MISSING}")
-    paths = []
-    for twin in c_twins().values():
-        path, rebuilt = build_c_fmu(twin, dest_dir, force, compiler)
+    twins = list(c_twins().values())
+    for twin in {t.python_twin: t for t in twins}.values():  # the Python twins first, one at a time (shared)
+        python_model_description(twin, Path(dest_dir))
+    # The compilers are processes: two twins at a time halve the build on two cores (each writes its own file).
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        built = list(pool.map(lambda twin: build_c_fmu(twin, dest_dir, force, compiler), twins))
+    for path, rebuilt in built:
         if log is not None:
             log(f"{'built' if rebuilt else 'up to date'}: {path}")
-        paths.append(path)
-    return paths
+    return [path for path, _ in built]
 
 
 def main(argv: list[str] | None = None) -> int:
