@@ -94,7 +94,7 @@ class Algorithm(Protocol):
 
     def start(self, t0: float) -> None: ...
 
-    def do_step(self, t: float, h: float, t_next: float) -> StepRefused | None: ...
+    def do_step(self, t: float, h: float, t_next: float) -> float | StepRefused: ...
 
 
 class Stepper(NamedTuple):
@@ -153,7 +153,7 @@ class FixedStep:
         self._t0 = t0
         self.plan.exchange(t0)
 
-    def do_step(self, t: float, h: float, t_next: float) -> StepRefused | None:
+    def do_step(self, t: float, h: float, t_next: float) -> float | StepRefused:
         self._t.value = t
         self._h.value = h
         watchdog = self.watchdog
@@ -163,7 +163,7 @@ class FixedStep:
                 if status & NOT_OK:
                     return self._refused(inst, t, h, t_next, status, self._steppers)
             self.plan.exchange(t_next)
-            return None
+            return h
         for inst, step, args, function in self._steppers:
             watchdog.arm(inst, t, function)
             status = step(*args)
@@ -171,7 +171,7 @@ class FixedStep:
             if status & NOT_OK:
                 return self._refused(inst, t, h, t_next, status, self._steppers)
         self.plan.exchange(t_next)
-        return None
+        return h
 
     # -------------------------------------------------------------------------------- multirate
     def _setup_multirate(self, wiring: Wiring) -> None:
@@ -225,7 +225,7 @@ class FixedStep:
         n = self._index(t)
         return self._fast_active if n is None else self._active[n % self.period]
 
-    def _do_step_multirate(self, t: float, h: float, t_next: float) -> StepRefused | None:
+    def _do_step_multirate(self, t: float, h: float, t_next: float) -> float | StepRefused:
         # At a base point t_n, the components whose factor divides n step (a slow one by its own span); at a
         # sub-step point of a retried step (RetryOnDiscard) only those of factor 1 do: the others are inside
         # a step of their own. Then the values at t_next move from the components that reached it.
@@ -244,7 +244,7 @@ class FixedStep:
                 return self._refused(inst, t, h, t_next, status, due)
         n_next = self._index(t_next)
         (self._fast_plan if n_next is None else self._arrive[n_next % self.period]).exchange(t_next)
-        return None
+        return h
 
     # ----------------------------------------------------------------------------------- refusals
     def _refused(self, inst: FmuInstance, t: float, h: float, t_next: float, status: int,

@@ -34,6 +34,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .algorithms import ALGORITHMS, DEFAULT_ALGORITHM, StepRefused
 from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
 from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, StopRequest, Watchdog, discard_error
@@ -76,6 +78,40 @@ class RunSummary:
     columns: list[str]
     error: CosimError | None = None
     info: dict[str, Any] = field(default_factory=dict)
+
+
+def time_grid(t0: float, stop: float, h: float, file: str | None = None) -> tuple[int, float]:
+    """The communication points t_n = t0 + n h (n < N) and t_N = stop: N and the last step's size.
+
+    When the interval is a whole multiple of ``h`` (to 1e-9 h) every step is ``h``; otherwise the last step
+    is the short one from t0 + (N-1) h to ``stop``, as fmpy and fmusim take it. The last point is ``stop``.
+    A grid whose points are not distinct and increasing in float64 (a step below the spacing of float64
+    numbers near t0 or stop) is refused: the FMUs would be asked to step from a time to itself.
+    """
+    span = stop - t0
+    whole = round(span / h)
+    if abs(whole * h - span) <= 1e-9 * h:
+        n, last = whole, h
+    else:
+        n = math.floor(span / h) + 1
+        while n > 1 and t0 + (n - 1) * h >= stop:  # floor of a rounded quotient may be one too many
+            n -= 1
+        last = stop - (t0 + (n - 1) * h)
+    if n == 0:
+        return 0, h
+    # The points as the loop computes them (t0 + n h, never a running sum), all at once.
+    points = t0 + np.arange(n, dtype=np.float64) * h
+    points = np.append(points, stop)
+    steps = np.diff(points)
+    if not (steps > 0).all() or not points[-2] < stop:
+        k = int(np.argmin(steps > 0)) if not (steps > 0).all() else n - 1
+        raise CosimError(
+            f"the time grid is not distinct in float64: t{k} = {points[k]!r} and t{k + 1} = {points[k + 1]!r} s "
+            f"(step {h!r} s from {t0!r} s; float64 numbers there are {np.spacing(max(abs(t0), abs(stop))):.3g} s "
+            "apart): give a larger step or a start time nearer 0",
+            file=file,
+        )
+    return n, last
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -148,13 +184,7 @@ class Execution:
                 f"than the limit of {limit}: give a larger step, or raise the limit (--max-steps)",
                 file=file,
             )  # fmt: skip
-        self.n_steps = round(ratio)
-        if abs(self.n_steps * self.step_size - span) > 1e-9 * max(1.0, abs(self.stop_time)):
-            raise CosimError(
-                f"step {self.step_size!r} does not divide the interval [{self.start_time}, {self.stop_time}] "
-                f"({span / self.step_size:.6g} steps)",
-                file=file,
-            )
+        self.n_steps, self.last_step = time_grid(self.start_time, self.stop_time, self.step_size, file)
         self.decimation = self._decimation(file)
         if self.settings.record_every < 1:
             raise CosimError(f"record_every = {self.settings.record_every} must be >= 1", file=file)
@@ -173,7 +203,7 @@ class Execution:
             if k < 1 or abs(k * h - step) > 1e-9 * max(1.0, step):
                 raise CosimError(f"the step {step!r} s of component {component!r} is not a whole multiple of the "
                                  f"base step {h!r} s", file=file, component=component)  # fmt: skip
-            if self.n_steps % k:
+            if self.n_steps % k or self.last_step != self.step_size:
                 raise CosimError(f"the step {step!r} s of component {component!r} does not divide the interval "
                                  f"[{self.start_time}, {self.stop_time}]", file=file, component=component)  # fmt: skip
             if k > 1:
@@ -193,6 +223,7 @@ class Execution:
             if key not in by_path:
                 by_path[key] = FmuArchive(component.source, component=name)
             self.archives[name] = by_path[key]
+        self._check_short_step()
         self.wiring = resolve(self.system, self.archives, self.overrides, strict=self.settings.strict)
         for component, variable in self.wiring.open_inputs:
             start = self.archives[component].variables[variable].start
@@ -200,6 +231,21 @@ class Execution:
                        f"value {start!r}")  # fmt: skip
         for name in self.system.components:
             self.instances[name] = open_instance(self.archives[name], name, log_sink=self._log, guard=self._guard)
+
+    def _check_short_step(self) -> None:
+        """A final short step needs FMUs that can take a step of another size: refuse, before any step, a
+        run with one that says it cannot (canHandleVariableCommunicationStepSize false)."""
+        if self.last_step == self.step_size:
+            return
+        for name, archive in self.archives.items():
+            if not archive.md.coSimulation.canHandleVariableCommunicationStepSize:
+                raise CosimError(
+                    f"{archive.path.name} cannot take the final short step of {self.last_step:.6g} s "
+                    f"(canHandleVariableCommunicationStepSize is false): the interval [{self.start_time}, "
+                    f"{self.stop_time}] is not a whole multiple of the step {self.step_size!r} s",
+                    file=str(self.system.path),
+                    component=name,
+                )
 
     def _warn(self, text: str) -> None:
         self.warnings.append(text)
@@ -278,6 +324,7 @@ class Execution:
             "step_size": self.step_size,
             "component_steps": {c: k * self.step_size for c, k in self.decimation.items()},
             "steps_planned": self.n_steps,
+            **({"last_step_size": self.last_step} if self.last_step != self.step_size else {}),
             "record_every": self.settings.record_every,
             "parameter_sets": self.parameter_sets,
             "fmus": {
@@ -422,26 +469,42 @@ class Execution:
         for sample in samplers:
             sample(0, t0, row)
         sampled = 0
+        last = self.last_step
+        stop_time = self.stop_time
+        n, t, partial = 0, t0, False
         try:
-            for n in range(n_steps):
+            while n < n_steps:
                 if stop.signum:
                     break
-                t_next = t0 + (n + 1) * h
-                refused = do_step(t0 + n * h, h, t_next)
-                if refused is not None:
-                    self._refused(refused, no_retry)
-                    if refused.completed:  # the stopping FMU reached t_next: a last row there
+                # The grid point t0 + (n+1) h (never a running sum); the last one is the stop time itself.
+                if n + 1 < n_steps:
+                    t_next, h_n = t0 + (n + 1) * h, h
+                else:
+                    t_next, h_n = stop_time, last
+                if partial:  # the rest of a step the algorithm took only part of
+                    h_n = t_next - t
+                taken = do_step(t, h_n, t_next)
+                if taken.__class__ is StepRefused:
+                    self._refused(taken, no_retry)
+                    if taken.completed:  # the stopping FMU reached t_next: a last row there
                         self.steps = n + 1
                         self.time_reached = t_next
                         for sample in samplers:
                             sample(n + 1, t_next, row)
                     return
-                self.steps = n + 1
+                if taken != h_n and t + taken < t_next:  # the algorithm stopped short: the clock goes there
+                    t = self.time_reached = t + taken
+                    partial = True
+                    continue
+                partial = False
+                n += 1
+                t = t_next
+                self.steps = n
                 self.time_reached = t_next
-                if (n + 1) % every == 0 or n + 1 == n_steps:
-                    sampled = n + 1
+                if n % every == 0 or n == n_steps:
+                    sampled = n
                     for sample in samplers:
-                        sample(n + 1, t_next, row)
+                        sample(n, t_next, row)
             if stop.signum:
                 if sampled != self.steps:  # the last step reached is recorded, whatever record_every says
                     for sample in samplers:

@@ -44,7 +44,7 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 
 from . import fmi2, fmi3, fmu_cache
 from .errors import FmuCallError, FmuLoadError
-from .faults import NO_GUARD, CallGuard
+from .guard import NO_GUARD, CallGuard
 from .status import DISCARD, ERROR, FATAL, NOT_OK, OK, STATUS, WARNING  # noqa: F401 (re-exported)
 
 MAX_UNCOMPRESSED = 1 << 30  # 1 GiB: far above any real FMU, far below a zip bomb's claim

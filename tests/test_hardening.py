@@ -122,7 +122,8 @@ def test_the_root_and_system_folders_are_refused_as_outputs(tmp_path, hostile, f
     (["--stop-time", "1e300", "--step", "1e-300"], "--max-steps"),
     (["--stop-time", "100", "--step", "1e-6"], "--max-steps"),
     (["--set", "h.trigger_time=1e400"], "outside the range of a Real"), (["--set", "nonsense"], "component.variable"),
-    (["--record-every", "0"], "record_every"), (["--step", "0.3"], "does not divide"),
+    (["--record-every", "0"], "record_every"),
+    (["--start-time", "1e16", "--stop-time", "1.0000000000000008e16", "--step", "0.5"], "not distinct in float64"),
 ])  # fmt: skip
 def test_a_run_that_fails_on_its_arguments_says_so_in_one_line_and_creates_no_output_folder(
     tmp_path, hostile, arguments, says

@@ -203,9 +203,16 @@ def test_a_parameter_of_the_wrong_type_is_refused(tmp_path, blocks):
         execution.run()
 
 
-def test_a_step_that_does_not_divide_the_stop_time_is_refused(tmp_path, blocks):
-    with pytest.raises(CosimError, match="does not divide"):
-        Execution(loop_system(tmp_path / "loop.ssd", blocks), RunSettings(stop_time=1.0, step_size=0.3))
+def test_a_step_that_does_not_divide_the_stop_time_ends_with_a_short_step_at_the_stop_time(tmp_path, blocks):
+    # Until Engine III this was refused ("does not divide"); now the last step is the short one, as fmpy takes it.
+    a = 0.5
+    result = simulate(loop_system(tmp_path / "loop.ssd", blocks, gains=(-a,)), stop_time=1.0, step_size=0.3,
+                      record=["integrator.x"])  # fmt: skip
+    assert list(result["time"]) == [0.0, 0.3, 0.6, 0.8999999999999999, 1.0]
+    x = [1.0]
+    for h in (0.3, 0.3, 0.3, 1.0 - 3 * 0.3):
+        x.append(x[-1] + h * (-a * x[-1]))
+    np.testing.assert_array_equal(result["integrator.x"], x)
 
 
 def test_an_fmu_error_in_do_step_stops_with_component_and_time_and_keeps_results(tmp_path, blocks):

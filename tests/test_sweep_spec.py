@@ -79,7 +79,7 @@ BAD = [
     ('"phi.rmse"', '"phi.rmsd"', ['study.metrics = "phi.rmsd"', "unknown metric"]),
     ('preset = "tuned"', 'preset = "fast"', ['study.preset = "fast"', "dlismc_fast.ssv", "paper, tuned"]),
     ("dlismc.ssd", "nothere.ssd", ["study.system", "file not found"]),
-    ("step = 0.01", "step = 0.3", ["does not divide"]),
+    ("step = 0.01", "step = 1e-14", ["--max-steps"]),
     ("seed = 7", "", ["study.seed", "is required"]),
     ('preset = "tuned"', 'preset = "tuned"\nvalues = { "controller.anti_windup" = 1.0 }',
      ['study.values."controller.anti_windup" = 1.0', "is a Boolean parameter"]),
