@@ -31,12 +31,13 @@ from array import array
 from collections.abc import Collection, Mapping, Sequence
 from typing import Any, NamedTuple
 
+from . import types
 from .errors import CosimError, DivergenceError
-from .fmu import KIND, FmuInstance, TypedBuffer, from_c
+from .fmu import FmuInstance, TypedBuffer
 from .status import NOT_OK
-from .wiring import Wiring
+from .wiring import Link, Wiring
 
-KINDS = ("Real", "Integer", "Boolean", "String")
+KINDS = types.ORDER  # the carrier types, in the order an exchange visits a component's buffers
 
 
 def _runs(pairs: list[tuple[int, int]]) -> list[tuple[int, int, int]]:
@@ -74,6 +75,13 @@ class Copy(NamedTuple):
     runs: list[tuple[int, int, int]]  # (source start, destination start, length)
 
 
+class Narrowing(NamedTuple):
+    """Values of narrowing links (docs/TYPES.md) copied one by one, each checked to fit its input's type."""
+
+    values: Any  # the destination buffer's ctypes array
+    items: list[tuple[int, int, types.FmiType, Link]]  # (source position, destination position, input type, link)
+
+
 class Fetch(NamedTuple):
     """One get call: the outputs of one type of one component, where they go, and which are recorded.
     The buffer's fields are spread out so that the hot loop unpacks them without attribute lookups."""
@@ -82,8 +90,9 @@ class Fetch(NamedTuple):
     args: tuple  # its arguments (FmuInstance.get_call): one call, whatever the FMI version
     view: memoryview | None  # Real: the values as a 'd' memoryview; other types: None (copied as Python values)
     copies: list[Copy]
+    narrowings: list[Narrowing]
     row_runs: list[tuple[int, int, int]]
-    convert: bool  # Boolean and String values are converted to bool and str for the row
+    convert: Any  # Boolean, String and Binary values become bool, str and hex text for the row; else None
     buffer: TypedBuffer
     function: str  # fmi2GetReal ..., for the watchdog and errors
 
@@ -141,10 +150,10 @@ class ExchangePlan:
             key = (component, variable)
             kind = kinds.get(key)
             if kind is None:
-                kind = kinds[key] = KIND[instances[component].variables[variable].type]
+                kind = kinds[key] = instances[component].kind_of(variable)
             return kind
 
-        # What each component's fetches read, per type, in first-use order (dicts: O(1) position lookups).
+        # What each component's fetches read, per carrier type, in first-use order.
         fetch: dict[tuple[str, str], dict[str, int]] = {}
         for link in wiring.links:
             fetch.setdefault((link.src, kind_of(link.src, link.src_var)), {}).setdefault(link.src_var, 0)
@@ -155,16 +164,17 @@ class ExchangePlan:
         self.row: array | list[Any] = row
         # What the row runs assign to: a memoryview of an array (a memcpy from a fetch's view), or the list.
         self._row_target = _doubles(row) if isinstance(row, array) else row
-        for names in fetch.values():
-            for k, name in enumerate(names):
-                names[name] = k
+        fetch_buffers = {key: instances[key[0]].buffer(list(names), key[1]) for key, names in fetch.items()}
+        for key, names in fetch.items():
+            names.update(fetch_buffers[key].positions)  # an array element sits at its array's offset + index
         # Destination buffers: per (component, type, early?) the inputs they set, positions by name.
         puts: dict[tuple[str, str, bool], dict[str, int]] = {}
         for link in wiring.links:
             key = (link.dst, kind_of(link.dst, link.dst_var), (link.dst, link.dst_var) in early)
-            names = puts.setdefault(key, {})
-            names[link.dst_var] = len(names)
+            puts.setdefault(key, {}).setdefault(link.dst_var, 0)
         buffers = {key: instances[key[0]].buffer(list(names), key[1]) for key, names in puts.items()}
+        for key, names in puts.items():
+            names.update(buffers[key].positions)
         row_index = {cv: k for k, cv in enumerate(self.record)}
         recorded: dict[tuple[str, str], list[str]] = {}
         for comp, var in self.record:
@@ -180,28 +190,37 @@ class ExchangePlan:
                 if not names:
                     continue
                 pairs: dict[int, tuple[TypedBuffer, list[tuple[int, int]]]] = {}
+                checked: dict[int, tuple[TypedBuffer, list]] = {}
                 for link in wiring.links:
                     if link.src != comp or kind_of(comp, link.src_var) != kind:
                         continue
-                    key = (link.dst, kind, (link.dst, link.dst_var) in early)
+                    key = (link.dst, kind_of(link.dst, link.dst_var), (link.dst, link.dst_var) in early)
                     buf = buffers[key]
-                    entry = pairs.setdefault(id(buf), (buf, []))
-                    entry[1].append((names[link.src_var], puts[key][link.dst_var]))
+                    position = (names[link.src_var], puts[key][link.dst_var])
+                    if link.narrowing:
+                        entry = checked.setdefault(id(buf), (buf, []))
+                        entry[1].append((*position, types.TYPES[link.dst_type], link))
+                    else:
+                        pairs.setdefault(id(buf), (buf, []))[1].append(position)
                 row_runs = _runs([(names[v], row_index[comp, v]) for v in recorded.get((comp, kind), ())])
-                buf = inst.buffer(list(names), kind)
+                buf = fetch_buffers[comp, kind]
                 runs = [(dst, _runs(p)) for dst, p in pairs.values()]
                 if kind == "Real":
-                    start = _onto(runs, len(names))
+                    start = _onto(runs, len(names)) if buf.n == len(names) and runs and runs[0][0].kind == "Real" else None
                     if start is not None:  # the get reads straight into the destination buffer
                         offset = start * ctypes.sizeof(ctypes.c_double)
                         buf = buf._replace(values=(ctypes.c_double * buf.n).from_buffer(runs[0][0].values, offset))
                         runs = []
-                    copies = [Copy(_doubles(dst.values), r) for dst, r in runs]
+                    # A Real destination takes a memcpy; a widened one (none: Real is the widest float) or another
+                    # type's buffer takes the values one by one through ctypes, which converts them exactly.
+                    copies = [Copy(_doubles(dst.values) if dst.kind == "Real" else dst.values, r) for dst, r in runs]
                     view = _doubles(buf.values)
                 else:
                     copies = [Copy(dst.values, r) for dst, r in runs]
                     view = None
-                fetches.append(Fetch(*inst.get_call(buf), view, copies, row_runs, kind in ("Boolean", "String"), buf,
+                narrowings = [Narrowing(dst.values, items) for dst, items in checked.values()]
+                convert = types.TYPES[kind].to_row if kind in ("Boolean", "String", "Binary") else None
+                fetches.append(Fetch(*inst.get_call(buf), view, copies, narrowings, row_runs, convert, buf,
                                      inst.function_name("Get", kind)))  # fmt: skip
             self._visits.append(Visit(inst, early_puts, fetches))
         self._late = [_put(instances[c], buffers[c, kind, False])
@@ -239,7 +258,7 @@ class ExchangePlan:
                     status = set_values(*args)
                     if status & NOT_OK:
                         raise inst.fail(function, status)
-                for get, args, values, copies, row_runs, convert, buf, function in fetches:
+                for get, args, values, copies, narrowings, row_runs, to_row, buf, function in fetches:
                     if arm is not None:
                         arm(inst, time, function)
                     status = get(*args)
@@ -254,9 +273,11 @@ class ExchangePlan:
                     for target, runs in copies:
                         for src, dst, k in runs:
                             target[dst : dst + k] = values[src : src + k]
+                    if narrowings:
+                        self._narrow(inst, narrowings, values, time)
                     if row_runs:
-                        if convert:
-                            values = [from_c(buf.kind, v) for v in values]
+                        if to_row is not None:
+                            values = [to_row(v) for v in values]
                         for src, dst, k in row_runs:
                             row[dst : dst + k] = values[src : src + k]
             for inst, set_values, args, function in self._late:
@@ -272,6 +293,24 @@ class ExchangePlan:
         finally:
             if arm is not None:
                 self.watchdog.disarm()
+
+    @staticmethod
+    def _narrow(inst: FmuInstance, narrowings: Sequence[Narrowing], values: Any, time: float) -> None:
+        """Copy the values of narrowing links, each checked to fit its input (never wrapped, never rounded)."""
+        for target, items in narrowings:
+            for src, dst, kind, link in items:
+                value = values[src]
+                try:
+                    target[dst] = types.narrowed(kind, value)
+                except ValueError as exc:
+                    raise CosimError(
+                        f"connection {link.connection} narrows {link.type} to {kind.name}, and the value does not "
+                        f"fit: {exc}",
+                        file=inst.archive.path,
+                        component=link.dst,
+                        variable=link.dst_var,
+                        time=time,
+                    ) from None
 
     @staticmethod
     def _diverged(inst: FmuInstance, names: Sequence[str], values: Sequence[float], time: float) -> None:

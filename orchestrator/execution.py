@@ -42,7 +42,7 @@ from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, StopRequest,
 from .fmu import FmuArchive, FmuInstance, open_instance
 from .limits import DEFAULT_MAX_STEPS, EXIT_STUCK  # noqa: F401 (EXIT_STUCK re-exported)
 from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
-from .recording import select_columns, unmatched_text
+from .recording import select_columns, unmatched_text, unrecordable
 from .ssp import ParameterValue, SystemDescription, parameter_overrides, read_ssd, single_fmu_system
 from .wiring import Wiring, resolve
 
@@ -225,10 +225,20 @@ class Execution:
             self.archives[name] = by_path[key]
         self._check_short_step()
         self.wiring = resolve(self.system, self.archives, self.overrides, strict=self.settings.strict)
+        arrays_told: set[tuple[str, str]] = set()
         for component, variable in self.wiring.open_inputs:
-            start = self.archives[component].variables[variable].start
+            var = self.archives[component].variables[variable]
+            array = getattr(var, "array", None)
+            if array is not None:  # an array's elements in one line: "input b.v_in[1], ... (3 of 3 elements)"
+                if (component, array.name) in arrays_told:
+                    continue
+                arrays_told.add((component, array.name))
+                elements = [v for c, v in self.wiring.open_inputs if c == component and v.startswith(array.name + "[")]
+                self._warn(f"input {component}.{array.name}: {len(elements)} of its elements are neither connected "
+                           f"nor given a value ({elements[0]} ...): they keep their start values {array.start!r}")  # fmt: skip
+                continue
             self._warn(f"input {component}.{variable} is neither connected nor given a value: it keeps its start "
-                       f"value {start!r}")  # fmt: skip
+                       f"value {var.start!r}")  # fmt: skip
         for name in self.system.components:
             self.instances[name] = open_instance(self.archives[name], name, log_sink=self._log, guard=self._guard)
 
@@ -252,11 +262,14 @@ class Execution:
         log.warning("%s: %s", self.system.path, text)
 
     def _record_columns(self) -> list[tuple[str, str]]:
-        variables = {name: self.archives[name].md.modelVariables for name in self.system.components}
+        variables = {name: self.archives[name].scalars for name in self.system.components}
         chosen, unmatched = select_columns(variables, self.settings.record)
         if unmatched:
             raise CosimError(f"recorded variable pattern(s) match no variable: {unmatched_text(variables, unmatched)}",
                              file=str(self.system.path))  # fmt: skip
+        refused = unrecordable(chosen)
+        if refused:
+            raise CosimError(refused, file=str(self.system.path))
         self.column_types = [v.type for _, v in chosen]
         return [(c, v.name) for c, v in chosen]
 

@@ -1,8 +1,9 @@
 """The FMI 3.0 co-simulation functions of one FMU library, one to one, as raw ctypes calls.
 
 The FMI 3.0 twin of :mod:`orchestrator.fmi2`, for the part of FMI 3.0 the master uses: co-simulation
-without event mode or early return, and the variable types FMI 2.0 shares (``fmi3Float64`` as Real,
-``fmi3Int32`` as Integer, ``fmi3Boolean`` (a C ``bool``, one byte) as Boolean, ``fmi3String`` as String).
+without event mode or early return, and the get and set functions of every type of :mod:`orchestrator.types`
+(``fmi3Float64`` as Real, ``fmi3Int32`` as Integer, ``fmi3Float32``, ``fmi3Int8`` ... ``fmi3UInt64``,
+``fmi3Boolean`` (a C ``bool``, one byte), ``fmi3String``, ``fmi3Binary`` (sizes and pointers)).
 Each function returns the FMI status as the FMU returned it and raises nothing; the caller
 (:class:`orchestrator.fmu.Fmi3Instance`) decides what a status means.
 
@@ -19,24 +20,25 @@ ctypes can take it directly.
 from __future__ import annotations
 
 import os
-from ctypes import CFUNCTYPE, POINTER, c_bool, c_char_p, c_double, c_int, c_int32, c_size_t, c_uint32, c_void_p
+from ctypes import CFUNCTYPE, POINTER, c_bool, c_char_p, c_double, c_int, c_size_t, c_uint32, c_void_p
 from pathlib import Path
 
 import fmpy
 
-from . import fmi2
+from . import fmi2, types
 from .fmi2 import FmiLibrary, LibraryError
 
 Instance = c_void_p
 VR = POINTER(c_uint32)
-FLOAT64, INT32, BOOLEAN, STRING = c_double, c_int32, c_bool, c_char_p
-TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
-"""The FMI 3.0 type that carries each FMI 2.0 type family the master exchanges."""
-CTYPES = {"Real": FLOAT64, "Integer": INT32, "Boolean": BOOLEAN, "String": STRING}
+TYPES = {t.name: t.fmi3 for t in types.TYPES.values() if t.name != "Enumeration"}
+"""The FMI 3.0 function family of each type the master presents (Real -> Float64, Integer -> Int32, Int8 ...)."""
+CTYPES = {t.name: t.ctype3 for t in types.TYPES.values() if t.name != "Enumeration"}
 LOG_MESSAGE = CFUNCTYPE(None, c_void_p, c_int, c_char_p, c_char_p)  # fmi3LogMessageCallback
 
 
 def _getset(kind: str) -> tuple:
+    if kind == "Binary":  # value sizes beside the values: fmi3GetBinary(instance, vrs, nvr, sizes, values, n)
+        return (Instance, VR, c_size_t, POINTER(c_size_t), POINTER(c_void_p), c_size_t)
     return (Instance, VR, c_size_t, POINTER(CTYPES[kind]), c_size_t)
 
 

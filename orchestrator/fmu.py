@@ -13,14 +13,12 @@ master's hot path, the FMU's log captured, and every status other than OK and Wa
 the FMI enumeration) turned into :class:`~orchestrator.errors.FmuCallError` naming the component, the
 function, the variable and the time, with the FMU's own last messages.
 
-FMI 3.0 co-simulation FMUs are accepted beside FMI 2.0 ones for the types both share: an archive's
-``Float64`` and ``Int32`` variables are presented as ``Real`` and ``Integer`` (their FMI 2.0 names, so that
-connections, parameters and records treat both versions alike), ``Boolean`` and ``String`` as they are; an
-input, output or parameter of any other FMI 3.0 type (``Float32``, ``Int8`` ... ``UInt64``, ``Binary``,
-``Clock``, an enumeration, which FMI 3.0 carries as Int64) or with array dimensions is refused when the
-archive is opened, naming the FMU and the variable. :func:`open_instance` makes the instance of either
-version: :class:`FmuInstance` (FMI 2.0) or :class:`Fmi3Instance`, with the same methods.
-Every FMI call of an instance goes through its call guard (:mod:`orchestrator.faults`: none, or the
+FMI 3.0 co-simulation FMUs are accepted beside FMI 2.0 ones, with every type of :mod:`orchestrator.types`
+(``Float64`` and ``Int32`` presented as ``Real`` and ``Integer``, so that both versions are treated alike)
+and arrays, whose elements are variables of their own (``y[1]``, ``A[1,2]``: :class:`ArrayElement`).
+:func:`open_instance` makes the instance of either version: :class:`FmuInstance` (FMI 2.0) or
+:class:`Fmi3Instance`, with the same methods.
+Every FMI call of an instance goes through its call guard (:mod:`orchestrator.guard`: none, or the
 watchdog of ``--step-timeout``).
 """
 
@@ -28,6 +26,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import itertools
 import math
 import shutil
 import stat
@@ -42,7 +41,7 @@ from typing import Any, NamedTuple
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ScalarVariable
 
-from . import fmi2, fmi3, fmu_cache
+from . import fmi2, fmi3, fmu_cache, types
 from .errors import FmuCallError, FmuLoadError
 from .guard import NO_GUARD, CallGuard
 from .status import DISCARD, ERROR, FATAL, NOT_OK, OK, STATUS, WARNING  # noqa: F401 (re-exported)
@@ -213,6 +212,15 @@ class FmuArchive:
             raise
         self.binary = binary
         self.variables: dict[str, ScalarVariable] = {v.name: v for v in self.md.modelVariables}
+        self.scalars: list = []  # every variable, an array as its elements (name[i], name[i,j]), in order
+        for var in self.md.modelVariables:
+            shape = getattr(var, "shape", ()) or ()
+            if not shape:
+                self.scalars.append(var)
+                continue
+            elements = array_elements(var, shape)
+            self.scalars.extend(elements)
+            self.variables.update((e.name, e) for e in elements)
         # Direct feedthrough: output vr -> set of input vrs; no dependencies attribute means "all inputs".
         inputs = [v for v in self.md.modelVariables if v.causality == "input"]
         self.feedthrough: dict[str, set[str]] = {}
@@ -222,20 +230,13 @@ class FmuArchive:
             self.feedthrough[unknown.variable.name] = names
 
     def _fmi3_types(self, component: str | None) -> None:
-        """Present Float64 and Int32 as Real and Integer; refuse an interface variable of another type."""
+        """Present each FMI 3.0 variable under the type registry's name (Float64 as Real, Int32 as Integer,
+        :mod:`orchestrator.types`). A Clock (or a type the master does not know) keeps its FMI 3.0 name: it
+        stops nothing from loading, and is refused where a connection, a record or a parameter names it."""
         for var in self.md.modelVariables:
-            if var.causality not in ("parameter", "calculatedParameter", "structuralParameter", "input", "output"):
-                continue  # the independent variable and locals are not exchanged
-            if var.type not in FMI3_TYPES or var.dimensions:
-                what = f"an array ({var.type} with dimensions)" if var.dimensions else f"of type {var.type}"
-                raise FmuLoadError(
-                    f"FMI 3.0 variable {var.name!r} ({var.causality}) is {what}: the master exchanges Float64, "
-                    "Int32, Boolean and String scalars only (the types FMI 2.0 shares)",
-                    file=self.path,
-                    component=component,
-                    variable=var.name,
-                )
-            var.type = FMI3_TYPES[var.type]
+            known = types.of_fmi3(var.type)
+            if known is not None:
+                var.type = known.name
 
     def enumeration_value(self, variable: str, item: str | int) -> int:
         """The integer of an Enumeration variable's item, given by name (as SSP writes it) or number."""
@@ -262,48 +263,64 @@ class FmuArchive:
 
 
 class TypedBuffer(NamedTuple):
-    """Preallocated value references and values for repeated get/set of variables of one FMI type."""
+    """Preallocated value references and values for repeated get/set of variables of one FMI type.
 
-    kind: str  # Real, Integer, Boolean, String (Enumeration travels as Integer)
+    ``names`` may be array elements (``y[2]``): an array is got and set whole, so its value reference is in
+    ``vrs`` once and its elements are at ``positions[name]`` among the ``n`` values (``nvr`` references)."""
+
+    kind: str  # the carrier type (orchestrator.types.carrier): Real, Integer, Float32, Int64 ...
     names: tuple[str, ...]
     vrs: ctypes.Array
-    values: ctypes.Array
+    values: Any  # a ctypes array of the carrier's C type (a list of bytes for Binary)
     n: int
+    nvr: int = 0
+    positions: dict[str, int] | None = None
+
+
+class ArrayElement:
+    """One element of an FMI 3.0 array variable, as a variable of its own (``y[1]``, ``A[2,3]``: indices from 1,
+    row-major as FMI 3.0 serializes arrays); everything else is the array's."""
+
+    __slots__ = ("name", "array", "index", "start")
+
+    def __init__(self, name: str, array, index: int, start: str | None) -> None:
+        self.name, self.array, self.index, self.start = name, array, index, start
+
+    def __getattr__(self, attribute: str) -> Any:
+        return getattr(self.array, attribute)
+
+
+def array_elements(var, shape: Sequence[int]) -> list[ArrayElement]:
+    """The elements of an array variable of ``shape`` (sizes of structural parameters at their start values)."""
+    starts = (var.start or "").split() if var.type not in ("String", "Binary") else []
+    count = math.prod(shape)
+    if starts and len(starts) == 1:
+        starts = starts * count  # one start value for every element (FMI 3.0 section 2.4.7.5)
+    elements = []
+    for k, index in enumerate(itertools.product(*(range(1, d + 1) for d in shape))):
+        start = starts[k] if k < len(starts) else None
+        elements.append(ArrayElement(f"{var.name}[{','.join(map(str, index))}]", var, k, start))
+    return elements
+
+
+def array_size(var) -> int:
+    return math.prod(getattr(var, "shape", ()) or ()) if getattr(var, "shape", ()) else 1
 
 
 _C_TRUE = ctypes.c_int(1)  # fmi2True as the bare functions take it
-_CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int, "String": ctypes.c_char_p}
-KIND = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean", "String": "String"}
-"""The FMI 2.0 function family that carries each variable type."""
 
 
 def from_c(kind: str, raw: Any) -> Any:
     """A value read from a ctypes buffer as the Python value the master hands on (bool, str, int, float)."""
-    if kind == "Boolean":
-        return bool(raw)
-    if kind == "String":
-        return raw.decode("utf-8", "replace") if raw is not None else ""
-    return raw
+    return types.TYPES[kind].from_c(raw)
 
 
 def to_c(kind: str, value: Any) -> Any:
     """A Python value as a ctypes buffer element of ``kind``; ValueError if it does not fit without loss."""
-    if kind == "Real":
-        return float(value)
-    if kind == "Boolean":
-        return 1 if value else 0
-    if kind == "String":
-        return str(value).encode("utf-8")
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ValueError(f"{value!r} is not an integer")
-    if not INT32_MIN <= value <= INT32_MAX:
-        raise ValueError(f"{value} is outside the 32-bit range of an FMI 2.0 Integer ({INT32_MIN} to {INT32_MAX})")
-    return value
+    return types.TYPES[kind].to_c(value)
 
 
-INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
-FMI3_TYPES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean", "String": "String"}
-"""FMI 3.0 types the master exchanges, and the FMI 2.0 name it presents each under."""
+INT32_MIN, INT32_MAX = types.TYPES["Integer"].low, types.TYPES["Integer"].high
 
 
 class FmuInstance:
@@ -493,21 +510,63 @@ class FmuInstance:
         fmi2.release_callbacks(self._log_key)
 
     # ----------------------------------------------------------------------------------- variables
-    _ctypes = _CTYPE
+    def kind_of(self, name: str) -> str:
+        """The carrier type of a variable: whose get and set functions move it (:func:`orchestrator.types.carrier`)."""
+        var = self.variables[name]
+        try:
+            return types.carrier(var.type, self.fmi == "fmi3")
+        except ValueError:
+            raise FmuLoadError(f"{name!r} is of type {var.type}, which the master does not exchange",
+                               file=self.archive.path, component=self.name, variable=name) from None  # fmt: skip
+
+    def _ctype(self, kind: str):
+        return types.TYPES[kind].ctype(self.fmi == "fmi3")
 
     def buffer(self, names: Sequence[str], kind: str | None = None) -> TypedBuffer:
-        """A preallocated buffer for these variables, all of one FMI type family (``kind``, or the first's)."""
-        kind = kind or KIND[self.variables[names[0]].type]
-        n = len(names)
-        vrs = (ctypes.c_uint * n)(*(self.variables[name].valueReference for name in names))
-        return TypedBuffer(kind, tuple(names), vrs, (self._ctypes[kind] * n)(), n)
+        """A preallocated buffer for these variables, all of one carrier type (``kind``, or the first's). An
+        array element brings its whole array (got and set whole), which starts from its start values."""
+        kind = kind or self.kind_of(names[0])
+        owners: dict[str, int] = {}  # array or scalar name -> offset among the values
+        refs: list[int] = []
+        positions: dict[str, int] = {}
+        arrays = []
+        total = 0
+        for name in names:
+            var = self.variables[name]
+            owner = var.array if isinstance(var, ArrayElement) else var
+            if owner.name not in owners:
+                owners[owner.name] = total
+                refs.append(owner.valueReference)
+                size = array_size(owner)
+                if size > 1 or isinstance(var, ArrayElement):
+                    arrays.append((owner, total))
+                total += size
+            positions[name] = owners[owner.name] + (var.index if isinstance(var, ArrayElement) else 0)
+        vrs = (ctypes.c_uint * len(refs))(*refs)
+        values = [b""] * total if kind == "Binary" else (self._ctype(kind) * total)()
+        t = types.TYPES[kind]
+        for owner, offset in arrays:
+            for element in array_elements(owner, owner.shape):
+                if element.start is not None:
+                    try:
+                        values[offset + element.index] = t.to_c(_number(element.start, t))
+                    except ValueError:
+                        pass  # a start the FMU's own checks answer for; the buffer keeps zero
+        return TypedBuffer(kind, tuple(names), vrs, values, total, len(refs), positions)
 
     def getter(self, kind: str):
-        """The bare get function of the FMI type family ``kind`` (no argument conversion)."""
-        return getattr(self.lib.bare, "Get" + kind)
+        """The bare get function of the carrier type ``kind`` (no argument conversion)."""
+        return self._bare("Get", kind)
 
     def setter(self, kind: str):
-        return getattr(self.lib.bare, "Set" + kind)
+        return self._bare("Set", kind)
+
+    def _bare(self, operation: str, kind: str):
+        name = self.function_name(operation, kind)
+        function = getattr(self.lib.bare, name[len(self.fmi) :])
+        if function is None:
+            raise FmuLoadError(f"the FMU does not export {name}", file=self.archive.path, component=self.name)
+        return function
 
     def get_call(self, buffer: TypedBuffer) -> tuple[Any, tuple]:
         """The bare get function of the buffer's type and its arguments, all ctypes objects:
@@ -530,33 +589,56 @@ class FmuInstance:
         return self.lib.bare.DoStep, (self.c_handle, t, h, _C_TRUE)
 
     def read(self, buffer: TypedBuffer) -> list[Any]:
-        """The buffer's variables read from the FMU, as Python values."""
+        """The buffer's variables read from the FMU, as Python values (one per name, an element by its position)."""
         get, args = self.get_call(buffer)
         name = self.function_name("Get", buffer.kind)
-        self.check(name, self.guard.call(self, name, get, *args), buffer.names[0] if buffer.n == 1 else None)
-        return [from_c(buffer.kind, v) for v in buffer.values[: buffer.n]]
+        self.check(name, self.guard.call(self, name, get, *args), buffer.names[0] if len(buffer.names) == 1 else None)
+        t = types.TYPES[buffer.kind]
+        return [t.from_c(buffer.values[buffer.positions[n]]) for n in buffer.names]
 
     def write(self, buffer: TypedBuffer) -> None:
         """Set the buffer's current values in the FMU."""
         put, args = self.set_call(buffer)
         name = self.function_name("Set", buffer.kind)
-        self.check(name, self.guard.call(self, name, put, *args), buffer.names[0] if buffer.n == 1 else None)
+        self.check(name, self.guard.call(self, name, put, *args), buffer.names[0] if len(buffer.names) == 1 else None)
 
     def get_values(self, names: Sequence[str]) -> list[Any]:
-        """The values of any variables, one call per type family."""
+        """The values of any variables, one call per carrier type."""
         by_kind: dict[str, list[str]] = {}
         for name in names:
-            by_kind.setdefault(KIND[self.variables[name].type], []).append(name)
+            by_kind.setdefault(self.kind_of(name), []).append(name)
         values: dict[str, Any] = {}
         for kind, group in by_kind.items():
             values.update(zip(group, self.read(self.buffer(group, kind)), strict=True))
         return [values[name] for name in names]
 
     def set_value(self, name: str, value: Any) -> None:
-        kind = KIND[self.variables[name].type]
+        """Set one variable; an array element is set with the rest of its array as set before (or its start
+        values), since FMI 3.0 sets an array whole."""
+        var = self.variables[name]
+        kind = self.kind_of(name)
+        if isinstance(var, ArrayElement):
+            arrays = self.__dict__.setdefault("_arrays", {})
+            buffer = arrays.get(var.array.name)
+            if buffer is None:
+                buffer = arrays[var.array.name] = self.buffer([name], kind)
+            buffer.values[var.index] = to_c(var.type, value)
+            self.write(buffer._replace(names=(name,)))
+            return
         buffer = self.buffer([name], kind)
-        buffer.values[0] = to_c(kind, value)
+        buffer.values[0] = to_c(var.type, value)
         self.write(buffer)
+
+
+def _number(text: str, t: types.FmiType) -> Any:
+    """A start value as the model description writes it, as a Python value of type ``t``."""
+    if t.value == "float":
+        return float(text)
+    if t.value == "int":
+        return int(text)
+    if t.value == "bool":
+        return text in ("true", "1")
+    return text
 
 
 class Fmi3Instance(FmuInstance):
@@ -575,7 +657,6 @@ class Fmi3Instance(FmuInstance):
     """
 
     fmi = "fmi3"
-    _ctypes = fmi3.CTYPES
     _fmu_state = "FMUState"
 
     def _library(self, path: Path) -> fmi2.FmiLibrary:
@@ -648,22 +729,46 @@ class Fmi3Instance(FmuInstance):
         self._asked_to_stop = False
 
     # ----------------------------------------------------------------------------------- variables
-    def getter(self, kind: str):
-        return getattr(self.lib.bare, "Get" + fmi3.TYPES[kind])
-
-    def setter(self, kind: str):
-        return getattr(self.lib.bare, "Set" + fmi3.TYPES[kind])
-
     def get_call(self, buffer: TypedBuffer) -> tuple[Any, tuple]:
-        n = ctypes.c_size_t(buffer.n)  # nValueReferences and nValues: scalars only
-        return self.getter(buffer.kind), (self.c_handle, buffer.vrs, n, buffer.values, n)
+        nvr, n = ctypes.c_size_t(buffer.nvr), ctypes.c_size_t(buffer.n)  # references and values (arrays)
+        if buffer.kind == "Binary":
+            return _binary_getter(self.getter("Binary"), buffer.n), (self.c_handle, buffer.vrs, nvr, buffer.values, n)
+        return self.getter(buffer.kind), (self.c_handle, buffer.vrs, nvr, buffer.values, n)
 
     def set_call(self, buffer: TypedBuffer) -> tuple[Any, tuple]:
-        n = ctypes.c_size_t(buffer.n)
-        return self.setter(buffer.kind), (self.c_handle, buffer.vrs, n, buffer.values, n)
+        nvr, n = ctypes.c_size_t(buffer.nvr), ctypes.c_size_t(buffer.n)
+        if buffer.kind == "Binary":
+            return _binary_setter(self.setter("Binary"), buffer.n), (self.c_handle, buffer.vrs, nvr, buffer.values, n)
+        return self.setter(buffer.kind), (self.c_handle, buffer.vrs, nvr, buffer.values, n)
 
     def function_name(self, operation: str, kind: str) -> str:
         return f"fmi3{operation}{fmi3.TYPES[kind]}"
+
+
+def _binary_getter(raw, n: int):
+    """fmi3GetBinary as a get function of the buffer convention: the values (pointers into the FMU's memory,
+    valid until its next call) are copied into ``bytes`` at once, into the buffer's list."""
+    sizes, pointers = (ctypes.c_size_t * n)(), (ctypes.c_void_p * n)()
+
+    def get(handle, vrs, nvr, values: list, nvalues) -> int:
+        status = raw(handle, vrs, nvr, sizes, pointers, nvalues)
+        if not status & NOT_OK:
+            values[:] = [ctypes.string_at(p, k) if p else b"" for p, k in zip(pointers, sizes, strict=True)]
+        return status
+
+    return get
+
+
+def _binary_setter(raw, n: int):
+    """fmi3SetBinary from the buffer's list of ``bytes``."""
+
+    def put(handle, vrs, nvr, values: list, nvalues) -> int:
+        held = [ctypes.create_string_buffer(bytes(v), len(v) or 1) for v in values]
+        sizes = (ctypes.c_size_t * n)(*(len(v) for v in values))
+        pointers = (ctypes.c_void_p * n)(*(ctypes.addressof(b) for b in held))
+        return raw(handle, vrs, nvr, sizes, pointers, nvalues)
+
+    return put
 
 
 def open_instance(archive: FmuArchive, name: str, log_sink=None, logging_on: bool = True,

@@ -37,6 +37,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from . import types
 from .csv_writer import RAW, TEXT, append_rows, format_rows, formatters, header
 from .errors import CosimError
 from .outputs import make_folder, open_new, open_text, os_error, reserve_space, write_atomic
@@ -84,8 +85,9 @@ class Observer:
         pass
 
 
-NUMERIC = {"Real": "r", "Integer": "i", "Enumeration": "i", "Boolean": "b"}
-"""Column kinds a row of float64 carries exactly (32-bit integers, booleans as 0/1) and their codes."""
+NUMERIC = {name: code for name in types.TYPES if (code := types.float64_code(name))}
+"""Column kinds a row of float64 carries exactly (Float32, integers up to 32 bits, booleans as 0/1) and
+their codes (:func:`orchestrator.types.float64_code`)."""
 
 
 def csv_line(cells: Sequence[str]) -> str:
@@ -346,8 +348,8 @@ def output_observers(out_dir: str | Path, csv_process: bool = False) -> list[Obs
     return [FmuLog(out / "fmu.log"), CsvRecorder(out / "results.csv", process=csv_process), RunRecord(out / "run.json")]
 
 
-DTYPES = {"Real": np.float64, "Integer": np.int64, "Enumeration": np.int64, "Boolean": np.bool_, "String": object}
-"""The numpy type of a column of each FMI type in a structured result array."""
+DTYPES = {name: t.dtype for name, t in types.TYPES.items()}
+"""The numpy type of a column of each FMI type in a structured result array (:mod:`orchestrator.types`)."""
 
 
 def structured(columns: Sequence[str], kinds: Sequence[str], times: Sequence[float], rows: Sequence[Sequence]):
@@ -357,7 +359,7 @@ def structured(columns: Sequence[str], kinds: Sequence[str], times: Sequence[flo
     out["time"] = times
     if rows:
         for k, c in enumerate(columns):
-            out[c] = [row[k] for row in rows] if kinds[k] == "String" else np.array([row[k] for row in rows])
+            out[c] = [row[k] for row in rows] if DTYPES[kinds[k]] is object else np.array([row[k] for row in rows])
     return out
 
 

@@ -12,10 +12,11 @@ from __future__ import annotations
 import fnmatch
 from collections.abc import Iterable, Mapping, Sequence
 
+from . import types
 from .errors import did_you_mean
 
 WILDCARDS = frozenset("*?[")
-RECORDED_TYPES = ("Real", "Integer", "Enumeration", "Boolean", "String")
+RECORDED_TYPES = types.RECORDED
 
 
 def has_wildcard(pattern: str) -> bool:
@@ -34,12 +35,16 @@ def select_columns(
     wild = [p for p in patterns if has_wildcard(p)]
     for component, component_variables in variables.items():
         for var in component_variables:
-            if var.type not in RECORDED_TYPES:
-                continue
             qualified = f"{component}.{var.name}"
+            array = getattr(var, "array", None)  # an element of an array: the array's name records it whole
+            whole = f"{component}.{array.name}" if array is not None else None
             matched = None
             if qualified in exact:
-                matched = qualified
+                matched = qualified  # any type: one the results cannot hold is refused by name (unrecordable)
+            elif whole in exact:
+                matched = whole
+            elif var.type not in RECORDED_TYPES:
+                continue
             elif var.causality in ("output", "local"):
                 for p in wild:
                     if p == "*" and var.causality != "output":
@@ -55,6 +60,14 @@ def select_columns(
     unmatched = [p for p in unmatched if not (has_wildcard(p) and any(
         fnmatch.fnmatchcase(f"{c}.{v.name}", p) for c, v in chosen))]  # fmt: skip
     return chosen, unmatched
+
+
+def unrecordable(chosen: Sequence[tuple[str, object]]) -> str | None:
+    """The first chosen variable whose type results cannot hold, as text for an error; None if none."""
+    for component, var in chosen:
+        if var.type not in RECORDED_TYPES:
+            return f"{component}.{var.name} is of type {var.type}, which results.csv does not record"
+    return None
 
 
 def unmatched_text(variables: Mapping[str, Iterable], unmatched: Sequence[str]) -> str:

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from . import types
 from .errors import CosimError
 from .observers import structured
 
@@ -84,15 +85,9 @@ def read_results(path: str | Path) -> np.ndarray:
 
 
 def _parse(kind: str, cell: str) -> Any:
-    if kind == "Real":
-        return float(cell)
-    if kind in ("Integer", "Enumeration"):
-        return int(cell)
-    if kind == "Boolean":
-        if cell not in ("0", "1"):
-            raise ValueError(f"{cell!r} is not a Boolean (0 or 1)")
-        return cell == "1"
-    return cell
+    """A cell as its column's type reads it back (:meth:`orchestrator.types.FmiType.parse`)."""
+    known = types.TYPES.get(kind)
+    return known.parse(cell) if known is not None else cell
 
 
 def read_run_info(path: str | Path) -> dict[str, Any]:

@@ -28,6 +28,7 @@ from urllib.parse import unquote, urlparse
 from lxml import etree
 from lxml.builder import ElementMaker
 
+from . import types
 from .errors import SystemFileError, did_you_mean
 
 NS = {
@@ -38,7 +39,7 @@ NS = {
 MASTER_ANNOTATION = "org.auv-cosim.master"
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 AUV_NS = "urn:auv-cosim:master"
-VALUE_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
+VALUE_TYPES = types.SSP_VALUE_TYPES
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,7 @@ class Experiment:
     step_size: float | None = None
     algorithm: str | None = None
     component_steps: dict[str, float] = field(default_factory=dict)  # component -> its own step [s]
+    narrowing: set[str] = field(default_factory=set)  # connections ("a.y -> b.u") allowed to narrow a type
 
 
 @dataclass
@@ -252,6 +254,12 @@ def _experiment(root: etree._Element, file: Path, components: dict[str, Componen
                     f"stepSize {master.get('stepSize')!r} is not a number", file=file, line=master.sourceline
                 ) from None
         for child in master:
+            if isinstance(child.tag, str) and etree.QName(child).localname == "Narrowing":
+                if not child.get("connection"):
+                    raise SystemFileError("a Narrowing needs a connection (\"a.y -> b.u\")", file=file,
+                                          line=child.sourceline)  # fmt: skip
+                exp.narrowing.add(" ".join(child.get("connection").split()))
+                continue
             if not isinstance(child.tag, str) or etree.QName(child).localname != "ComponentStep":
                 continue
             component, text = child.get("component"), child.get("stepSize")
@@ -406,7 +414,7 @@ def single_fmu_system(fmu: str | Path) -> SystemDescription:
 def _input_starts(root) -> list[tuple[Any, str, str]]:
     """(element, FMI 2.0 type name, start text) of each input of a model description that has a start value:
     FMI 2.0 ``ScalarVariable`` with a typed child; FMI 3.0 typed elements (``Float64`` -> ``Real``, by
-    :data:`orchestrator.fmu.FMI3_TYPES`), whose start is an attribute or, for a String, a ``Start`` child.
+    :mod:`orchestrator.types`, as the SSP value type of each), whose start is an attribute or, for a String, a ``Start`` child.
     An FMI 3.0 input of another type, or an array, is left out here; the archive refuses it when the run loads it."""
     if not root.get("fmiVersion", "").startswith("3"):
         found = []
@@ -415,15 +423,16 @@ def _input_starts(root) -> list[tuple[Any, str, str]]:
             if typed is not None:
                 found.append((var, typed.tag, typed.get("start")))
         return found
-    from .fmu import FMI3_TYPES
-
     found = []
     for var in root.iterfind("ModelVariables/*[@causality='input']"):
         start = var.get("start")
         if start is None and var.tag == "String":
             start = next((c.get("value") for c in var if c.tag == "Start"), None)
-        if var.tag in FMI3_TYPES and start is not None and not any(c.tag == "Dimension" for c in var):
-            found.append((var, FMI3_TYPES[var.tag], start))
+        known = types.of_fmi3(var.tag)
+        if known is None or known.ssp not in VALUE_TYPES or known.name == "Enumeration":
+            continue  # a Clock, a Binary (no SSP 1.0 value), an enumeration (its start is a number, not an item)
+        if start is not None and not any(c.tag == "Dimension" for c in var):
+            found.append((var, known.ssp, start))
     return found
 
 
@@ -490,13 +499,15 @@ def write_ssd(
     algorithm: str | None = None,
     component_steps: dict[str, float] | None = None,
     connectors: dict[str, list[tuple[str, str, str]]] | None = None,
+    narrowing: Iterable[str] = (),
 ) -> None:
     """Write a flat SSP 1.0 system: ``components`` name -> FMU source (relative to ``path``'s folder or
     absolute), ``connections`` (start element, start connector, end element, end connector),
     ``parameters`` component -> {variable: value} inline, ``parameter_sources`` component (or "" for the
     system) -> .ssv files bound there, ``component_steps`` component -> its own step (a multiple of
     ``step_size``), ``connectors`` component -> its connectors (name, kind, type) as other SSP tools need
-    them (:func:`orchestrator.ssp_archive.fmu_connectors` reads them from an FMU).
+    them (:func:`orchestrator.ssp_archive.fmu_connectors` reads them from an FMU), ``narrowing`` the connections
+    (``"a.y -> b.u"``) allowed to narrow a type (docs/TYPES.md).
 
     The base step also goes where libcosim reads it (a ``com.opensimulationplatform`` annotation of the
     DefaultExperiment), so that an OSP tool steps the system as the master does."""
@@ -547,9 +558,11 @@ def write_ssd(
         master["stepSize"] = repr(float(step_size))
     if algorithm is not None:
         master["algorithm"] = algorithm
-    if master or component_steps:
+    narrowing = list(narrowing)
+    if master or component_steps or narrowing:
         M = ElementMaker(namespace=AUV_NS)
         steps = [M.ComponentStep(component=c, stepSize=repr(float(s))) for c, s in (component_steps or {}).items()]
+        steps += [M.Narrowing(connection=c) for c in narrowing]
         children.append(E.Annotations(C.Annotation(M.Master(*steps, **master), type=MASTER_ANNOTATION)))
     root = E.SystemStructureDescription(*children, version="1.0", name=name)
     Path(path).write_bytes(etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="UTF-8"))

@@ -26,25 +26,28 @@ from typing import Any
 
 from lxml import etree
 
+from . import types
 from .errors import FmuLoadError, SystemFileError
-from .fmu import FMI3_TYPES, check_entries, extract_entries
+from .fmu import check_entries, extract_entries
 from .ssp import NS, OSP_NS, ParameterValue, SystemDescription, parameter_overrides, read_ssd, write_ssd, write_ssv
 
 SYSTEM_FILE = "SystemStructure.ssd"
 CONNECTOR_KINDS = ("input", "output", "parameter", "calculatedParameter")
-SSP_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
+SSP_TYPES = types.SSP_VALUE_TYPES
 
 
 def fmu_connectors(fmu: str | Path) -> list[tuple[str, str, str]]:
     """The connectors of an FMU as an SSP component declares them: (name, kind, type) of every input,
-    output, parameter and calculated parameter, in the order of its modelDescription (FMI 3.0's Float64 and
-    Int32 as Real and Integer; types SSP 1.0 has no connector for are left out)."""
+    output, parameter and calculated parameter, in the order of its modelDescription (each FMI 3.0 type as
+    the SSP 1.0 type :mod:`orchestrator.types` gives it: Float32 as Real, Int8 as Integer; types SSP 1.0 has
+    no connector for are left out)."""
     from fmpy import read_model_description
 
     md = read_model_description(str(fmu), validate=False)
     out = []
     for var in md.modelVariables:
-        kind = FMI3_TYPES.get(var.type, var.type) if md.fmiVersion.startswith("3") else var.type
+        known = types.of_fmi3(var.type) if md.fmiVersion.startswith("3") else types.TYPES.get(var.type)
+        kind = known.ssp if known is not None else None
         if var.causality in CONNECTOR_KINDS and kind in SSP_TYPES and not getattr(var, "dimensions", None):
             out.append((var.name, var.causality, kind))
     return out

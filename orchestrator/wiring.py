@@ -15,18 +15,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+from . import types
 from .errors import ParameterError, SystemFileError, did_you_mean
-from .fmu import FmuArchive, to_c
+from .fmu import ArrayElement, FmuArchive
 from .ssp import Connection, ParameterValue, SystemDescription
-
-COMPATIBLE = {
-    # SSV value type -> FMU variable types it may set
-    "Real": {"Real"},
-    "Integer": {"Integer", "Real", "Enumeration"},
-    "Boolean": {"Boolean"},
-    "String": {"String", "Enumeration"},  # an Enumeration item by name
-    "Enumeration": {"Enumeration", "Integer"},
-}
 
 
 @dataclass(frozen=True)
@@ -39,6 +31,8 @@ class Link:
     dst_var: str
     type: str
     connection: Connection
+    dst_type: str | None = None  # the input's type where it differs from the output's (a widening or a narrowing)
+    narrowing: bool = False  # values are checked to fit the input's type at every exchange (docs/TYPES.md)
 
 
 @dataclass
@@ -138,15 +132,7 @@ def resolve(
                     variable=connector,
                 )
             ends.append(var)
-        if ends[0].type != ends[1].type:
-            raise SystemFileError(
-                f"connection {c}: incompatible types {ends[0].type} -> {ends[1].type}",
-                file=file,
-                line=c.line,
-                component=c.end_element,
-                variable=c.end_connector,
-            )
-        links.append(Link(c.start_element, c.start_connector, c.end_element, c.end_connector, ends[0].type, c))
+        links.extend(_links(c, ends, archives, system, file))
 
     for name, component in system.components.items():
         variables = archives[name].variables
@@ -161,7 +147,7 @@ def resolve(
                     component=name,
                     variable=connector.name,
                 )
-            if connector.type is not None and connector.type != var.type:
+            if connector.type is not None and connector.type not in (var.type, _ssp(var.type)):
                 raise SystemFileError(
                     f"connector {connector.name!r} is declared {connector.type} but the FMU variable is {var.type}",
                     file=file,
@@ -214,7 +200,7 @@ def resolve(
                     component=name,
                     variable=var_name,
                 )
-            if var.type not in COMPATIBLE[value.type]:
+            if var.type not in types.TYPES or not types.settable(value.type, var.type):
                 raise ParameterError(
                     f"a {value.type} value cannot set the {var.type} variable {var_name!r}",
                     file=value.file,
@@ -237,7 +223,7 @@ def resolve(
     connected = {(link.dst, link.dst_var) for link in links}
     open_inputs = []
     for name in system.components:
-        for var in archives[name].md.modelVariables:
+        for var in archives[name].scalars:
             if var.causality == "input" and (name, var.name) not in connected and var.name not in parameters[name]:
                 if strict:
                     raise SystemFileError(
@@ -255,18 +241,60 @@ def resolve(
     return Wiring(list(system.components), links, parameters, feedthrough, open_inputs)
 
 
+def _ssp(type_name: str) -> str | None:
+    known = types.TYPES.get(type_name)
+    return known.ssp if known is not None else None
+
+
+def _links(c: Connection, ends: list, archives: Mapping[str, FmuArchive], system: SystemDescription,
+           file: str) -> list[Link]:  # fmt: skip
+    """The links of one connection: one, or one per element of two arrays of the same shape connected whole;
+    its types checked by the registry (:func:`orchestrator.types.connection`)."""
+    src, dst = ends
+
+    def refuse(text: str) -> SystemFileError:
+        return SystemFileError(f"connection {c}: {text}", file=file, line=c.line, component=c.end_element,
+                               variable=c.end_connector)  # fmt: skip
+
+    for var in ends:
+        if var.type not in types.TYPES:
+            raise refuse(f"{var.name} is of type {var.type}, which the master does not exchange")
+    rule = types.connection(src.type, dst.type)
+    if rule is None:
+        raise refuse(f"incompatible types {src.type} -> {dst.type}")
+    asked = " ".join(str(c).split()) in system.experiment.narrowing
+    if rule == "narrowing" and not asked:
+        raise refuse(
+            f"{c.start_element}.{c.start_connector} ({src.type}) -> {c.end_element}.{c.end_connector} ({dst.type}) "
+            f"narrows: a {src.type} value may not fit a {dst.type}. Ask for it in the system file "
+            f'(<Narrowing connection="{c}"/> in the org.auv-cosim.master annotation, docs/TYPES.md): every value '
+            "is then checked at run time"
+        )
+    extra = {"dst_type": dst.type} if src.type != dst.type else {}
+    extra["narrowing"] = rule == "narrowing"
+    src_shape = () if isinstance(src, ArrayElement) else tuple(getattr(src, "shape", ()) or ())
+    dst_shape = () if isinstance(dst, ArrayElement) else tuple(getattr(dst, "shape", ()) or ())
+    if src_shape != dst_shape:
+        raise refuse(f"shapes differ: {c.start_connector} is {src_shape or 'a scalar'}, "
+                     f"{c.end_connector} is {dst_shape or 'a scalar'}")  # fmt: skip
+    if not src_shape:
+        return [Link(c.start_element, c.start_connector, c.end_element, c.end_connector, src.type, c, **extra)]
+    # Two arrays connected whole: element by element (each travels as its array's part of one get and one set).
+    src_elements = [e for e in archives[c.start_element].scalars if isinstance(e, ArrayElement) and e.array is src]
+    dst_elements = [e for e in archives[c.end_element].scalars if isinstance(e, ArrayElement) and e.array is dst]
+    return [Link(c.start_element, a.name, c.end_element, b.name, src.type, c, **extra)
+            for a, b in zip(src_elements, dst_elements, strict=True)]  # fmt: skip
+
+
 def settle(archive: FmuArchive, var, value: ParameterValue) -> Any:
-    """A parameter value as the FMU variable's type takes it: float for Real, a 32-bit int for Integer, the
-    item's integer for Enumeration (given by name, as SSP writes it, or number), bool, str; ValueError if
-    it does not fit without loss."""
+    """A parameter value as the FMU variable's type takes it (:mod:`orchestrator.types`): a float for a Real
+    (the nearest Float32 for a Float32), an int in the variable's range, the item's integer for an
+    Enumeration (given by name, as SSP writes it, or number), bool, str, bytes (hexadecimal text for a
+    Binary); ValueError if it does not fit without loss."""
     raw = value.value
-    if var.type == "Real":
-        try:
-            return float(raw)
-        except OverflowError:
-            raise ValueError("is too large for a 64-bit float") from None
     if var.type == "Enumeration":
         return archive.enumeration_value(var.name, raw)
-    if var.type == "Integer":
-        return to_c("Integer", raw)
-    return raw
+    if var.causality == "structuralParameter":
+        raise ValueError("is a structural parameter: array sizes stay at their start values (the master does "
+                         "not enter FMI 3.0 Configuration Mode)")  # fmt: skip
+    return types.TYPES[var.type].check(raw)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from fmi3_block import build_fmi3_block
 
-from orchestrator.errors import FmuCallError, FmuLoadError
+from orchestrator.errors import CosimError, FmuCallError, FmuLoadError
 from orchestrator.execution import Execution, RunSettings, simulate
 from orchestrator.observers import output_observers
 from orchestrator.ssp import write_ssd
@@ -167,18 +167,30 @@ def test_an_fmu_that_asks_to_stop_inside_a_retried_step_ends_the_run_terminated_
         ('<Float64 name="vec" valueReference="20" causality="output"><Dimension start="3"/></Float64>', "an array"),
     ],
 )
-def test_an_fmi3_variable_of_a_type_fmi2_lacks_is_refused_naming_the_fmu_and_variable(tmp_path, blocks, variable,
-                                                                                      what):  # fmt: skip
+def test_an_fmi3_variable_of_any_type_never_connected_recorded_or_set_does_not_stop_the_fmu_loading(
+    tmp_path, blocks, variable, what
+):
+    # Until Engine III each of these was refused when the archive was opened ("the master exchanges Float64,
+    # Int32, Boolean and String scalars only"); now every FMI 3.0 type is known (orchestrator.types), and one
+    # the run does not use stops nothing.
     name = variable.split('name="')[1].split('"')[0]
     output = '    <Output valueReference="20"/>\n' if 'causality="output"' in variable else ""
     fmu = build_fmi3_block(tmp_path, "Odd", "    " + variable + "\n", output)
     path = tmp_path / "odd.ssd"
     write_ssd(path, "odd", {"block": str(fmu)}, [], stop_time=0.1, step_size=H)
-    with pytest.raises(FmuLoadError) as info:
-        simulate(path)
-    err = info.value
-    assert err.component == "block" and err.variable == name and err.file.endswith("Odd.fmu")
-    assert what in err.message and "Float64, Int32, Boolean and String" in err.message
+    result = simulate(path, record=["block.x"])
+    assert list(result["block.x"]) == [1.0, 1.0]
+    assert name not in " ".join(result.dtype.names)
+
+
+def test_a_clock_is_refused_by_name_where_a_run_uses_it(tmp_path):
+    variable = '    <Clock name="tick" valueReference="20" causality="input" intervalVariability="triggered"/>\n'
+    fmu = build_fmi3_block(tmp_path, "Clocked", variable)
+    path = tmp_path / "clocked.ssd"
+    write_ssd(path, "clocked", {"block": str(fmu)}, [], stop_time=0.1, step_size=H)
+    assert len(simulate(path, record=["block.x"])) == 2  # unused: it stops nothing
+    with pytest.raises(CosimError, match="block.tick is of type Clock, which results.csv does not record"):
+        simulate(path, record=["block.tick"])
 
 
 def test_an_fmi3_fmu_runs_on_its_own_with_every_input_held_at_its_start_value(tmp_path, fmi3):

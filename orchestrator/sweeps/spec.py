@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .. import types
 from ..errors import CosimError, did_you_mean
 from ..execution import Execution, RunSettings
 from ..fmu import sha256_file
@@ -416,24 +417,25 @@ class _Reader:
         if var.causality != "parameter" or var.variability == "constant":
             raise self.fail(key, value, f"{component}.{variable} is not a settable parameter "
                                         f"(causality {var.causality}, variability {var.variability})")  # fmt: skip
-        accepts = {"Real": {"int", "float"}, "Integer": {"int"}, "Enumeration": {"int"}, "Boolean": {"bool"},
-                   "String": {"str"}}[var.type]  # fmt: skip
+        known = types.of_fmi3(var.type) if md.fmiVersion.startswith("3") else types.TYPES.get(var.type)
+        if known is None or known.value == "bytes":
+            raise self.fail(key, value, f"{component}.{variable} is of type {var.type}, which a study does not vary")
+        accepts = {"float": {"int", "float"}, "int": {"int"}, "bool": {"bool"}, "str": {"str"}}[known.value]
         for v in checked:
             if _scalar_type(v) not in accepts:
-                raise self.fail(key, value, f"{component}.{variable} is a {var.type} parameter ({v!r} is not)")
+                raise self.fail(key, value, f"{component}.{variable} is a {known.name} parameter ({v!r} is not)")
         return var
 
 
 def _start_value(var) -> Any:
     if var.start is None:
         return None
-    if var.type == "Real":
-        return float(var.start)
-    if var.type in ("Integer", "Enumeration"):
-        return int(var.start)
-    if var.type == "Boolean":
+    known = types.of_fmi3(var.type) or types.TYPES.get(var.type)  # FMI 2.0 names are FMI 3.0 names too
+    if known is None or known.value in ("str", "bytes"):
+        return var.start
+    if known.value == "bool":
         return str(var.start).lower() in ("true", "1")
-    return var.start
+    return known.parse(var.start)
 
 
 def _preset_file(reader: _Reader, system_path: Path, preset: str, where: str) -> Path:
