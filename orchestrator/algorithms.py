@@ -1,73 +1,29 @@
 """Stepping algorithms: each owns a whole communication step (in the spirit of libcosim's ``algorithm``).
 
-The protocol (:class:`Algorithm`) is three calls the execution makes:
+An algorithm talks to slaves (:mod:`orchestrator.slave`), never to an FMI library. The protocol
+(:class:`Algorithm`) is the calls the execution makes: ``setup`` (compile the exchange plan once),
+``initialize(t0)`` (the initial exchange inside initialization mode), ``start(t0)`` (the exchange at t0
+after it), and ``do_step(t, h, t_next)``, which steps every slave from t by h, exchanges the values at
+t_next and returns the step it took (or a :class:`StepRefused`); the execution advances its clock to it.
+``factor(component)`` says how many base steps a component's own step spans (multirate).
 
-``setup(wiring, instances, record, file)``
-    Compile the exchange plan (:mod:`orchestrator.exchange`) for this system, once.
-``initialize(t0)``
-    Exchange the initial values at t0 inside initialization mode, so every FMU initializes with its
-    inputs set from its sources.
-``start(t0)``
-    Exchange the values at t0 once more, after initialization mode: every input at t0 then sees its
-    source's initialized output (a feedthrough block's output computed from inputs that arrived in the
-    first exchange), and :attr:`row` holds the recorded values at t0.
-``do_step(t, h, t_next)``
-    ``fmi2DoStep(t, h)`` on every FMU, then exchange the values at ``t_next`` (= t0 + (n+1) h, computed by
-    the caller, never a running sum). Returns ``None`` when every FMU completed the step, or a
-    :class:`StepRefused` naming the FMU that returned Discard (and whether it asked to end the run); raises
-    :class:`~orchestrator.errors.FmuCallError` on Error, Fatal or a status outside the enumeration.
-    After it returns, :attr:`row` holds the recorded values at ``t_next``.
-
-An FMU that asks to end the run (fmi2Discard with fmi2Terminated true, as the Reference FMU ``Stair``
-does) is honoured: the other FMUs complete the step, and if the stopping FMU's fmi2LastSuccessfulTime is
-the step's end, the values there are exchanged once more (setting nothing in the stopped FMU, which FMI
-2.0 allows only to be read in that state) so the run keeps a last row at that time, as fmpy's
-``simulate_fmu`` does for one FMU. Otherwise the run ends at the last communication point every FMU
-completed, with the stopping FMU's last successful time in the run record.
-
-The two algorithms differ only in what an input sees at t_n:
-
-``gauss-seidel`` (default)
-    Values are propagated in the dependency order of the FMUs' direct feedthrough (``ModelStructure``):
-    an FMU's outputs are read only after every input they depend on has been set. Every input sees its
-    source at the same instant t_n, so a feedthrough block (our controllers) adds no delay: the
-    sampled-data semantics of a Simulink model with a zero-order-hold controller (Broman et al., 2013,
-    "Determinate composition of FMUs for co-simulation"). Algebraic loops are refused.
-``jacobi``
-    Every output is read first, then every input is set. A feedthrough block's output is read before its
-    new input arrives, so each one adds exactly one communication step of delay; in exchange the order
-    does not matter and loops need no special care.
-
-Multirate (``decimation``: libcosim's decimation factor)
-    A component may step every k-th base step (k a whole number; its step is k h). At base point t_n it
-    steps if k divides n, from t_n to t_(n+k); in between it is inside its own step, ahead of the base
-    clock, and the master neither reads nor sets it. Values cross a connection only at the points its
-    source has reached (k_src divides n): what a source's outputs say in between belong to the end of its
-    step, not to t_n. A destination's inputs are *held*: each input keeps the latest value its source sent
-    at or before the destination's own point (a zero-order hold at the source's rate), and they are set
-    in the FMU at the destination's points, right before it steps again. A recorded variable of a
-    component between two of its points shows its value at the last one (held as well). Both algorithms
-    keep their semantics at every point, among the components that are at it: Gauss-Seidel in dependency
-    order (a feedthrough block at a point shared with its source adds no delay), Jacobi with every output
-    read first (one base step of delay per feedthrough block, the step of the block's own point). The
-    pattern repeats every lcm(k) base steps, so the exchanges of each phase are compiled once; with every
-    k = 1 the single-rate loop above runs unchanged. A retried step (:class:`~orchestrator.faults.
-    RetryOnDiscard`) splits the base step of the factor-1 components; a component with k > 1 takes its
-    whole step in the first sub-step (its inputs are held across it anyway), and a Discard of its own is
-    not retried (its step is fixed by its rate).
-
-Retrying a discarded step is a wrapper around an algorithm (:class:`orchestrator.faults.RetryOnDiscard`).
+Gauss-Seidel and Jacobi, single-rate or multirate (decimation factors), are registered in
+:data:`ALGORITHMS` with the options each takes; a new algorithm is one module that calls
+:func:`register`. Their semantics (feedthrough order, one step of delay per feedthrough block, held
+inputs across a slower component's step, an FMU that asks to stop) are in docs/ARCHITECTURE.md,
+"Algorithms".
 """
 
 from __future__ import annotations
 
 import ctypes
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol
 
 from .exchange import ExchangePlan
-from .fmu import FmuInstance
+from .slave import Slave
 from .status import DISCARD, NOT_OK
 from .wiring import Wiring
 
@@ -76,7 +32,7 @@ class StepRefused(NamedTuple):
     """A doStep that returned Discard: the FMU, the communication point, whether it asked to end the run,
     the last time it reached, and whether the values at the step's end were exchanged for a last row."""
 
-    instance: FmuInstance
+    instance: Slave
     time: float
     terminated: bool
     last_successful_time: float | None
@@ -87,7 +43,7 @@ class Algorithm(Protocol):
     name: str
     row: list[Any]
 
-    def setup(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record: Sequence[tuple[str, str]],
+    def setup(self, wiring: Wiring, instances: Mapping[str, Slave], record: Sequence[tuple[str, str]],
               file: str | None = None) -> None: ...  # fmt: skip
 
     def initialize(self, t0: float) -> None: ...
@@ -96,14 +52,16 @@ class Algorithm(Protocol):
 
     def do_step(self, t: float, h: float, t_next: float) -> float | StepRefused: ...
 
+    def factor(self, component: str) -> int: ...
+
 
 class Stepper(NamedTuple):
     """One FMU's doStep as the stepping loop calls it: ``step(*args)``; ``function`` names it for the watchdog
     and errors (fmi2DoStep or fmi3DoStep), made once, not at every step."""
 
-    inst: FmuInstance
+    inst: Slave
     step: Any  # bare fmi2DoStep (or the FMI 3.0 instance's wrapper with the same signature)
-    args: tuple  # ctypes objects (FmuInstance.step_call): the handle, the algorithm's t and h, fmi2True
+    args: tuple  # ctypes objects (Slave.step_call): the handle, the algorithm's t and h, fmi2True
     function: str
 
 
@@ -117,7 +75,8 @@ class FixedStep:
 
     name = ""
 
-    def __init__(self, decimation: Mapping[str, int] | None = None, step_size: float | None = None) -> None:
+    def __init__(self, decimation: Mapping[str, int] | None = None, step_size: float | None = None,
+                 watchdog=None) -> None:  # fmt: skip
         self.decimation = {c: int(k) for c, k in (decimation or {}).items() if k != 1}
         if any(k < 1 for k in self.decimation.values()):
             raise ValueError(f"decimation factors must be whole numbers >= 1: {self.decimation}")
@@ -126,19 +85,22 @@ class FixedStep:
         self.step_size = step_size
         self.plan: ExchangePlan | None = None
         self.row: list[Any] = []
-        self.watchdog = None  # set by the execution before setup: a faults.Watchdog that watches each FMI call
+        self.watchdog = watchdog  # a guard.Watchdog that watches each FMI call, or None
         self._t0 = 0.0
         # The communication point and step as every stepper's arguments hold them: do_step sets their values
         # once for all FMUs (the bare doStep takes ctypes objects, not floats).
         self._t, self._h = ctypes.c_double(), ctypes.c_double()
 
-    def exchange_plan(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record, file) -> ExchangePlan:
+    def exchange_plan(self, wiring: Wiring, instances: Mapping[str, Slave], record, file) -> ExchangePlan:
         raise NotImplementedError
 
-    def setup(self, wiring: Wiring, instances: Mapping[str, FmuInstance], record: Sequence[tuple[str, str]],
+    def factor(self, component: str) -> int:
+        """The component's step in base steps (1 but for a slower component of a multirate system)."""
+        return self.decimation.get(component, 1)
+
+    def setup(self, wiring: Wiring, instances: Mapping[str, Slave], record: Sequence[tuple[str, str]],
               file: str | None = None) -> None:  # fmt: skip
         self.plan = self.exchange_plan(wiring, instances, record, file)
-        self.plan.watchdog = self.watchdog
         self.row = self.plan.row
         self._steppers = [Stepper(instances[c], *instances[c].step_call(self._t, self._h), instances[c].fmi + "DoStep")
                           for c in wiring.components]  # fmt: skip
@@ -206,10 +168,9 @@ class FixedStep:
         # nothing for multirate (not even a test per step).
         self.do_step = self._do_step_multirate
 
-    @staticmethod
-    def _slow(stepper: Stepper, span: float) -> Stepper:
+    def _slow(self, stepper: Stepper, span: float) -> Stepper:
         """A stepper that always takes its own step ``span`` (a c_double of its own in its arguments)."""
-        step, args = stepper.inst.step_call(stepper.args[1], ctypes.c_double(span))
+        step, args = stepper.inst.step_call(self._t, ctypes.c_double(span))
         return Stepper(stepper.inst, step, args, stepper.function)
 
     def _index(self, t: float) -> int | None:
@@ -247,7 +208,7 @@ class FixedStep:
         return h
 
     # ----------------------------------------------------------------------------------- refusals
-    def _refused(self, inst: FmuInstance, t: float, h: float, t_next: float, status: int,
+    def _refused(self, inst: Slave, t: float, h: float, t_next: float, status: int,
                  steppers: Sequence[Stepper]) -> StepRefused:  # fmt: skip
         inst.time = t
         if status != DISCARD:
@@ -283,7 +244,7 @@ class GaussSeidel(FixedStep):
         # Every input whose source comes earlier is set before the component's outputs are read: required
         # for the feedthrough ones, and for the rest it saves a second call (and a needless recomputation).
         early = {(link.dst, link.dst_var) for link in wiring.links if rank[link.src] < rank[link.dst]}
-        return ExchangePlan(wiring, instances, order, early, record)
+        return ExchangePlan(wiring, instances, order, early, record, self.watchdog)
 
 
 class Jacobi(FixedStep):
@@ -292,9 +253,47 @@ class Jacobi(FixedStep):
     name = "jacobi"
 
     def exchange_plan(self, wiring, instances, record, file) -> ExchangePlan:
-        return ExchangePlan(wiring, instances, wiring.components, set(), record)
+        return ExchangePlan(wiring, instances, wiring.components, set(), record, self.watchdog)
 
 
-ALGORITHMS: dict[str, type[FixedStep]] = {GaussSeidel.name: GaussSeidel, Jacobi.name: Jacobi}
+@dataclass(frozen=True)
+class AlgorithmEntry:
+    """An algorithm as the registry knows it: its name, what makes it, and the options it takes."""
+
+    name: str
+    make: Callable[..., Algorithm]
+    options: tuple[str, ...]  # keyword options ``make`` takes (``decimation``, ``step_size``, ``watchdog``)
+    summary: str
+
+
+ALGORITHMS: dict[str, AlgorithmEntry] = {}
 """The algorithms by name: the one list the system files, the command line and the execution use."""
+COMMON_OPTIONS = ("decimation", "step_size", "watchdog")
+"""What the execution offers every algorithm: each component's decimation factor, the base step, the
+watchdog of ``--step-timeout`` (None without one)."""
+
+
+def register(name: str, make: Callable[..., Algorithm], options: Sequence[str] = COMMON_OPTIONS,
+             summary: str = "") -> AlgorithmEntry:  # fmt: skip
+    """Add an algorithm to :data:`ALGORITHMS`; ``options`` are the keywords ``make`` takes."""
+    if name in ALGORITHMS:
+        raise ValueError(f"algorithm {name!r} is registered already")
+    entry = AlgorithmEntry(name, make, tuple(options), summary)
+    ALGORITHMS[name] = entry
+    return entry
+
+
+def make_algorithm(name: str, **options: Any) -> Algorithm:
+    """A new algorithm ``name`` with the options it declares (the others are refused: an option it ignores
+    would change nothing, silently)."""
+    entry = ALGORITHMS[name]
+    given = {k: v for k, v in options.items() if v is not None and v != {}}
+    unknown = sorted(set(given) - set(entry.options))
+    if unknown:
+        raise ValueError(f"algorithm {name!r} takes no option {', '.join(unknown)} (it takes {', '.join(entry.options)})")
+    return entry.make(**{k: v for k, v in options.items() if k in entry.options})
+
+
+register(GaussSeidel.name, GaussSeidel, summary="feedthrough order: no delay through feedthrough blocks")
+register(Jacobi.name, Jacobi, summary="every output read first: one step of delay per feedthrough block")
 DEFAULT_ALGORITHM = GaussSeidel.name

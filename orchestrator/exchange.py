@@ -33,7 +33,7 @@ from typing import Any, NamedTuple
 
 from . import types
 from .errors import CosimError, DivergenceError
-from .fmu import FmuInstance, TypedBuffer
+from .slave import Slave, TypedBuffer
 from .status import NOT_OK
 from .wiring import Link, Wiring
 
@@ -87,7 +87,7 @@ class Fetch(NamedTuple):
     The buffer's fields are spread out so that the hot loop unpacks them without attribute lookups."""
 
     get: Any  # bare fmi2Get<kind> or fmi3Get<type>
-    args: tuple  # its arguments (FmuInstance.get_call): one call, whatever the FMI version
+    args: tuple  # its arguments (Slave.get_call): one call, whatever the FMI version
     view: memoryview | None  # Real: the values as a 'd' memoryview; other types: None (copied as Python values)
     copies: list[Copy]
     narrowings: list[Narrowing]
@@ -100,20 +100,20 @@ class Fetch(NamedTuple):
 class Put(NamedTuple):
     """One set call: inputs of one type of one component, from a buffer that fetches fill."""
 
-    inst: FmuInstance
+    inst: Slave
     set: Any  # bare fmi2Set<kind> or fmi3Set<type>
-    args: tuple  # its arguments (FmuInstance.set_call)
+    args: tuple  # its arguments (Slave.set_call)
     function: str
 
 
-def _put(inst: FmuInstance, buffer: TypedBuffer) -> Put:
+def _put(inst: Slave, buffer: TypedBuffer) -> Put:
     return Put(inst, *inst.set_call(buffer), inst.function_name("Set", buffer.kind))
 
 
 class Visit(NamedTuple):
     """What the exchange does at one component, in order: early puts, then fetches."""
 
-    inst: FmuInstance
+    inst: Slave
     early: list[Put]
     fetches: list[Fetch]
 
@@ -124,25 +124,27 @@ class ExchangePlan:
     Parameters
     ----------
     wiring : Wiring
-    instances : mapping component -> FmuInstance
+    instances : mapping component -> Slave
     order : components in the order their outputs are read
     early : (component, input) pairs set right before that component's outputs are read; every other
         connected input is set after every output was read
     record : (component, variable) pairs whose values :attr:`row` carries after an exchange: an
         ``array('d')`` if every recorded variable is Real, else a list
+    watchdog : a :class:`~orchestrator.guard.Watchdog` armed around each call, or None
     """
 
     def __init__(
         self,
         wiring: Wiring,
-        instances: Mapping[str, FmuInstance],
+        instances: Mapping[str, Slave],
         order: Sequence[str],
         early: set[tuple[str, str]],
         record: Sequence[tuple[str, str]],
+        watchdog=None,
     ) -> None:
         self.order = list(order)
         self.instances = instances
-        self.watchdog = None  # a faults.Watchdog that watches each get and set call, if the run has a time limit
+        self.watchdog = watchdog  # a guard.Watchdog that watches each get and set call, if the run has a time limit
         self.record = list(record)
         kinds: dict[tuple[str, str], str] = {}
 
@@ -295,7 +297,7 @@ class ExchangePlan:
                 self.watchdog.disarm()
 
     @staticmethod
-    def _narrow(inst: FmuInstance, narrowings: Sequence[Narrowing], values: Any, time: float) -> None:
+    def _narrow(inst: Slave, narrowings: Sequence[Narrowing], values: Any, time: float) -> None:
         """Copy the values of narrowing links, each checked to fit its input (never wrapped, never rounded)."""
         for target, items in narrowings:
             for src, dst, kind, link in items:
@@ -306,19 +308,19 @@ class ExchangePlan:
                     raise CosimError(
                         f"connection {link.connection} narrows {link.type} to {kind.name}, and the value does not "
                         f"fit: {exc}",
-                        file=inst.archive.path,
+                        file=inst.file,
                         component=link.dst,
                         variable=link.dst_var,
                         time=time,
                     ) from None
 
     @staticmethod
-    def _diverged(inst: FmuInstance, names: Sequence[str], values: Sequence[float], time: float) -> None:
+    def _diverged(inst: Slave, names: Sequence[str], values: Sequence[float], time: float) -> None:
         for name, value in zip(names, values, strict=True):
             if not math.isfinite(value):
                 raise DivergenceError(
                     f"output is {value!r}: the run diverged",
-                    file=inst.archive.path,
+                    file=inst.file,
                     component=inst.name,
                     variable=name,
                     time=time,

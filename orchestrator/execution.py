@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from .algorithms import ALGORITHMS, DEFAULT_ALGORITHM, StepRefused
+from .algorithms import ALGORITHMS, DEFAULT_ALGORITHM, StepRefused, make_algorithm
 from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
 from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, StopRequest, Watchdog, discard_error
 from .fmu import FmuArchive, FmuInstance, open_instance
@@ -408,8 +408,8 @@ class Execution:
                 self._check_stop()
                 record = self._record_columns()
                 self.columns = [f"{c}.{v}" for c, v in record]
-                algorithm = ALGORITHMS[self.algorithm_name](self.decimation, self.step_size)
-                algorithm.watchdog = watchdog
+                algorithm = make_algorithm(self.algorithm_name, decimation=self.decimation, step_size=self.step_size,
+                                           watchdog=watchdog)  # fmt: skip
                 algorithm.setup(self.wiring, self.instances, record, str(self.system.path))
                 info = self._info = self.info()
                 info["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")

@@ -44,6 +44,7 @@ from fmpy.model_description import ModelDescription, ScalarVariable
 from . import fmi2, fmi3, fmu_cache, types
 from .errors import FmuCallError, FmuLoadError
 from .guard import NO_GUARD, CallGuard
+from .slave import TypedBuffer  # noqa: F401 (re-exported: the buffers of the slave protocol)
 from .status import DISCARD, ERROR, FATAL, NOT_OK, OK, STATUS, WARNING  # noqa: F401 (re-exported)
 
 MAX_UNCOMPRESSED = 1 << 30  # 1 GiB: far above any real FMU, far below a zip bomb's claim
@@ -262,21 +263,6 @@ class FmuArchive:
 
 
 
-class TypedBuffer(NamedTuple):
-    """Preallocated value references and values for repeated get/set of variables of one FMI type.
-
-    ``names`` may be array elements (``y[2]``): an array is got and set whole, so its value reference is in
-    ``vrs`` once and its elements are at ``positions[name]`` among the ``n`` values (``nvr`` references)."""
-
-    kind: str  # the carrier type (orchestrator.types.carrier): Real, Integer, Float32, Int64 ...
-    names: tuple[str, ...]
-    vrs: ctypes.Array
-    values: Any  # a ctypes array of the carrier's C type (a list of bytes for Binary)
-    n: int
-    nvr: int = 0
-    positions: dict[str, int] | None = None
-
-
 class ArrayElement:
     """One element of an FMI 3.0 array variable, as a variable of its own (``y[1]``, ``A[2,3]``: indices from 1,
     row-major as FMI 3.0 serializes arrays); everything else is the array's."""
@@ -362,6 +348,19 @@ class FmuInstance:
             raise FmuLoadError(f"{self.fmi}Instantiate failed" + self.recent_messages(), file=archive.path,
                                component=name)  # fmt: skip
         self.c_handle.value = self.handle
+
+    @property
+    def file(self) -> Path:
+        return self.archive.path
+
+    def rollback_refusal(self) -> str | None:
+        """None if a discarded step can be retried from a saved state, else why not (slave protocol)."""
+        cs = self.md.coSimulation
+        if not cs.canGetAndSetFMUstate:
+            return f"{self.name} cannot get and set its FMU state"
+        if not cs.canHandleVariableCommunicationStepSize:
+            return f"{self.name} cannot handle a variable communication step"
+        return None
 
     def _library(self, path: Path) -> fmi2.FmiLibrary:
         return fmi2.Fmi2Library(path)

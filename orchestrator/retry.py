@@ -21,7 +21,7 @@ from .errors import FmuCallError
 from .status import DISCARD
 
 if TYPE_CHECKING:
-    from .slave import Slave as FmuInstance
+    from .slave import Slave
 
 
 class RetryOnDiscard:
@@ -29,7 +29,7 @@ class RetryOnDiscard:
     around another algorithm of :mod:`orchestrator.algorithms`, made once that one is set up and initialized,
     so it has the protocol's ``start``, ``do_step`` and ``row`` (and ``close``, which frees its checkpoint)."""
 
-    def __init__(self, inner, instances: Sequence[FmuInstance], every: int, max_halvings: int) -> None:
+    def __init__(self, inner, instances: Sequence[Slave], every: int, max_halvings: int) -> None:
         self.inner = inner
         self.name = inner.name
         self.instances = list(instances)
@@ -41,14 +41,12 @@ class RetryOnDiscard:
         self.retries: list[dict] = []
 
     @staticmethod
-    def possible(instances: Sequence[FmuInstance]) -> str | None:
+    def possible(instances: Sequence[Slave]) -> str | None:
         """None if rollback works with these FMUs, else why not."""
         for inst in instances:
-            cs = inst.md.coSimulation
-            if not cs.canGetAndSetFMUstate:
-                return f"{inst.name} cannot get and set its FMU state"
-            if not cs.canHandleVariableCommunicationStepSize:
-                return f"{inst.name} cannot handle a variable communication step"
+            why = inst.rollback_refusal()
+            if why is not None:
+                return why
         return None
 
     @property
@@ -89,7 +87,7 @@ class RetryOnDiscard:
             return refused
         if refused.terminated:
             return refused  # the FMU asks to end the run: nothing to retry
-        factor = getattr(self.inner, "decimation", {}).get(refused.instance.name, 1)
+        factor = self.inner.factor(refused.instance.name)
         if factor > 1:
             inst = refused.instance
             raise discard_error(
@@ -100,7 +98,7 @@ class RetryOnDiscard:
         self.retries.append({"time": t, "component": refused.instance.name, "sub_steps": 2**halvings})
         return h if ended is None else ended
 
-    def _retry(self, t_n: float, h: float, t_next: float, discarding: FmuInstance) -> tuple[int, StepRefused | None]:
+    def _retry(self, t_n: float, h: float, t_next: float, discarding: Slave) -> tuple[int, StepRefused | None]:
         """Bring every FMU from t_n to t_n + h after ``discarding`` refused the step; return the halvings used,
         and the refusal of an FMU that asked to end the run in a sub-step (else None)."""
         self._restore(self.checkpoint)
@@ -139,9 +137,9 @@ class RetryOnDiscard:
         )  # fmt: skip
 
 
-def discard_error(inst: FmuInstance, t: float, why: str) -> FmuCallError:
+def discard_error(inst: Slave, t: float, why: str) -> FmuCallError:
     """The error of a doStep of ``inst`` from ``t`` that returned Discard and is not retried: "<fmi2 or
     fmi3>DoStep returned Discard <why>"."""
     function = inst.fmi + "DoStep"
     return FmuCallError(f"{function} returned Discard {why}", status=DISCARD, function=function,
-                        file=inst.archive.path, component=inst.name, time=t)  # fmt: skip
+                        file=inst.file, component=inst.name, time=t)  # fmt: skip
