@@ -75,11 +75,27 @@ class Copy(NamedTuple):
     runs: list[tuple[int, int, int]]  # (source start, destination start, length)
 
 
-class Narrowing(NamedTuple):
-    """Values of narrowing links (docs/TYPES.md) copied one by one, each checked to fit its input's type."""
+class Narrowed:
+    """The destination of narrowing links (docs/TYPES.md): a slice assigned to it is checked value by value to
+    fit the input's type (never wrapped, never rounded) before it reaches the buffer. A plan without such
+    links has none, and pays nothing for them."""
 
-    values: Any  # the destination buffer's ctypes array
-    items: list[tuple[int, int, types.FmiType, Link]]  # (source position, destination position, input type, link)
+    def __init__(self, values: Any, file, links: dict[int, tuple[types.FmiType, Link]]) -> None:
+        self.values, self.file, self.links = values, file, links
+
+    def __setitem__(self, where: slice, values: Sequence[Any]) -> None:
+        for position, value in zip(range(where.start, where.stop), values, strict=True):
+            kind, link = self.links[position]
+            try:
+                self.values[position] = types.narrowed(kind, value)
+            except ValueError as exc:
+                raise CosimError(  # the exchange adds the time
+                    f"connection {link.connection} narrows {link.type} to {kind.name}, and the value does not fit: "
+                    f"{exc}",
+                    file=self.file,
+                    component=link.dst,
+                    variable=link.dst_var,
+                ) from None
 
 
 class Fetch(NamedTuple):
@@ -90,7 +106,6 @@ class Fetch(NamedTuple):
     args: tuple  # its arguments (Slave.get_call): one call, whatever the FMI version
     view: memoryview | None  # Real: the values as a 'd' memoryview; other types: None (copied as Python values)
     copies: list[Copy]
-    narrowings: list[Narrowing]
     row_runs: list[tuple[int, int, int]]
     convert: Any  # Boolean, String and Binary values become bool, str and hex text for the row; else None
     buffer: TypedBuffer
@@ -220,9 +235,11 @@ class ExchangePlan:
                 else:
                     copies = [Copy(dst.values, r) for dst, r in runs]
                     view = None
-                narrowings = [Narrowing(dst.values, items) for dst, items in checked.values()]
+                for dst, items in checked.values():  # each narrowing link a run of one, into a checking target
+                    target = Narrowed(dst.values, instances[items[0][3].dst].file, {d: (k, link) for _, d, k, link in items})
+                    copies.append(Copy(target, [(src, d, 1) for src, d, _, _ in items]))
                 convert = types.TYPES[kind].to_row if kind in ("Boolean", "String", "Binary") else None
-                fetches.append(Fetch(*inst.get_call(buf), view, copies, narrowings, row_runs, convert, buf,
+                fetches.append(Fetch(*inst.get_call(buf), view, copies, row_runs, convert, buf,
                                      inst.function_name("Get", kind)))  # fmt: skip
             self._visits.append(Visit(inst, early_puts, fetches))
         self._late = [_put(instances[c], buffers[c, kind, False])
@@ -260,7 +277,7 @@ class ExchangePlan:
                     status = set_values(*args)
                     if status & NOT_OK:
                         raise inst.fail(function, status)
-                for get, args, values, copies, narrowings, row_runs, to_row, buf, function in fetches:
+                for get, args, values, copies, row_runs, to_row, buf, function in fetches:
                     if arm is not None:
                         arm(inst, time, function)
                     status = get(*args)
@@ -275,8 +292,6 @@ class ExchangePlan:
                     for target, runs in copies:
                         for src, dst, k in runs:
                             target[dst : dst + k] = values[src : src + k]
-                    if narrowings:
-                        self._narrow(inst, narrowings, values, time)
                     if row_runs:
                         if to_row is not None:
                             values = [to_row(v) for v in values]
@@ -295,24 +310,6 @@ class ExchangePlan:
         finally:
             if arm is not None:
                 self.watchdog.disarm()
-
-    @staticmethod
-    def _narrow(inst: Slave, narrowings: Sequence[Narrowing], values: Any, time: float) -> None:
-        """Copy the values of narrowing links, each checked to fit its input (never wrapped, never rounded)."""
-        for target, items in narrowings:
-            for src, dst, kind, link in items:
-                value = values[src]
-                try:
-                    target[dst] = types.narrowed(kind, value)
-                except ValueError as exc:
-                    raise CosimError(
-                        f"connection {link.connection} narrows {link.type} to {kind.name}, and the value does not "
-                        f"fit: {exc}",
-                        file=inst.file,
-                        component=link.dst,
-                        variable=link.dst_var,
-                        time=time,
-                    ) from None
 
     @staticmethod
     def _diverged(inst: Slave, names: Sequence[str], values: Sequence[float], time: float) -> None:

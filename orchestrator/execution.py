@@ -482,42 +482,35 @@ class Execution:
         for sample in samplers:
             sample(0, t0, row)
         sampled = 0
-        last = self.last_step
-        stop_time = self.stop_time
-        n, t, partial = 0, t0, False
+        last, last_n, stop_time = self.last_step, n_steps - 1, self.stop_time
+        t = t0
         try:
-            while n < n_steps:
+            for n in range(n_steps):
                 if stop.signum:
                     break
                 # The grid point t0 + (n+1) h (never a running sum); the last one is the stop time itself.
-                if n + 1 < n_steps:
+                if n != last_n:
                     t_next, h_n = t0 + (n + 1) * h, h
                 else:
                     t_next, h_n = stop_time, last
-                if partial:  # the rest of a step the algorithm took only part of
-                    h_n = t_next - t
                 taken = do_step(t, h_n, t_next)
-                if taken.__class__ is StepRefused:
-                    self._refused(taken, no_retry)
-                    if taken.completed:  # the stopping FMU reached t_next: a last row there
-                        self.steps = n + 1
-                        self.time_reached = t_next
-                        for sample in samplers:
-                            sample(n + 1, t_next, row)
-                    return
-                if taken != h_n and t + taken < t_next:  # the algorithm stopped short: the clock goes there
-                    t = self.time_reached = t + taken
-                    partial = True
-                    continue
-                partial = False
-                n += 1
+                if taken != h_n:  # a refusal, or a step the algorithm took only part of
+                    taken = self._rest_of_step(do_step, t, taken, h_n, t_next)
+                    if taken.__class__ is StepRefused:
+                        self._refused(taken, no_retry)
+                        if taken.completed:  # the stopping FMU reached t_next: a last row there
+                            self.steps = n + 1
+                            self.time_reached = t_next
+                            for sample in samplers:
+                                sample(n + 1, t_next, row)
+                        return
                 t = t_next
-                self.steps = n
+                self.steps = n + 1
                 self.time_reached = t_next
-                if n % every == 0 or n == n_steps:
-                    sampled = n
+                if (n + 1) % every == 0 or n + 1 == n_steps:
+                    sampled = n + 1
                     for sample in samplers:
-                        sample(n, t_next, row)
+                        sample(n + 1, t_next, row)
             if stop.signum:
                 if sampled != self.steps:  # the last step reached is recorded, whatever record_every says
                     for sample in samplers:
@@ -526,6 +519,17 @@ class Execution:
         finally:
             if step is not algorithm:
                 step.close()
+
+    def _rest_of_step(self, do_step, t: float, taken, asked: float, t_next: float):
+        """After a step the algorithm took only part of (it returned less than asked), step on from where it got
+        to ``t_next``: the clock follows the steps it takes. The refusal that stopped it, or the last step."""
+        while taken.__class__ is not StepRefused and taken < asked:
+            t = self.time_reached = t + taken
+            asked = t_next - t
+            if asked <= 0.0:
+                break
+            taken = do_step(t, asked, t_next)
+        return taken
 
     def _refused(self, refused: StepRefused, no_retry: str) -> None:
         inst = refused.instance

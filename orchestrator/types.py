@@ -62,7 +62,7 @@ class FmiType:
             except OverflowError:
                 raise ValueError(f"{value} is too large for a 64-bit float") from None
             if self.high is not None and math.isfinite(x) and abs(x) > self.high:
-                raise ValueError(f"{value!r} is outside the range of a {self.name} (+-{self.high:.9g})")
+                raise ValueError(f"{value!r} is outside the range of {self.article} {self.name} (+-{self.high:.9g})")
             return float(np.float32(x)) if self.name == "Float32" else x
         if self.value == "int":
             if isinstance(value, float | np.floating) and float(value).is_integer():
@@ -82,7 +82,11 @@ class FmiType:
     @property
     def range_text(self) -> str:
         bits = {"Integer": "32-bit range of an FMI 2.0 Integer", "Enumeration": "range of an Enumeration"}
-        return f"the {bits.get(self.name, 'range of a ' + self.name)} ({self.low} to {self.high})"
+        return f"the {bits.get(self.name, f'range of {self.article} {self.name}')} ({self.low} to {self.high})"
+
+    @property
+    def article(self) -> str:
+        return "an" if self.name[0] in "AEIO" else "a"
 
     def to_c(self, value: Any) -> Any:
         """A Python value as an element of this type's ctypes buffer; ValueError if it does not fit."""

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import zipfile
 
+import numpy as np
+
 import pytest
 from fmi3_block import build_fmi3_block
 
@@ -74,3 +76,31 @@ def test_a_run_of_a_short_final_step_is_said_in_the_run_record(tmp_path):
     execution.run()
     assert execution.run_info["steps_planned"] == 3
     assert execution.run_info["last_step_size"] == pytest.approx(0.05)
+
+
+def test_an_algorithm_that_takes_part_of_a_step_has_the_clock_follow_it_to_the_grid_point(tmp_path, blocks):
+    from systems_for_tests import loop_system
+
+    from orchestrator.algorithms import ALGORITHMS, GaussSeidel, register
+
+    class Halving(GaussSeidel):
+        """Takes at most half the step it is offered (an algorithm choosing its own step)."""
+
+        def do_step(self, t, h, t_next):
+            if h > 0.06:
+                return super().do_step(t, h / 2, t + h / 2)
+            return super().do_step(t, h, t_next)
+
+    register("halving", Halving)
+    try:
+        a = 0.5
+        result = simulate(loop_system(tmp_path / "loop.ssd", blocks, gains=(-a,)), algorithm="halving", stop_time=1.0,
+                          step_size=0.1, record=["integrator.x"])  # fmt: skip
+    finally:
+        del ALGORITHMS["halving"]
+    x = [1.0]
+    for _ in range(10):
+        mid = x[-1] + 0.05 * (-a * x[-1])  # two half steps, values exchanged between them
+        x.append(mid + 0.05 * (-a * mid))
+    assert list(result["time"]) == [k * 0.1 for k in range(10)] + [1.0]  # the grid points only, not the halves
+    np.testing.assert_allclose(result["integrator.x"], x, rtol=1e-15)
