@@ -290,7 +290,8 @@ def make_algorithm(name: str, **options: Any) -> Algorithm:
     given = {k: v for k, v in options.items() if v is not None and v != {}}
     unknown = sorted(set(given) - set(entry.options))
     if unknown:
-        raise ValueError(f"algorithm {name!r} takes no option {', '.join(unknown)} (it takes {', '.join(entry.options)})")
+        raise ValueError(f"algorithm {name!r} takes no option {', '.join(unknown)} "
+                         f"(it takes {', '.join(entry.options)})")  # fmt: skip
     return entry.make(**{k: v for k, v in options.items() if k in entry.options})
 
 

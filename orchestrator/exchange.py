@@ -223,7 +223,8 @@ class ExchangePlan:
                 buf = fetch_buffers[comp, kind]
                 runs = [(dst, _runs(p)) for dst, p in pairs.values()]
                 if kind == "Real":
-                    start = _onto(runs, len(names)) if buf.n == len(names) and runs and runs[0][0].kind == "Real" else None
+                    whole = buf.n == len(names) and runs and runs[0][0].kind == "Real"  # no arrays, Real into Real
+                    start = _onto(runs, len(names)) if whole else None
                     if start is not None:  # the get reads straight into the destination buffer
                         offset = start * ctypes.sizeof(ctypes.c_double)
                         buf = buf._replace(values=(ctypes.c_double * buf.n).from_buffer(runs[0][0].values, offset))
@@ -236,7 +237,8 @@ class ExchangePlan:
                     copies = [Copy(dst.values, r) for dst, r in runs]
                     view = None
                 for dst, items in checked.values():  # each narrowing link a run of one, into a checking target
-                    target = Narrowed(dst.values, instances[items[0][3].dst].file, {d: (k, link) for _, d, k, link in items})
+                    links = {d: (k, link) for _, d, k, link in items}
+                    target = Narrowed(dst.values, instances[items[0][3].dst].file, links)
                     copies.append(Copy(target, [(src, d, 1) for src, d, _, _ in items]))
                 convert = types.TYPES[kind].to_row if kind in ("Boolean", "String", "Binary") else None
                 fetches.append(Fetch(*inst.get_call(buf), view, copies, row_runs, convert, buf,

@@ -106,7 +106,8 @@ def time_grid(t0: float, stop: float, h: float, file: str | None = None) -> tupl
     if not (steps > 0).all() or not points[-2] < stop:
         k = int(np.argmin(steps > 0)) if not (steps > 0).all() else n - 1
         raise CosimError(
-            f"the time grid is not distinct in float64: t{k} = {points[k]!r} and t{k + 1} = {points[k + 1]!r} s "
+            f"the time grid is not distinct in float64: t{k} = {float(points[k])!r} and t{k + 1} = "
+            f"{float(points[k + 1])!r} s "
             f"(step {h!r} s from {t0!r} s; float64 numbers there are {np.spacing(max(abs(t0), abs(stop))):.3g} s "
             "apart): give a larger step or a start time nearer 0",
             file=file,
@@ -234,8 +235,9 @@ class Execution:
                     continue
                 arrays_told.add((component, array.name))
                 elements = [v for c, v in self.wiring.open_inputs if c == component and v.startswith(array.name + "[")]
-                self._warn(f"input {component}.{array.name}: {len(elements)} of its elements are neither connected "
-                           f"nor given a value ({elements[0]} ...): they keep their start values {array.start!r}")  # fmt: skip
+                self._warn(f"input {component}.{array.name}: {len(elements)} of its elements are neither "
+                           f"connected nor given a value ({elements[0]} ...): they keep their start values "
+                           f"{array.start!r}")  # fmt: skip
                 continue
             self._warn(f"input {component}.{variable} is neither connected nor given a value: it keeps its start "
                        f"value {var.start!r}")  # fmt: skip

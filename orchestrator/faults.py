@@ -62,4 +62,5 @@ class StopRequest:
         return signal.Signals(self.signum).name if self.signum else ""
 
 
-__all__ = ["NO_GUARD", "CallGuard", "RetryOnDiscard", "StepTimeoutInterrupt", "StopRequest", "Watchdog", "discard_error"]
+__all__ = ["NO_GUARD", "CallGuard", "RetryOnDiscard", "StepTimeoutInterrupt", "StopRequest", "Watchdog",
+           "discard_error"]  # fmt: skip

@@ -36,7 +36,7 @@ import zlib
 from collections import deque
 from collections.abc import Iterable, Sequence
 from pathlib import Path, PurePosixPath
-from typing import Any, NamedTuple
+from typing import Any
 
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ScalarVariable
@@ -273,7 +273,13 @@ class ArrayElement:
         self.name, self.array, self.index, self.start = name, array, index, start
 
     def __getattr__(self, attribute: str) -> Any:
+        if attribute in ArrayElement.__slots__ or attribute.startswith("__"):
+            raise AttributeError(attribute)  # not set yet (a copy being made): never ask the array
         return getattr(self.array, attribute)
+
+    @property
+    def shape(self) -> tuple:
+        return ()  # an element is a scalar
 
 
 def array_elements(var, shape: Sequence[int]) -> list[ArrayElement]:

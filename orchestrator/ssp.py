@@ -414,7 +414,8 @@ def single_fmu_system(fmu: str | Path) -> SystemDescription:
 def _input_starts(root) -> list[tuple[Any, str, str]]:
     """(element, FMI 2.0 type name, start text) of each input of a model description that has a start value:
     FMI 2.0 ``ScalarVariable`` with a typed child; FMI 3.0 typed elements (``Float64`` -> ``Real``, by
-    :mod:`orchestrator.types`, as the SSP value type of each), whose start is an attribute or, for a String, a ``Start`` child.
+    :mod:`orchestrator.types`, as the SSP value type of each), whose start is an attribute or, for a String, a
+    ``Start`` child.
     An FMI 3.0 input of another type, or an array, is left out here; the archive refuses it when the run loads it."""
     if not root.get("fmiVersion", "").startswith("3"):
         found = []

@@ -34,7 +34,8 @@ def _variables() -> str:
                          f'start="{start}"/>')  # fmt: skip
         lines.append(f'    <{t} name="out_{t}" valueReference="{200 + k}" causality="output"{variability}/>')
     lines += [
-        '    <Float64 name="v_in" valueReference="300" causality="input" start="1 2 3"><Dimension start="3"/></Float64>',
+        '    <Float64 name="v_in" valueReference="300" causality="input" start="1 2 3">'
+        '<Dimension start="3"/></Float64>',
         '    <Float64 name="v_out" valueReference="301" causality="output"><Dimension start="3"/></Float64>',
         '    <Float64 name="m_in" valueReference="302" causality="input" start="1 2 3 4 5 6">'
         '<Dimension start="2"/><Dimension start="3"/></Float64>',
@@ -52,8 +53,7 @@ def _variables() -> str:
 def _structure() -> str:
     outputs = ['    <Output valueReference="1" dependencies=""/>']
     outputs += [f'    <Output valueReference="{200 + k}" dependencies="{100 + k}"/>' for k in range(len(TYPES))]
-    outputs += ['    <Output valueReference="301" dependencies="300"/>', '    <Output valueReference="303" dependencies="302"/>',
-                '    <Output valueReference="306" dependencies="305"/>']  # fmt: skip
+    outputs += [f'    <Output valueReference="{vr}" dependencies="{vr - 1}"/>' for vr in (301, 303, 306)]
     return "\n".join(outputs) + "\n"
 
 

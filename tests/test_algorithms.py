@@ -56,8 +56,9 @@ def test_the_fake_slave_and_the_fmu_instances_implement_the_slave_protocol():
 
     assert isinstance(gain(), Slave)
     for cls in (FmuInstance, Fmi3Instance):  # every method of the protocol is there
-        assert all(hasattr(cls, m) for m in ("step_call", "get_call", "set_call", "buffer", "kind_of", "get_state",
-                                              "rollback_refusal", "terminated", "last_successful_time", "fail"))  # fmt: skip
+        methods = ("step_call", "get_call", "set_call", "buffer", "kind_of", "get_state", "rollback_refusal",
+                   "terminated", "last_successful_time", "fail")  # fmt: skip
+        assert all(hasattr(cls, m) for m in methods)
 
 
 def test_gauss_seidel_passes_a_feedthrough_block_without_delay():

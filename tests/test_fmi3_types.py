@@ -18,7 +18,8 @@ VALUES_A = {"Float32": 0.1, "Float64": 0.1, "Int8": -100, "UInt8": 200, "Int16":
             "Int32": -2_000_000_000, "UInt32": 4_000_000_000, "Int64": -9_000_000_000_000_000_000,
             "UInt64": 18_000_000_000_000_000_000, "Boolean": True, "String": "héllo", "Binary": "c0ffee"}  # fmt: skip
 VALUES_B = {"Float32": -2.5, "Float64": 1e300, "Int8": 7, "UInt8": 0, "Int16": 12, "UInt16": 1, "Int32": 5,
-            "UInt32": 3, "Int64": 2**40, "UInt64": 2**63, "Boolean": False, "String": "b", "Binary": "00ff"}  # fmt: skip
+            "UInt32": 3, "Int64": 2**40, "UInt64": 2**63, "Boolean": False, "String": "b",
+            "Binary": "00ff"}  # fmt: skip
 AS_HELD = {"Float32": float(np.float32(0.1)), "Binary": "c0ffee"}  # what the FMU holds and results record
 
 
@@ -44,7 +45,8 @@ def test_the_registry_knows_every_fmi3_type_and_refuses_a_clock_by_name():
 
 
 @pytest.mark.parametrize("src,dst,rule", [
-    ("Float32", "Real", "exact"), ("Int16", "Integer", "exact"), ("UInt8", "Int16", "exact"), ("Integer", "Real", "exact"),
+    ("Float32", "Real", "exact"), ("Int16", "Integer", "exact"), ("UInt8", "Int16", "exact"),
+    ("Integer", "Real", "exact"),
     ("UInt32", "Int64", "exact"), ("Real", "Float32", "narrowing"), ("Int64", "Integer", "narrowing"),
     ("UInt32", "Integer", "narrowing"), ("Int64", "Real", "narrowing"), ("Integer", "Float32", "narrowing"),
     ("Real", "Integer", None), ("String", "Real", None), ("Boolean", "Int8", None), ("Enumeration", "Integer", None),

@@ -6,7 +6,6 @@ from __future__ import annotations
 import zipfile
 
 import numpy as np
-
 import pytest
 from fmi3_block import build_fmi3_block
 
