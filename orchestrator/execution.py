@@ -33,15 +33,15 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from .algorithms import ALGORITHMS, StepRefused
+from .algorithms import StepRefused, make_algorithm
 from .errors import CosimError, FmuCallError, InterruptedRun, ParameterError
 from .faults import NO_GUARD, RetryOnDiscard, StepTimeoutInterrupt, Watchdog, discard_error
 from .fmu import FmuArchive, FmuInstance, open_instance
 from .limits import EXIT_STUCK
 from .observers import MemoryRecorder, Observer, ProgressBar, output_observers
-from .recording import select_columns, unmatched_text
+from .recording import select_columns, unmatched_text, unrecordable
 from .run_record import RunResult, how_it_ended, what_ran
-from .settings import DEFAULT_STEP, RunSettings, plan_run  # noqa: F401 (DEFAULT_STEP re-exported)
+from .settings import DEFAULT_STEP, RunSettings, plan_run, time_grid  # noqa: F401 (DEFAULT_STEP, time_grid re-exported)
 from .signals import StopRequest
 from .ssp import ParameterValue, SystemDescription, parameter_overrides
 from .systems import read_system
@@ -94,6 +94,7 @@ class Execution:
         plan = plan_run(self.system, self.settings)  # the settings checked before anything is loaded
         self.start_time, self.stop_time, self.step_size = plan.start_time, plan.stop_time, plan.step_size
         self.algorithm_name, self.n_steps, self.decimation = plan.algorithm, plan.n_steps, plan.decimation
+        self.last_step = plan.last_step
 
     # ------------------------------------------------------------------------------------ set-up
     def _log(self, component: str, status: int, category: str, text: str) -> None:
@@ -108,24 +109,54 @@ class Execution:
             if key not in by_path:
                 by_path[key] = FmuArchive(component.source, component=name)
             self.archives[name] = by_path[key]
+        self._check_short_step()
         self.wiring = resolve(self.system, self.archives, self.overrides, strict=self.settings.strict)
+        arrays_told: set[tuple[str, str]] = set()
         for component, variable in self.wiring.open_inputs:
-            start = self.archives[component].variables[variable].start
+            var = self.archives[component].variables[variable]
+            array = getattr(var, "array", None)
+            if array is not None:  # an array's elements in one line: "input b.v_in[1], ... (3 of 3 elements)"
+                if (component, array.name) in arrays_told:
+                    continue
+                arrays_told.add((component, array.name))
+                elements = [v for c, v in self.wiring.open_inputs if c == component and v.startswith(array.name + "[")]
+                self._warn(f"input {component}.{array.name}: {len(elements)} of its elements are neither "
+                           f"connected nor given a value ({elements[0]} ...): they keep their start values "
+                           f"{array.start!r}")  # fmt: skip
+                continue
             self._warn(f"input {component}.{variable} is neither connected nor given a value: it keeps its start "
-                       f"value {start!r}")  # fmt: skip
+                       f"value {var.start!r}")  # fmt: skip
         for name in self.system.components:
             self.instances[name] = open_instance(self.archives[name], name, log_sink=self._log, guard=self._guard)
+
+    def _check_short_step(self) -> None:
+        """A final short step needs FMUs that can take a step of another size: refuse, before any step, a
+        run with one that says it cannot (canHandleVariableCommunicationStepSize false)."""
+        if self.last_step == self.step_size:
+            return
+        for name, archive in self.archives.items():
+            if not archive.md.coSimulation.canHandleVariableCommunicationStepSize:
+                raise CosimError(
+                    f"{archive.path.name} cannot take the final short step of {self.last_step:.6g} s "
+                    f"(canHandleVariableCommunicationStepSize is false): the interval [{self.start_time}, "
+                    f"{self.stop_time}] is not a whole multiple of the step {self.step_size!r} s",
+                    file=str(self.system.path),
+                    component=name,
+                )
 
     def _warn(self, text: str) -> None:
         self.warnings.append(text)
         log.warning("%s: %s", self.system.path, text)
 
     def _record_columns(self) -> list[tuple[str, str]]:
-        variables = {name: self.archives[name].md.modelVariables for name in self.system.components}
+        variables = {name: self.archives[name].scalars for name in self.system.components}
         chosen, unmatched = select_columns(variables, self.settings.record)
         if unmatched:
             raise CosimError(f"recorded variable pattern(s) match no variable: {unmatched_text(variables, unmatched)}",
                              file=str(self.system.path))  # fmt: skip
+        refused = unrecordable(chosen)
+        if refused:
+            raise CosimError(refused, file=str(self.system.path))
         self.column_types = [v.type for _, v in chosen]
         return [(c, v.name) for c, v in chosen]
 
@@ -218,8 +249,8 @@ class Execution:
                 self._check_stop()
                 record = self._record_columns()
                 self.columns = [f"{c}.{v}" for c, v in record]
-                algorithm = ALGORITHMS[self.algorithm_name](self.decimation, self.step_size)
-                algorithm.watchdog = watchdog
+                algorithm = make_algorithm(self.algorithm_name, decimation=self.decimation, step_size=self.step_size,
+                                           watchdog=watchdog)  # fmt: skip
                 algorithm.setup(self.wiring, self.instances, record, str(self.system.path))
                 info = self._info = self.info()
                 info["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
@@ -292,20 +323,29 @@ class Execution:
         for sample in samplers:
             sample(0, t0, row)
         sampled = 0
+        last, last_n, stop_time = self.last_step, n_steps - 1, self.stop_time
+        t = t0
         try:
             for n in range(n_steps):
                 if stop.signum:
                     break
-                t_next = t0 + (n + 1) * h
-                refused = do_step(t0 + n * h, h, t_next)
-                if refused is not None:
-                    self._refused(refused, no_retry)
-                    if refused.completed:  # the stopping FMU reached t_next: a last row there
-                        self.steps = n + 1
-                        self.time_reached = t_next
-                        for sample in samplers:
-                            sample(n + 1, t_next, row)
-                    return
+                # The grid point t0 + (n+1) h (never a running sum); the last one is the stop time itself.
+                if n != last_n:
+                    t_next, h_n = t0 + (n + 1) * h, h
+                else:
+                    t_next, h_n = stop_time, last
+                taken = do_step(t, h_n, t_next)
+                if taken != h_n:  # a refusal, or a step the algorithm took only part of
+                    taken = self._rest_of_step(do_step, t, taken, h_n, t_next)
+                    if taken.__class__ is StepRefused:
+                        self._refused(taken, no_retry)
+                        if taken.completed:  # the stopping FMU reached t_next: a last row there
+                            self.steps = n + 1
+                            self.time_reached = t_next
+                            for sample in samplers:
+                                sample(n + 1, t_next, row)
+                        return
+                t = t_next
                 self.steps = n + 1
                 self.time_reached = t_next
                 if (n + 1) % every == 0 or n + 1 == n_steps:
@@ -320,6 +360,17 @@ class Execution:
         finally:
             if step is not algorithm:
                 step.close()
+
+    def _rest_of_step(self, do_step, t: float, taken, asked: float, t_next: float):
+        """After a step the algorithm took only part of (it returned less than asked), step on from where it got
+        to ``t_next``: the clock follows the steps it takes. The refusal that stopped it, or the last step."""
+        while taken.__class__ is not StepRefused and taken < asked:
+            t = self.time_reached = t + taken
+            asked = t_next - t
+            if asked <= 0.0:
+                break
+            taken = do_step(t, asked, t_next)
+        return taken
 
     def _refused(self, refused: StepRefused, no_retry: str) -> None:
         inst = refused.instance

@@ -57,6 +57,7 @@ def what_ran(execution: Execution) -> dict[str, Any]:
         "step_size": execution.step_size,
         "component_steps": {c: k * execution.step_size for c, k in execution.decimation.items()},
         "steps_planned": execution.n_steps,
+        **({"last_step_size": execution.last_step} if execution.last_step != execution.step_size else {}),
         "record_every": execution.settings.record_every,
         "parameter_sets": execution.parameter_sets,
         "fmus": {

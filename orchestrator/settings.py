@@ -13,6 +13,8 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .errors import CosimError, SystemFileError
 from .limits import DEFAULT_MAX_STEPS
 from .ssp import SystemDescription
@@ -41,14 +43,51 @@ class RunSettings:
 
 @dataclass(frozen=True)
 class RunPlan:
-    """The settings a run follows once merged and checked: times in s, the grid t0 + n h for n = 0 ... n_steps."""
+    """The settings a run follows once merged and checked: times in s, the grid t0 + n h for n < n_steps and
+    t_{n_steps} = stop_time (:func:`time_grid`)."""
 
     start_time: float
     stop_time: float
     step_size: float
     algorithm: str
     n_steps: int
+    last_step: float  # the last step's size: step_size, or the final short step to stop_time
     decimation: dict[str, int] = field(default_factory=dict)  # component -> k (it steps every k base steps), k > 1
+
+
+def time_grid(t0: float, stop: float, h: float, file: str | None = None) -> tuple[int, float]:
+    """The communication points t_n = t0 + n h (n < N) and t_N = stop: N and the last step's size.
+
+    When the interval is a whole multiple of ``h`` (to 1e-9 h) every step is ``h``; otherwise the last step
+    is the short one from t0 + (N-1) h to ``stop``, as fmpy and fmusim take it. The last point is ``stop``.
+    A grid whose points are not distinct and increasing in float64 (a step below the spacing of float64
+    numbers near t0 or stop) is refused: the FMUs would be asked to step from a time to itself.
+    """
+    span = stop - t0
+    whole = round(span / h)
+    if abs(whole * h - span) <= 1e-9 * h:
+        n, last = whole, h
+    else:
+        n = math.floor(span / h) + 1
+        while n > 1 and t0 + (n - 1) * h >= stop:  # floor of a rounded quotient may be one too many
+            n -= 1
+        last = stop - (t0 + (n - 1) * h)
+    if n == 0:
+        return 0, h
+    # The points as the loop computes them (t0 + n h, never a running sum), all at once.
+    points = t0 + np.arange(n, dtype=np.float64) * h
+    points = np.append(points, stop)
+    steps = np.diff(points)
+    if not (steps > 0).all() or not points[-2] < stop:
+        k = int(np.argmin(steps > 0)) if not (steps > 0).all() else n - 1
+        raise CosimError(
+            f"the time grid is not distinct in float64: t{k} = {float(points[k])!r} and t{k + 1} = "
+            f"{float(points[k + 1])!r} s "
+            f"(step {h!r} s from {t0!r} s; float64 numbers there are {np.spacing(max(abs(t0), abs(stop))):.3g} s "
+            "apart): give a larger step or a start time nearer 0",
+            file=file,
+        )
+    return n, last
 
 
 def plan_run(system: SystemDescription, settings: RunSettings) -> RunPlan:
@@ -85,21 +124,15 @@ def plan_run(system: SystemDescription, settings: RunSettings) -> RunPlan:
             f"than the limit of {limit}: give a larger step, or raise the limit (--max-steps)",
             file=file,
         )  # fmt: skip
-    n_steps = round(ratio)
-    if abs(n_steps * step_size - span) > 1e-9 * max(1.0, abs(stop_time)):
-        raise CosimError(
-            f"step {step_size!r} does not divide the interval [{start_time}, {stop_time}] "
-            f"({span / step_size:.6g} steps)",
-            file=file,
-        )
-    decimation = _decimation(system, s, start_time, stop_time, step_size, n_steps)
+    n_steps, last_step = time_grid(start_time, stop_time, step_size, file)
+    decimation = _decimation(system, s, start_time, stop_time, step_size, n_steps, last_step)
     if s.record_every < 1:
         raise CosimError(f"record_every = {s.record_every} must be >= 1", file=file)
-    return RunPlan(start_time, stop_time, step_size, algorithm, n_steps, decimation)
+    return RunPlan(start_time, stop_time, step_size, algorithm, n_steps, last_step, decimation)
 
 
 def _decimation(system: SystemDescription, settings: RunSettings, start_time: float, stop_time: float, h: float,
-                n_steps: int) -> dict[str, int]:  # fmt: skip
+                n_steps: int, last_step: float) -> dict[str, int]:  # fmt: skip
     """Each component's step as a whole multiple k of the base step (libcosim's decimation factor), from
     the system file's ComponentStep annotations and the settings (which win); only those with k > 1."""
     file = str(system.path)
@@ -113,7 +146,7 @@ def _decimation(system: SystemDescription, settings: RunSettings, start_time: fl
         if k < 1 or abs(k * h - step) > 1e-9 * max(1.0, step):
             raise CosimError(f"the step {step!r} s of component {component!r} is not a whole multiple of the "
                              f"base step {h!r} s", file=file, component=component)  # fmt: skip
-        if n_steps % k:
+        if n_steps % k or last_step != h:
             raise CosimError(f"the step {step!r} s of component {component!r} does not divide the interval "
                              f"[{start_time}, {stop_time}]", file=file, component=component)  # fmt: skip
         if k > 1:

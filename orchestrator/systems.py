@@ -12,6 +12,7 @@ from typing import Any
 
 from lxml import etree
 
+from . import types
 from .ssp import VALUE_TYPES, Component, Experiment, ParameterValue, SystemDescription, read_ssd
 
 SINGLE_FMU_STOP_TIME = 1.0
@@ -58,7 +59,8 @@ def single_fmu_system(fmu: str | Path) -> SystemDescription:
 def _input_starts(root) -> list[tuple[Any, str, str]]:
     """(element, FMI 2.0 type name, start text) of each input of a model description that has a start value:
     FMI 2.0 ``ScalarVariable`` with a typed child; FMI 3.0 typed elements (``Float64`` -> ``Real``, by
-    :data:`orchestrator.fmu.FMI3_TYPES`), whose start is an attribute or, for a String, a ``Start`` child.
+    :mod:`orchestrator.types`, as the SSP value type of each), whose start is an attribute or, for a String, a
+    ``Start`` child.
     An FMI 3.0 input of another type, or an array, is left out here; the archive refuses it when the run loads it."""
     if not root.get("fmiVersion", "").startswith("3"):
         found = []
@@ -67,15 +69,16 @@ def _input_starts(root) -> list[tuple[Any, str, str]]:
             if typed is not None:
                 found.append((var, typed.tag, typed.get("start")))
         return found
-    from .fmu import FMI3_TYPES  # the FMU layer, only for an FMI 3.0 model description
-
     found = []
     for var in root.iterfind("ModelVariables/*[@causality='input']"):
         start = var.get("start")
         if start is None and var.tag == "String":
             start = next((c.get("value") for c in var if c.tag == "Start"), None)
-        if var.tag in FMI3_TYPES and start is not None and not any(c.tag == "Dimension" for c in var):
-            found.append((var, FMI3_TYPES[var.tag], start))
+        known = types.of_fmi3(var.tag)
+        if known is None or known.ssp not in VALUE_TYPES or known.name == "Enumeration":
+            continue  # a Clock, a Binary (no SSP 1.0 value), an enumeration (its start is a number, not an item)
+        if start is not None and not any(c.tag == "Dimension" for c in var):
+            found.append((var, known.ssp, start))
     return found
 
 
