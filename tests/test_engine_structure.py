@@ -48,8 +48,10 @@ def test_plan_run_merges_settings_over_the_system_file_and_counts_the_steps():
     assert plan_run(system, RunSettings(stop_time=2.0, component_steps={"controller": 0.05})).decimation == {
         "controller": 5
     }
-    with pytest.raises(CosimError, match="does not divide the interval"):
-        plan_run(system, RunSettings(stop_time=2.0, step_size=0.3))
+    short = plan_run(system, RunSettings(stop_time=2.0, step_size=0.3))  # 6 steps of 0.3 s, then 0.2 s to 2 s
+    assert short.n_steps == 7 and short.last_step == 2.0 - 6 * 0.3 and plan.last_step == 0.01
+    with pytest.raises(CosimError, match="does not divide the interval"):  # a slower component needs whole steps
+        plan_run(system, RunSettings(stop_time=2.0, step_size=0.3, component_steps={"controller": 0.6}))
 
 
 def test_a_system_file_is_read_without_loading_the_fmu_layer_or_the_algorithms():
@@ -80,10 +82,10 @@ def test_every_way_of_running_returns_one_result_type_with_the_run_record(tmp_pa
     path = loop_system(tmp_path / "loop.ssd", blocks, stop=1.0, step=0.1)
     ran = Execution(path, RunSettings(record=("integrator.x",)), observers=output_observers(tmp_path / "o")).run()
     kept = run_system(path, settings=RunSettings(record=("integrator.x",)))
-    failed = run_system(path, settings=RunSettings(step_size=0.3))
+    failed = run_system(path, settings=RunSettings(step_size=-0.3))
     assert all(type(r) is RunResult for r in (ran, kept, failed))
     assert (ran.status, ran.steps, ran.time, ran.columns) == ("completed", 10, 1.0, ["integrator.x"])
-    assert ran.ok and kept.ok and not failed.ok and "does not divide" in str(failed.error)
+    assert ran.ok and kept.ok and not failed.ok and "must be a positive number" in str(failed.error)
     on_disk = read_results(tmp_path / "o")
     assert kept.columns == ran.columns and list(kept.results["integrator.x"]) == list(on_disk["integrator.x"])
     record = read_run_info(tmp_path / "o")
