@@ -132,7 +132,20 @@ def measure(command: Command, tmp: Path, logs: Path | None = None) -> dict:
             "tail": (proc.stdout + proc.stderr).strip().splitlines()[-1:] or [""]}  # fmt: skip
 
 
-def run_all(names: list[str] | None, busy: int, logs: Path | None = None) -> dict[str, dict]:
+def save(path: Path, label: str, results: dict[str, dict]) -> None:
+    """Merge ``results`` into the file under ``label`` (read afresh: another measurement may have ended)."""
+    data = json.loads(path.read_text()) if path.is_file() else {}
+    data.setdefault(label, {}).update(results)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    shutil.move(tmp, path)
+
+
+def run_all(names: list[str] | None, busy: int, logs: Path | None = None,
+            saved=lambda name, result: None) -> dict[str, dict]:  # fmt: skip
+    """Measure the commands (``names``, else every one not ``long``); ``saved(name, result)`` after each, so that
+    an interrupted measurement keeps what it measured."""
     chosen = [c for c in COMMANDS if (c.name in names if names else not c.long)]
     spinners = [multiprocessing.Process(target=_spin, daemon=True) for _ in range(busy)]
     for s in spinners:
@@ -148,6 +161,7 @@ def run_all(names: list[str] | None, busy: int, logs: Path | None = None) -> dic
             for command in chosen:
                 result = measure(command, Path(tmp), logs)
                 out[command.name] = {**result, "busy": busy}
+                saved(command.name, out[command.name])
                 print(f"{command.name:14s} exit {result['exit']}  wall {result['wall_s']:7.1f} s  cpu "
                       f"{result['cpu_s']:7.1f} s  load {result['load_mean']:.1f} (max {result['load_max']:.1f})"
                       + ("" if result["exit"] == 0 else f"  {result['tail'][0]}"), flush=True)  # fmt: skip
@@ -216,13 +230,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(f"{len(os.sched_getaffinity(0))} cores, load {os.getloadavg()[0]:.1f} at the start; {args.busy} busy "
           "processes", flush=True)  # fmt: skip
-    results = run_all(args.only, args.busy, args.logs)
-    data = json.loads(args.file.read_text()) if args.file.is_file() else {}  # another measurement may have ended
-    data.setdefault(args.label, {}).update(results)
-    args.file.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.file.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    shutil.move(tmp, args.file)
+    run_all(args.only, args.busy, args.logs, lambda name, result: save(args.file, args.label, {name: result}))
     print(f"wrote {args.file}")
     return 0
 
