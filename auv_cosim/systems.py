@@ -97,7 +97,7 @@ def write_parameter_sets(directory: Path) -> list[Path]:
         paper = " of the paper" if load_toml("scenes.toml")["scene"][str(scene)].get("report") else ""
         write_ssv(path, f"scene{scene}", {"reference.scene": scene}, f"Scene {scene}{paper} (scenes.toml)")
         paths.append(path)
-    kinds = C_CONTROLLERS if directory.parent.name == C_SYSTEMS else tuple(CONTROLLER_FMUS)
+    kinds = C_CONTROLLERS if directory.parent.name in (C_SYSTEMS, C3_SYSTEMS) else tuple(CONTROLLER_FMUS)
     for kind in kinds:
         for preset in available_presets(kind):
             values = controller_preset(kind, preset)
@@ -154,7 +154,7 @@ def write_c3_systems(directory: Path, fmu_dir: str | None = None) -> list[Path]:
     directory.mkdir(parents=True, exist_ok=True)
     fmu_dir = fmu_dir or fmu_dir_for(directory)
     paths = []
-    for controller in CONTROLLER_FMUS:
+    for controller in C_CONTROLLERS:  # the controllers that have a C twin (controllers.toml: c_twin)
         path = directory / f"{controller}.ssd"
         write_paper_system(path, controller, fmu_dir, tuple(COMPONENT_FMUS) + ("controller",),
                            f"auv_{controller}_c3", c_suffix="C3")  # fmt: skip

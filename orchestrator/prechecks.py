@@ -15,15 +15,15 @@ from .execution import Execution
 from .fmu import FmuArchive
 from .wiring import resolve
 
-COMMAND_LINE = "<command line>"  # the file that errors about --set values name
-
 
 def check_arguments_against_fmus(execution: Execution, parameter_sets: Sequence[str | Path] = ()) -> None:
     """Raise the CosimError the run would raise at load for a missing FMU, a ``--set`` or ``-p`` value of a
     variable that is not there or of the wrong type, or a ``--record`` pattern that matches nothing (the
     same checks, the same messages). The archives are opened (and extracted into the cache, where the run
     finds them again), then closed; any other error is the run's to report."""
-    given = {COMMAND_LINE, *(str(p) for p in parameter_sets), *(str(Path(p).resolve()) for p in parameter_sets)}
+    # the sources the command line gave: each value's (the --set values name theirs) and the parameter sets
+    given = {v.file for v in execution.overrides.values()} | {str(p) for p in parameter_sets}
+    given |= {str(Path(p).resolve()) for p in parameter_sets}
     by_path: dict[Path, FmuArchive] = {}
     archives: dict[str, FmuArchive] = {}
     try:

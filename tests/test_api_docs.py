@@ -55,7 +55,7 @@ def test_the_examples_of_api_md_run_in_order(fmu_paths, tmp_path, monkeypatch):
     out = printed.getvalue().splitlines()
     assert out[0] == "('time', 'plant.x', 'plant.y', 'controller.tau_u')" and out[1] == "201 2.0"
     assert "completed 100 1.0 True" in out and "failed False" in out and "True" in out
-    assert any("does not divide" in line for line in out)
+    assert any("must be a positive number" in line for line in out)
     assert "gauss-seidel 0.01 500 {'controller': 5}" in out
     assert any(line.startswith("finished: completed peak |x| = ") for line in out)
     assert "RunResult ['plant.x']" in out
