@@ -26,7 +26,6 @@ from matplotlib.figure import Figure  # noqa: E402
 from auv_core.names import AXES, COORDINATES, FORCE_UNITS, UNITS  # noqa: E402
 
 from .metrics import Errors, tracking_errors  # noqa: E402
-
 from .scenarios import COLORS, SCENES, first_figure  # noqa: E402
 
 FIRST_FIGURE = {scene: first_figure(scene) for scene in SCENES}

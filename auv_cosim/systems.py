@@ -19,11 +19,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from auv_core.control.registry import controllers
 from auv_core.names import AXES, COORDINATES
 from orchestrator import DEFAULT_ALGORITHM, SystemFileError, write_ssd, write_ssv
 from orchestrator.ssp_archive import fmu_connectors
-
-from auv_core.control.registry import controllers
 
 CONTROLLER_FMUS = {kind: entry.fmu_file for kind, entry in controllers().items()}
 """Each registered controller's FMU (auv_core/data/controllers.toml): one closed loop ``<kind>.ssd`` each."""

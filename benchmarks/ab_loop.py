@@ -5,8 +5,8 @@ nothing recorded), each run in a fresh process with one checkout's ``orchestrato
 the two alternating ``--repeats`` times; medians and their ratio B/A. Both use this checkout's system
 files and built FMUs (``auv-cosim build``).
 
-Usage: ``.venv/bin/python benchmarks/ab_loop.py ROOT_A ROOT_B [--repeats 7] [--system c/dlismc.ssd]`` (e.g. ROOT_A an export of
-``git archive main``, ROOT_B this checkout)
+Usage: ``.venv/bin/python benchmarks/ab_loop.py ROOT_A ROOT_B [--repeats 7] [--system c/dlismc.ssd]``
+(e.g. ROOT_A an export of ``git archive main``, ROOT_B this checkout)
 """
 
 from __future__ import annotations

@@ -58,7 +58,10 @@ API = {"2.0": "c_fmu/fmi2_layer.c", "3.0": "c_fmu/fmi3_layer.c"}
 FMI_VERSIONS = tuple(API)
 TABLE_HEADER, TABLE_SOURCE = "fmu_table.h", "fmu_table.c"
 BUILD_DESCRIPTION = "buildDescription.xml"
-PLATFORMS = {"2.0": {"linux64": "linux64", "win64": "win64"}, "3.0": {"linux64": "x86_64-linux", "win64": "x86_64-windows"}}
+PLATFORMS = {
+    "2.0": {"linux64": "linux64", "win64": "win64"},
+    "3.0": {"linux64": "x86_64-linux", "win64": "x86_64-windows"},
+}
 """The binaries/ folder of each target (named as in FMI 2.0) in each FMI version (FMI 3.0 section 2.5.1.1)."""
 
 # -ffp-contract=off: no fused multiply-add, so every operation rounds as in the Python model.
@@ -547,8 +550,8 @@ def build_description(twin: CTwin) -> bytes:
     """``sources/buildDescription.xml`` (FMI 3.0 section 2.5.1.3): one C99 source file set, the flat
     ``sources/`` folder as include directory, libm; the FMI 3.0 headers are the importer's."""
     root = Element("fmiBuildDescription", fmiVersion="3.0")
-    config = SubElement(root, "BuildConfiguration", modelIdentifier=twin.model_identifier,
-                        description="Portable C99 with libc and libm only (fmus/build_c.py; docs/C_FMU.md)")  # fmt: skip
+    description = "Portable C99 with libc and libm only (fmus/build_c.py; docs/C_FMU.md)"
+    config = SubElement(root, "BuildConfiguration", modelIdentifier=twin.model_identifier, description=description)
     files = SubElement(config, "SourceFileSet", language="C99")
     for name in twin.c_files:
         SubElement(files, "SourceFile", name=Path(name).name)

@@ -73,8 +73,10 @@ def check_destination(folder: str | Path, option: str = "--out") -> Path:
             raise OutputError(f"{option} {folder}: refusing to write into the system folder {system}")
     for source, exact in PROTECTED:
         if resolved == source or (not exact and source in resolved.parents):
-            raise OutputError(f"{option} {folder}: refusing to write into the project's own source folder {source} "
-                              "(its files go into FMUs and releases): use results/ or a folder of your own")  # fmt: skip
+            raise OutputError(
+                f"{option} {folder}: refusing to write into the project's own source folder {source} "
+                "(its files go into FMUs and releases): use results/ or a folder of your own"
+            )
     if path.exists() and not path.is_dir():
         raise OutputError(f"{option} {folder}: is an existing file, not a folder")
     return path

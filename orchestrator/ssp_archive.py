@@ -195,9 +195,12 @@ class SspArchive:
                 continue
             path = os.path.normpath(_resolve_source(base, source, self.ssd, element.sourceline))
             if not path.startswith(inside + os.sep):
-                raise SystemFileError(f"{source!r} lies outside the archive {self.path.name}: an SSP archive must be "
-                                      "self-contained", file=self.path, line=element.sourceline,
-                                      component=element.get("name") if element.tag.endswith("Component") else None)  # fmt: skip
+                raise SystemFileError(
+                    f"{source!r} lies outside the archive {self.path.name}: an SSP archive must be self-contained",
+                    file=self.path,
+                    line=element.sourceline,
+                    component=element.get("name") if element.tag.endswith("Component") else None,
+                )
 
     def _check_inside(self) -> None:
         """Every FMU and parameter set the system file names lies inside the archive."""

@@ -56,9 +56,9 @@ def test_the_fmi3_twin_declares_the_fmi2_twins_interface(c_fmus, twin):
     md = read_model_description(str(three))
     independent = [v for v in md.modelVariables if v.causality == "independent"]
     assert [v.name for v in independent] == ["time"] and independent[0].valueReference == len(md.modelVariables) - 1
-    units = [ElementTree.canonicalize(ElementTree.tostring(ElementTree.fromstring(
-        zipfile.ZipFile(p).read("modelDescription.xml")).find("UnitDefinitions")), strip_text=True) for p in (two, three)]
-    assert units[0] == units[1]  # fmt: skip
+    roots = [ElementTree.fromstring(zipfile.ZipFile(p).read("modelDescription.xml")) for p in (two, three)]
+    units = [ElementTree.canonicalize(ElementTree.tostring(r.find("UnitDefinitions")), strip_text=True) for r in roots]
+    assert units[0] == units[1]
     cs = md.coSimulation
     assert md.fmiVersion == "3.0" and cs.modelIdentifier == twin + FMI3_SUFFIX
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate and not cs.hasEventMode  # fmpy spells them as in 2.0
@@ -157,8 +157,11 @@ def test_event_mode_and_intermediate_update_are_refused_and_early_return_never_h
     messages: list[str] = []
     md = read_model_description(str(path))
     unzip = extract(str(path))
-    for kwargs, what in (({"eventModeUsed": True}, "event mode is not supported"),
-                         ({"requiredIntermediateVariables": [31]}, "intermediate update is not supported")):  # fmt: skip
+    refusals = (
+        ({"eventModeUsed": True}, "event mode is not supported"),
+        ({"requiredIntermediateVariables": [31]}, "intermediate update is not supported"),
+    )
+    for kwargs, what in refusals:
         slave = FMU3Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
                           instanceName="refused")  # fmt: skip
         with pytest.raises(Exception, match="Failed to instantiate"):

@@ -28,8 +28,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SYSTEMS = ROOT / "systems"
 H, STOP = 0.01, 100.0
 N = round(STOP / H)
-WINE = shutil.which("wine64") or shutil.which("wine") or ("/usr/lib/wine/wine64" if Path("/usr/lib/wine/wine64").is_file()
-                                                           else None)  # fmt: skip
+_DEBIAN_WINE = Path("/usr/lib/wine/wine64")
+WINE = shutil.which("wine64") or shutil.which("wine") or (str(_DEBIAN_WINE) if _DEBIAN_WINE.is_file() else None)
 OBJDUMP = shutil.which("x86_64-w64-mingw32-objdump")
 MINGW = shutil.which(WINDOWS_COMPILER)
 SYSTEM_DLLS = {"kernel32.dll", "msvcrt.dll"}
@@ -121,7 +121,7 @@ def wine_runs(c_fmus, hosts, tmp_path_factory) -> dict[str, tuple[np.ndarray, np
     prefix = ROOT / "build" / "wine-prefix"
     env = {**os.environ, "WINEPREFIX": str(prefix), "WINEDEBUG": "-all", "WINEDLLOVERRIDES": "mscoree,mshtml="}
     emulated = subprocess.run([WINE, str(windows), str(path)], capture_output=True, text=True, timeout=900, env=env)
-    assert emulated.returncode == 0, f"the win64 host under Wine exited {emulated.returncode}:\n{emulated.stderr[-3000:]}"
+    assert emulated.returncode == 0, f"Wine: the win64 host exited {emulated.returncode}:\n{emulated.stderr[-3000:]}"
     a, b = sections(native.stdout), sections(emulated.stdout)
     assert list(a) == list(b)
     return {k: (a[k], b[k]) for k in a}

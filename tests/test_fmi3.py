@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from fmi3_block import build_fmi3_block
 
-from orchestrator.errors import CosimError, FmuCallError, FmuLoadError
+from orchestrator.errors import CosimError, FmuCallError
 from orchestrator.execution import Execution, RunSettings, simulate
 from orchestrator.observers import output_observers
 from orchestrator.ssp import write_ssd

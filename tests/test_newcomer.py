@@ -6,11 +6,10 @@ from __future__ import annotations
 import shutil
 
 import pytest
+from conftest import ROOT
 
 from auv_cosim import cli
 from orchestrator.errors import CosimError
-
-from conftest import ROOT
 
 
 def test_a_mistyped_option_gets_the_closest_option_of_its_command(capsys):

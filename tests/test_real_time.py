@@ -6,11 +6,10 @@ import json
 import logging
 
 import pytest
+from conftest import ROOT
 
 from auv_cosim.cli import main
 from orchestrator.realtime import RealTime, RealTimeError
-
-from conftest import ROOT
 
 
 @pytest.mark.parametrize("factor", [1.0, 2.0])

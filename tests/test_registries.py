@@ -4,11 +4,10 @@ figure and builder reads the same lists, and a malformed entry is refused naming
 from __future__ import annotations
 
 import pytest
+from conftest import ROOT
 
 from auv_core.control import registry
 from auv_core.reference import available_scenes
-
-from conftest import ROOT
 
 
 def test_every_registered_controller_has_its_core_fmu_slave_system_and_twin():

@@ -34,7 +34,9 @@ import numpy as np
 from auv_core.control.presets import controller_preset
 from auv_core.names import AXES, COORDINATES
 
-from ..scenarios import PAPER_CONTROLLERS as CONTROLLERS, PRESETS, PAPER_SCENES as SCENES, Scenario, gains_run
+from ..scenarios import PAPER_CONTROLLERS as CONTROLLERS
+from ..scenarios import PAPER_SCENES as SCENES
+from ..scenarios import PRESETS, Scenario, gains_run
 from .agreement import cosimulate
 
 ALIKE = (("controller.compensate_reaction_torque", True),)

@@ -36,7 +36,8 @@ import numpy as np
 from auv_core.control.common import REFERENCE
 from auv_core.params import STATE_NAMES
 from auv_cosim.metrics import flatten, run_metrics
-from auv_cosim.scenarios import PAPER_SCENES as SCENES, Scenario
+from auv_cosim.scenarios import PAPER_SCENES as SCENES
+from auv_cosim.scenarios import Scenario
 
 from .monolithic import ATOL, PLANT_IGNORED, RTOL, closed_loop, flow, held_force, simulate_reference
 

@@ -53,7 +53,8 @@ from auv_cosim.metrics import (
     tracks,
     wrap,
 )
-from auv_cosim.scenarios import PAPER_CONTROLLERS as CONTROLLERS, PRESETS, gains_run
+from auv_cosim.scenarios import PAPER_CONTROLLERS as CONTROLLERS
+from auv_cosim.scenarios import PRESETS, gains_run
 
 from . import paper_claims
 

@@ -23,7 +23,8 @@ import numpy as np
 
 from auv_core.params import STATE_NAMES, initial_state
 
-from ..scenarios import PAPER_SCENES as SCENES, Scenario
+from ..scenarios import PAPER_SCENES as SCENES
+from ..scenarios import Scenario
 from .ablation import ALIKE, CONTROLLER_PRESETS
 from .agreement import cosimulate
 

@@ -18,7 +18,9 @@ from typing import Any
 
 from auv_core.names import AXES
 from auv_cosim.metrics import ANGULAR_PER_METRE, Convergence
-from auv_cosim.scenarios import PAPER_CONTROLLERS as CONTROLLERS, PRESETS, PAPER_SCENES as SCENES
+from auv_cosim.scenarios import PAPER_CONTROLLERS as CONTROLLERS
+from auv_cosim.scenarios import PAPER_SCENES as SCENES
+from auv_cosim.scenarios import PRESETS
 
 TEMPLATE = Path(__file__).resolve().parent / "templates" / "REPRODUCTION.md"
 MULTIRATE_SMALL = 5.0

@@ -27,7 +27,9 @@ import numpy as np
 from auv_cosim.compare import compare
 from auv_cosim.metrics import convergence_grid, tracking_errors
 from auv_cosim.project import PROJECT_ROOT
-from auv_cosim.scenarios import PAPER_CONTROLLERS as CONTROLLERS, PRESETS, PAPER_SCENES as SCENES
+from auv_cosim.scenarios import PAPER_CONTROLLERS as CONTROLLERS
+from auv_cosim.scenarios import PAPER_SCENES as SCENES
+from auv_cosim.scenarios import PRESETS
 
 from . import ablation as ablation_mod
 from . import agreement as agree
