@@ -221,6 +221,7 @@ def resolve(
         parameters[name] = values
 
     connected = {(link.dst, link.dst_var) for link in links}
+    _refuse_values_a_whole_array_set_overwrites(archives, parameters, connected)
     open_inputs = []
     for name in system.components:
         for var in archives[name].scalars:
@@ -244,6 +245,32 @@ def resolve(
 def _ssp(type_name: str) -> str | None:
     known = types.TYPES.get(type_name)
     return known.ssp if known is not None else None
+
+
+def _refuse_values_a_whole_array_set_overwrites(archives: Mapping[str, FmuArchive],
+                                                parameters: Mapping[str, Mapping[str, ParameterValue]],
+                                                connected: set[tuple[str, str]]) -> None:  # fmt: skip
+    """An input array is set whole at every exchange once one of its elements is connected (the exchange
+    plan fills the others from their start values), so a value given to another element would be lost
+    after the first step: refused, naming the element, where it was given and the connected one."""
+    wired = {(name, archives[name].variables[var].array.name): var for name, var in connected
+             if isinstance(archives[name].variables.get(var), ArrayElement)}  # fmt: skip
+    for name, values in parameters.items():
+        for var_name, value in values.items():
+            var = archives[name].variables.get(var_name)
+            if not isinstance(var, ArrayElement) or (name, var_name) in connected:
+                continue
+            other = wired.get((name, var.array.name))
+            if other is not None:
+                raise ParameterError(
+                    f"{name}.{var_name} = {value.value!r} cannot be held: {name}.{other} is connected, and the "
+                    f"master sets the input array {var.array.name} whole at every exchange (its unconnected "
+                    "elements at their start values); connect every element, or none",
+                    file=value.file,
+                    line=value.line,
+                    component=name,
+                    variable=var_name,
+                )
 
 
 def _links(c: Connection, ends: list, archives: Mapping[str, FmuArchive], system: SystemDescription,

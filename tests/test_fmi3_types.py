@@ -151,3 +151,13 @@ def test_arrays_of_different_shapes_do_not_connect(tmp_path, fmu):
 def test_a_parameter_out_of_its_types_range_is_refused_never_wrapped(tmp_path, fmu):
     with pytest.raises(ParameterError, match="256 is outside the range of a UInt8"):
         simulate(system(tmp_path / "p.ssd", fmu, [], {"a": {"in_UInt8": 256}}))
+
+
+def test_a_value_given_to_an_element_of_an_array_whose_other_element_is_connected_is_refused(tmp_path, fmu):
+    """The master sets an input array whole once one of its elements is connected, the others at their start
+    values: a value given to another element would hold only until the first exchange, so it is refused."""
+    links = [("a", "out_Float64", "b", "v_in[1]")]
+    with pytest.raises(ParameterError, match=r"b\.v_in\[2\] = 10\.0 cannot be held: b\.v_in\[1\] is connected"):
+        simulate(system(tmp_path / "mixed.ssd", fmu, links, {"b": {"v_in[2]": 10.0}}))
+    row = simulate(system(tmp_path / "wired.ssd", fmu, links), record=["b.v_out"])[-1]
+    assert [row[f"b.v_out[{i}]"] for i in (2, 3)] == [4.0, 6.0]  # 2 v_in at the start values 2 and 3
