@@ -43,6 +43,11 @@ _EXPORTS = {
     # the algorithm registry
     "ALGORITHMS": "algorithms",
     "DEFAULT_ALGORITHM": "algorithms",
+    "register": "algorithms",
+    "make_algorithm": "algorithms",
+    "Slave": "slave",
+    "TypedBuffer": "slave",
+    "FakeSlave": "fake_slave",
     # observers and results
     "Observer": "observers",
     "MemoryRecorder": "observers",

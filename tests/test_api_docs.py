@@ -60,5 +60,6 @@ def test_the_examples_of_api_md_run_in_order(fmu_paths, tmp_path, monkeypatch):
     assert any(line.startswith("finished: completed peak |x| = ") for line in out)
     assert "RunResult ['plant.x']" in out
     assert "['gauss-seidel', 'jacobi'] gauss-seidel" in out
+    assert "0.1 0.598737" in out  # ten explicit Euler steps of x' = -x/2 over fake slaves: 0.95 ** 10
     assert "ParameterError controller Kp_xx" in out
     assert out[-1] == "0.2"
