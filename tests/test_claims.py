@@ -43,7 +43,8 @@ def test_a_claim_that_holds_under_every_definition_is_reproduced():
     runs = [run("DLISMC", error((10, 101))), run("PID", error((20, 101))), run("DLPID", error((30, 101)))]
     for e in verdicts(runs).values():
         assert e["verdict"] == "reproduced" and set(e["outcomes"].values()) == {"holds"}
-        assert len(e["outcomes"]) == len(CONVERGENCE_GRID) == 24
+        assert len(e["outcomes"]) + len(e["degenerate"]) == len(CONVERGENCE_GRID) == 24
+        assert len(e["degenerate"]) == 4 and e["degenerate_verdict"] == "reproduced"  # first entry, dwell 0
     e = verdicts(runs)["PID"]
     assert e["t_dlismc"] == pytest.approx(10.0) and e["t_baseline"] == pytest.approx(20.0)
     assert e["ours"] == pytest.approx(50.0) and e["bound"] == "exact"
@@ -54,12 +55,45 @@ def test_a_baseline_that_enters_the_band_first_but_leaves_again_makes_the_verdic
     runs = [run("DLISMC", error((10, 101))), run("PID", error((2, 8), (20, 101))), run("DLPID", error((30, 101)))]
     e = verdicts(runs)["PID"]
     assert e["verdict"] == "depends on the definition"
-    first = {(d.dwell, d.entry): e["outcomes"][d.key] for d in CONVERGENCE_GRID}
+    every = {**e["outcomes"], **e["degenerate"]}
+    first = {(d.dwell, d.entry): every[d.key] for d in CONVERGENCE_GRID}
     assert first[0.0, "first"] == first[5.0, "first"] == "fails"  # the 6-s stay counts ...
     assert first[10.0, "first"] == "holds"  # ... but is shorter than a 10-s dwell
     assert all(first[dwell, "last"] == "holds" for dwell in (0.0, 5.0, 10.0))
-    assert e["why"] == "fails with first entry, dwell 0 or 5 s"
-    assert e["counts"] == {"fails": 8, "holds": 16}
+    assert e["why"] == "fails with first entry, dwell 5 s"  # the degenerate dwell 0 is reported, not counted
+    assert e["counts"] == {"fails": 4, "holds": 16} and e["degenerate_verdict"] == "not reproduced"
+
+
+def test_a_claim_that_fails_only_under_the_degenerate_definitions_is_reproduced():
+    # PID touches the band for 0.5 s at 2 s: under "first entry, dwell 0" it converges first.
+    runs = [run("DLISMC", error((10, 101))), run("PID", error((2, 2.5), (20, 101))), run("DLPID", error((30, 101)))]
+    e = verdicts(runs)["PID"]
+    assert e["verdict"] == "reproduced" and set(e["degenerate"].values()) == {"fails"}
+
+
+def test_convergence_times_one_recorded_sample_apart_are_a_tie_not_a_verdict():
+    runs = [run("DLISMC", error((7.53, 101))), run("PID", error((7.54, 101))), run("DLPID", error((30, 101)))]
+    assert verdicts(runs)["PID"]["verdict"] == "reproduced"  # without a resolution, 10 ms is a difference
+    by = {e["baseline"]: e for e in claims.convergence_claims(runs, [], 100.0, ("paper",), resolution=0.01)
+          if e["axis"] == "x"}  # fmt: skip
+    assert by["PID"]["verdict"] == "tie" and set(by["PID"]["outcomes"].values()) == {"tie"}
+    assert by["DLPID"]["verdict"] == "reproduced"  # 22 s apart
+    assert claims.compare_times([1.0], [1.02], 0.01) == "holds"  # two samples apart
+    assert claims.aggregate({"a": "tie", "b": "within noise"}) == "tie"
+    assert claims.aggregate({"a": "tie", "b": "holds"}) == "depends on the definition"
+
+
+def test_the_smoothness_criterion_sees_a_sustained_oscillation_below_the_jump_threshold():
+    t = np.arange(0, 10001) * 0.01
+    slow = 100 * np.sin(0.08 * t) + 10 * np.sin(0.6 * t)  # the reference's and the disturbance's pace
+    fast = slow + 20 * np.sin(11 * t)  # 11 rad/s, at most 2.2 N per 10-ms sample: never a "jump"
+    assert claims.oscillation(t, slow, 20.0) < 0.2
+    assert claims.oscillation(t, fast, 20.0) == pytest.approx(20 / math.sqrt(2), rel=0.15)
+    assert np.max(np.abs(np.diff(fast))) < claims.JUMP_FRACTION * 200
+    # the same oscillation at 0.5 ms gives the same figure: the criterion does not depend on the step
+    t2 = np.arange(0, 200001) * 0.0005
+    assert claims.oscillation(t2, 20 * np.sin(11 * t2), 20.0) == pytest.approx(claims.oscillation(t, fast - slow, 20.0),
+                                                                              rel=0.02)
 
 
 def test_converging_against_a_baseline_that_does_not_track_is_not_a_win():

@@ -125,7 +125,8 @@ def test_the_committed_claims_come_from_a_full_run_at_a_commit_of_this_repositor
     g = committed["generated"]
     assert g["stop_time"] == 100.0 and g["step_size"] == 0.01
     assert re.fullmatch(r"(python -m auv_cosim\.verification\.report|auv-cosim report) --out \S+ --stop-time 100 "
-                        r"--step 0\.01 --docs --monte-carlo \S+ --monte-carlo-auto \S+ --tuning \S+( --jobs \d+)?",
+                        r"--step 0\.01 --docs --monte-carlo \S+ --monte-carlo-auto \S+( --monte-carlo-wide \S+)? "
+                        r"--tuning \S+( --jobs \d+)?",
                         g["command"]), g["command"]  # fmt: skip
     dt.datetime.fromisoformat(g["date"])
     assert g["machine"]["cpus"] >= 1 and g["machine"]["python"]
@@ -154,6 +155,16 @@ def test_the_committed_claims_come_from_a_full_run_at_a_commit_of_this_repositor
     assert auto["study"]["seed"] == study["study"]["seed"] and auto["study"]["random"] == study["study"]["random"]
     assert committed["tuning"]["cost"]["weights"] and len(committed["tuning"]["cases_result"]) == 3
     assert check_links((DOCS / "REPRODUCTION.md").read_text(), DOCS) >= 36 + 4
+    study = committed["step_study"]  # the step-size study at every step, on the C twins
+    assert study["steps"] == [0.01, 0.005, 0.002, 0.001, 0.0005] and committed["steps"]["present"]
+    assert all(r["samples"] == round(100 / r["step"]) + 1 for r in study["runs"])
+    # its 10 ms runs on the C twins are the matrix's on the Python FMUs (smooth presets: the relay-like ones
+    # amplify the last bit of a libm difference)
+    python = {(r["kind"], r["gains"], r["scene"]): r["metrics"] for r in committed["runs"]}
+    for r in study["runs"]:
+        if r["step"] == 0.01 and r["study"] == "matrix" and r["preset"] != "paper":
+            ours = python[r["controller"], r["preset"], r["scene"]]
+            assert_same_metrics(r["metrics"], {k: ours[k] for k in r["metrics"]}, rel=1e-9, what=str(r["factors"]))
 
 
 def test_the_committed_convergence_verdicts_are_those_of_the_committed_runs_and_reruns(committed):
@@ -243,7 +254,8 @@ def test_a_fresh_cosimulation_gives_the_committed_numbers_again(committed, fmu_p
 def fresh(tmp_path_factory, fmu_paths):
     out = tmp_path_factory.mktemp("report") / "out"
     argv = ["--out", str(out), "--stop-time", str(FRESH_STOP), "--no-build", "--monte-carlo", str(MONTE_CARLO),
-            "--monte-carlo-auto", str(MONTE_CARLO_AUTO), "--tuning", str(DOCS / "reproduction" / "tuning.json")]
+            "--monte-carlo-auto", str(MONTE_CARLO_AUTO), "--tuning", str(DOCS / "reproduction" / "tuning.json"),
+            "--study-steps", "10"]  # one step of the step-size study: its runs are checked, its cost kept small
     assert report.main(argv) == 0
     return out, argv
 
@@ -257,7 +269,7 @@ def test_the_generator_writes_the_report_under_out_from_its_claims_with_provenan
     assert g["command"] == (f"python -m auv_cosim.verification.report --out {out} --stop-time {FRESH_STOP:g} "
                             "--step 0.01 --monte-carlo docs/reproduction/robustness.csv --monte-carlo-auto "
                             "docs/reproduction/robustness_auto.csv --tuning docs/reproduction/tuning.json "
-                            "--no-build")  # fmt: skip
+                            "--study-steps 10 --no-build")  # fmt: skip
     assert abs(dt.datetime.fromisoformat(g["date"]) - dt.datetime.now(dt.UTC)) < dt.timedelta(hours=1)
     assert g["git"]["commit"] and g["stop_time"] == FRESH_STOP
     assert g["git"]["commit"] in markdown and g["date"] in markdown

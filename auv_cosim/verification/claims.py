@@ -18,9 +18,15 @@ Verdicts (:data:`VERDICTS`):
 ``within noise``
     the difference is smaller than the spread of the reruns with a perturbed initial state (under every
     definition): the runs cannot tell;
+``tie``
+    the difference is at most the time resolution of what is compared (one recorded sample,
+    :func:`compare_times`' ``resolution``) under every definition: the sampling cannot tell;
 ``not comparable``
     the baseline does not track its reference at all (final-20 s RMS position error above
     :data:`auv_cosim.metrics.TRACKING_LIMIT`): converging where it does not is no win.
+
+Degenerate definitions (:data:`DEGENERATE`: first entry with dwell 0 s, the first time the error touches
+the band) are evaluated and reported beside the others (``degenerate``), never counted into a verdict.
 
 Noise: the spread of a quantity is max - min over the nominal run and its reruns; two quantities differ
 beyond noise when their difference exceeds the sum of the spreads of the runs it involves. Where a run
@@ -64,14 +70,18 @@ JUMP_FRACTION = 0.2
 """A thrust "jump": a change between two samples of more than 20 % of the limit (40 N for 200 N)."""
 CRITERIA = {
     "smooth_saturated_fraction": 0.01,  # at most 1 % of the samples after the transient at the limit ...
-    "smooth_jumps_per_s": 0.1,  # ... and at most one jump per 10 s, on every channel
+    "smooth_jumps_per_s": 0.1,  # ... and at most one jump per 10 s, on every channel ...
+    "smooth_oscillation": 0.01,  # ... and a fast part (tau minus its 1-s running mean) of RMS <= 1 % of the limit
     "robust_final_rms_factor": 2.0,  # perturbed final-20 s RMS position error within 2x nominal
     "compensation_min_reduction": 1.0,  # compensation "improves" roll: roll RMS at least 1 % smaller
     "monte_carlo_share": 0.95,  # a Monte Carlo comparison holds when it holds in 95 % of the realisations
 }
 """Our criteria for the qualitative claims (the paper states none)."""
-VERDICTS = ("reproduced", "depends on the definition", "not reproduced", "within noise", "not comparable")
-HOLDS, FAILS, NOISE, NEITHER = "holds", "fails", "within noise", "neither converges"
+OSCILLATION_WINDOW = 1.0
+"""[s] The running mean a thrust's fast part is measured against: it passes the reference (0.08 rad/s) and the
+disturbance (at most 0.6 rad/s) almost whole, and keeps most of an oscillation faster than 2 pi rad/s."""
+VERDICTS = ("reproduced", "depends on the definition", "not reproduced", "within noise", "tie", "not comparable")
+HOLDS, FAILS, NOISE, NEITHER, TIE = "holds", "fails", "within noise", "neither converges", "tie"
 """The outcome of a claim under one definition (or one perturbation, or one realisation)."""
 
 
@@ -110,7 +120,9 @@ def run_extras(results: np.ndarray, limit: float = paper_claims.THRUST_LIMIT) ->
 
     Per thrust channel a: the largest applied thrust (``tau_applied_a.max_abs``), the fraction of the time
     after the transient at the limit (``tau_a.saturated_after_transient``), the number of jumps per second
-    after it (``tau_a.jumps_per_s``); and the largest roll error after the transient (rad).
+    after it (``tau_a.jumps_per_s``), the RMS of its fast part after it (``tau_a.oscillation``: tau minus its
+    centred running mean over :data:`OSCILLATION_WINDOW`, which sees a sustained oscillation whose steps are
+    all below the jump threshold); and the largest roll error after the transient (rad).
     """
     t = results["time"]
     start = t[0] + TRANSIENT_FRACTION * (t[-1] - t[0])
@@ -127,10 +139,26 @@ def run_extras(results: np.ndarray, limit: float = paper_claims.THRUST_LIMIT) ->
         )
         jumps = np.abs(np.diff(tau))[steps] > JUMP_FRACTION * limit
         out[f"tau_{a}.jumps_per_s"] = float(np.sum(jumps) / duration) if duration > 0 else math.nan
+        out[f"tau_{a}.oscillation"] = oscillation(t, tau, start)
     e_phi = wrap(np.asarray(results["plant.phi"]) - np.asarray(results["reference.phi_d"]))
     after = t >= start - 1e-9
     out["phi.max_abs_after_transient"] = float(np.max(np.abs(e_phi[after]))) if np.any(after) else math.nan
     return out
+
+
+def oscillation(t: np.ndarray, tau: np.ndarray, start: float, window: float = OSCILLATION_WINDOW) -> float:
+    """RMS over t >= ``start`` of ``tau`` minus its centred running mean over ``window`` seconds (a uniform
+    grid; NaN when the run is shorter than the window)."""
+    if len(t) < 2:
+        return math.nan
+    n = int(round(window / (t[1] - t[0])))
+    if n < 1 or n > len(tau):
+        return math.nan
+    c = np.concatenate(([0.0], np.cumsum(np.asarray(tau, dtype=float))))
+    mean = (c[n:] - c[:-n]) / n  # the mean of samples i .. i+n-1, centred at i + n/2
+    fast = np.asarray(tau)[n // 2 : n // 2 + len(mean)] - mean
+    at = t[n // 2 : n // 2 + len(mean)] >= start - 1e-9
+    return float(np.sqrt(np.mean(fast[at] ** 2))) if np.any(at) else math.nan
 
 
 # ------------------------------------------------------------------------------------------ noise floor
@@ -169,10 +197,11 @@ class Reruns:
         return math.isinf(spread(self.convergence(key, definition, coordinate)))
 
 
-def compare_times(ours: Sequence[float | None], theirs: Sequence[float | None]) -> str:
+def compare_times(ours: Sequence[float | None], theirs: Sequence[float | None], resolution: float = 0.0) -> str:
     """Does ``ours`` converge first? Each argument: the nominal convergence time, then the reruns' (None:
     not converged). ``within noise`` when the reruns disagree on convergence or the difference is at most
-    the sum of the two spreads."""
+    the sum of the two spreads (and more than ``resolution``); ``tie`` when it is at most ``resolution``
+    (the time between two recorded samples: the sampling cannot order two crossings closer than that)."""
     a, b = [_nan(x) for x in ours], [_nan(x) for x in theirs]
     fa, fb = {math.isfinite(x) for x in a}, {math.isfinite(x) for x in b}
     if len(fa) > 1 or len(fb) > 1:
@@ -180,19 +209,35 @@ def compare_times(ours: Sequence[float | None], theirs: Sequence[float | None]) 
     if fa == {False} and fb == {False}:
         return NEITHER
     if fa == {True} and fb == {True}:
+        if abs(b[0] - a[0]) <= resolution * (1 + 1e-9):
+            return TIE
         if abs(b[0] - a[0]) <= spread(a) + spread(b):
             return NOISE
         return HOLDS if a[0] < b[0] else FAILS
     return HOLDS if fa == {True} else FAILS
 
 
+DEGENERATE = frozenset(d.key for d in CONVERGENCE_GRID if d.entry == "first" and d.dwell == 0)
+"""Definitions under which "converged" means "touched the band once": reported, never counted."""
+
+
+def split_degenerate(outcomes: Mapping[str, str]) -> tuple[dict[str, str], dict[str, str]]:
+    """(the outcomes a verdict counts, those under the degenerate definitions)."""
+    return ({k: v for k, v in outcomes.items() if k not in DEGENERATE},
+            {k: v for k, v in outcomes.items() if k in DEGENERATE})  # fmt: skip
+
+
 def aggregate(outcomes: Mapping[str, str]) -> str:
-    """The verdict of a claim from its outcome under each definition (perturbation, realisation)."""
+    """The verdict of a claim from its outcome under each definition (perturbation, realisation); outcomes
+    that cannot tell (within noise, tie) neither make nor break it: ``tie`` when every one is a tie or within
+    noise and one at least a tie."""
     values = set(outcomes.values())
     if values == {HOLDS}:
         return "reproduced"
     if values == {NOISE}:
         return "within noise"
+    if values <= {NOISE, TIE}:
+        return "tie"
     if HOLDS not in values:  # it fails wherever the runs can tell
         return "not reproduced"
     return "depends on the definition"
@@ -258,9 +303,12 @@ def _tracking(run: Mapping[str, Any]) -> tuple[bool, float | None]:
 
 
 def convergence_claims(
-    runs: Sequence[Mapping[str, Any]], noise: Sequence[Mapping[str, Any]], stop_time: float, presets: Sequence[str]
+    runs: Sequence[Mapping[str, Any]], noise: Sequence[Mapping[str, Any]], stop_time: float, presets: Sequence[str],
+    resolution: float = 0.0,
 ) -> list[dict[str, Any]]:
-    """Per preset, scene, axis and baseline: the paper's "DLISMC converges X % faster", over the grid.
+    """Per preset, scene, axis and baseline: the paper's "DLISMC converges X % faster", over the grid
+    (``resolution``: one recorded sample [s], the tie rule of :func:`compare_times`; the degenerate
+    definitions beside the verdict).
 
     The magnitude ("ours") is the improvement under the default definition (docs/MODEL.md 9.1); when only
     one of the two converges, its time beyond the run is unknown and the entry gives the bound the run
@@ -275,8 +323,10 @@ def convergence_claims(
             if ours is None or theirs is None:
                 continue
             ko, kt = (ours["kind"], ours["gains"], scene), (theirs["kind"], theirs["gains"], scene)
-            outcomes = {d.key: compare_times(reruns.convergence(ko, d.key, axis), reruns.convergence(kt, d.key, axis))
-                        for d in CONVERGENCE_GRID}  # fmt: skip
+            every = {d.key: compare_times(reruns.convergence(ko, d.key, axis), reruns.convergence(kt, d.key, axis),
+                                          resolution)
+                     for d in CONVERGENCE_GRID}  # fmt: skip
+            outcomes, degenerate = split_degenerate(every)
             tracks_b, final_b = _tracking(theirs)
             verdict = aggregate(outcomes) if tracks_b else "not comparable"
             default = DEFAULT_CONVERGENCE.key
@@ -298,12 +348,15 @@ def convergence_claims(
                 why = "DLISMC converges first under no definition"
             elif verdict == "within noise":
                 why = "the difference is within the reruns' spread under every definition"
+            elif verdict == "tie":
+                why = f"at most one recorded sample ({resolution:g} s) apart, or within noise, under every definition"
             else:
                 why = where_it_flips(outcomes)
             out.append({
                 "preset": preset, "scene": scene, "axis": axis, "baseline": baseline, "paper": paper,
                 "t_dlismc": finite_or_none(t_d), "t_baseline": finite_or_none(t_b),
-                "ours": finite_or_none(value), "bound": bound, "default_outcome": outcomes[default],
+                "ours": finite_or_none(value), "bound": bound, "default_outcome": every[default],
+                "degenerate": degenerate, "degenerate_verdict": aggregate(degenerate),
                 "baseline_tracks": tracks_b, "baseline_final_rms": final_b,
                 "outcomes": outcomes, "counts": counts(outcomes), "verdict": verdict, "why": why,
             })  # fmt: skip
@@ -317,6 +370,7 @@ def thrust_claims(runs: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
         metrics, ex = run["metrics"], run["extras"]
         sat = max(_nan(ex[f"tau_{a}.saturated_after_transient"]) for a in AXES)
         jumps = max(_nan(ex[f"tau_{a}.jumps_per_s"]) for a in AXES)
+        fast = max(_nan(ex.get(f"tau_{a}.oscillation")) for a in AXES)
         applied = max(ex[f"tau_applied_{a}.max_abs"] for a in AXES)
         within = applied <= paper_claims.THRUST_LIMIT
         smooth = bool(
@@ -324,6 +378,8 @@ def thrust_claims(runs: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
             and math.isfinite(jumps)
             and sat <= CRITERIA["smooth_saturated_fraction"]
             and jumps <= CRITERIA["smooth_jumps_per_s"]
+            and math.isfinite(fast)
+            and fast <= CRITERIA["smooth_oscillation"] * paper_claims.THRUST_LIMIT
         )
         out.append({
             "preset": run["preset"], "scene": run["scene"], "controller": run["controller"], "gains": run["gains"],
@@ -334,10 +390,18 @@ def thrust_claims(runs: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
                                                   for a in AXES},
             "jumps_per_s": finite_or_none(jumps),
             "jumps_per_s_by_axis": {a: finite_or_none(ex[f"tau_{a}.jumps_per_s"]) for a in AXES},
+            "oscillation": finite_or_none(fast),
+            "oscillation_by_axis": {a: finite_or_none(ex.get(f"tau_{a}.oscillation")) for a in AXES},
             "within_limit": within, "smooth": smooth,
             "verdict": "reproduced" if within and smooth else "not reproduced",
         })  # fmt: skip
     return out
+
+
+def own_gains(entry: Mapping[str, Any]) -> bool:
+    """Whether a per-run entry is the run of its own preset (PID's ``tuned`` row is its ``paper`` run, which a
+    count of runs must not count twice)."""
+    return entry["gains"] == entry["preset"]
 
 
 # ------------------------------------------------------------------------------------------------- roll
@@ -430,6 +494,7 @@ def roll_verdicts(
                         else:
                             outcomes[d.key] = HOLDS if with_torque == FAILS and without == HOLDS else FAILS
                     tracking, final = tracks(run["metrics"]["position.final_rms"]), run["metrics"]["position.final_rms"]
+                    outcomes, degenerate = split_degenerate(outcomes)
                     verdict = aggregate(outcomes) if tracking else "not comparable"
                     out.append({
                         "claim": claim, "controller": controller, "preset": preset, "scene": scene, "mode": mode,
@@ -440,6 +505,7 @@ def roll_verdicts(
                         "stabilised_without_torque": calm["roll_convergence"][DEFAULT_CONVERGENCE.key] is not None,
                         "tracks": tracking, "position_final_rms": final,
                         "outcomes": outcomes, "counts": counts(outcomes), "verdict": verdict,
+                        "degenerate": degenerate, "degenerate_verdict": aggregate(degenerate),
                         "why": _roll_why(verdict, outcomes, final, controller),
                     })  # fmt: skip
                 out.append(_compensation_verdict(index, reruns, scene, preset, mode))
@@ -452,7 +518,8 @@ def _roll_why(verdict: str, outcomes: Mapping[str, str], final: float, controlle
     if verdict == "depends on the definition":
         return where_it_flips(outcomes, angular=True)
     return {"reproduced": "under every definition", "not reproduced": "under no definition",
-            "within noise": "the reruns disagree under every definition"}[verdict]  # fmt: skip
+            "within noise": "the reruns disagree under every definition",
+            "tie": "the reruns disagree under every definition"}[verdict]  # fmt: skip
 
 
 def _compensation_verdict(index, reruns: Reruns, scene: int, preset: str, mode: str) -> dict[str, Any] | None:
@@ -760,12 +827,18 @@ def evaluate(
     presets: Sequence[str],
     study_auto: Mapping[str, Any] | None = None,
     tuning: Mapping[str, Any] | None = None,
+    resolution: float = 0.0,
+    step_study: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Every claim section from the data of a report run (what ``claims.json`` keeps besides them);
-    ``study_auto``: the Monte Carlo study with the ``auto`` presets, ``tuning``: the tuning's summary."""
+    ``study_auto``: the Monte Carlo study with the ``auto`` presets, ``tuning``: the tuning's summary,
+    ``resolution``: the time between two recorded samples of the matrix (the tie rule), ``step_study``: the
+    runs of the step-size study (:mod:`.steps`)."""
+    from . import steps as steps_mod
+
     robustness = robustness_claims(ablation, runs, noise)
     sections: dict[str, Any] = {
-        "convergence": convergence_claims(runs, noise, stop_time, presets),
+        "convergence": convergence_claims(runs, noise, stop_time, presets, resolution),
         "thrust": thrust_claims(runs),
         "roll": roll_claims(ablation),
         "roll_verdicts": roll_verdicts(ablation, runs, noise, presets),
@@ -776,8 +849,9 @@ def evaluate(
         "monte_carlo": monte_carlo_claims(study, runs, noise),
         "monte_carlo_auto": monte_carlo_claims(study_auto, runs, noise),
         "best": best_claims(tuning, runs),
+        "steps": steps_mod.evaluate(step_study),
     }
-    sections["summary"] = summary(sections)
+    sections["summary"] = summary({**sections, "thrust": [e for e in sections["thrust"] if own_gains(e)]})
     for name in ("monte_carlo", "monte_carlo_auto"):
         sections["summary"][name] = summary({"c": sections[name]["comparisons"]})["c"]
     return sections

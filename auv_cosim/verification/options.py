@@ -13,6 +13,20 @@ DEFAULT_DOCS = DOCS_DIR
 DEFAULT_MONTE_CARLO = "results/sweeps/robustness.csv"
 DEFAULT_MONTE_CARLO_AUTO = "results/sweeps/robustness_auto.csv"
 DEFAULT_TUNING = "results/tune/tune/tune.json"
+DEFAULT_STUDY_STEPS = "10,5,2,1,0.5"
+
+
+def study_steps(text: str) -> tuple[float, ...]:
+    """``--study-steps`` as steps in seconds, coarsest first (``none``: no study)."""
+    if text.strip().lower() == "none":
+        return ()
+    try:
+        ms = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--study-steps {text!r}: not a comma-separated list of steps in ms") from None
+    if not ms or any(not (m > 0) for m in ms):
+        raise argparse.ArgumentTypeError(f"--study-steps {text!r}: every step must be a positive number of ms")
+    return tuple(sorted({m / 1000.0 for m in ms}, reverse=True))
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -36,6 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="leave the Monte Carlo studies out (default: include them)")
     parser.add_argument("--stop-time", type=float, default=100.0, help="length of every run [s] (default: 100)")
     parser.add_argument("--step", type=float, default=0.01, help="communication step [s] (default: 0.01)")
+    parser.add_argument("--study-steps", default=DEFAULT_STUDY_STEPS, metavar="MS,MS,...",
+                        help="the communication steps of the step-size study on the C twins, in ms, coarsest first "
+                             f"(default: {DEFAULT_STUDY_STEPS}; 'none' leaves the study out)")
     parser.add_argument("--jobs", type=int, help="worker processes (default: one per core)")
     parser.add_argument("--no-build", action="store_true",
                         help="do not build missing or stale FMUs first (default: build them)")  # fmt: skip
@@ -61,6 +78,8 @@ def command_line(prog: str, args: argparse.Namespace) -> str:
             parts += ["--monte-carlo-auto", path(str(args.monte_carlo_auto))]
     if getattr(args, "tuning", None) and Path(args.tuning).is_file():
         parts += ["--tuning", path(str(args.tuning))]
+    if getattr(args, "study_steps", DEFAULT_STUDY_STEPS) != DEFAULT_STUDY_STEPS:
+        parts += ["--study-steps", args.study_steps]
     if args.jobs:
         parts += ["--jobs", str(args.jobs)]
     if args.no_build:

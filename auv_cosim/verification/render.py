@@ -20,11 +20,13 @@ from auv_core.names import AXES
 from auv_cosim.metrics import ANGULAR_PER_METRE, Convergence
 from auv_cosim.scenarios import CONTROLLERS, PRESETS, SCENES
 
+from .claims import DEGENERATE, own_gains
+
 TEMPLATE = Path(__file__).resolve().parent / "templates" / "REPRODUCTION.md"
 MULTIRATE_SMALL = 5.0
 """[%] a change of the multirate figures from the fastest controller rate to the slowest that the report
 calls small."""
-ORDER = ("reproduced", "depends on the definition", "not reproduced", "within noise", "not comparable")
+ORDER = ("reproduced", "depends on the definition", "not reproduced", "within noise", "tie", "not comparable")
 
 
 @cache
@@ -118,6 +120,7 @@ def render(claims: Mapping[str, Any]) -> str:
     parts = [
         _header(claims),
         _summary(claims),
+        _steps(claims),
         _best(claims),
         _noise(claims),
         _verification(claims),
@@ -151,6 +154,7 @@ def _header(claims) -> str:
         angular_bands=", ".join(g(b * ANGULAR_PER_METRE) for b in grid["bands"]),
         dwells=", ".join(g(d) for d in grid["dwells"]), tracking_limit=g(grid["tracking_limit"]),
         reruns=noise["reruns"], perturbation=g(noise["perturbation"]),
+        n_counted=sum(1 for d in grid["definitions"] if d not in DEGENERATE),
     )  # fmt: skip
 
 
@@ -176,7 +180,8 @@ def _summary_rows(claims) -> list[tuple[str, list[Mapping[str, Any]], str]]:
     for preset in PRESETS:
         rows.append((f"DLISMC converges faster than DLPID and PID (x, y, z; both scenes), `{preset}` presets",
                      [e for e in conv if e["preset"] == preset], "convergence"))  # fmt: skip
-    rows.append(("thrust within +-200 N and smooth (every run)", claims["thrust"], "thrust"))
+    rows.append(("thrust within +-200 N and smooth (each run once)", [e for e in claims["thrust"] if own_gains(e)],
+                 "thrust"))  # fmt: skip
     for claim in ("DLISMC stabilises roll", "DLPID cannot stabilise roll", "compensation improves DLISMC roll"):
         rows.append((f"{claim} under reaction torque (every preset, both modes)",
                      [e for e in rv if e["claim"] == claim], "roll"))  # fmt: skip
@@ -237,7 +242,97 @@ def _summary(claims) -> str:
     header = ["claim (docs/MODEL.md section 9)", *ORDER]
     body, holds, fails = verdict_lists(_summary_rows(claims))
     return fill("summary", table=table(header, body), holds="\n".join(holds) or "- nothing",
-                fails="\n".join(fails) or "- nothing", verification=_verification_summary(claims))  # fmt: skip
+                fails="\n".join(fails) or "- nothing", verification=_verification_summary(claims),
+                step_ms=g(claims["generated"]["step_size"] * 1000), converged=_steps_summary(claims))  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------------ step size
+def _ms(step: float) -> str:
+    return f"{g(step * 1000)} ms"
+
+
+def _steps_summary(claims) -> str:
+    """The headline verdicts where they stop changing with the step (the step-size study), beside 10 ms."""
+    st = claims.get("steps") or {}
+    if not st.get("present"):
+        return fill("steps_summary_missing")
+    steps = st["steps"]
+    rows = [[f["title"], *(f"{f['coarse'].get(v, 0)} / {f['fine'].get(v, 0)}" for v in ORDER)]
+            for f in st["families"]]  # fmt: skip
+    holds, fails, moving = [], [], []
+    for f in st["families"]:
+        members = [e for e in st["entries"] if e["family"] == f["family"]]
+        good = [f"{e['name']} (from {_ms(e['settled_step'])})" for e in members
+                if e["fine"] == "reproduced" and e["settled"]]  # fmt: skip
+        bad = [f"{e['name']} ({e['fine']}, from {_ms(e['settled_step'])})" for e in members
+               if e["fine"] in ("not reproduced", "depends on the definition") and e["settled"]]  # fmt: skip
+        still = [f"{e['name']} ({' -> '.join(e['verdicts'][repr(s)] for s in steps[-2:])})" for e in members
+                 if not e["settled"]]  # fmt: skip
+        holds += [f"- {f['title']}: " + "; ".join(good)] if good else []
+        fails += [f"- {f['title']}: " + "; ".join(bad)] if bad else []
+        moving += [f"- {f['title']}: " + "; ".join(still)] if still else []
+    return fill("steps_summary", coarse=_ms(steps[0]), fine=_ms(steps[-1]),
+                table=table(["claim", *(f"{v}: {_ms(steps[0])} / converged" for v in ORDER)], rows),
+                holds="\n".join(holds) or "- nothing", fails="\n".join(fails) or "- nothing",
+                moving="\n".join(moving) or "- nothing: every verdict is the same at the two finest steps")  # fmt: skip
+
+
+STEP_FIGURES = (
+    ("phi.final_rms", "final-20 s roll RMS [rad]", ".3g", 1.0),
+    ("tau_p.saturated_fraction", "tau_p at the limit [%]", ".1f", 100.0),
+    ("tau_q.saturated_fraction", "tau_q at the limit [%]", ".1f", 100.0),
+    ("tau_q.chattering", "TV(tau_q) [N m]", ".0f", 1.0),
+)
+"""The figures of the relay-like runs the step-size section shows at every step."""
+
+
+def _steps(claims) -> str:
+    st = claims.get("steps") or {}
+    if not st.get("present"):
+        return fill("steps_missing")
+    steps = st["steps"]
+    cols = [_ms(s) for s in steps]
+    rf = claims["relay_facts"]
+    bound = rf["stability_bound"]
+    relay_rows = []
+    for c, ratio in rf["ratio"].items():
+        gains = [rf["loop_gain"][c].get(repr(s)) for s in steps]
+        relay_rows.append([c, g(ratio), *(num(x, ".3g") + (" **(> 2)**" if x is not None and x > bound else "")
+                                          for x in gains)])  # fmt: skip
+    family_rows = [[f["title"], *(tally(f["per_step"].get(repr(s), {})) for s in steps),
+                    f"{f['moved']} of {f['entries']}", str(f["still_moving"])] for f in st["families"]]  # fmt: skip
+    moves = [[e["name"], *(e["verdicts"].get(repr(s), "-") for s in steps),
+              _ms(e["settled_step"]) if e["settled"] else "**still moving**"]
+             for e in st["entries"] if e["moves"]]  # fmt: skip
+    final_rows, relay_runs = [], []
+    for r in st["figures"]:
+        values = r["values"]["position.final_rms"]
+        first, last = values.get(repr(steps[0])), values.get(repr(steps[-1]))
+        change = num(100 * (last - first) / first, "+.1f") + " %" if first and last is not None else "n/a"
+        final_rows.append([_label(r["controller"]), r["preset"], str(r["scene"]),
+                           *(num(values.get(repr(s)), ".4g") for s in steps), change])  # fmt: skip
+        if r["preset"] == "paper" and r["controller"] in ("dlismc", "pid"):
+            for name, label, spec, scale in STEP_FIGURES:
+                v = r["values"][name]
+                relay_runs.append([f"{_label(r['controller'])} `paper` scene {r['scene']}", label,
+                                   *(num(None if v.get(repr(s)) is None else scale * v[repr(s)], spec) for s in steps)])
+    ratio_x = rf["ratio"]["x"]
+    phi = rf["ratio"]["phi"]
+    return fill(
+        "steps", steps=", ".join(cols), coarse=cols[0], fine=cols[-1], runs=len(st["figures"]),
+        wall=f"{st['wall_time_s']:.0f}" if st.get("wall_time_s") is not None else "n/a",
+        ratio_x=f"{ratio_x:.0e}".replace("+", ""), ratio_phi=g(phi), coarse_gain=g(steps[0] * phi),
+        bound=g(bound), h_phi=g(1000 * bound / phi), nu_d=g(rf["nu_d_max_linear"]),
+        nu_d_angular=g(rf["nu_d_max_angular"]),
+        relay_table=table(["coordinate", "alpha2/alpha1 [1/s]", *(f"h alpha2/alpha1 at {c}" for c in cols)],
+                          relay_rows),
+        family_table=table(["claim", *cols, "entries whose verdict moves", f"still moving at {cols[-1]}"],
+                           family_rows),
+        moves_table=table(["claim entry", *cols, "settled from"], moves) if moves else "No verdict moves.",
+        final_table=table(["controller", "gains", "scene", *(f"final-20 s RMS e_pos [m], {c}" for c in cols),
+                           f"change {cols[0]} -> {cols[-1]}"], final_rows),
+        relay_runs=table(["run", "figure", *cols], relay_runs),
+    )  # fmt: skip
 
 
 def _verification_summary(claims) -> str:
@@ -431,7 +526,7 @@ def _convergence(claims) -> str:
             if e["preset"] != preset:
                 continue
             rows.append([str(e["scene"]), e["axis"], e["baseline"], pct(e["paper"]), num(e["t_dlismc"], ".2f"),
-                         num(e["t_baseline"], ".2f"), pct(e["ours"], e["bound"]), tally(e["counts"]), e["verdict"],
+                         num(e["t_baseline"], ".2f"), pct(e["ours"], e["bound"]), _outcomes(e), e["verdict"],
                          e["why"]])  # fmt: skip
         header = ["scene", "axis", "DLISMC vs", "paper", "t_conv DLISMC [s]", "t_conv baseline [s]", "ours",
                   "outcomes over the grid", "verdict", "why"]  # fmt: skip
@@ -439,19 +534,36 @@ def _convergence(claims) -> str:
     return "\n\n".join(parts)
 
 
+def _outcomes(e: Mapping[str, Any]) -> str:
+    """The tally of a claim's outcomes over the counted definitions, and those of the degenerate ones beside."""
+    text = tally(e["counts"])
+    if e.get("degenerate"):
+        text += f"; degenerate (first entry, dwell 0): {tally(_count(e['degenerate']))}"
+    return text
+
+
+def _count(outcomes: Mapping[str, str]) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for o in outcomes.values():
+        out[o] = out.get(o, 0) + 1
+    return out
+
+
 def _thrust(claims) -> str:
     c = claims["criteria"]
     rows = [[e["preset"], str(e["scene"]), e["controller"], e["gains"], num(e["max_commanded"], ".1f"),
              num(e["max_applied"], ".1f"), num(100 * e["saturated_fraction"], ".1f"),
              num(None if e["saturated_after_transient"] is None else 100 * e["saturated_after_transient"], ".1f"),
-             num(e["jumps_per_s"], ".2f"), num(e["within_limit"]), num(e["smooth"]), e["verdict"]]
+             num(e["jumps_per_s"], ".2f"), num(e.get("oscillation"), ".2f"), num(e["within_limit"]),
+             num(e["smooth"]), e["verdict"] if own_gains(e) else f"{e['verdict']} (the `{e['gains']}` run)"]
             for e in claims["thrust"]]  # fmt: skip
     header = ["preset", "scene", "controller", "gains", "max abs commanded [N, N m]", "max abs applied [N, N m]",
-              "time at limit, whole run [%]", "... after transient [%]", "jumps per s", "within +-200", "smooth",
-              "verdict"]  # fmt: skip
+              "time at limit, whole run [%]", "... after transient [%]", "jumps per s", "fast part RMS [N, N m]",
+              "within +-200", "smooth", "verdict"]  # fmt: skip
     return fill("thrust", statement=claims["paper"]["statements"]["thrust"], transient=g(c["transient_fraction"]),
                 jump=g(c["jump_fraction"] * 100), smooth_sat=g(c["smooth_saturated_fraction"] * 100),
-                smooth_jumps=g(c["smooth_jumps_per_s"]), table=table(header, rows),
+                smooth_jumps=g(c["smooth_jumps_per_s"]), window=g(c["oscillation_window"]),
+                smooth_fast=g(c["smooth_oscillation"] * 100), table=table(header, rows),
                 figure=claims["extra_figures"]["chattering"])  # fmt: skip
 
 
@@ -465,7 +577,7 @@ def _roll(claims) -> str:
         else:
             detail = (f"stabilised: {num(e['stabilised'])}, without torque: {num(e['stabilised_without_torque'])}"
                       if e["controller"] == "dlpid" else f"stabilised: {num(e['stabilised'])}")
-            outcomes = tally(e["counts"])
+            outcomes = _outcomes(e)
         rows.append([e["claim"], e["preset"], str(e["scene"]), e["mode"], "on" if e["compensation"] else "off",
                      num(e["roll_rms"], ".3g"), num(e["roll_final_rms"], ".3g"), detail, outcomes, e["verdict"],
                      e["why"]])  # fmt: skip

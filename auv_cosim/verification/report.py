@@ -43,7 +43,8 @@ from . import claims as claims_mod
 from . import figures as figures_mod
 from . import noise as noise_mod
 from . import paper_claims, runs
-from .options import DEFAULT_DOCS, add_arguments, command_line
+from . import steps as steps_mod
+from .options import DEFAULT_DOCS, add_arguments, command_line, study_steps
 from .render import render
 
 REPORT_NAME = "REPRODUCTION.md"
@@ -70,7 +71,8 @@ def evaluate(claims: Mapping[str, Any]) -> dict[str, Any]:
     study = claims["monte_carlo_study"]
     return claims_mod.evaluate(claims["runs"], claims["ablation"], claims["noise"], study,
                                claims["generated"]["stop_time"], PRESETS, claims.get("monte_carlo_auto_study"),
-                               claims.get("tuning"))  # fmt: skip
+                               claims.get("tuning"), resolution=claims["generated"]["step_size"],
+                               step_study=claims.get("step_study"))  # fmt: skip
 
 
 def generate(
@@ -84,11 +86,13 @@ def generate(
     log=print,
     monte_carlo_auto: Path | None = None,
     tuning: Path | None = None,
+    study_steps: Sequence[float] = steps_mod.STEPS,
 ) -> dict[str, Any]:
     """Run everything and write the report under ``docs`` (default: ``out``); return the claims as written
     to ``claims.json``. ``monte_carlo``: the study's results file (None: no Monte Carlo section);
     ``monte_carlo_auto``: the same study with the ``auto`` presets; ``tuning``: the summary of the tuning that
-    made them (``tune.json``, its ``convergence.png`` beside it)."""
+    made them (``tune.json``, its ``convergence.png`` beside it); ``study_steps``: the steps of the step-size
+    study on the C twins (empty: none)."""
     wall0 = time.perf_counter()
     out = Path(out)
     docs = Path(docs) if docs is not None else out
@@ -106,6 +110,7 @@ def generate(
     matrix = runs.run_report_matrix(matrix_dir, stop_time, step_size, jobs, log)
     measured = runs.run_workers(stop_time, step_size, jobs, log)
     ablation = measured.ablation
+    step_study = steps_mod.run_study(stop_time, jobs, log, study_steps) if study_steps else None
 
     extra_figures = {
         "roll": figures_mod.roll_figures(measured.ablation_results, docs),
@@ -158,6 +163,7 @@ def generate(
             **claims_mod.CRITERIA,
             "transient_fraction": claims_mod.TRANSIENT_FRACTION,
             "jump_fraction": claims_mod.JUMP_FRACTION,
+            "oscillation_window": claims_mod.OSCILLATION_WINDOW,
         },
         "definitions": claims_mod.grid_description(),
         "noise_design": {"perturbation": noise_mod.PERTURBATION, "reruns": noise_mod.RERUNS,
@@ -181,6 +187,8 @@ def generate(
         "tuning": tuned,
         "verification": measured.verification,
         "multirate": multirate,
+        "relay_facts": steps_mod.relay_facts(study_steps or (step_size,)),
+        "step_study": step_study,
     }
     # Evaluate what claims.json will hold, exactly as a reader of it would (NaN as null and back).
     stored = json.loads(json.dumps(jsonable(claims)))
@@ -202,7 +210,12 @@ def make_parser(prog: str = "python -m auv_cosim.verification.report") -> argpar
 
 def run_from_args(args: argparse.Namespace, prog: str = "python -m auv_cosim.verification.report") -> int:
     """Build the FMUs (unless ``--no-build``), generate the report; 1 if a run of the matrix failed, 2 if the
-    Monte Carlo results are missing where they are needed."""
+    Monte Carlo results are missing where they are needed or ``--study-steps`` is not a list of steps."""
+    try:
+        study_steps(args.study_steps)
+    except argparse.ArgumentTypeError as e:
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return 2
     monte_carlo = None if args.no_monte_carlo else Path(args.monte_carlo)
     if monte_carlo is not None and not monte_carlo.is_file():
         print(f"{prog}: error: {monte_carlo}: no results of the Monte Carlo study; run `auv-cosim sweep "
@@ -231,7 +244,7 @@ def run_from_args(args: argparse.Namespace, prog: str = "python -m auv_cosim.ver
         build_all(DEFAULT_DEST, log=None)
     claims = generate(Path(args.out), DEFAULT_DOCS if args.docs else None, args.stop_time, args.step, args.jobs,
                       command_line(prog, args), monte_carlo, monte_carlo_auto=monte_carlo_auto,
-                      tuning=tuning)  # fmt: skip
+                      tuning=tuning, study_steps=study_steps(args.study_steps))  # fmt: skip
     return 1 if any(r["status"] != "completed" for r in claims["runs"]) else 0
 
 
