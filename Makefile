@@ -13,10 +13,11 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 ## run: the main job (both paper scenes x DLISMC, PID, DLPID with the paper's, hand-tuned and auto-tuned
-## gains; figures and metrics in results/)
+## gains, every controller compensating the reaction torque: the matrix of docs/REPRODUCTION.md; figures
+## and metrics in results/)
 run: $(STAMP)
 	$(BIN)/auv-cosim build
-	$(BIN)/auv-cosim compare --presets paper tuned auto --out results
+	$(BIN)/auv-cosim compare --presets paper tuned auto --set controller.compensate_reaction_torque=true --out results
 
 ## os-deps: libtbb12, which Ecos's native library (ecospy, a test dependency) needs; with apt-get where it can
 os-deps:

@@ -21,7 +21,7 @@ from .project import PROJECT_ROOT
 from .systems import C_SYSTEMS
 
 STUDIES_DIR = PROJECT_ROOT / "studies"
-C_STUDIES = {"robustness.toml": "robustness_c.toml"}
+C_STUDIES = {"robustness.toml": "robustness_c.toml", "robustness_wide.toml": "robustness_wide_c.toml"}
 """Python study -> its C twin, in ``studies/``."""
 SUFFIX = "_c"
 PYTHON_SYSTEMS = '"../systems/'

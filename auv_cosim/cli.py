@@ -360,6 +360,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         systems_dir=Path(args.systems) if args.systems else SYSTEMS_DIR,
         plots=not args.no_plots,
         log=None if args.quiet else print,
+        parameters=_assignments(args.set or []) or None,
     )
     if args.animate:
         from .animate import animate_runs
@@ -696,6 +697,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--systems", help="folder of the system files (default: the project's systems/)")
     p.add_argument("--no-plots", action="store_true", help="no figures (default: the figure set of every scene)")
     p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first (default: build)")
+    p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
+                   help="a parameter of every run, over the scene's and the preset's sets; repeatable (default: "
+                        "none; the report's matrix: controller.compensate_reaction_torque=true)")  # fmt: skip
     p.add_argument("--animate", action="store_true",
                    help="also animate the controllers of each scene side by side, OUT/<preset>/scene<k>/animation.gif "
                         "(default: no animation)")  # fmt: skip

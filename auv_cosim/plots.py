@@ -29,6 +29,13 @@ from .metrics import Errors, tracking_errors  # noqa: E402
 
 FIRST_FIGURE = {1: 7, 2: 14}
 STYLE = {"DLISMC": "tab:red", "PID": "tab:blue", "DLPID": "tab:green"}
+LINES = {"DLISMC": {"ls": "-", "lw": 2.4, "marker": "o", "zorder": 3},
+         "PID": {"ls": "--", "lw": 1.3, "marker": "s", "zorder": 4},
+         "DLPID": {"ls": ":", "lw": 1.6, "marker": "^", "zorder": 5}}  # fmt: skip
+"""Line style, width, marker and drawing order per controller: the widest line underneath, so that two
+controllers whose curves coincide (the DLISMC under the DLPID with the `auto` gains) both stay visible."""
+MARKERS = 12
+"""Markers per curve (spread evenly), so that a reader can tell the lines apart in print."""
 GREEK = {"phi": r"\phi", "theta": r"\theta", "psi": r"\psi"}
 CHATTER_JUMPS = 2.0
 """A series chatters when it jumps (see :func:`chatters`) more often than this per second."""
@@ -47,6 +54,15 @@ def _symbol(name: str) -> str:
 
 def _color(label: str) -> str | None:
     return next((c for k, c in STYLE.items() if label.upper().startswith(k)), None)
+
+
+def _line(label: str, n: int) -> dict:
+    """Matplotlib keywords of the curve of ``label`` with ``n`` points (colour, style, markers, order)."""
+    style = next((v for k, v in LINES.items() if label.upper().startswith(k)), {"ls": "-", "lw": 1.0, "zorder": 3})
+    out = {"color": _color(label), **style, "markersize": 4, "markevery": max(1, n // MARKERS)}
+    if out.get("marker"):
+        out["markerfacecolor"] = "none"
+    return out
 
 
 def chatters(t: np.ndarray, y: np.ndarray) -> bool:
@@ -76,11 +92,14 @@ def _plot_series(ax, t, y, label: str) -> None:
     colour = _color(label)
     if chatters(t, y):
         c, lo, hi, mean = _envelope(t, y)
-        ax.fill_between(c, lo, hi, color=colour, alpha=0.2, lw=0, zorder=1)
-        ax.plot(c, mean, color=colour, lw=0.8, ls="--", zorder=2,
+        # A light band underneath everything, its edges drawn, so that the curves inside it stay visible.
+        ax.fill_between(c, lo, hi, color=colour, alpha=0.1, lw=0, zorder=1)
+        ax.plot(c, lo, color=colour, lw=0.5, alpha=0.6, zorder=2)
+        ax.plot(c, hi, color=colour, lw=0.5, alpha=0.6, zorder=2)
+        ax.plot(c, mean, color=colour, lw=0.8, ls="-.", zorder=2,
                 label=f"{label} (chatters: {ENVELOPE_WINDOW:g}-s min-max band and mean)")  # fmt: skip
     else:
-        ax.plot(t, y, color=colour, lw=1.0, zorder=3, label=label)
+        ax.plot(t, y, label=label, **_line(label, len(t)))
 
 
 def _panels(series: Mapping[str, tuple[np.ndarray, Mapping[str, np.ndarray]]], names: Sequence[str],
@@ -93,9 +112,9 @@ def _panels(series: Mapping[str, tuple[np.ndarray, Mapping[str, np.ndarray]]], n
             _plot_series(ax, t, values[name], label)
         ax.set_ylabel(f"{symbol(name)} [{unit_label(units[name])}]")
         ax.grid(alpha=0.3)
-    axes[0].set_title(title, fontsize=9)
-    if series:
-        axes[0].legend(loc="upper right", fontsize=7)
+    axes[0].set_title(title, fontsize=9, pad=22 if series else 6)
+    if series:  # above the top panel, off the data
+        axes[0].legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=len(series), fontsize=7, frameon=False)
     if note:
         axes[-1].annotate(note, xy=(0.01, 0.03), xycoords="axes fraction", fontsize=7, color="0.3")
     axes[-1].set_xlabel("time [s]")
@@ -119,7 +138,7 @@ def figure_set(runs: Mapping[str, np.ndarray], scene: int, title_suffix: str = "
     ax.plot(any_run["reference.x_d"], any_run["reference.y_d"], any_run["reference.z_d"], "k--", lw=1.2,
             label="reference")  # fmt: skip
     for label, r in runs.items():
-        ax.plot(r["plant.x"], r["plant.y"], r["plant.z"], label=label, color=_color(label), lw=1.0)
+        ax.plot(r["plant.x"], r["plant.y"], r["plant.z"], label=label, **_line(label, len(r)))
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m], down")

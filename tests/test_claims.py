@@ -166,3 +166,27 @@ def test_the_monte_carlo_verdict_counts_paired_realisations_beyond_the_noise_flo
             row["position.final_rms"] = 2.0
     assert all(c["verdict"] == "not comparable" for c in claims.monte_carlo_claims(study, [], [])["comparisons"]
                if c["baseline"] == "PID")  # fmt: skip
+
+
+def test_the_wide_monte_carlo_gives_win_rates_with_bootstrap_intervals_per_scene():
+    rows = []
+    for draw in range(40):
+        for scene in (1, 2):
+            # scene 1: the DLISMC better in 36 of 40 draws; scene 2: a coin toss
+            ours = 0.1 if (scene == 1 and draw % 10) or (scene == 2 and draw % 2) else 0.3
+            for case, v in (("DLISMC", ours), ("PID", 0.2), ("DLPID", 0.2)):
+                rows.append({"case": f"{case} scene {scene}", "draw": draw, "status": "completed",
+                             **dict.fromkeys(claims.WIDE_METRICS, v)})  # fmt: skip
+    study = {"study": {"seed": 7, "cases": [{"name": f"{c} scene {s}"} for s in (1, 2) for c in ("DLISMC", "PID",
+                                                                                                  "DLPID")]},
+             "rows": rows}  # fmt: skip
+    out = claims.wide_monte_carlo_claims(study)
+    by = {(c["scene"], c["baseline"], c["metric"]): c for c in out["comparisons"]}
+    one, two = by[1, "PID", "position.iae"], by[2, "PID", "position.iae"]
+    assert one["win_rate"] == pytest.approx(36 / 40) and one["win_rate_ci"][0] > 0.5 and one["verdict"] == "reproduced"
+    assert two["win_rate"] == pytest.approx(0.5) and two["win_rate_ci"][0] < 0.5 < two["win_rate_ci"][1]
+    assert two["verdict"] == "within noise"
+    assert one["median_ratio"] == pytest.approx(0.5) and one["median_ratio_ci"][0] <= 0.5 <= one["median_ratio_ci"][1]
+    assert claims.wide_monte_carlo_claims(study) == out  # the bootstrap is seeded by the study's seed
+    with pytest.raises(ValueError, match="not named"):
+        claims.wide_monte_carlo_claims({"study": {"cases": [{"name": "DLISMC"}]}, "rows": []})

@@ -105,6 +105,22 @@ def test_compare_runs_the_matrix_in_parallel_and_writes_metrics_and_figures(tmp_
     assert "| tuned | 2 | PID | paper (no tuned preset) |" in (tmp_path / "metrics.md").read_text()
 
 
+def test_make_run_runs_the_reports_matrix_with_every_controller_compensating(tmp_path, fmu_paths):
+    """`make run` (Makefile) passes the report's matrix parameters to compare, so results/metrics.md and
+    docs/REPRODUCTION.md give the same numbers."""
+    from auv_cosim.verification.runs import ALIKE
+
+    makefile = (Path(__file__).resolve().parent.parent / "Makefile").read_text()
+    line = next(x for x in makefile.splitlines() if "auv-cosim compare" in x)
+    sets = dict(s.split("=") for s in line.split("--set ")[1:] for s in [s.split()[0]])
+    assert {k: v == "true" for k, v in sets.items()} == ALIKE
+    sets = [f"--set={k}={str(v).lower()}" for k, v in ALIKE.items()]
+    assert main(["compare", "--scenes", "1", "--controllers", "pid", "--stop-time", "0.5", "--no-plots",
+                 "--no-build", "-q", "-o", str(tmp_path), *sets]) == 0  # fmt: skip
+    assert read_run_info(tmp_path / "paper" / "scene1" / "pid")["parameters"]["controller"][
+        "compensate_reaction_torque"] is True  # fmt: skip
+
+
 def test_the_console_script_is_installed():
     proc = subprocess.run([str(Path(sys.executable).parent / "auv-cosim"), "--help"], capture_output=True, text=True)
     assert proc.returncode == 0 and "compare" in proc.stdout and "validate" in proc.stdout

@@ -725,6 +725,104 @@ def monte_carlo_claims(
             "comparisons": comparisons}  # fmt: skip
 
 
+# ------------------------------------------------------------------------------- the wide Monte Carlo
+WIDE_METRICS = ("position.iae", "position.final_rms", "phi.rmse", "phi.final_rms")
+"""Whole-run (IAE, roll RMS) and final-window (final-20 s RMS) metrics of the wide study."""
+BOOTSTRAP = 2000
+"""Bootstrap resamples of the realisations for every confidence interval of the wide study."""
+CONFIDENCE = 0.95
+TIE_RELATIVE = 1e-9
+"""Two metrics of one realisation closer than this (relative) are a tie, neither a win nor a loss."""
+
+
+def _case_of(name: str) -> tuple[str, int]:
+    """``DLISMC scene 2`` -> (DLISMC, 2): the wide study names each case by controller and scene."""
+    import re
+
+    m = re.fullmatch(r"(\w+) scene (\d+)", name)
+    if m is None:
+        raise ValueError(f"wide Monte Carlo case {name!r}: not named '<controller> scene <n>'")
+    return m.group(1), int(m.group(2))
+
+
+def bootstrap_ci(values: np.ndarray, statistic, rng: np.random.Generator, n: int = BOOTSTRAP,
+                 confidence: float = CONFIDENCE) -> tuple[float | None, float | None]:  # fmt: skip
+    """The percentile bootstrap interval of ``statistic`` (a function of a 1-D array, axis-aware) over
+    ``values`` resampled with replacement ``n`` times."""
+    values = np.asarray(values, dtype=float)
+    if len(values) == 0:
+        return None, None
+    picks = rng.integers(0, len(values), size=(n, len(values)))
+    stats = statistic(values[picks], axis=1)
+    lo, hi = np.percentile(stats, [50 * (1 - confidence), 50 * (1 + confidence)])
+    return float(lo), float(hi)
+
+
+def wide_monte_carlo_claims(study: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The wide study (``studies/robustness_wide.toml``): per case the median of each metric with its
+    bootstrap CI; per scene, baseline and metric, over the paired realisations, the DLISMC's win rate (its
+    metric smaller; ties, :data:`TIE_RELATIVE`, count half) and the median ratio DLISMC / baseline, each with
+    its bootstrap CI (:data:`BOOTSTRAP` resamples, :data:`CONFIDENCE`). Verdict: ``reproduced`` when the
+    win rate's CI lies above 1/2, ``not reproduced`` when below, ``within noise`` when it holds 1/2 (the
+    realisations cannot tell); ``not comparable`` when the baseline's median final RMS is beyond the tracking
+    limit."""
+    if study is None:
+        return {"present": False, "cases": [], "comparisons": []}
+    rng = np.random.default_rng(study["study"].get("seed") or 0)
+    cases = {c["name"]: _case_of(c["name"]) for c in study["study"]["cases"]}
+    by: dict[tuple[str, int], dict[int, Mapping[str, Any]]] = {}
+    for r in study["rows"]:
+        if r["status"] == "completed":
+            by.setdefault(cases[r["case"]], {})[r["draw"]] = r
+    stats = []
+    for name, (controller, scene) in cases.items():
+        rows = by.get((controller, scene), {})
+        entry = {"case": name, "controller": controller, "scene": scene, "completed": len(rows),
+                 "samples": sum(1 for r in study["rows"] if r["case"] == name)}  # fmt: skip
+        for m in WIDE_METRICS:
+            v = np.array([r[m] for r in rows.values() if r[m] is not None], dtype=float)
+            lo, hi = bootstrap_ci(v, np.median, rng)
+            entry[m] = {"median": float(np.median(v)) if len(v) else None, "ci": [lo, hi]}
+        stats.append(entry)
+    median_final = {(e["controller"], e["scene"]): e["position.final_rms"]["median"] for e in stats}
+    comparisons = []
+    for scene in sorted({s for _, s in cases.values()}):
+        ours = by.get(("DLISMC", scene), {})
+        for baseline in BASELINES:
+            theirs = by.get((baseline, scene))
+            if theirs is None:
+                continue
+            common = sorted(set(ours) & set(theirs))
+            for m in WIDE_METRICS:
+                draws = [d for d in common if ours[d][m] is not None and theirs[d][m] is not None]
+                a = np.array([ours[d][m] for d in draws], dtype=float)
+                b = np.array([theirs[d][m] for d in draws], dtype=float)
+                tie = np.abs(a - b) <= TIE_RELATIVE * np.maximum(np.abs(a), np.abs(b))
+                score = np.where(tie, 0.5, (a < b).astype(float))
+                ratio = np.divide(a, b, out=np.full_like(a, np.nan), where=b != 0)
+                win_lo, win_hi = bootstrap_ci(score, np.mean, rng)
+                ratio_lo, ratio_hi = bootstrap_ci(ratio[np.isfinite(ratio)], np.median, rng)
+                if not tracks(median_final.get((baseline, scene))):
+                    verdict = "not comparable"
+                elif win_lo is not None and win_lo > 0.5:
+                    verdict = "reproduced"
+                elif win_hi is not None and win_hi < 0.5:
+                    verdict = "not reproduced"
+                else:
+                    verdict = "within noise"
+                comparisons.append({
+                    "scene": scene, "baseline": baseline, "metric": m, "draws": len(draws),
+                    "better": int(np.sum(~tie & (a < b))), "worse": int(np.sum(~tie & (a > b))),
+                    "tied": int(np.sum(tie)), "win_rate": float(np.mean(score)) if len(score) else None,
+                    "win_rate_ci": [win_lo, win_hi],
+                    "median_ratio": float(np.median(ratio[np.isfinite(ratio)])) if np.isfinite(ratio).any() else None,
+                    "median_ratio_ci": [ratio_lo, ratio_hi], "verdict": verdict,
+                })  # fmt: skip
+    return {"present": True, "samples": len(study["rows"]),
+            "completed": sum(1 for r in study["rows"] if r["status"] == "completed"), "cases": stats,
+            "comparisons": comparisons, "bootstrap": BOOTSTRAP, "confidence": CONFIDENCE}  # fmt: skip
+
+
 # ------------------------------------------------------------------------------------ at its best (auto)
 def run_cost(cost: Mapping[str, Any], metrics: Mapping[str, float | None]) -> tuple[float | None, dict[str, float]]:
     """The tuning's cost (docs/TUNING.md) of a run from its metrics: the sum over the cost's entries of weight x
@@ -829,11 +927,14 @@ def evaluate(
     tuning: Mapping[str, Any] | None = None,
     resolution: float = 0.0,
     step_study: Mapping[str, Any] | None = None,
+    study_wide: Mapping[str, Any] | None = None,
+    sensitivity: Sequence[Mapping[str, Any]] | None = None,
 ) -> dict[str, Any]:
     """Every claim section from the data of a report run (what ``claims.json`` keeps besides them);
     ``study_auto``: the Monte Carlo study with the ``auto`` presets, ``tuning``: the tuning's summary,
     ``resolution``: the time between two recorded samples of the matrix (the tie rule), ``step_study``: the
     runs of the step-size study (:mod:`.steps`)."""
+    from . import sensitivity as sensitivity_mod
     from . import steps as steps_mod
 
     robustness = robustness_claims(ablation, runs, noise)
@@ -848,11 +949,13 @@ def evaluate(
         "noise_floor": noise_floor(runs, noise),
         "monte_carlo": monte_carlo_claims(study, runs, noise),
         "monte_carlo_auto": monte_carlo_claims(study_auto, runs, noise),
+        "monte_carlo_wide": wide_monte_carlo_claims(study_wide),
         "best": best_claims(tuning, runs),
         "steps": steps_mod.evaluate(step_study),
+        "sensitivity": sensitivity_mod.evaluate(sensitivity),
     }
     sections["summary"] = summary({**sections, "thrust": [e for e in sections["thrust"] if own_gains(e)]})
-    for name in ("monte_carlo", "monte_carlo_auto"):
+    for name in ("monte_carlo", "monte_carlo_auto", "monte_carlo_wide"):
         sections["summary"][name] = summary({"c": sections[name]["comparisons"]})["c"]
     return sections
 

@@ -13,8 +13,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from auv_cosim.plots import STYLE, save_figure  # noqa: E402
-from auv_cosim.scenarios import CONTROLLERS, PRESETS, SCENES, paper_gains_note  # noqa: E402
+from auv_cosim.plots import LINES, STYLE, save_figure  # noqa: E402
+from auv_cosim.scenarios import CONTROLLERS, PRESETS, SCENES, gains_run, paper_gains_note  # noqa: E402
 
 DATA_DIR = "reproduction"
 
@@ -38,21 +38,26 @@ def roll_figures(ablation_results: Sequence[tuple], docs: Path) -> list[str]:
     """Roll error with and without compensation (propeller reaction torque), per scene, every controller."""
     paths = []
     for scene in SCENES:
-        fig, axes = plt.subplots(len(PRESETS), 1, figsize=(8, 2.75 * len(PRESETS)), sharex=True)
-        for run, result in ablation_results:
-            f = dict(run.factors)
-            if run.study != "reaction_torque" or run.case.scene != scene or f["mode"] != "propeller":
-                continue
-            ax = axes[PRESETS.index(run.case.preset) if run.case.preset in PRESETS else 0]
-            label = f"{CONTROLLERS[run.case.controller]}, compensation {'on' if f['compensation'] else 'off'}"
-            ax.plot(result["time"], result["roll_error"], "-" if f["compensation"] else ":",
-                    color=STYLE[CONTROLLERS[run.case.controller]], lw=0.9, label=label)  # fmt: skip
+        fig, axes = plt.subplots(len(PRESETS), 1, figsize=(10, 2.75 * len(PRESETS)), sharex=True)
         for ax, preset in zip(axes, PRESETS, strict=True):
+            for run, result in ablation_results:
+                f = dict(run.factors)
+                if run.study != "reaction_torque" or run.case.scene != scene or f["mode"] != "propeller":
+                    continue
+                # every controller in every panel: a controller without the preset runs its paper gains there
+                if run.case.preset != gains_run(run.case.controller, preset):
+                    continue
+                name = CONTROLLERS[run.case.controller]
+                label = f"{name}, compensation {'on' if f['compensation'] else 'off'}"
+                style = LINES.get(name, {})
+                ax.plot(result["time"], result["roll_error"], "-" if f["compensation"] else ":",
+                        color=STYLE[name], lw=style.get("lw", 1.0) * 0.6, zorder=style.get("zorder", 3),
+                        label=label)  # fmt: skip
             ax.set_ylabel(r"$e_\phi$ [rad]")
             ax.set_title(f"Roll error under the propeller's reaction torque; Scene {scene}, {preset} presets"
                          + paper_gains_note(preset), fontsize=9)  # fmt: skip
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7, ncol=3, loc="upper right")
+            ax.legend(fontsize=7, ncol=1, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
         axes[-1].set_xlabel("time [s]")
         fig.tight_layout()
         path = docs / DATA_DIR / "ablation" / f"roll_compensation_scene{scene}.png"

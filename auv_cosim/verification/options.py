@@ -13,6 +13,7 @@ DEFAULT_DOCS = DOCS_DIR
 DEFAULT_MONTE_CARLO = "results/sweeps/robustness.csv"
 DEFAULT_MONTE_CARLO_AUTO = "results/sweeps/robustness_auto.csv"
 DEFAULT_TUNING = "results/tune/tune/tune.json"
+DEFAULT_MONTE_CARLO_WIDE = "results/sweeps/robustness_wide_c.csv"
 DEFAULT_STUDY_STEPS = "10,5,2,1,0.5"
 
 
@@ -43,6 +44,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="results of `auv-cosim sweep studies/robustness.toml --preset auto`, the same "
                              f"realisations with the auto gains (default: {DEFAULT_MONTE_CARLO_AUTO}); required "
                              "with --docs")  # fmt: skip
+    parser.add_argument("--monte-carlo-wide", default=DEFAULT_MONTE_CARLO_WIDE, metavar="RESULTS.csv",
+                        help="results of `auv-cosim sweep studies/robustness_wide_c.toml`, the wide study (both "
+                             "scenes; initial state, disturbance and plant drawn; default: "
+                             f"{DEFAULT_MONTE_CARLO_WIDE}); required with --docs")
     parser.add_argument("--tuning", default=DEFAULT_TUNING, metavar="tune.json",
                         help="the summary of `auv-cosim tune studies/tune.toml` that made the auto presets (default: "
                              f"{DEFAULT_TUNING}, with its convergence.png beside it); required with --docs")
@@ -76,6 +81,8 @@ def command_line(prog: str, args: argparse.Namespace) -> str:
         parts += ["--monte-carlo", path(str(args.monte_carlo))]
         if getattr(args, "monte_carlo_auto", None) and Path(args.monte_carlo_auto).is_file():
             parts += ["--monte-carlo-auto", path(str(args.monte_carlo_auto))]
+        if getattr(args, "monte_carlo_wide", None) and Path(args.monte_carlo_wide).is_file():
+            parts += ["--monte-carlo-wide", path(str(args.monte_carlo_wide))]
     if getattr(args, "tuning", None) and Path(args.tuning).is_file():
         parts += ["--tuning", path(str(args.tuning))]
     if getattr(args, "study_steps", DEFAULT_STUDY_STEPS) != DEFAULT_STUDY_STEPS:

@@ -128,6 +128,7 @@ def render(claims: Mapping[str, Any]) -> str:
         _thrust(claims),
         _roll(claims),
         _robustness(claims),
+        _sensitivity(claims),
         _ablation(claims),
         _multirate(claims),
         _per_run(claims),
@@ -165,6 +166,9 @@ def _data_files(claims) -> str:
              else "no Monte Carlo results (not part of this run)"]  # fmt: skip
     if auto:
         parts.append(f"[`reproduction/{auto['file']}`](reproduction/{auto['file']}) (the same with the `auto` gains)")
+    wide = claims.get("monte_carlo_wide_study")
+    if wide:
+        parts.append(f"[`reproduction/{wide['file']}`](reproduction/{wide['file']}) (the wide Monte Carlo study)")
     if tuning:
         parts.append(f"[`reproduction/{tuning['file']}`](reproduction/{tuning['file']}) (the tuning that made the "
                      "`auto` gains)")  # fmt: skip
@@ -195,6 +199,11 @@ def _summary_rows(claims) -> list[tuple[str, list[Mapping[str, Any]], str]]:
             presets = _monte_carlo_presets(claims, key)
             rows.append((f"DLISMC better than the baseline under random disturbances (Monte Carlo), {presets}",
                          mc["comparisons"], "monte_carlo"))  # fmt: skip
+    wide = claims.get("monte_carlo_wide")
+    if wide and wide["present"]:
+        rows.append(("DLISMC better than the baseline, wide Monte Carlo (both scenes; initial state, disturbance "
+                     "and plant drawn; `auto` gains; win rate's 95 % CI above 1/2)", wide["comparisons"],
+                     "monte_carlo_wide"))  # fmt: skip
     return rows
 
 
@@ -217,6 +226,8 @@ def entry_name(kind: str, e: Mapping[str, Any]) -> str:
     if kind == "model":
         return (f"{_label(e['controller'])} `{e['preset']}` scene {e['scene']}, {e['side']} {e['group']} "
                 f"x{e['factor']:g}")
+    if kind == "monte_carlo_wide":
+        return f"scene {e['scene']} DLISMC vs {e['baseline']}, {e['metric']}"
     return f"DLISMC vs {e['baseline']}, {e['metric']}"
 
 
@@ -411,7 +422,8 @@ def _best(claims) -> str:
     result_rows = []
     for case, r in results.items():
         e = by_gains.get((case, "auto"))
-        result_rows.append([case, str(r["evaluations"]), str(r["best_evaluation"]), num(r["cost"], ".6g"),
+        # best_evaluation is the 0-based index of the tuning's history; the plot counts evaluations from 1
+        result_rows.append([case, str(r["evaluations"]), str(r["best_evaluation"] + 1), num(r["cost"], ".6g"),
                             num(e["cost"].get("1") if e else None, ".6g"),
                             num(e["tuning_difference"] if e else None, ".1e"), f"{r['tuning_time_s']:.0f}"])
     runs = {(x["kind"], x["gains"], x["scene"]): x["metrics"] for x in claims["runs"]}
@@ -438,7 +450,8 @@ def _best(claims) -> str:
         failed_cost=g(t["cost"]["failed_cost"]), wall=f"{t['tuning_time_s'] / 60:.1f}", workers=t["workers"],
         search=table(["controller", "search variable (one value for all it names)", "low", "high", "scale", "best"],
                      search_rows),
-        results=table(["controller", "evaluations", "best at evaluation", "best cost (tuning, C twins)",
+        results=table(["controller", "evaluations", "best at evaluation (counted from 1, as in the plot)",
+                       "best cost (tuning, C twins)",
                        "cost of the same gains, Scene 1 run of this report (Python FMUs)", "relative difference",
                        "tuning time [s]"], result_rows),
         figure=claims["extra_figures"].get("tuning") or "",
@@ -635,7 +648,60 @@ def _robustness(claims) -> str:
                 factors=", ".join(g(f) for f in d["model_factors"]), groups="; ".join(d["model_groups"]),
                 factor=g(claims["criteria"]["robust_final_rms_factor"]), table=table(header, rows),
                 comparisons=table(comparison_header, comparisons), runs=table(runs_header, runs))  # fmt: skip
-    return text + "\n\n" + _monte_carlo(claims)
+    return text + "\n\n" + _monte_carlo(claims) + "\n\n" + _monte_carlo_wide(claims)
+
+
+MC_NAMES = {"position.iae": "position IAE [m s]", "position.final_rms": "final-20 s RMS e_pos [m]",
+            "phi.rmse": "roll RMS [rad]", "phi.final_rms": "final-20 s roll RMS [rad]"}  # fmt: skip
+
+
+def _ci(value: float | None, ci: Sequence[float | None], spec: str = ".4g") -> str:
+    return f"{num(value, spec)} [{num(ci[0], spec)}, {num(ci[1], spec)}]"
+
+
+def _sensitivity(claims) -> str:
+    sens = claims.get("sensitivity") or {}
+    if not sens.get("present"):
+        return fill("sensitivity_missing")
+    kinds = list(CONTROLLERS)
+    rows = []
+    def cell(r: Mapping[str, Any], k: str, values: Mapping[str, Any], spec: str) -> str:
+        return num(values[k], spec) + ("" if r["applies"][k] or r["variation"] == "nominal" else " (nominal)")
+
+    for r in sens["rows"]:
+        rows.append([r["variation"], str(r["scene"]), *(cell(r, k, r["final_rms"], ".3g") for k in kinds),
+                     num(r["edge"], ".2f"), *(cell(r, k, r["roll_final_rms"], ".3g") for k in kinds),
+                     ", ".join(_label(k) for k in kinds if not r["roll_converges"][k]) or "none",
+                     num(max(v for v in r["reaction_torque_max"].values() if v is not None), ".2f")])  # fmt: skip
+    v = claims["facts"]["vehicle"]
+    header = ["variation", "scene", *(f"final-20 s RMS e_pos [m], {_label(k)}" for k in kinds),
+              "DLISMC / best baseline", *(f"final-20 s roll RMS [rad], {_label(k)}" for k in kinds),
+              "roll not converged", "max abs T_f [N m]"]  # fmt: skip
+    return fill("sensitivity", preset=sens["preset"], bound=num(v["reaction_torque_bound"], ".3g"),
+                restoring=num(v["restoring_moment"], ".4g"), table=table(header, rows))
+
+
+def _monte_carlo_wide(claims) -> str:
+    mc, study = claims.get("monte_carlo_wide"), claims.get("monte_carlo_wide_study")
+    if not mc or not mc["present"]:
+        return fill("monte_carlo_wide_missing",
+                    reason=claims["generated"].get("monte_carlo_wide_reason") or "no results file")  # fmt: skip
+    rows = [[e["case"], f"{e['completed']} / {e['samples']}", *(_ci(e[m]["median"], e[m]["ci"]) for m in MC_NAMES)]
+            for e in mc["cases"]]  # fmt: skip
+    comparisons = [[str(c["scene"]), f"DLISMC vs {c['baseline']}", MC_NAMES[c["metric"]], str(c["draws"]),
+                    f"{c['better']} / {c['worse']} / {c['tied']}",
+                    _ci(None if c["win_rate"] is None else 100 * c["win_rate"],
+                        [None if x is None else 100 * x for x in c["win_rate_ci"]], ".0f") + " %",
+                    _ci(c["median_ratio"], c["median_ratio_ci"], ".3g"), c["verdict"]]
+                   for c in mc["comparisons"]]  # fmt: skip
+    return fill("monte_carlo_wide", file=study["file"], description=study["study"]["description"],
+                completed=mc["completed"], samples=mc["samples"], bootstrap=mc["bootstrap"],
+                confidence=g(100 * mc["confidence"]),
+                table=table(["case", "completed", *(f"{v}, median [CI]" for v in MC_NAMES.values())], rows),
+                comparisons=table(["scene", "comparison", "metric", "realisations", "better / worse / tied",
+                                   "DLISMC win rate [CI]", "median ratio DLISMC / baseline [CI]", "verdict"],
+                                  comparisons),
+                figure=claims["extra_figures"].get("monte_carlo_wide") or "")  # fmt: skip
 
 
 def _monte_carlo(claims, key: str = "monte_carlo") -> str:

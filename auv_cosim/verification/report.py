@@ -43,7 +43,9 @@ from . import claims as claims_mod
 from . import figures as figures_mod
 from . import noise as noise_mod
 from . import paper_claims, runs
+from . import sensitivity as sensitivity_mod
 from . import steps as steps_mod
+from .agreement import run_parallel
 from .options import DEFAULT_DOCS, add_arguments, command_line, study_steps
 from .render import render
 
@@ -72,7 +74,9 @@ def evaluate(claims: Mapping[str, Any]) -> dict[str, Any]:
     return claims_mod.evaluate(claims["runs"], claims["ablation"], claims["noise"], study,
                                claims["generated"]["stop_time"], PRESETS, claims.get("monte_carlo_auto_study"),
                                claims.get("tuning"), resolution=claims["generated"]["step_size"],
-                               step_study=claims.get("step_study"))  # fmt: skip
+                               step_study=claims.get("step_study"),
+                               study_wide=claims.get("monte_carlo_wide_study"),
+                               sensitivity=claims.get("sensitivity_runs"))  # fmt: skip
 
 
 def generate(
@@ -87,6 +91,7 @@ def generate(
     monte_carlo_auto: Path | None = None,
     tuning: Path | None = None,
     study_steps: Sequence[float] = steps_mod.STEPS,
+    monte_carlo_wide: Path | None = None,
 ) -> dict[str, Any]:
     """Run everything and write the report under ``docs`` (default: ``out``); return the claims as written
     to ``claims.json``. ``monte_carlo``: the study's results file (None: no Monte Carlo section);
@@ -100,6 +105,7 @@ def generate(
     git = runs.git_info()  # before this run rewrites its own outputs, which may be tracked files
     study = runs.read_monte_carlo(monte_carlo) if monte_carlo is not None else None
     study_auto = runs.read_monte_carlo(monte_carlo_auto) if monte_carlo_auto is not None else None
+    study_wide = runs.read_monte_carlo(monte_carlo_wide) if monte_carlo_wide is not None else None
     tuned = runs.read_tuning(tuning) if tuning is not None else None
     data = docs / DATA_DIR
     if data.exists():
@@ -111,17 +117,23 @@ def generate(
     measured = runs.run_workers(stop_time, step_size, jobs, log)
     ablation = measured.ablation
     step_study = steps_mod.run_study(stop_time, jobs, log, study_steps) if study_steps else None
+    sensitivity_runs = sensitivity_mod.sensitivity_runs()
+    log(f"sensitivity: {len(sensitivity_runs)} runs on the C twins")
+    sensitivity = run_parallel([(sensitivity_mod.run_sensitivity, (r, stop_time, step_size))
+                                          for r in sensitivity_runs], jobs)  # fmt: skip
 
     extra_figures = {
         "roll": figures_mod.roll_figures(measured.ablation_results, docs),
         "chattering": figures_mod.chattering_figure(matrix_dir, docs, stop_time),
         "monte_carlo": None,
         "monte_carlo_auto": None,
+        "monte_carlo_wide": None,
         "tuning": None,
     }
     from orchestrator.sweeps.store import meta_path
 
-    for key, source, info in (("monte_carlo", monte_carlo, study), ("monte_carlo_auto", monte_carlo_auto, study_auto)):
+    for key, source, info in (("monte_carlo", monte_carlo, study), ("monte_carlo_auto", monte_carlo_auto, study_auto),
+                              ("monte_carlo_wide", monte_carlo_wide, study_wide)):
         if source is not None:
             shutil.copyfile(source, data / info["file"])
             shutil.copyfile(meta_path(source), meta_path(data / info["file"]))
@@ -151,6 +163,7 @@ def generate(
             "wall_time_s": time.perf_counter() - wall0,
             "monte_carlo_reason": None if monte_carlo is not None else "left out of this run (--no-monte-carlo)",
             "monte_carlo_auto_reason": None if monte_carlo_auto is not None else "not part of this run",
+            "monte_carlo_wide_reason": None if monte_carlo_wide is not None else "not part of this run",
             "tuning_reason": None if tuning is not None else "no tuning summary given to this run",
         },
         "paper": {
@@ -184,11 +197,13 @@ def generate(
         "noise": measured.noise,
         "monte_carlo_study": study,
         "monte_carlo_auto_study": study_auto,
+        "monte_carlo_wide_study": study_wide,
         "tuning": tuned,
         "verification": measured.verification,
         "multirate": multirate,
         "relay_facts": steps_mod.relay_facts(study_steps or (step_size,)),
         "step_study": step_study,
+        "sensitivity_runs": sensitivity,
     }
     # Evaluate what claims.json will hold, exactly as a reader of it would (NaN as null and back).
     stored = json.loads(json.dumps(jsonable(claims)))
@@ -226,9 +241,12 @@ def run_from_args(args: argparse.Namespace, prog: str = "python -m auv_cosim.ver
         print(f"{prog}: error: --docs needs the Monte Carlo study (drop --no-monte-carlo)", file=sys.stderr)
         return 2
     monte_carlo_auto = None if args.no_monte_carlo else Path(args.monte_carlo_auto)
+    monte_carlo_wide = None if args.no_monte_carlo else Path(args.monte_carlo_wide)
     tuning = Path(args.tuning)
     for what, given, how in (("the Monte Carlo study with the auto presets", monte_carlo_auto,
                               "`auv-cosim sweep studies/robustness.toml --preset auto`"),
+                             ("the wide Monte Carlo study", monte_carlo_wide,
+                              "`auv-cosim sweep studies/robustness_wide_c.toml`"),
                              ("the tuning summary", tuning, "`auv-cosim tune studies/tune.toml`")):  # fmt: skip
         if given is not None and not given.is_file():
             if args.docs:
@@ -237,6 +255,7 @@ def run_from_args(args: argparse.Namespace, prog: str = "python -m auv_cosim.ver
                 return 2
             print(f"{prog}: {given}: no {what} ({how}); the report goes without it", file=sys.stderr)
     monte_carlo_auto = monte_carlo_auto if monte_carlo_auto is not None and monte_carlo_auto.is_file() else None
+    monte_carlo_wide = monte_carlo_wide if monte_carlo_wide is not None and monte_carlo_wide.is_file() else None
     tuning = tuning if tuning.is_file() else None
     if not args.no_build:
         from fmus.build import DEFAULT_DEST, build_all
@@ -244,7 +263,8 @@ def run_from_args(args: argparse.Namespace, prog: str = "python -m auv_cosim.ver
         build_all(DEFAULT_DEST, log=None)
     claims = generate(Path(args.out), DEFAULT_DOCS if args.docs else None, args.stop_time, args.step, args.jobs,
                       command_line(prog, args), monte_carlo, monte_carlo_auto=monte_carlo_auto,
-                      tuning=tuning, study_steps=study_steps(args.study_steps))  # fmt: skip
+                      tuning=tuning, study_steps=study_steps(args.study_steps),
+                      monte_carlo_wide=monte_carlo_wide)  # fmt: skip
     return 1 if any(r["status"] != "completed" for r in claims["runs"]) else 0
 
 
