@@ -38,6 +38,7 @@ DOCS = ROOT / "docs"
 COMMITTED = DOCS / "reproduction" / "claims.json"
 MONTE_CARLO = DOCS / "reproduction" / "robustness.csv"
 MONTE_CARLO_AUTO = DOCS / "reproduction" / "robustness_auto.csv"
+MONTE_CARLO_WIDE = DOCS / "reproduction" / "robustness_wide_c.csv"
 FRESH_STOP = 3.0
 
 
@@ -154,6 +155,9 @@ def test_the_committed_claims_come_from_a_full_run_at_a_commit_of_this_repositor
     assert {c["preset"] for c in auto["study"]["cases"]} == {"auto"}
     assert auto["study"]["seed"] == study["study"]["seed"] and auto["study"]["random"] == study["study"]["random"]
     assert committed["tuning"]["cost"]["weights"] and len(committed["tuning"]["cases_result"]) == 3
+    wide = committed["monte_carlo_wide_study"]
+    assert wide["file"] == MONTE_CARLO_WIDE.name and len(wide["rows"]) == wide["study"]["n_samples"] == 600
+    assert len(committed["sensitivity_runs"]) == 50 and committed["sensitivity"]["present"]
     assert check_links((DOCS / "REPRODUCTION.md").read_text(), DOCS) >= 36 + 4
     study = committed["step_study"]  # the step-size study at every step, on the C twins
     assert study["steps"] == [0.01, 0.005, 0.002, 0.001, 0.0005] and committed["steps"]["present"]
@@ -187,6 +191,7 @@ def test_the_committed_verdicts_follow_from_the_committed_numbers(committed):
 def test_the_committed_monte_carlo_data_are_those_of_its_results_file(committed):
     assert runs.jsonable(runs.read_monte_carlo(MONTE_CARLO)) == committed["monte_carlo_study"]
     assert runs.jsonable(runs.read_monte_carlo(MONTE_CARLO_AUTO)) == committed["monte_carlo_auto_study"]
+    assert runs.jsonable(runs.read_monte_carlo(MONTE_CARLO_WIDE)) == committed["monte_carlo_wide_study"]
     assert runs.jsonable(runs.read_tuning(DOCS / "reproduction" / "tuning.json")) == committed["tuning"]
 
 
@@ -254,7 +259,8 @@ def test_a_fresh_cosimulation_gives_the_committed_numbers_again(committed, fmu_p
 def fresh(tmp_path_factory, fmu_paths):
     out = tmp_path_factory.mktemp("report") / "out"
     argv = ["--out", str(out), "--stop-time", str(FRESH_STOP), "--no-build", "--monte-carlo", str(MONTE_CARLO),
-            "--monte-carlo-auto", str(MONTE_CARLO_AUTO), "--tuning", str(DOCS / "reproduction" / "tuning.json"),
+            "--monte-carlo-auto", str(MONTE_CARLO_AUTO), "--monte-carlo-wide", str(MONTE_CARLO_WIDE),
+            "--tuning", str(DOCS / "reproduction" / "tuning.json"),
             "--study-steps", "10"]  # one step of the step-size study: its runs are checked, its cost kept small
     assert report.main(argv) == 0
     return out, argv
@@ -268,7 +274,8 @@ def test_the_generator_writes_the_report_under_out_from_its_claims_with_provenan
     g = claims["generated"]
     assert g["command"] == (f"python -m auv_cosim.verification.report --out {out} --stop-time {FRESH_STOP:g} "
                             "--step 0.01 --monte-carlo docs/reproduction/robustness.csv --monte-carlo-auto "
-                            "docs/reproduction/robustness_auto.csv --tuning docs/reproduction/tuning.json "
+                            "docs/reproduction/robustness_auto.csv --monte-carlo-wide "
+                            "docs/reproduction/robustness_wide_c.csv --tuning docs/reproduction/tuning.json "
                             "--study-steps 10 --no-build")  # fmt: skip
     assert abs(dt.datetime.fromisoformat(g["date"]) - dt.datetime.now(dt.UTC)) < dt.timedelta(hours=1)
     assert g["git"]["commit"] and g["stop_time"] == FRESH_STOP
@@ -277,6 +284,7 @@ def test_the_generator_writes_the_report_under_out_from_its_claims_with_provenan
     assert (out / "reproduction" / "metrics.csv").read_text() == (out / "matrix" / "metrics.csv").read_text()
     assert (out / "reproduction" / "robustness.csv").read_bytes() == MONTE_CARLO.read_bytes()
     assert (out / "reproduction" / "robustness_auto.csv").read_bytes() == MONTE_CARLO_AUTO.read_bytes()
+    assert (out / "reproduction" / MONTE_CARLO_WIDE.name).read_bytes() == MONTE_CARLO_WIDE.read_bytes()
     assert (out / "reproduction" / "tuning.json").read_bytes() == (DOCS / "reproduction" / "tuning.json").read_bytes()
 
 
