@@ -82,7 +82,8 @@ def check_convergence(claims: dict, metrics_csv: Path, markdown: str) -> None:
     """The convergence verdicts follow from the runs and reruns, the table shows them, and the runs'
     metrics in claims.json are metrics.csv's."""
     recomputed = runs.jsonable(claims_mod.convergence_claims(claims["runs"], claims["noise"],
-                                                             claims["generated"]["stop_time"], report.PRESETS))
+                                                             claims["generated"]["stop_time"], report.PRESETS,
+                                                             resolution=claims["generated"]["step_size"]))
     assert recomputed == claims["convergence"]
     assert len(recomputed) == 12 * len(report.PRESETS)  # 12 paper numbers x the presets (paper, tuned, auto)
     cells = convergence_rows(markdown)
