@@ -297,6 +297,11 @@ STEP_FIGURES = (
 """The figures of the relay-like runs the step-size section shows at every step."""
 
 
+def _step_entry(e: Mapping[str, Any]) -> str:
+    """An entry of the step study named with its claim where the name alone is ambiguous (the roll claims)."""
+    return e["name"] if e["family"] in ("convergence", "thrust") else f"{e['family']}: {e['name']}"
+
+
 def _steps(claims) -> str:
     st = claims.get("steps") or {}
     if not st.get("present"):
@@ -312,7 +317,7 @@ def _steps(claims) -> str:
                                           for x in gains)])  # fmt: skip
     family_rows = [[f["title"], *(tally(f["per_step"].get(repr(s), {})) for s in steps),
                     f"{f['moved']} of {f['entries']}", str(f["still_moving"])] for f in st["families"]]  # fmt: skip
-    moves = [[e["name"], *(e["verdicts"].get(repr(s), "-") for s in steps),
+    moves = [[_step_entry(e), *(e["verdicts"].get(repr(s), "-") for s in steps),
               _ms(e["settled_step"]) if e["settled"] else "**still moving**"]
              for e in st["entries"] if e["moves"]]  # fmt: skip
     final_rows, relay_runs = [], []
