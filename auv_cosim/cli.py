@@ -394,6 +394,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         plots=not args.no_plots,
         log=None if args.quiet else print,
         force=args.force,
+        parameters=_assignments(args.set or []) or None,
     )
     if args.animate:
         from .animate import animate_runs
@@ -789,6 +790,9 @@ def make_parser() -> argparse.ArgumentParser:
                         "animations and run folders' files, nothing else (default: refuse)")  # fmt: skip
     p.add_argument("--no-plots", action="store_true", help="no figures (default: the figure set of every scene)")
     p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first (default: build)")
+    p.add_argument("--set", action="append", metavar="COMP.VAR=VALUE",
+                   help="a parameter of every run, over the scene's and the preset's sets; repeatable (default: "
+                        "none; the report's matrix: controller.compensate_reaction_torque=true)")  # fmt: skip
     p.add_argument("--animate", action="store_true",
                    help="also animate the controllers of each scene side by side, OUT/<preset>/scene<k>/animation.gif "
                         "(default: no animation)")  # fmt: skip
