@@ -25,7 +25,9 @@ from typing import Any
 
 from auv_core.control.presets import controller_preset
 from auv_core.params import vehicle_preset
-from auv_cosim.scenarios import CONTROLLERS, SCENES, Scenario
+from auv_cosim.scenarios import PAPER_CONTROLLERS as CONTROLLERS
+from auv_cosim.scenarios import PAPER_SCENES as SCENES
+from auv_cosim.scenarios import Scenario
 
 from .ablation import ALIKE
 from .steps import C_SYSTEMS_DIR, RECORD
