@@ -205,6 +205,19 @@ class Animation:
         plt.close(self.fig)
 
 
+def _check_writable(folder: Path) -> None:
+    """Raise the file system's own error (PermissionError, read-only, ...) if ``folder`` takes no new file,
+    by making and removing one there."""
+    import tempfile
+
+    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".animation-", suffix=".tmp"):
+            pass
+    except OSError as exc:  # said of the folder, not of the probe file's random name
+        raise type(exc)(exc.errno, exc.strerror, str(folder)) from None
+
+
 def animate_runs(runs: Sequence[str | Path], out: str | Path, fps: float = 10.0, frames: int = 120,
                  mp4: bool = True, progress: bool = True) -> list[Path]:  # fmt: skip
     """Animate saved runs side by side into ``out``.gif (and ``out``.mp4 where ffmpeg exists); a ``.gif``
@@ -213,6 +226,7 @@ def animate_runs(runs: Sequence[str | Path], out: str | Path, fps: float = 10.0,
     out = Path(out)
     if out.suffix.lower() in (".gif", ".mp4"):
         out = out.with_suffix("")
+    _check_writable(out.parent)  # before any frame is drawn: a folder refused at the end wastes the minutes
     movie = Animation([read_track(r) for r in runs], frames=frames)
     try:
         return movie.save(out, fps=fps, mp4=mp4, progress=progress)
