@@ -280,6 +280,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         from orchestrator.ssp_archive import SspArchive
 
         with SspArchive(args.system) as archive:  # checked as untrusted input, removed after the run
+            for text in archive.warnings:  # the FMUs' own warnings reach run.json; the archive's are said here
+                print(f"auv-cosim run: warning: {text}", file=sys.stderr)
             return _run(args, archive.ssd)
     if not args.no_build:
         _build_for(args.system, quiet=args.verbose < 1)

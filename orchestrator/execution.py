@@ -108,6 +108,8 @@ class Execution:
             key = component.source.resolve()
             if key not in by_path:
                 by_path[key] = FmuArchive(component.source, component=name)
+                for text in by_path[key].warnings:
+                    self._warn(text)
             self.archives[name] = by_path[key]
         self._check_short_step()
         self.wiring = resolve(self.system, self.archives, self.overrides, strict=self.settings.strict)

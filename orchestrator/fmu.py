@@ -65,16 +65,21 @@ def sha256_file(path: Path) -> str:
 
 
 def check_entries(zf: zipfile.ZipFile, path: Path, component: str | None = None,
-                  required: str = "modelDescription.xml", what: str = "an FMU") -> list[zipfile.ZipInfo]:  # fmt: skip
+                  required: str = "modelDescription.xml", what: str = "an FMU",
+                  warnings: list[str] | None = None) -> list[zipfile.ZipInfo]:  # fmt: skip
     """The entries of an untrusted archive, checked before anything is extracted: none escapes the
     extraction folder or is a link, the count, sizes and compression ratios are sane, and the ``required``
-    entry (the file that makes the zip ``what`` it claims to be) is there."""
+    entry (the file that makes the zip ``what`` it claims to be) is there.
+
+    A file packed twice with the same bytes (the Reference FMUs' CMake packs a manifest twice) is kept once,
+    with a line in ``warnings``; two copies that differ are refused: which one a tool reads is undefined."""
     infos = zf.infolist()
     if len(infos) > MAX_ENTRIES:
         raise FmuLoadError(f"archive has {len(infos)} entries (limit {MAX_ENTRIES})", file=path, component=component)
     total = 0
-    files: set[PurePosixPath] = set()
+    files: dict[PurePosixPath, zipfile.ZipInfo] = {}
     folders: set[PurePosixPath] = set()
+    duplicates: list[tuple[zipfile.ZipInfo, zipfile.ZipInfo]] = []  # (first, later copy), compared below
     for info in infos:
         name = info.filename
         pure = PurePosixPath(name.replace("\\", "/"))
@@ -96,9 +101,9 @@ def check_entries(zf: zipfile.ZipFile, path: Path, component: str | None = None,
         if info.is_dir():
             folders.add(pure)
         elif pure in files:
-            raise FmuLoadError(f"archive entry {name!r} appears twice", file=path, component=component)
+            duplicates.append((files[pure], info))
         else:
-            files.add(pure)
+            files[pure] = info
         total += info.file_size
         if info.file_size > 1 << 20 and info.compress_size and info.file_size / info.compress_size > MAX_RATIO:
             raise FmuLoadError(
@@ -107,7 +112,7 @@ def check_entries(zf: zipfile.ZipFile, path: Path, component: str | None = None,
                 file=path,
                 component=component,
             )
-    clash = sorted(files & folders)
+    clash = sorted(files.keys() & folders)
     if clash:
         raise FmuLoadError(f"archive entry {str(clash[0])!r} is both a file and a folder", file=path,
                            component=component)  # fmt: skip
@@ -127,7 +132,22 @@ def check_entries(zf: zipfile.ZipFile, path: Path, component: str | None = None,
         )
     if required not in {i.filename for i in infos}:
         raise FmuLoadError(f"archive has no {required}: not {what}", file=path, component=component)
-    return infos
+    if not duplicates:
+        return infos
+    dropped: set[int] = set()
+    for first, copy in duplicates:  # the sizes are checked above: reading both copies is bounded
+        if first.file_size != copy.file_size or first.CRC != copy.CRC or zf.read(first) != zf.read(copy):
+            raise FmuLoadError(
+                f"archive entry {copy.filename!r} appears twice with different contents ({first.file_size} and "
+                f"{copy.file_size} bytes): which copy a tool reads is undefined",
+                file=path,
+                component=component,
+            )
+        dropped.add(id(copy))
+        if warnings is not None:
+            warnings.append(f"{path.name}: archive entry {copy.filename!r} appears twice with the same bytes; "
+                            "one copy is used")  # fmt: skip
+    return [i for i in infos if id(i) not in dropped]
 
 
 def extract_entries(zf: zipfile.ZipFile, infos: Iterable[zipfile.ZipInfo], root: Path, path: Path) -> None:
@@ -162,13 +182,14 @@ class FmuArchive:
             raise FmuLoadError("not a zip archive: not an FMU", file=self.path, component=component)
         self.sha256 = sha256_file(self.path)
         self.cached = False  # the files are the cache's (close leaves them), not a private folder's
+        self.warnings: list[str] = []  # what the checks accepted with a warning (an entry packed twice)
         self.unzip_dir = Path()
         root = fmu_cache.usable_root() if cache else None
         where = workdir or tempfile.gettempdir()
         try:
             try:
                 with zipfile.ZipFile(self.path) as zf:
-                    infos = check_entries(zf, self.path, component)
+                    infos = check_entries(zf, self.path, component, warnings=self.warnings)
                     # Everything the model description decides is checked before a byte is extracted: a
                     # refused archive leaves nothing behind, in the cache or elsewhere.
                     self._accept_model_description(infos, component)

@@ -160,10 +160,12 @@ class SspArchive:
         if not zipfile.is_zipfile(self.path):
             raise FmuLoadError("not a zip archive: not an SSP archive", file=self.path)
         self.root = Path(tempfile.mkdtemp(prefix="auvcosim_ssp_", dir=workdir))
+        self.warnings: list[str] = []  # what the checks accepted with a warning (an entry packed twice)
         try:
             try:
                 with zipfile.ZipFile(self.path) as zf:
-                    infos = check_entries(zf, self.path, required=SYSTEM_FILE, what="an SSP archive")
+                    infos = check_entries(zf, self.path, required=SYSTEM_FILE, what="an SSP archive",
+                                          warnings=self.warnings)  # fmt: skip
                     extract_entries(zf, infos, self.root, self.path)
             except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError) as exc:
                 raise FmuLoadError(f"damaged archive: {exc}", file=self.path) from None
