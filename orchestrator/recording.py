@@ -1,6 +1,9 @@
 """Which variables a run records: ``--record`` patterns matched against the components' variables.
 
-A pattern is ``component.variable`` with shell wildcards (``plant.*``, ``controller.tau_*``). A pattern
+A pattern is ``component.variable`` with shell wildcards (``plant.*``, ``controller.tau_*``). A name that some
+variable has exactly is taken literally first, so that Modelica names (``x[1]``, ``der(x)``, ``a.b[2,3]``)
+are not read as patterns (``[1]`` would be a character class); the wildcards apply only to a pattern that
+names no variable exactly. A pattern
 with a wildcard matches the outputs and the locals of a component (``*`` alone: every output); a name
 without one may name any variable of any causality, a parameter included (``plant.tau_max``), so that a
 constant a later analysis needs travels with the results. A pattern that matches nothing is an error, not
@@ -31,8 +34,16 @@ def select_columns(
     ``name``, ``causality``, ``type``)."""
     chosen: list[tuple[str, object]] = []
     hit: set[str] = set()
-    exact = {p for p in patterns if not has_wildcard(p)}
-    wild = [p for p in patterns if has_wildcard(p)]
+    variables = {component: list(vs) for component, vs in variables.items()}
+    names = set()  # every exact name a pattern may be (a variable, an array whole)
+    for component, component_variables in variables.items():
+        for var in component_variables:
+            names.add(f"{component}.{var.name}")
+            array = getattr(var, "array", None)
+            if array is not None:
+                names.add(f"{component}.{array.name}")
+    exact = {p for p in patterns if p in names or not has_wildcard(p)}
+    wild = [p for p in patterns if p not in exact]
     for component, component_variables in variables.items():
         for var in component_variables:
             qualified = f"{component}.{var.name}"
@@ -57,7 +68,7 @@ def select_columns(
                 chosen.append((component, var))
     unmatched = [p for p in patterns if p != "*" and p not in hit]
     # A wildcard pattern also counts as hit if any chosen column matches it (the first pattern won above).
-    unmatched = [p for p in unmatched if not (has_wildcard(p) and any(
+    unmatched = [p for p in unmatched if not (p in wild and any(
         fnmatch.fnmatchcase(f"{c}.{v.name}", p) for c, v in chosen))]  # fmt: skip
     return chosen, unmatched
 
@@ -68,6 +79,10 @@ def unrecordable(chosen: Sequence[tuple[str, object]]) -> str | None:
         if var.type not in RECORDED_TYPES:
             return f"{component}.{var.name} is of type {var.type}, which results.csv does not record"
     return None
+
+
+def _plain(name: str) -> str:
+    return "".join(ch for ch in name if not ch.isspace() and ch not in "'\"")
 
 
 def unmatched_text(variables: Mapping[str, Iterable], unmatched: Sequence[str]) -> str:
@@ -81,5 +96,7 @@ def unmatched_text(variables: Mapping[str, Iterable], unmatched: Sequence[str]) 
             parts.append(pattern + did_you_mean(component, variables))
             continue
         names = [f"{c}.{v.name}" for c, vs in variables.items() for v in vs if v.type in RECORDED_TYPES]
-        parts.append(pattern + did_you_mean(pattern, names))
+        # the same name but for spaces or quotes (``x[1, 2]`` for ``x[1,2]``) first: difflib alone may miss it
+        same = [n for n in names if _plain(n) == _plain(pattern)]
+        parts.append(pattern + did_you_mean(pattern, same + names))
     return ", ".join(parts)

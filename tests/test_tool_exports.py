@@ -5,15 +5,19 @@ suite (the probe FMU of tests/probe.py, rewritten by the test where an archive n
 from __future__ import annotations
 
 import json
+import textwrap
 import zipfile
 
 import pytest
 
 from auv_cosim.cli import main as cli_main
 from orchestrator.errors import FmuLoadError
-from orchestrator.execution import run_system
+from orchestrator.execution import RunSettings, run_system, simulate
 from orchestrator.fmu import FmuArchive
+from orchestrator.recording import select_columns, unmatched_text
+from orchestrator.results import read_results
 from orchestrator.ssp import write_ssd
+from orchestrator.sweeps.spec import StudyError, load_study
 
 
 def repacked(source, dest, extra: dict[str, bytes]):
@@ -72,3 +76,91 @@ def test_an_ssp_archive_with_an_entry_packed_twice_runs_and_says_so(tmp_path, pr
         zf.writestr("SystemStructure.ssd", ssd + b"\n")
     assert cli_main(["run", str(ssp), "--out", str(tmp_path / "run2"), "--no-progress"]) != 0
     assert "appears twice with different contents" in capsys.readouterr().err
+
+
+# The probe's variables renamed as Modelica names them (the C code knows value references, not names).
+MODELICA_NAMES = {"r_out": "x[1]", "time_out": "der(x)", "count": "x1", "p": "a.b[2,3]", "p_out": "y"}
+
+
+@pytest.fixture
+def modelica_fmu(tmp_path, probe_fmu):
+    with zipfile.ZipFile(probe_fmu) as zf:
+        md = zf.read("modelDescription.xml").decode()
+    for old, new in MODELICA_NAMES.items():
+        assert f'name="{old}"' in md
+        md = md.replace(f'name="{old}"', f'name="{new}"')
+    dest = tmp_path / "Modelica.fmu"
+    with zipfile.ZipFile(probe_fmu) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            zout.writestr(info, md if info.filename == "modelDescription.xml" else zin.read(info))
+    return dest
+
+
+def test_a_bracketed_name_is_recorded_literally_not_as_a_pattern_picking_another_variable(tmp_path, modelica_fmu):
+    # As a pattern, x[1] is "x1": the Integer output count renamed x1, a silently wrong column.
+    write_ssd(tmp_path / "s.ssd", "s", {"m": str(modelica_fmu)}, [], {"m": {"a.b[2,3]": 2.5, "r_in": 0.75}},
+              stop_time=0.2, step_size=0.1)  # fmt: skip
+    run = run_system(tmp_path / "s.ssd", settings=RunSettings(record=("m.x[1]", "m.der(x)", "m.y", "m.a.b[2,3]")))
+    assert run.error is None, run.error
+    assert run.results.dtype.names == ("time", "m.a.b[2,3]", "m.x[1]", "m.der(x)", "m.y")  # declaration order
+    assert list(run.results["m.x[1]"]) == [0.75] * 3 and list(run.results["m.y"]) == [2.5] * 3
+    assert run.results["m.der(x)"] == pytest.approx([0.0, 0.1, 0.2])  # the FMU's time
+    # a pattern that names no variable exactly is still a pattern: x[1] would be "x1" only without x[1]
+    chosen, unmatched = select_columns({"m": FmuArchive(modelica_fmu, cache=False).scalars}, ["m.x[!1]", "m.x?"])
+    assert {v.name for _, v in chosen} == {"x1"} and unmatched == ["m.x[!1]"]
+
+
+def test_a_name_that_is_almost_a_bracketed_name_suggests_it(tmp_path, modelica_fmu):
+    archive = FmuArchive(modelica_fmu, cache=False)
+    try:
+        variables = {"m": archive.scalars}
+        chosen, unmatched = select_columns(variables, ["m.a.b[2, 3]", "m.der(x"])
+        assert chosen == [] and unmatched == ["m.a.b[2, 3]", "m.der(x"]
+        text = unmatched_text(variables, unmatched)
+        assert "m.a.b[2, 3] (did you mean 'm.a.b[2,3]'" in text and "m.der(x (did you mean 'm.der(x)'" in text
+    finally:
+        archive.close()
+
+
+def test_set_and_record_take_modelica_names_on_the_command_line_of_one_fmu(tmp_path, modelica_fmu):
+    out = tmp_path / "run"
+    assert cli_main(["run", str(modelica_fmu), "--out", str(out), "--no-progress", "--stop-time", "0.2",
+                     "--step", "0.1", "--set", "a.b[2,3]=4.5", "--set", "r_in=1.25", "--record", "Modelica.x[1]",
+                     "--record", "Modelica.y"]) == 0  # fmt: skip
+    r = read_results(out)
+    assert list(r["Modelica.x[1]"]) == [1.25] * 3 and list(r["Modelica.y"]) == [4.5] * 3
+    assert cli_main(["run", str(modelica_fmu), "--out", str(tmp_path / "bad"), "--no-progress",
+                     "--set", "a.b[2, 3]=1"]) != 0  # fmt: skip
+
+
+def test_an_ssv_sets_a_bracketed_name(tmp_path, modelica_fmu):
+    ssv = tmp_path / "m.ssv"
+    ssv.write_text(textwrap.dedent("""\
+        <?xml version="1.0" encoding="UTF-8"?>
+        <ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0"
+            name="m">
+          <ssv:Parameters>
+            <ssv:Parameter name="m.a.b[2,3]"><ssv:Real value="-3.5"/></ssv:Parameter>
+          </ssv:Parameters>
+        </ssv:ParameterSet>
+        """))
+    write_ssd(tmp_path / "s.ssd", "s", {"m": str(modelica_fmu)}, [], stop_time=0.1, step_size=0.1)
+    assert list(simulate(tmp_path / "s.ssd", parameter_sets=[ssv], record=["m.y"])["m.y"]) == [-3.5, -3.5]
+
+
+def test_a_study_varies_a_bracketed_parameter_by_its_exact_name(tmp_path, modelica_fmu):
+    write_ssd(tmp_path / "s.ssd", "s", {"m": str(modelica_fmu)}, [], stop_time=0.1, step_size=0.1)
+    path = tmp_path / "study.toml"
+    path.write_text(textwrap.dedent(f"""
+        [study]
+        system = "{tmp_path / "s.ssd"}"
+        stop_time = 0.1
+        [grid]
+        "m.a.b[2,3]" = [1.0, 2.0]
+        """))
+    study = load_study(path)
+    assert study.n_samples == 2
+    assert [s.inputs["m.a.b[2,3]"] for s in study.iter_samples()] == [1.0, 2.0]
+    path.write_text(path.read_text().replace('"m.a.b[2,3]"', '"m.a.b[2, 3]"'))
+    with pytest.raises(StudyError, match=r"has no variable 'a.b\[2, 3\]' \(did you mean 'a.b\[2,3\]'"):
+        load_study(path)
