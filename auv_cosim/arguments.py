@@ -67,6 +67,17 @@ def positive_seconds(text: str) -> float:
     return value
 
 
+def positive_number(text: str) -> float:
+    """A finite number above 0 (a relative tolerance)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not is_real_text(text.strip()) or not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number above 0")
+    return value
+
+
 def file_system_error(exc: OSError) -> str:
     """An OSError as one line naming the file and what the system said (a read-only folder, a name too
     long, a file that is not there), for the command's error line."""

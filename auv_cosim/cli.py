@@ -26,7 +26,14 @@ from pathlib import Path
 from orchestrator.errors import CosimError, InterruptedRun, StepTimeoutError
 from orchestrator.limits import DEFAULT_MAX_STEPS, EXIT_STUCK, MAX_SAMPLES
 
-from .arguments import MAX_WORKERS_PER_CORE, check_workers, file_system_error, positive_seconds, workers
+from .arguments import (
+    MAX_WORKERS_PER_CORE,
+    check_workers,
+    file_system_error,
+    positive_number,
+    positive_seconds,
+    workers,
+)
 from .project import FMU_BUILD_DIR, SYSTEMS_DIR
 from .scenarios import CONTROLLERS, PRESETS, SCENES
 
@@ -313,6 +320,7 @@ def _run(args: argparse.Namespace, system: str | Path) -> int:
         strict=args.strict,
         component_steps=_component_steps(args.component_step or []),
         max_steps=args.max_steps,
+        tolerance=args.tolerance,
     )
     assignments = _assignments(args.set or [], component)
     sets = [str(p) for p in args.parameter_set or ()]
@@ -744,6 +752,10 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--strict", action="store_true",
                    help="refuse an input that is neither connected nor given a value (default: it keeps its start "
                         "value, with a warning)")  # fmt: skip
+    p.add_argument("--tolerance", type=positive_number, metavar="REL",
+                   help="relative tolerance given to every FMU (fmi2SetupExperiment, fmi3EnterInitializationMode), "
+                        "for FMUs with an inner solver; run.json records it (default: each FMU's DefaultExperiment "
+                        "tolerance, or none defined, as fmpy simulate)")  # fmt: skip
     p.add_argument("--real-time", type=float, nargs="?", const=1.0, metavar="FACTOR",
                    help="pace the run against the wall clock, FACTOR times real time (soft real time, for "
                         "hardware in the loop and demonstrations; FACTOR defaults to 1); run.json records the "

@@ -85,6 +85,7 @@ class Execution:
         self.terminated: dict[str, Any] | None = None  # who ended the run early, and when
         self.warnings: list[str] = []
         self.retries: list[dict[str, Any]] = []  # discarded steps that were retried
+        self.tolerances: dict[str, float | None] = {}  # component -> the tolerance it is given (None: not defined)
         self.run_info: dict[str, Any] = {}  # the run record's content once the run has ended
         self._initialized: set[str] = set()
         self._info: dict[str, Any] = {}
@@ -111,6 +112,7 @@ class Execution:
                 for text in by_path[key].warnings:
                     self._warn(text)
             self.archives[name] = by_path[key]
+            self.tolerances[name] = self._tolerance(name)
         self._check_short_step()
         self.wiring = resolve(self.system, self.archives, self.overrides, strict=self.settings.strict)
         arrays_told: set[tuple[str, str]] = set()
@@ -130,6 +132,25 @@ class Execution:
                        f"value {var.start!r}")  # fmt: skip
         for name in self.system.components:
             self.instances[name] = open_instance(self.archives[name], name, log_sink=self._log, guard=self._guard)
+
+    def _tolerance(self, name: str) -> float | None:
+        """The relative tolerance of a component as fmpy chooses it: the run's, else the FMU's
+        DefaultExperiment tolerance, else none (toleranceDefined false)."""
+        if self.settings.tolerance is not None:
+            return float(self.settings.tolerance)
+        archive = self.archives[name]
+        default = archive.md.defaultExperiment
+        text = getattr(default, "tolerance", None) if default is not None else None
+        if text is None:
+            return None
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not 0 < value < math.inf:
+            raise CosimError(f"DefaultExperiment tolerance {text!r} is not a positive number", file=str(archive.path),
+                             component=name)  # fmt: skip
+        return value
 
     def _check_short_step(self) -> None:
         """A final short step needs FMUs that can take a step of another size: refuse, before any step, a
@@ -202,7 +223,7 @@ class Execution:
     def initialize(self, algorithm) -> None:
         for inst in self.instances.values():
             inst.time = self.start_time
-            inst.setup_experiment(self.start_time, self.stop_time)
+            inst.setup_experiment(self.start_time, self.stop_time, self.tolerances.get(inst.name))
         self.apply_parameters()
         for inst in self.instances.values():
             inst.enter_initialization_mode()
@@ -496,14 +517,16 @@ def simulate(
     progress: bool = False,
     strict: bool = False,
     component_steps: Mapping[str, float] | None = None,
+    tolerance: float | None = None,
 ):
     """Run a system and return its recorded results as a structured numpy array (and write them to
     ``out_dir`` when given); raise the run's :class:`CosimError` if it failed. Parameters: SSV files, then
     ``parameters`` (``{"controller.alpha1_x": 1.0}``); ``component_steps``: components that step slower
-    (``{"controller": 0.05}``, whole multiples of the step)."""
+    (``{"controller": 0.05}``, whole multiples of the step); ``tolerance``: the relative tolerance every FMU
+    is given (default: its DefaultExperiment's, as fmpy)."""
     settings = RunSettings(start_time=start_time, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
                            record=tuple(record), record_every=record_every, strict=strict,
-                           component_steps=component_steps)  # fmt: skip
+                           component_steps=component_steps, tolerance=tolerance)  # fmt: skip
     run = run_system(system, settings=settings, parameter_sets=parameter_sets, parameters=parameters,
                      out_dir=out_dir, observers=observers, progress=progress)  # fmt: skip
     if run.error is not None:

@@ -59,6 +59,7 @@ def what_ran(execution: Execution) -> dict[str, Any]:
         "steps_planned": execution.n_steps,
         **({"last_step_size": execution.last_step} if execution.last_step != execution.step_size else {}),
         "record_every": execution.settings.record_every,
+        "tolerance": dict(execution.tolerances),  # component -> relative tolerance given to it (None: not defined)
         "parameter_sets": execution.parameter_sets,
         "fmus": {
             name: {

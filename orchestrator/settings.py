@@ -39,6 +39,9 @@ class RunSettings:
     strict: bool = False  # an input neither connected nor given a value is an error, not a warning
     component_steps: Mapping[str, float] | None = None  # component -> its own step [s], over the system file's
     max_steps: int | None = DEFAULT_MAX_STEPS  # refuse a run of more communication steps; None: no limit
+    # The relative tolerance each FMU is given (fmi2SetupExperiment, fmi3EnterInitializationMode), as fmpy's
+    # relative_tolerance; None: each FMU's own DefaultExperiment tolerance, or none defined.
+    tolerance: float | None = None
 
 
 @dataclass(frozen=True)
@@ -128,6 +131,8 @@ def plan_run(system: SystemDescription, settings: RunSettings) -> RunPlan:
     decimation = _decimation(system, s, start_time, stop_time, step_size, n_steps, last_step)
     if s.record_every < 1:
         raise CosimError(f"record_every = {s.record_every} must be >= 1", file=file)
+    if s.tolerance is not None and not (isinstance(s.tolerance, int | float) and 0 < s.tolerance < math.inf):
+        raise CosimError(f"tolerance {s.tolerance!r} must be a positive number", file=file)
     return RunPlan(start_time, stop_time, step_size, algorithm, n_steps, last_step, decimation)
 
 

@@ -75,6 +75,9 @@ class FmuUnderTest:
         Passed to ``fmi2SetupExperiment`` (default: none defined).
     instance_name : str
         The instance name the FMU is given and the errors name.
+    tolerance : float, optional
+        The relative tolerance passed to ``fmi2SetupExperiment`` (``fmi3EnterInitializationMode``); default:
+        the FMU's DefaultExperiment tolerance, or none defined, as ``auv-cosim run`` and fmpy.
     """
 
     def __init__(
@@ -84,6 +87,7 @@ class FmuUnderTest:
         start_time: float = 0.0,
         stop_time: float | None = None,
         instance_name: str = "fmu",
+        tolerance: float | None = None,
     ) -> None:
         self.path = Path(path)
         self.parameters = dict(parameters or {})
@@ -91,6 +95,10 @@ class FmuUnderTest:
         self.stop_time = stop_time
         self.messages: list[tuple[int, str, str]] = []  # (status, category, text) of everything it logged
         self.archive = FmuArchive(self.path, component=instance_name)
+        default = self.archive.md.defaultExperiment
+        if tolerance is None and default is not None and default.tolerance is not None:
+            tolerance = float(default.tolerance)
+        self.tolerance = tolerance
         self._snapshots: list[Snapshot] = []
         try:
             self.variables = self.archive.variables
@@ -142,7 +150,7 @@ class FmuUnderTest:
             raise CosimError("the FMU is initialized already", file=self.path, component=self.instance.name)
         inst = self.instance
         inst.time = self.start_time
-        inst.setup_experiment(self.start_time, self.stop_time)
+        inst.setup_experiment(self.start_time, self.stop_time, self.tolerance)
         self.set(**self.parameters)
         if inputs:
             self.set_inputs(inputs, self.start_time)

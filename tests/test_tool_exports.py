@@ -164,3 +164,74 @@ def test_a_study_varies_a_bracketed_parameter_by_its_exact_name(tmp_path, modeli
     path.write_text(path.read_text().replace('"m.a.b[2,3]"', '"m.a.b[2, 3]"'))
     with pytest.raises(StudyError, match=r"has no variable 'a.b\[2, 3\]' \(did you mean 'a.b\[2,3\]'"):
         load_study(path)
+
+
+# ------------------------------------------------------------------------------------------ tolerance
+def with_default_tolerance(source, dest, tolerance: str):
+    """``source`` with ``tolerance`` in its DefaultExperiment (added if the model description has none)."""
+    with zipfile.ZipFile(source) as zf:
+        md = zf.read("modelDescription.xml").decode()
+    if "<DefaultExperiment" in md:
+        md = md.replace("<DefaultExperiment ", f'<DefaultExperiment tolerance="{tolerance}" ', 1)
+    else:
+        md = md.replace("<ModelVariables>", f'<DefaultExperiment tolerance="{tolerance}"/>\n<ModelVariables>', 1)
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            zout.writestr(info, md if info.filename == "modelDescription.xml" else zin.read(info))
+    return dest
+
+
+def said_tolerance(out, function):
+    """(toleranceDefined, tolerance) as the FMU logged them when its ``function`` was called."""
+    line = next(x for x in (out / "fmu.log").read_text().splitlines() if f"{function}(toleranceDefined" in x)
+    defined, tolerance = line.split("toleranceDefined = ")[1].split(", tolerance = ")
+    return int(defined), float(tolerance.rstrip(")"))
+
+
+def test_the_tolerance_reaches_fmi2_setup_experiment_and_run_json_as_fmpy_passes_it(tmp_path, probe_fmu):
+    runs = {}
+    for name, fmu, extra in [("none", probe_fmu, []), ("given", probe_fmu, ["--tolerance", "1e-6"]),
+                             ("default", with_default_tolerance(probe_fmu, tmp_path / "Probe.fmu", "2.5e-7"), []),
+                             ("over", tmp_path / "Probe.fmu", ["--tolerance", "0.001"])]:  # fmt: skip
+        out = tmp_path / name
+        assert cli_main(["run", str(fmu), "--out", str(out), "--no-progress", "--stop-time", "0.1", *extra]) == 0
+        runs[name] = said_tolerance(out, "fmi2SetupExperiment"), json.loads((out / "run.json").read_text())
+    assert runs["none"][0][0] == 0 and runs["none"][1]["tolerance"] == {"Probe": None}
+    assert runs["given"][0] == (1, 1e-6) and runs["given"][1]["tolerance"] == {"Probe": 1e-6}
+    assert runs["default"][0] == (1, 2.5e-7) and runs["default"][1]["tolerance"] == {"Probe": 2.5e-7}
+    assert runs["over"][0] == (1, 0.001)  # the command line's over the FMU's own
+
+
+def test_the_tolerance_reaches_fmi3_enter_initialization_mode(tmp_path):
+    from fmi3_block import build_fmi3_block
+
+    fmu = build_fmi3_block(tmp_path)
+    write_ssd(tmp_path / "s.ssd", "s", {"b": str(fmu)}, [], stop_time=0.1, step_size=0.1)
+    simulate(tmp_path / "s.ssd", out_dir=tmp_path / "none")
+    assert said_tolerance(tmp_path / "none", "fmi3EnterInitializationMode")[0] == 0
+    simulate(tmp_path / "s.ssd", out_dir=tmp_path / "given", tolerance=1e-5)
+    assert said_tolerance(tmp_path / "given", "fmi3EnterInitializationMode") == (1, 1e-5)
+    assert json.loads((tmp_path / "given" / "run.json").read_text())["tolerance"] == {"b": 1e-5}
+
+
+@pytest.mark.parametrize("bad", ["0", "-1e-6", "inf", "nan", "tight"])
+def test_a_tolerance_that_is_not_a_positive_number_is_refused(tmp_path, probe_fmu, bad, capsys):
+    with pytest.raises(SystemExit):
+        cli_main(["run", str(probe_fmu), "--out", str(tmp_path / "r"), f"--tolerance={bad}"])
+    assert f"{bad!r} is not a finite number above 0" in capsys.readouterr().err
+    in_xml = {"inf": "INF", "nan": "NaN", "tight": "INF"}.get(bad, bad)  # the schema's xs:double spellings
+    fmu = with_default_tolerance(probe_fmu, tmp_path / "Probe.fmu", in_xml)
+    assert cli_main(["run", str(fmu), "--out", str(tmp_path / "r"), "--no-progress"]) != 0
+    assert f"DefaultExperiment tolerance {in_xml!r} is not a positive number" in capsys.readouterr().err
+
+
+def test_the_testing_helper_passes_the_same_tolerance_as_the_command_line(tmp_path, probe_fmu):
+    from orchestrator.testing import FmuUnderTest
+
+    fmu = with_default_tolerance(probe_fmu, tmp_path / "Probe.fmu", "3e-8")
+    for tolerance, said in [(None, (1, 3e-8)), (1e-4, (1, 1e-4))]:
+        with FmuUnderTest(fmu, tolerance=tolerance) as f:
+            f.step(0.1)
+            texts = [text for _, _, text in f.messages if "fmi2SetupExperiment(" in text]
+        assert len(texts) == 1 and f"toleranceDefined = {said[0]}," in texts[0]
+        assert float(texts[0].split("tolerance = ")[1].rstrip(")")) == said[1]

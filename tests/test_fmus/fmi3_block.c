@@ -8,7 +8,8 @@
    discard_at, max_step: a step ending after discard_at and longer than max_step returns fmi3Discard without
    asking to terminate (retry with a smaller step). terminate_at: the step that reaches it asks to end the
    simulation (terminateSimulation): ending exactly there it returns fmi3OK with lastSuccessfulTime = t + h;
-   ending past it, fmi3Discard with lastSuccessfulTime = terminate_at (it stops there). */
+   ending past it, fmi3Discard with lastSuccessfulTime = terminate_at (it stops there).
+   fmi3EnterInitializationMode logs its toleranceDefined and tolerance (status OK). */
 
 #include <math.h>
 #include <stdio.h>
@@ -75,8 +76,12 @@ void fmi3FreeInstance(fmi3Instance c) { free(c); }
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean tol_defined, fmi3Float64 tol, fmi3Float64 start,
                                        fmi3Boolean stop_defined, fmi3Float64 stop) {
-    (void)tol_defined; (void)tol; (void)stop_defined; (void)stop;
+    (void)stop_defined; (void)stop;
     Instance *m = c;
+    char text[128];
+    snprintf(text, sizeof text, "fmi3EnterInitializationMode(toleranceDefined = %d, tolerance = %.17g)",
+             (int)tol_defined, tol);
+    if (m->log) m->log(m->env, fmi3OK, "logEvents", text);
     m->s.f[VR_TIME] = start;
     m->s.f[VR_X] = m->s.f[VR_X0];
     update(m);

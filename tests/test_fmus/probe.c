@@ -33,7 +33,7 @@
    returns fmi2OK but stores nothing), CAN_GET_SET_STATE (fmi2Get/Set/FreeFMUstate, a deep copy, work;
    serialization never does).
 
-   Logging: every message goes to the host's logger as a printf format with its arguments (a host that does
+   Logging: fmi2SetupExperiment logs its toleranceDefined and tolerance (with loggingOn). Every message goes to the host's logger as a printf format with its arguments (a host that does
    not format varargs shows the bare format). Errors, warnings and the request to stop are always logged;
    fmi2OK messages ("instantiated ...") only with loggingOn. The FMI state machine is checked loosely: a
    call in a wrong state returns fmi2Error with a message (as in the Reference FMUs, the getters work from
@@ -264,9 +264,11 @@ void fmi2FreeInstance(fmi2Component c) {
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_defined, fmi2Real tolerance,
                                fmi2Real start, fmi2Boolean stop_defined, fmi2Real stop) {
-    (void)tolerance_defined; (void)tolerance; (void)stop_defined; (void)stop;
+    (void)stop_defined; (void)stop;
     Instance *m = c;
     if (!allowed(m, INSTANTIATED, "fmi2SetupExperiment")) return fmi2Error;
+    LOG(m, fmi2OK, "logEvents", "fmi2SetupExperiment(toleranceDefined = %d, tolerance = %.17g)", (int)tolerance_defined,
+        tolerance);
     if (RESETS_PARAMETERS_IN_SETUP && !start_parameters(m)) return out_of_memory(m, "fmi2SetupExperiment");
     m->d.r[VR_TIME_OUT] = start;
     return fmi2OK;
