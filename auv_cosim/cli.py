@@ -321,6 +321,7 @@ def _run(args: argparse.Namespace, system: str | Path) -> int:
         component_steps=_component_steps(args.component_step or []),
         max_steps=args.max_steps,
         tolerance=args.tolerance,
+        lenient=args.lenient,
     )
     assignments = _assignments(args.set or [], component)
     sets = [str(p) for p in args.parameter_set or ()]
@@ -756,6 +757,11 @@ def make_parser() -> argparse.ArgumentParser:
                    help="relative tolerance given to every FMU (fmi2SetupExperiment, fmi3EnterInitializationMode), "
                         "for FMUs with an inner solver; run.json records it (default: each FMU's DefaultExperiment "
                         "tolerance, or none defined, as fmpy simulate)")  # fmt: skip
+    p.add_argument("--lenient", action="store_true",
+                   help="accept the model description slips of older exports whose meaning is clear "
+                        "(initial=\"calculated\" with a start value; an Integer declared continuous) with a "
+                        "warning each; a missing value reference, a duplicated name or an unknown type stay errors "
+                        "(default: strict)")  # fmt: skip
     p.add_argument("--real-time", type=float, nargs="?", const=1.0, metavar="FACTOR",
                    help="pace the run against the wall clock, FACTOR times real time (soft real time, for "
                         "hardware in the loop and demonstrations; FACTOR defaults to 1); run.json records the "

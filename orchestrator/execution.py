@@ -108,7 +108,7 @@ class Execution:
         for name, component in self.system.components.items():
             key = component.source.resolve()
             if key not in by_path:
-                by_path[key] = FmuArchive(component.source, component=name)
+                by_path[key] = FmuArchive(component.source, component=name, lenient=self.settings.lenient)
                 for text in by_path[key].warnings:
                     self._warn(text)
             self.archives[name] = by_path[key]
@@ -518,15 +518,18 @@ def simulate(
     strict: bool = False,
     component_steps: Mapping[str, float] | None = None,
     tolerance: float | None = None,
+    lenient: bool = False,
 ):
     """Run a system and return its recorded results as a structured numpy array (and write them to
     ``out_dir`` when given); raise the run's :class:`CosimError` if it failed. Parameters: SSV files, then
     ``parameters`` (``{"controller.alpha1_x": 1.0}``); ``component_steps``: components that step slower
     (``{"controller": 0.05}``, whole multiples of the step); ``tolerance``: the relative tolerance every FMU
-    is given (default: its DefaultExperiment's, as fmpy)."""
+    is given (default: its DefaultExperiment's, as fmpy); ``lenient``: accept the model description slips whose
+    meaning is clear, with a warning each."""
     settings = RunSettings(start_time=start_time, stop_time=stop_time, step_size=step_size, algorithm=algorithm,
                            record=tuple(record), record_every=record_every, strict=strict,
-                           component_steps=component_steps, tolerance=tolerance)  # fmt: skip
+                           component_steps=component_steps, tolerance=tolerance,
+                           lenient=lenient)  # fmt: skip
     run = run_system(system, settings=settings, parameter_sets=parameter_sets, parameters=parameters,
                      out_dir=out_dir, observers=observers, progress=progress)  # fmt: skip
     if run.error is not None:

@@ -28,6 +28,7 @@ import ctypes
 import hashlib
 import itertools
 import math
+import re
 import shutil
 import stat
 import tempfile
@@ -54,6 +55,20 @@ MAX_ENTRIES = 100_000
 MAX_TOTAL_RATIO, TOTAL_RATIO_ABOVE = 100, 16 << 20  # the whole archive's ratio, for one that extracts to > 16 MiB
 COMPRESSIONS = (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED)  # FMI 2.0 section 2.3 allows these two
 instances_created = 0  # FMU instances this process has made (a process that loaded FMUs must not fork)
+
+# The slips of older exports that leave the meaning clear: fmpy's finding, the rule, and what lenient reading
+# makes of it. Anything else fmpy or the schema finds (a missing value reference, a duplicated name, an
+# unknown type) stays an error: the run would be ambiguous or unsafe.
+LENIENT_SLIPS = (
+    (re.compile(r'The variable "(?P<name>.+)" \(line (?P<line>\d+)\) has initial="calculated" but provides a '
+                r"start value\."),
+     'initial="calculated" with a start value (FMI 2.0 section 2.2.7: only exact or approx have one)',
+     "the FMU calculates it: the start value is not used"),
+    (re.compile(r'The variable "(?P<name>.+)" \(line (?P<line>\d+)\) is of type (?P<type>\w+) and must have '
+                r'variability != "continuous"\.'),
+     'an {type} declared variability="continuous" (FMI 2.0 section 2.2.7: only Real may be continuous)',
+     'read as variability="discrete"'),
+)  # fmt: skip
 
 
 def sha256_file(path: Path) -> str:
@@ -169,10 +184,12 @@ class FmuArchive:
     """One FMU file, checked, extracted once and shared by all its instances."""
 
     def __init__(self, path: str | Path, component: str | None = None, workdir: str | Path | None = None,
-                 cache: bool = True) -> None:  # fmt: skip
+                 cache: bool = True, lenient: bool = False) -> None:  # fmt: skip
         """``workdir``: where a private extraction goes (default: the temporary folder); ``cache``: use the
-        extraction cache when it is on (:mod:`orchestrator.fmu_cache`)."""
+        extraction cache when it is on (:mod:`orchestrator.fmu_cache`); ``lenient``: accept the model
+        description slips of :data:`LENIENT_SLIPS` with a warning each (:attr:`warnings`)."""
         self.path = Path(path)
+        self.lenient = lenient
         if not self.path.is_file():
             # The project's own FMUs are built, not committed: on a fresh clone, say how to get them.
             built = self.path.parent.name == "fmus" and self.path.parent.parent.name == "build"
@@ -253,8 +270,16 @@ class FmuArchive:
         except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError):
             raise  # a damaged archive, said as such by the caller
         except Exception as exc:  # fmpy raises its ValidationError or lxml errors
-            detail = "; ".join(getattr(exc, "problems", []) or [str(exc)])
-            raise FmuLoadError(f"invalid modelDescription.xml: {detail}", file=self.path, component=component) from None
+            problems = list(getattr(exc, "problems", []) or [])
+            slips = self._slips(problems)
+            if slips is not None and self.lenient:
+                self._accept_slips(slips)
+            else:
+                detail = "; ".join(problems or [str(exc)])
+                hint = ("; each of these is a slip whose meaning is clear: --lenient (lenient=True) accepts it "
+                        "with a warning") if slips is not None else ""  # fmt: skip
+                raise FmuLoadError(f"invalid modelDescription.xml: {detail}{hint}", file=self.path,
+                                   component=component) from None  # fmt: skip
         if self.md.fmiVersion not in ("2.0", "3.0"):
             raise FmuLoadError(f"FMI version {self.md.fmiVersion} is neither 2.0 nor 3.0", file=self.path,
                                component=component)  # fmt: skip
@@ -274,6 +299,43 @@ class FmuArchive:
             raise FmuLoadError(f"no binary for this platform: {binary} is missing", file=self.path, component=component)
         if self.fmi_version == "3.0":
             self._fmi3_types(component)
+
+    def _slips(self, problems: Sequence[str]) -> list[tuple[str, str, str, str]] | None:
+        """The problems as (variable, line, rule, reading) when every one is a slip of
+        :data:`LENIENT_SLIPS` and the schema found nothing (fmpy checks the rules only on a description the
+        schema accepts: the same problems from its rules alone mean the schema passed); else None."""
+        if not problems:
+            return None
+        try:
+            from fmpy.validation import validate_model_description
+
+            md = read_model_description(str(self.path), validate=False)
+            if list(validate_model_description(md)) != list(problems):
+                return None  # the schema's errors, or a rule fmpy checks elsewhere
+        except Exception:
+            return None
+        slips = []
+        for text in problems:
+            for pattern, rule, reading in LENIENT_SLIPS:
+                m = pattern.fullmatch(text)
+                if m:
+                    slips.append((m["name"], m["line"], rule.format(**m.groupdict()), reading))
+                    break
+            else:
+                return None
+        self._lenient_md = md
+        return slips
+
+    def _accept_slips(self, slips: Sequence[tuple[str, str, str, str]]) -> None:
+        """The description read without fmpy's rules, each slip made what it clearly means, with a warning."""
+        self.md = self._lenient_md
+        by_name = {v.name: v for v in self.md.modelVariables}
+        for name, line, rule, reading in slips:
+            var = by_name[name]
+            if "continuous" in rule:
+                var.variability = "discrete"
+            self.warnings.append(f"{self.path.name}: variable {name!r} (line {line}) has {rule}: accepted by "
+                                 f"--lenient, {reading}")  # fmt: skip
 
     def _fmi3_types(self, component: str | None) -> None:
         """Present each FMI 3.0 variable under the type registry's name (Float64 as Real, Int32 as Integer,

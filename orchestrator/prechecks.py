@@ -33,7 +33,7 @@ def check_arguments_against_fmus(execution: Execution, parameter_sets: Sequence[
             key = component.source.resolve()
             if key not in by_path:
                 try:
-                    by_path[key] = FmuArchive(component.source, component=name)
+                    by_path[key] = FmuArchive(component.source, component=name, lenient=execution.settings.lenient)
                 except CosimError:
                     return  # an FMU the run refuses: it says why in run.json
             archives[name] = by_path[key]

@@ -42,6 +42,8 @@ class RunSettings:
     # The relative tolerance each FMU is given (fmi2SetupExperiment, fmi3EnterInitializationMode), as fmpy's
     # relative_tolerance; None: each FMU's own DefaultExperiment tolerance, or none defined.
     tolerance: float | None = None
+    # Accept the model description slips whose meaning is clear (orchestrator.fmu.LENIENT_SLIPS) with a warning
+    lenient: bool = False
 
 
 @dataclass(frozen=True)

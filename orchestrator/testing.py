@@ -78,6 +78,9 @@ class FmuUnderTest:
     tolerance : float, optional
         The relative tolerance passed to ``fmi2SetupExperiment`` (``fmi3EnterInitializationMode``); default:
         the FMU's DefaultExperiment tolerance, or none defined, as ``auv-cosim run`` and fmpy.
+    lenient : bool
+        Accept the model description slips whose meaning is clear, with a warning each
+        (``self.archive.warnings``), as ``auv-cosim run --lenient``.
     """
 
     def __init__(
@@ -88,13 +91,14 @@ class FmuUnderTest:
         stop_time: float | None = None,
         instance_name: str = "fmu",
         tolerance: float | None = None,
+        lenient: bool = False,
     ) -> None:
         self.path = Path(path)
         self.parameters = dict(parameters or {})
         self.start_time = float(start_time)
         self.stop_time = stop_time
         self.messages: list[tuple[int, str, str]] = []  # (status, category, text) of everything it logged
-        self.archive = FmuArchive(self.path, component=instance_name)
+        self.archive = FmuArchive(self.path, component=instance_name, lenient=lenient)
         default = self.archive.md.defaultExperiment
         if tolerance is None and default is not None and default.tolerance is not None:
             tolerance = float(default.tolerance)

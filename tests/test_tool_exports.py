@@ -235,3 +235,65 @@ def test_the_testing_helper_passes_the_same_tolerance_as_the_command_line(tmp_pa
             texts = [text for _, _, text in f.messages if "fmi2SetupExperiment(" in text]
         assert len(texts) == 1 and f"toleranceDefined = {said[0]}," in texts[0]
         assert float(texts[0].split("tolerance = ")[1].rstrip(")")) == said[1]
+
+
+# ------------------------------------------------------------------------------ lenient model descriptions
+def rewritten(source, dest, *edits: tuple[str, str]):
+    """``source`` with its modelDescription.xml edited: each (old, new) replaced once, and there."""
+    with zipfile.ZipFile(source) as zf:
+        md = zf.read("modelDescription.xml").decode()
+    for old, new in edits:
+        assert old in md, old
+        md = md.replace(old, new, 1)
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            zout.writestr(info, md if info.filename == "modelDescription.xml" else zin.read(info))
+    return dest
+
+
+COUNT = '<ScalarVariable name="count" valueReference="5" causality="output" variability="discrete"'
+TIME_OUT = '<ScalarVariable name="time_out" valueReference="5" causality="output" variability="continuous" ' \
+           'initial="calculated">\n      <Real/>'  # fmt: skip
+STAIR = (COUNT, COUNT.replace('"discrete"', '"continuous"'))  # an Integer declared continuous (Test-FMUs Stair)
+RESOURCE = (TIME_OUT, TIME_OUT.replace("<Real/>", '<Real start="0.5"/>'))  # calculated with a start (Resource)
+
+
+@pytest.mark.parametrize("slip, says", [
+    (STAIR, "variable 'count' (line {line}) has an Integer declared variability=\"continuous\""),
+    (RESOURCE, "variable 'time_out' (line {line}) has initial=\"calculated\" with a start value"),
+])  # fmt: skip
+def test_a_model_description_slip_is_refused_with_a_hint_and_run_with_a_warning_when_lenient(
+    tmp_path, probe_fmu, slip, says, capsys
+):
+    fmu = rewritten(probe_fmu, tmp_path / "Probe.fmu", slip)
+    md = zipfile.ZipFile(fmu).read("modelDescription.xml").decode()
+    line = md[: md.index(slip[1])].count("\n") + 1
+    says = says.format(line=line)
+    out = tmp_path / "strict"
+    assert cli_main(["run", str(fmu), "--out", str(out), "--no-progress", "--stop-time", "0.2"]) != 0
+    err = capsys.readouterr().err
+    assert "invalid modelDescription.xml" in err and "--lenient (lenient=True) accepts it with a warning" in err
+    out = tmp_path / "lenient"
+    assert cli_main(["run", str(fmu), "--out", str(out), "--no-progress", "--stop-time", "0.2", "--step", "0.1",
+                     "--lenient"]) == 0
+    warnings = json.loads((out / "run.json").read_text())["warnings"]
+    assert any(f"Probe.fmu: {says}" in w and "accepted by --lenient" in w for w in warnings), warnings
+    assert list(read_results(out)["Probe.count"]) == [0, 1, 2]  # it runs as the strict reading of the same FMU
+    write_ssd(tmp_path / "s.ssd", "s", {"p": str(fmu)}, [], stop_time=0.2, step_size=0.1)
+    with pytest.raises(FmuLoadError, match="invalid modelDescription.xml"):
+        simulate(tmp_path / "s.ssd")
+    assert list(simulate(tmp_path / "s.ssd", lenient=True, record=["p.count"])["p.count"]) == [0, 1, 2]
+
+
+@pytest.mark.parametrize("fault, says", [
+    (('name="flag"', 'name="count"'), 'The variable name "count" (line'),  # a duplicated name
+    (('name="label" valueReference="3"', 'name="label"'), "valueReference"),  # a missing value reference
+    (('<Boolean/>', '<Float64/>'), "Float64"),  # an unknown type
+])  # fmt: skip
+def test_lenient_still_refuses_what_would_make_a_run_ambiguous(tmp_path, probe_fmu, fault, says):
+    for edits in ([fault], [fault, STAIR]):  # alone, and beside a slip lenient would accept
+        fmu = rewritten(probe_fmu, tmp_path / "Probe.fmu", *edits)
+        with pytest.raises(FmuLoadError) as info:
+            FmuArchive(fmu, cache=False, lenient=True)
+        assert "invalid modelDescription.xml" in info.value.message and says in info.value.message
+        assert "--lenient" not in info.value.message
