@@ -297,3 +297,16 @@ def test_lenient_still_refuses_what_would_make_a_run_ambiguous(tmp_path, probe_f
             FmuArchive(fmu, cache=False, lenient=True)
         assert "invalid modelDescription.xml" in info.value.message and says in info.value.message
         assert "--lenient" not in info.value.message
+
+
+def test_one_element_of_an_fmi3_array_is_recorded_by_its_bracketed_name(tmp_path):
+    from fmi3_types import build_fmi3_types
+
+    fmu = build_fmi3_types(tmp_path)
+    out = tmp_path / "run"
+    name = fmu.stem
+    assert cli_main(["run", str(fmu), "--out", str(out), "--no-progress", "--stop-time", "0.2", "--step", "0.1",
+                     "--set", "v_in[2]=10", "--record", f"{name}.v_out[2]", "--record", f"{name}.m_out[2,3]"]) == 0
+    r = read_results(out)
+    assert r.dtype.names == ("time", f"{name}.v_out[2]", f"{name}.m_out[2,3]")  # one element each, not a pattern
+    assert list(r[f"{name}.v_out[2]"]) == [20.0] * 3 and list(r[f"{name}.m_out[2,3]"]) == [7.0] * 3
