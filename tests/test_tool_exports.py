@@ -310,3 +310,14 @@ def test_one_element_of_an_fmi3_array_is_recorded_by_its_bracketed_name(tmp_path
     r = read_results(out)
     assert r.dtype.names == ("time", f"{name}.v_out[2]", f"{name}.m_out[2,3]")  # one element each, not a pattern
     assert list(r[f"{name}.v_out[2]"]) == [20.0] * 3 and list(r[f"{name}.m_out[2,3]"]) == [7.0] * 3
+
+
+def test_a_study_finds_an_fmi3_array_element_by_its_bracketed_name(tmp_path):
+    from fmi3_types import build_fmi3_types
+
+    fmu = build_fmi3_types(tmp_path)
+    write_ssd(tmp_path / "s.ssd", "s", {"a": str(fmu)}, [], stop_time=0.1, step_size=0.1)
+    path = tmp_path / "study.toml"
+    path.write_text(f'[study]\nsystem = "{tmp_path / "s.ssd"}"\nstop_time = 0.1\n[grid]\n"a.v_in[2]" = [1.0, 2.0]\n')
+    with pytest.raises(StudyError, match=r"a.v_in\[2\] is not a settable parameter \(causality input"):
+        load_study(path)  # found (an input, which a study does not vary), not "has no variable"

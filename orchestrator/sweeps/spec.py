@@ -26,7 +26,7 @@ from typing import Any
 from .. import types
 from ..errors import CosimError, did_you_mean
 from ..execution import Execution, RunSettings
-from ..fmu import sha256_file
+from ..fmu import array_elements, sha256_file
 from ..limits import MAX_SAMPLES
 from ..recording import select_columns, unmatched_text
 from ..ssp import ParameterValue, SystemDescription, parameter_overrides, preset_parameter_set, read_ssd, value_type
@@ -409,9 +409,9 @@ class _Reader:
                                         f"(have: {', '.join(system.components)})")  # fmt: skip
         fmu = system.components[component].source
         md = self.model_description(fmu, key)
-        var = next((v for v in md.modelVariables if v.name == variable), None)
+        var = next((v for v in _scalars(md) if v.name == variable), None)
         if var is None:
-            settable = [v.name for v in md.modelVariables if v.causality == "parameter" and v.variability != "constant"]
+            settable = [v.name for v in _scalars(md) if v.causality == "parameter" and v.variability != "constant"]
             raise self.fail(key, value, f"{fmu.name} (component {component!r}) has no variable {variable!r}"
                                         + did_you_mean(variable, settable))  # fmt: skip
         if var.causality != "parameter" or var.variability == "constant":
@@ -425,6 +425,16 @@ class _Reader:
             if _scalar_type(v) not in accepts:
                 raise self.fail(key, value, f"{component}.{variable} is a {known.name} parameter ({v!r} is not)")
         return var
+
+
+def _scalars(md) -> list:
+    """Every variable of a model description, an FMI 3.0 array as its elements (``v[2]``, ``m[1,3]``), as the
+    engine names them (:class:`~orchestrator.fmu.FmuArchive`)."""
+    out: list = []
+    for var in md.modelVariables:
+        shape = getattr(var, "shape", ()) or ()
+        out.extend(array_elements(var, shape) if shape else [var])
+    return out
 
 
 def _start_value(var) -> Any:
@@ -690,7 +700,7 @@ def parse_study(
             str(c.source.resolve()): sha256_file(c.source) for c in system.components.values() if c.source.is_file()
         }
         # every FMU is there and readable (the first that is not, in the system's order, is the error)
-        variables = {c.name: r.model_description(c.source, f"{where}.system").modelVariables
+        variables = {c.name: _scalars(r.model_description(c.source, f"{where}.system"))
                      for c in system.components.values()}  # fmt: skip
         chosen, unmatched = select_columns(variables, analysis.record)
         if unmatched:
