@@ -28,6 +28,7 @@ import ctypes
 import hashlib
 import itertools
 import math
+import re
 import shutil
 import stat
 import tempfile
@@ -55,6 +56,20 @@ MAX_TOTAL_RATIO, TOTAL_RATIO_ABOVE = 100, 16 << 20  # the whole archive's ratio,
 COMPRESSIONS = (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED)  # FMI 2.0 section 2.3 allows these two
 instances_created = 0  # FMU instances this process has made (a process that loaded FMUs must not fork)
 
+# The slips of older exports that leave the meaning clear: fmpy's finding, the rule, and what lenient reading
+# makes of it. Anything else fmpy or the schema finds (a missing value reference, a duplicated name, an
+# unknown type) stays an error: the run would be ambiguous or unsafe.
+LENIENT_SLIPS = (
+    (re.compile(r'The variable "(?P<name>.+)" \(line (?P<line>\d+)\) has initial="calculated" but provides a '
+                r"start value\."),
+     'initial="calculated" with a start value (FMI 2.0 section 2.2.7: only exact or approx have one)',
+     "the FMU calculates it: the start value is not used"),
+    (re.compile(r'The variable "(?P<name>.+)" \(line (?P<line>\d+)\) is of type (?P<type>\w+) and must have '
+                r'variability != "continuous"\.'),
+     'an {type} declared variability="continuous" (FMI 2.0 section 2.2.7: only Real may be continuous)',
+     'read as variability="discrete"'),
+)  # fmt: skip
+
 
 def sha256_file(path: Path) -> str:
     h = hashlib.sha256()
@@ -65,16 +80,21 @@ def sha256_file(path: Path) -> str:
 
 
 def check_entries(zf: zipfile.ZipFile, path: Path, component: str | None = None,
-                  required: str = "modelDescription.xml", what: str = "an FMU") -> list[zipfile.ZipInfo]:  # fmt: skip
+                  required: str = "modelDescription.xml", what: str = "an FMU",
+                  warnings: list[str] | None = None) -> list[zipfile.ZipInfo]:  # fmt: skip
     """The entries of an untrusted archive, checked before anything is extracted: none escapes the
     extraction folder or is a link, the count, sizes and compression ratios are sane, and the ``required``
-    entry (the file that makes the zip ``what`` it claims to be) is there."""
+    entry (the file that makes the zip ``what`` it claims to be) is there.
+
+    A file packed twice with the same bytes (the Reference FMUs' CMake packs a manifest twice) is kept once,
+    with a line in ``warnings``; two copies that differ are refused: which one a tool reads is undefined."""
     infos = zf.infolist()
     if len(infos) > MAX_ENTRIES:
         raise FmuLoadError(f"archive has {len(infos)} entries (limit {MAX_ENTRIES})", file=path, component=component)
     total = 0
-    files: set[PurePosixPath] = set()
+    files: dict[PurePosixPath, zipfile.ZipInfo] = {}
     folders: set[PurePosixPath] = set()
+    duplicates: list[tuple[zipfile.ZipInfo, zipfile.ZipInfo]] = []  # (first, later copy), compared below
     for info in infos:
         name = info.filename
         pure = PurePosixPath(name.replace("\\", "/"))
@@ -96,9 +116,9 @@ def check_entries(zf: zipfile.ZipFile, path: Path, component: str | None = None,
         if info.is_dir():
             folders.add(pure)
         elif pure in files:
-            raise FmuLoadError(f"archive entry {name!r} appears twice", file=path, component=component)
+            duplicates.append((files[pure], info))
         else:
-            files.add(pure)
+            files[pure] = info
         total += info.file_size
         if info.file_size > 1 << 20 and info.compress_size and info.file_size / info.compress_size > MAX_RATIO:
             raise FmuLoadError(
@@ -107,7 +127,7 @@ def check_entries(zf: zipfile.ZipFile, path: Path, component: str | None = None,
                 file=path,
                 component=component,
             )
-    clash = sorted(files & folders)
+    clash = sorted(files.keys() & folders)
     if clash:
         raise FmuLoadError(f"archive entry {str(clash[0])!r} is both a file and a folder", file=path,
                            component=component)  # fmt: skip
@@ -127,7 +147,22 @@ def check_entries(zf: zipfile.ZipFile, path: Path, component: str | None = None,
         )
     if required not in {i.filename for i in infos}:
         raise FmuLoadError(f"archive has no {required}: not {what}", file=path, component=component)
-    return infos
+    if not duplicates:
+        return infos
+    dropped: set[int] = set()
+    for first, copy in duplicates:  # the sizes are checked above: reading both copies is bounded
+        if first.file_size != copy.file_size or first.CRC != copy.CRC or zf.read(first) != zf.read(copy):
+            raise FmuLoadError(
+                f"archive entry {copy.filename!r} appears twice with different contents ({first.file_size} and "
+                f"{copy.file_size} bytes): which copy a tool reads is undefined",
+                file=path,
+                component=component,
+            )
+        dropped.add(id(copy))
+        if warnings is not None:
+            warnings.append(f"{path.name}: archive entry {copy.filename!r} appears twice with the same bytes; "
+                            "one copy is used")  # fmt: skip
+    return [i for i in infos if id(i) not in dropped]
 
 
 def extract_entries(zf: zipfile.ZipFile, infos: Iterable[zipfile.ZipInfo], root: Path, path: Path) -> None:
@@ -149,10 +184,12 @@ class FmuArchive:
     """One FMU file, checked, extracted once and shared by all its instances."""
 
     def __init__(self, path: str | Path, component: str | None = None, workdir: str | Path | None = None,
-                 cache: bool = True) -> None:  # fmt: skip
+                 cache: bool = True, lenient: bool = False) -> None:  # fmt: skip
         """``workdir``: where a private extraction goes (default: the temporary folder); ``cache``: use the
-        extraction cache when it is on (:mod:`orchestrator.fmu_cache`)."""
+        extraction cache when it is on (:mod:`orchestrator.fmu_cache`); ``lenient``: accept the model
+        description slips of :data:`LENIENT_SLIPS` with a warning each (:attr:`warnings`)."""
         self.path = Path(path)
+        self.lenient = lenient
         if not self.path.is_file():
             # The project's own FMUs are built, not committed: on a fresh clone, say how to get them.
             built = self.path.parent.name == "fmus" and self.path.parent.parent.name == "build"
@@ -162,13 +199,14 @@ class FmuArchive:
             raise FmuLoadError("not a zip archive: not an FMU", file=self.path, component=component)
         self.sha256 = sha256_file(self.path)
         self.cached = False  # the files are the cache's (close leaves them), not a private folder's
+        self.warnings: list[str] = []  # what the checks accepted with a warning (an entry packed twice)
         self.unzip_dir = Path()
         root = fmu_cache.usable_root() if cache else None
         where = workdir or tempfile.gettempdir()
         try:
             try:
                 with zipfile.ZipFile(self.path) as zf:
-                    infos = check_entries(zf, self.path, component)
+                    infos = check_entries(zf, self.path, component, warnings=self.warnings)
                     # Everything the model description decides is checked before a byte is extracted: a
                     # refused archive leaves nothing behind, in the cache or elsewhere.
                     self._accept_model_description(infos, component)
@@ -232,8 +270,16 @@ class FmuArchive:
         except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError):
             raise  # a damaged archive, said as such by the caller
         except Exception as exc:  # fmpy raises its ValidationError or lxml errors
-            detail = "; ".join(getattr(exc, "problems", []) or [str(exc)])
-            raise FmuLoadError(f"invalid modelDescription.xml: {detail}", file=self.path, component=component) from None
+            problems = list(getattr(exc, "problems", []) or [])
+            slips = self._slips(problems)
+            if slips is not None and self.lenient:
+                self._accept_slips(slips)
+            else:
+                detail = "; ".join(problems or [str(exc)])
+                hint = ("; each of these is a slip whose meaning is clear: --lenient (lenient=True) accepts it "
+                        "with a warning") if slips is not None else ""  # fmt: skip
+                raise FmuLoadError(f"invalid modelDescription.xml: {detail}{hint}", file=self.path,
+                                   component=component) from None  # fmt: skip
         if self.md.fmiVersion not in ("2.0", "3.0"):
             raise FmuLoadError(f"FMI version {self.md.fmiVersion} is neither 2.0 nor 3.0", file=self.path,
                                component=component)  # fmt: skip
@@ -253,6 +299,43 @@ class FmuArchive:
             raise FmuLoadError(f"no binary for this platform: {binary} is missing", file=self.path, component=component)
         if self.fmi_version == "3.0":
             self._fmi3_types(component)
+
+    def _slips(self, problems: Sequence[str]) -> list[tuple[str, str, str, str]] | None:
+        """The problems as (variable, line, rule, reading) when every one is a slip of
+        :data:`LENIENT_SLIPS` and the schema found nothing (fmpy checks the rules only on a description the
+        schema accepts: the same problems from its rules alone mean the schema passed); else None."""
+        if not problems:
+            return None
+        try:
+            from fmpy.validation import validate_model_description
+
+            md = read_model_description(str(self.path), validate=False)
+            if list(validate_model_description(md)) != list(problems):
+                return None  # the schema's errors, or a rule fmpy checks elsewhere
+        except Exception:
+            return None
+        slips = []
+        for text in problems:
+            for pattern, rule, reading in LENIENT_SLIPS:
+                m = pattern.fullmatch(text)
+                if m:
+                    slips.append((m["name"], m["line"], rule.format(**m.groupdict()), reading))
+                    break
+            else:
+                return None
+        self._lenient_md = md
+        return slips
+
+    def _accept_slips(self, slips: Sequence[tuple[str, str, str, str]]) -> None:
+        """The description read without fmpy's rules, each slip made what it clearly means, with a warning."""
+        self.md = self._lenient_md
+        by_name = {v.name: v for v in self.md.modelVariables}
+        for name, line, rule, reading in slips:
+            var = by_name[name]
+            if "continuous" in rule:
+                var.variability = "discrete"
+            self.warnings.append(f"{self.path.name}: variable {name!r} (line {line}) has {rule}: accepted by "
+                                 f"--lenient, {reading}")  # fmt: skip
 
     def _fmi3_types(self, component: str | None) -> None:
         """Present each FMI 3.0 variable under the type registry's name (Float64 as Real, Int32 as Integer,
