@@ -5,8 +5,9 @@ nothing recorded), each run in a fresh process with one checkout's ``orchestrato
 the two alternating ``--repeats`` times; medians and their ratio B/A. Both use this checkout's system
 files and built FMUs (``auv-cosim build``).
 
-Usage: ``.venv/bin/python benchmarks/ab_loop.py ROOT_A ROOT_B [--repeats 7] [--system c/dlismc.ssd]``
-(e.g. ROOT_A an export of ``git archive main``, ROOT_B this checkout)
+Usage: ``.venv/bin/python benchmarks/ab_loop.py ROOT_A ROOT_B [--repeats 7] [--system c/dlismc.ssd]
+[--record '*']`` (e.g. ROOT_A an export of ``git archive main``, ROOT_B this checkout); ``--record``: the
+variables recorded (and sampled at every step by the timing observer), none by default.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ class Timer(Observer):
 systems = Path({systems!r})
 timer = Timer()
 sets = parameter_overrides([systems / "parameters/scene1.ssv", systems / "parameters/dlismc_paper.ssv"])
-Execution(systems / {system!r}, RunSettings(stop_time=100.0, record=()), sets, [timer]).run()
+Execution(systems / {system!r}, RunSettings(stop_time=100.0, record={record!r}), sets, [timer]).run()
 print(timer.seconds)
 """
 
@@ -46,11 +47,13 @@ def main() -> None:
     parser.add_argument("roots", nargs=2, metavar="ROOT")
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--system", default="dlismc.ssd", help="under systems/ (c/dlismc.ssd: the C twins)")
+    parser.add_argument("--record", action="append", default=[], help="a pattern to record (repeatable)")
     args = parser.parse_args()
     seconds: dict[str, list[float]] = {root: [] for root in args.roots}
     for _ in range(args.repeats):
         for root in args.roots:
-            code = SCRIPT.format(root=str(Path(root).resolve()), systems=str(SYSTEMS), system=args.system)
+            code = SCRIPT.format(root=str(Path(root).resolve()), systems=str(SYSTEMS), system=args.system,
+                               record=tuple(args.record))  # fmt: skip
             done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd="/")
             if done.returncode:
                 sys.exit(done.stderr)

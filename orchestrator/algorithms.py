@@ -22,7 +22,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol
 
-from .exchange import ExchangePlan
+from .exchange import ExchangePlan, RowFetch
 from .slave import Slave
 from .status import DISCARD, NOT_OK
 from .wiring import Wiring
@@ -41,10 +41,12 @@ class StepRefused(NamedTuple):
 
 class Algorithm(Protocol):
     name: str
-    row: list[Any]
+    row: list[Any]  # the values of ``record`` after the last exchange (filled when asked)
 
     def setup(self, wiring: Wiring, instances: Mapping[str, Slave], record: Sequence[tuple[str, str]],
               file: str | None = None) -> None: ...  # fmt: skip
+
+    def row_fetch(self, columns: Sequence[tuple[str, str]]) -> RowFetch: ...
 
     def initialize(self, t0: float) -> None: ...
 
@@ -84,7 +86,7 @@ class FixedStep:
             raise ValueError("a multirate algorithm needs the base step")
         self.step_size = step_size
         self.plan: ExchangePlan | None = None
-        self.row: list[Any] = []
+        self._row: RowFetch | None = None
         self.watchdog = watchdog  # a guard.Watchdog that watches each FMI call, or None
         self._t0 = 0.0
         # The communication point and step as every stepper's arguments hold them: do_step sets their values
@@ -101,11 +103,20 @@ class FixedStep:
     def setup(self, wiring: Wiring, instances: Mapping[str, Slave], record: Sequence[tuple[str, str]],
               file: str | None = None) -> None:  # fmt: skip
         self.plan = self.exchange_plan(wiring, instances, record, file)
-        self.row = self.plan.row
+        self._row = self.plan.row_fetch(record)
         self._steppers = [Stepper(instances[c], *instances[c].step_call(self._t, self._h), instances[c].fmi + "DoStep")
                           for c in wiring.components]  # fmt: skip
         if self.decimation:
             self._setup_multirate(wiring)
+
+    @property
+    def row(self) -> Any:
+        """The values of ``record`` (given to :meth:`setup`) after the last exchange."""
+        return self._row.fill() if self._row is not None else []
+
+    def row_fetch(self, columns: Sequence[tuple[str, str]]) -> RowFetch:
+        """A row of some of the recorded variables (an observer's), filled from the exchange's buffers."""
+        return self.plan.row_fetch(columns)
 
     def initialize(self, t0: float) -> None:
         self._t0 = t0

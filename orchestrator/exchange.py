@@ -13,8 +13,11 @@ recorded values of the others stay as they were at their last point.
 
 Every link is exchanged whatever its type: Real, Integer (and Enumeration), Boolean and String values travel
 through preallocated buffers of their FMI type, one get and one set call per component and type. Real
-values are checked to be finite; :attr:`ExchangePlan.row` holds the recorded values after each exchange:
-an ``array('d')`` when every recorded column is Real, else a list of Python floats, ints, bools and strs.
+values are checked to be finite. A recorded variable is read in the same get call as its component's
+linked outputs, into the same buffer; the plan builds no row. An observer's row is a :class:`RowFetch`
+(:meth:`ExchangePlan.row_fetch`), compiled once per set of recorded variables and filled when the row is
+sampled, from the buffers (which hold each value at the last exchange that read it): an ``array('d')``
+when every column is Real, else a list of Python floats, ints, bools and strs.
 
 Real values never become Python objects on their way (this runs at every communication point; with C
 FMUs the master's own work is most of a step): they are copied between the buffers' memory with
@@ -106,10 +109,42 @@ class Fetch(NamedTuple):
     args: tuple  # its arguments (Slave.get_call): one call, whatever the FMI version
     view: memoryview | None  # Real: the values as a 'd' memoryview; other types: None (copied as Python values)
     copies: list[Copy]
-    row_runs: list[tuple[int, int, int]]
-    convert: Any  # Boolean, String and Binary values become bool, str and hex text for the row; else None
+    keep: tuple[list[Any], Any] | None  # String, Binary: (text kept for rows, to_row) (their memory is the FMU's)
     buffer: TypedBuffer
     function: str  # fmi2GetReal ..., for the watchdog and errors
+
+
+class RowRead(NamedTuple):
+    """Slices of one fetch buffer copied into a row."""
+
+    source: Any  # Real: the fetch's 'd' memoryview; String, Binary: the text kept; others: the ctypes array
+    runs: list[tuple[int, int, int]]  # (buffer position, row position, length)
+    python: bool  # the source's values become Python objects first (a ctypes array)
+    convert: Any  # Boolean, String and Binary values become bool, str and hex text for the row; else None
+
+
+class RowFetch:
+    """The row of some of the variables an exchange plan reads (an observer's columns), compiled once per
+    set of columns: :meth:`fill` copies their values from the plan's buffers, as the last exchange that read
+    each left them (a multirate component's at its last point). The row is an ``array('d')`` when every
+    column is Real (each run one memcpy), else a list."""
+
+    def __init__(self, columns: list[str], real: bool, reads: list[RowRead]) -> None:
+        self.columns = columns
+        n = len(columns)
+        self.row: array | list[Any] = array("d", bytes(8 * n)) if real else [None] * n
+        self._target = _doubles(self.row) if real else self.row
+        self._reads = reads
+
+    def fill(self) -> array | list[Any]:
+        """The row, with the values of the last exchange (the same object every time: copy what you keep)."""
+        row = self._target
+        for source, runs, python, convert in self._reads:
+            if python:
+                source = source[:] if convert is None else [convert(v) for v in source[:]]
+            for src, dst, k in runs:
+                row[dst : dst + k] = source[src : src + k]
+        return self.row
 
 
 class Put(NamedTuple):
@@ -143,8 +178,8 @@ class ExchangePlan:
     order : components in the order their outputs are read
     early : (component, input) pairs set right before that component's outputs are read; every other
         connected input is set after every output was read
-    record : (component, variable) pairs whose values :attr:`row` carries after an exchange: an
-        ``array('d')`` if every recorded variable is Real, else a list
+    record : (component, variable) pairs read at every exchange besides the links' sources: every variable
+        any observer records (a :meth:`row_fetch` of them gives a row)
     watchdog : a :class:`~orchestrator.guard.Watchdog` armed around each call, or None
     """
 
@@ -176,11 +211,7 @@ class ExchangePlan:
             fetch.setdefault((link.src, kind_of(link.src, link.src_var)), {}).setdefault(link.src_var, 0)
         for comp, var in self.record:
             fetch.setdefault((comp, kind_of(comp, var)), {}).setdefault(var, 0)
-        real = all(kind_of(c, v) == "Real" for c, v in self.record)
-        row = array("d", bytes(8 * len(self.record))) if real else [None] * len(self.record)
-        self.row: array | list[Any] = row
-        # What the row runs assign to: a memoryview of an array (a memcpy from a fetch's view), or the list.
-        self._row_target = _doubles(row) if isinstance(row, array) else row
+        self._kind_of = kind_of
         fetch_buffers = {key: instances[key[0]].buffer(list(names), key[1]) for key, names in fetch.items()}
         for key, names in fetch.items():
             names.update(fetch_buffers[key].positions)  # an array element sits at its array's offset + index
@@ -192,10 +223,9 @@ class ExchangePlan:
         buffers = {key: instances[key[0]].buffer(list(names), key[1]) for key, names in puts.items()}
         for key, names in puts.items():
             names.update(buffers[key].positions)
-        row_index = {cv: k for k, cv in enumerate(self.record)}
-        recorded: dict[tuple[str, str], list[str]] = {}
-        for comp, var in self.record:
-            recorded.setdefault((comp, kind_of(comp, var)), []).append(var)
+        # Per (component, type): the fetched variables' positions, the values they are read into, and how a
+        # value becomes a row's (for RowFetch).
+        self._read: dict[tuple[str, str], tuple[dict[str, int], Any, Any]] = {}
 
         self._visits: list[Visit] = []
         for comp in self.order:
@@ -219,7 +249,6 @@ class ExchangePlan:
                         entry[1].append((*position, types.TYPES[link.dst_type], link))
                     else:
                         pairs.setdefault(id(buf), (buf, []))[1].append(position)
-                row_runs = _runs([(names[v], row_index[comp, v]) for v in recorded.get((comp, kind), ())])
                 buf = fetch_buffers[comp, kind]
                 runs = [(dst, _runs(p)) for dst, p in pairs.values()]
                 if kind == "Real":
@@ -241,11 +270,35 @@ class ExchangePlan:
                     target = Narrowed(dst.values, instances[items[0][3].dst].file, links)
                     copies.append(Copy(target, [(src, d, 1) for src, d, _, _ in items]))
                 convert = types.TYPES[kind].to_row if kind in ("Boolean", "String", "Binary") else None
-                fetches.append(Fetch(*inst.get_call(buf), view, copies, row_runs, convert, buf,
-                                     inst.function_name("Get", kind)))  # fmt: skip
+                keep = None
+                if kind in ("String", "Binary") and any(c == comp and kind_of(c, v) == kind for c, v in self.record):
+                    # FMI: a string (binary) an FMU returns is valid until the next call into it; a row filled
+                    # later reads the text taken here.
+                    keep, convert = ([None] * buf.n, convert), None
+                self._read[comp, kind] = (names, view if view is not None else keep[0] if keep else buf.values, convert)
+                fetches.append(Fetch(*inst.get_call(buf), view, copies, keep, buf, inst.function_name("Get", kind)))
             self._visits.append(Visit(inst, early_puts, fetches))
         self._late = [_put(instances[c], buffers[c, kind, False])
                       for c in self.order for kind in KINDS if (c, kind, False) in buffers]  # fmt: skip
+
+    def row_fetch(self, columns: Sequence[tuple[str, str]]) -> RowFetch:
+        """A row of ``columns`` ((component, variable) pairs, each read by this plan: a link's source or one
+        of ``record``), compiled once and filled from this plan's buffers (and those of its
+        :meth:`restricted` and :meth:`without_inputs_of` variants, which share them)."""
+        per: dict[tuple[str, str], list[tuple[int, int]]] = {}
+        kinds = []
+        for k, (comp, var) in enumerate(columns):
+            kind = self._kind_of(comp, var)
+            kinds.append(kind)
+            read = self._read.get((comp, kind))
+            if read is None or var not in read[0]:
+                raise ValueError(f"{comp}.{var} is not read by this exchange plan: name it in its record")
+            per.setdefault((comp, kind), []).append((read[0][var], k))
+        reads = []
+        for key, pairs in per.items():
+            _, source, convert = self._read[key]
+            reads.append(RowRead(source, _runs(pairs), not isinstance(source, (memoryview, list)), convert))
+        return RowFetch([f"{c}.{v}" for c, v in columns], all(k == "Real" for k in kinds), reads)
 
     def restricted(self, active: Collection[str]) -> ExchangePlan:
         """This plan at a point that only the ``active`` components have reached (the others are inside a
@@ -265,8 +318,7 @@ class ExchangePlan:
         return plan
 
     def exchange(self, time: float) -> None:
-        """Move every connected value at communication point ``time`` and fill :attr:`row`."""
-        row = self._row_target
+        """Move every connected value at communication point ``time`` (and read every recorded one)."""
         arm = self.watchdog.arm if self.watchdog is not None else None
         try:
             # The FMI calls go to the bare ctypes functions with prebuilt arguments: this loop runs at every
@@ -279,7 +331,7 @@ class ExchangePlan:
                     status = set_values(*args)
                     if status & NOT_OK:
                         raise inst.fail(function, status)
-                for get, args, values, copies, row_runs, to_row, buf, function in fetches:
+                for get, args, values, copies, keep, buf, function in fetches:
                     if arm is not None:
                         arm(inst, time, function)
                     status = get(*args)
@@ -291,14 +343,11 @@ class ExchangePlan:
                             self._diverged(inst, buf.names, values, time)
                     else:
                         values = buf.values[:]
+                        if keep is not None:
+                            keep[0][:] = map(keep[1], values)
                     for target, runs in copies:
                         for src, dst, k in runs:
                             target[dst : dst + k] = values[src : src + k]
-                    if row_runs:
-                        if to_row is not None:
-                            values = [to_row(v) for v in values]
-                        for src, dst, k in row_runs:
-                            row[dst : dst + k] = values[src : src + k]
             for inst, set_values, args, function in self._late:
                 if arm is not None:
                     arm(inst, time, function)
@@ -326,4 +375,4 @@ class ExchangePlan:
                 )
 
 
-__all__ = ["ExchangePlan", "Wiring"]
+__all__ = ["ExchangePlan", "RowFetch", "Wiring"]

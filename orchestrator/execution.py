@@ -148,17 +148,37 @@ class Execution:
         self.warnings.append(text)
         log.warning("%s: %s", self.system.path, text)
 
-    def _record_columns(self) -> list[tuple[str, str]]:
+    def _select(self, patterns: Sequence[str], who: str = "") -> tuple[list[tuple[str, str]], list[str]]:
+        """The (component, variable) pairs ``patterns`` record, and their types; ``who``: the observer that
+        asks (for the error), or "" for the run's own (``RunSettings.record``)."""
         variables = {name: self.archives[name].scalars for name in self.system.components}
-        chosen, unmatched = select_columns(variables, self.settings.record)
+        chosen, unmatched = select_columns(variables, patterns)
         if unmatched:
-            raise CosimError(f"recorded variable pattern(s) match no variable: {unmatched_text(variables, unmatched)}",
-                             file=str(self.system.path))  # fmt: skip
+            raise CosimError(f"{who}recorded variable pattern(s) match no variable: "
+                             f"{unmatched_text(variables, unmatched)}", file=str(self.system.path))  # fmt: skip
         refused = unrecordable(chosen)
         if refused:
-            raise CosimError(refused, file=str(self.system.path))
-        self.column_types = [v.type for _, v in chosen]
-        return [(c, v.name) for c, v in chosen]
+            raise CosimError(who + refused, file=str(self.system.path))
+        return [(c, v.name) for c, v in chosen], [v.type for _, v in chosen]
+
+    def _record_columns(self) -> list[tuple[str, str]]:
+        record, self.column_types = self._select(self.settings.record)
+        return record
+
+    def _observer_columns(self, record: list[tuple[str, str]]) -> list[tuple[list[tuple[str, str]], list[str]]]:
+        """Each observer's columns and their types: the run's ``record`` unless it names its own variables."""
+        chosen: dict[tuple[str, ...], tuple[list[tuple[str, str]], list[str]]] = {}
+        out = []
+        for obs in self.observers:
+            patterns = getattr(obs, "variables", None)
+            if patterns is None:
+                out.append((record, self.column_types))
+                continue
+            key = tuple(patterns)
+            if key not in chosen:
+                chosen[key] = self._select(key, f"observer {type(obs).__name__}: ")
+            out.append(chosen[key])
+        return out
 
     def apply_parameters(self) -> None:
         """Set every parameter and start value (after fmi2SetupExperiment, before initialization mode)."""
@@ -249,13 +269,20 @@ class Execution:
                 self._check_stop()
                 record = self._record_columns()
                 self.columns = [f"{c}.{v}" for c, v in record]
+                selections = self._observer_columns(record)
+                union = list(dict.fromkeys([*record, *(cv for columns, _ in selections for cv in columns)]))
                 algorithm = make_algorithm(self.algorithm_name, decimation=self.decimation, step_size=self.step_size,
                                            watchdog=watchdog)  # fmt: skip
-                algorithm.setup(self.wiring, self.instances, record, str(self.system.path))
+                algorithm.setup(self.wiring, self.instances, union, str(self.system.path))
+                self._sample = self._sampler(algorithm, [columns for columns, _ in selections])
                 info = self._info = self.info()
                 info["created"] = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-                for obs in self.observers:
-                    obs.start(self.columns, info)
+                for obs, (columns, kinds) in zip(self.observers, selections, strict=True):
+                    if columns is record:
+                        obs.start(self.columns, info)
+                    else:  # its own columns: run.json's info, with them
+                        names = [f"{c}.{v}" for c, v in columns]
+                        obs.start(names, {**info, "columns": names, "column_types": kinds})
                 self.initialize(algorithm)
                 self._loop(algorithm)
                 state = "terminated" if self.terminated else "completed"
@@ -303,6 +330,33 @@ class Execution:
             raise error
         return summary
 
+    def _sampler(self, algorithm, selections: Sequence[list[tuple[str, str]]]):
+        """``sample(n, t)``: every observer samples its row at point n, time t. One row fetch per distinct set
+        of columns, filled once per sample; the common case (every observer records the run's columns) is one
+        row, filled once and handed to each."""
+        fetches: dict[tuple[tuple[str, str], ...], int] = {}
+        for columns in selections:
+            fetches.setdefault(tuple(columns), len(fetches))
+        fills = [algorithm.row_fetch(list(columns)).fill for columns in fetches]
+        samplers = [obs.sample for obs in self.observers]
+        if len(fills) == 1:
+            fill = fills[0]
+
+            def sample(n: int, t: float) -> None:
+                row = fill()
+                for observe in samplers:
+                    observe(n, t, row)
+
+            return sample
+        pairs = [(observe, fetches[tuple(columns)]) for observe, columns in zip(samplers, selections, strict=True)]
+
+        def sample_each(n: int, t: float) -> None:
+            rows = [fill() for fill in fills]
+            for observe, k in pairs:
+                observe(n, t, rows[k])
+
+        return sample_each
+
     def _loop(self, algorithm) -> None:
         t0, h, n_steps = self.start_time, self.step_size, self.n_steps
         s = self.settings
@@ -315,13 +369,11 @@ class Execution:
                 step = RetryOnDiscard(algorithm, instances, s.checkpoint_every, s.max_halvings)
                 self.retries = step.retries
         do_step = step.do_step
-        row = algorithm.row
-        samplers = [obs.sample for obs in self.observers]
+        sample = self._sample
         stop = self._stop
         step.start(t0)
         self.time_reached = t0
-        for sample in samplers:
-            sample(0, t0, row)
+        sample(0, t0)
         sampled = 0
         last, last_n, stop_time = self.last_step, n_steps - 1, self.stop_time
         t = t0
@@ -342,20 +394,17 @@ class Execution:
                         if taken.completed:  # the stopping FMU reached t_next: a last row there
                             self.steps = n + 1
                             self.time_reached = t_next
-                            for sample in samplers:
-                                sample(n + 1, t_next, row)
+                            sample(n + 1, t_next)
                         return
                 t = t_next
                 self.steps = n + 1
                 self.time_reached = t_next
                 if (n + 1) % every == 0 or n + 1 == n_steps:
                     sampled = n + 1
-                    for sample in samplers:
-                        sample(n + 1, t_next, row)
+                    sample(n + 1, t_next)
             if stop.signum:
                 if sampled != self.steps:  # the last step reached is recorded, whatever record_every says
-                    for sample in samplers:
-                        sample(self.steps, self.time_reached, row)
+                    sample(self.steps, self.time_reached)
                 raise KeyboardInterrupt
         finally:
             if step is not algorithm:

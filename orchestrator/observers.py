@@ -1,10 +1,13 @@
 """Observers: what watches a run without taking part in it (recorders, run records, logs, progress).
 
 The execution knows no observer by name: the caller composes them (:func:`output_observers` gives the
-usual set for an output folder). An observer hears
+usual set for an output folder). An observer chooses what it records: ``variables``, ``--record`` patterns
+(:mod:`orchestrator.recording`), or None for the run's own (``RunSettings.record``). The execution compiles
+one row per distinct set of variables (:class:`~orchestrator.exchange.RowFetch`) and hands each observer
+its own. An observer hears
 
-- ``start(columns, info)`` once the FMUs are loaded and the recorded columns are known (``info`` is what
-  run.json describes: the system, FMUs, parameters, experiment, ``column_types``);
+- ``start(columns, info)`` once the FMUs are loaded and its columns are known (``info`` is what run.json
+  describes: the system, FMUs, parameters, experiment; ``columns`` and ``column_types`` are this observer's);
 - ``sample(n, t, row)`` at every recorded communication point (``row`` is reused by the caller: copy what
   you keep; its values are floats, ints, bools and strs as the columns' FMI types say);
 - ``log(component, status, category, message)`` for every message an FMU logs;
@@ -72,6 +75,9 @@ def _append(fd: int, data: bytes, path: Path) -> None:
 
 
 class Observer:
+    variables: Sequence[str] | None = None
+    """What this observer records: ``--record`` patterns (``plant.*``, ``controller.tau_x``); None: the run's."""
+
     def start(self, columns: Sequence[str], info: dict[str, Any]) -> None:
         pass
 
@@ -123,8 +129,10 @@ class CsvRecorder(Observer):
     spare core; a set of runs in parallel workers formats in-process, where the cores are busy already.
     """
 
-    def __init__(self, path: str | Path, flush_seconds: float = 0.5, block: int = 200, process: bool = False) -> None:
+    def __init__(self, path: str | Path, flush_seconds: float = 0.5, block: int = 200, process: bool = False,
+                 variables: Sequence[str] | None = None) -> None:  # fmt: skip
         self.path = Path(path)
+        self.variables = None if variables is None else tuple(variables)
         self.flush_seconds = flush_seconds
         self.block = block
         self.process = process
@@ -378,11 +386,12 @@ class MemoryRecorder(Observer):
     """Keeps the recorded rows in memory; :meth:`result` gives a structured numpy array (like fmpy's).
 
     When every column is Real (the common case) the rows go into one flat ``array('d')``, time first, each
-    sample one memcpy of the row (the exchange's row is an ``array('d')`` then) instead of a list of Python
+    sample one memcpy of the row (its row is an ``array('d')`` then) instead of a list of Python
     floats per row; the result is that memory read as the structured array, whose fields of float64 lie
-    exactly so. Other rows are kept as lists."""
+    exactly so. Other rows are kept as lists. ``variables``: what it records (patterns; None: the run's)."""
 
-    def __init__(self) -> None:
+    def __init__(self, variables: Sequence[str] | None = None) -> None:
+        self.variables = None if variables is None else tuple(variables)
         self.columns: list[str] = []
         self.kinds: list[str] = []
         self.times: list[float] = []

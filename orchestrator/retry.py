@@ -53,6 +53,9 @@ class RetryOnDiscard:
     def row(self):
         return self.inner.row
 
+    def row_fetch(self, columns):
+        return self.inner.row_fetch(columns)
+
     def start(self, t0: float) -> None:
         self.inner.start(t0)
 

@@ -179,3 +179,40 @@ def test_a_third_algorithm_is_one_registration():
         assert rows == jacobi
     finally:
         del ALGORITHMS["reversed-jacobi"]
+
+
+def test_row_fetches_give_each_observer_its_own_columns_from_one_exchange():
+    # Observers pull: the plan reads the union of what they record; each set of columns is one row fetch,
+    # filled from the exchange's buffers, and holds exactly its own values.
+    slaves = [integrator(), gain()]
+    algorithm = make_algorithm("gauss-seidel")
+    union = [("integrator", "x"), ("gain", "y")]
+    algorithm.setup(wiring(slaves, LOOP), {s.name: s for s in slaves}, union)
+    only_y = algorithm.row_fetch([("gain", "y")])
+    both = algorithm.row_fetch([("gain", "y"), ("integrator", "x")])  # another order than the plan reads them
+    algorithm.initialize(0.0)
+    algorithm.start(0.0)
+    x = 1.0
+    for k in range(5):
+        assert list(only_y.fill()) == [K * x] and list(both.fill()) == [K * x, x] and list(algorithm.row) == [x, K * x]
+        assert algorithm.do_step(k * H, H, (k + 1) * H) == H
+        x += H * K * x
+    assert only_y.columns == ["gain.y"] and list(both.fill()) == [K * x, x]
+    with pytest.raises(ValueError, match=r"integrator\.u is not read by this exchange plan"):
+        algorithm.row_fetch([("integrator", "u")])  # an input nobody records: the plan never reads it
+
+
+def test_a_row_fetch_holds_a_slower_components_values_between_its_points():
+    slaves = [integrator(), gain()]
+    algorithm = make_algorithm("gauss-seidel", decimation={"gain": 2}, step_size=H)
+    algorithm.setup(wiring(slaves, LOOP), {s.name: s for s in slaves}, [("integrator", "x"), ("gain", "y")])
+    y = algorithm.row_fetch([("gain", "y")])
+    algorithm.initialize(0.0)
+    algorithm.start(0.0)
+    seen, full = [list(y.fill())], [list(algorithm.row)]
+    for k in range(4):
+        algorithm.do_step(k * H, H, (k + 1) * H)
+        seen.append(list(y.fill()))
+        full.append(list(algorithm.row))
+    assert seen == [[row[1]] for row in full]  # the same values as the full row's column
+    assert seen[1] == seen[0] and seen[3] == seen[2] and seen[2] != seen[0]  # held between the gain's points
