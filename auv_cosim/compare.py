@@ -17,9 +17,11 @@ import os
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
+
+from orchestrator import CosimError, RunResult
 
 from .metrics import (
     DEFAULT_BANDS,
@@ -58,12 +60,40 @@ class Task:
 
 @dataclass
 class Outcome:
+    """One task of the matrix and how its run ended: the engine's one result type
+    (:class:`orchestrator.run_record.RunResult`, without the recorded values, which stay in the worker),
+    with the task and the metrics that compare adds."""
+
     task: Task
-    status: str
-    wall_time: float
-    steps: int
-    error: str | None
+    run: RunResult
     metrics: dict | None = None  # run_metrics of what was recorded, computed in the worker
+
+    @property
+    def status(self) -> str:
+        return self.run.status
+
+    @property
+    def wall_time(self) -> float:
+        return self.run.wall_time
+
+    @property
+    def steps(self) -> int:
+        return self.run.steps
+
+    @property
+    def error(self) -> str | None:
+        """The run's error as one line (file, component, variable, time: message), or None."""
+        return str(self.run.error) if self.run.error is not None else None
+
+    def as_dict(self) -> dict[str, Any]:
+        """The outcome as compare.json writes it (one entry of ``runs``)."""
+        return {"task": asdict(self.task), "status": self.status, "wall_time": self.wall_time, "steps": self.steps,
+                "error": self.error, "metrics": self.metrics}  # fmt: skip
+
+
+def ended_without_running(task: Task, status: str, wall_time: float, steps: int, message: str) -> Outcome:
+    """The outcome of a task whose run returned no result (its process crashed or was killed; it never started)."""
+    return Outcome(task, RunResult(status, steps, None, wall_time, CosimError(message)))
 
 
 def make_tasks(
@@ -105,8 +135,8 @@ def run_task(task: Task, observers: Sequence = ()) -> Outcome:
         out_dir=task.out_dir,
         observers=observers,
     )
-    outcome = Outcome(task, run.status, run.wall_time, run.steps, str(run.error) if run.error else None)
-    if run.results is not None and len(run.results) >= 2:  # here, in the worker: the parent's share stays small
+    outcome = Outcome(task, replace(run, results=None))  # the values stay here, in the worker: the parent's
+    if run.results is not None and len(run.results) >= 2:  # share stays small
         outcome.metrics = run_metrics(run.results, thrust_limit(run.info))
     return outcome
 
@@ -159,14 +189,14 @@ def run_matrix(tasks: Sequence[Task], jobs: int | None = None, log=print) -> lis
                 if outcome is None:  # killed, crashed, or interrupted after its run had ended
                     status = "interrupted" if supervisor.signum else "crashed"
                     crash = child.crash or {"message": f"the task's process ended with status {child.exitcode}"}
-                    outcome = Outcome(task, status, time.monotonic() - child.started, int(crash.get("steps", 0)),
-                                      crash["message"])  # fmt: skip
+                    outcome = ended_without_running(task, status, time.monotonic() - child.started,
+                                                    int(crash.get("steps", 0)), crash["message"])  # fmt: skip
                 done[child.tag] = outcome
                 _report(log, len(done), len(tasks), outcome)
             if deadline is not None and time.monotonic() >= deadline:
                 supervisor.kill_all()
         for index, task in pending:
-            done[index] = Outcome(task, "not run", 0.0, 0, "interrupted before it started")
+            done[index] = ended_without_running(task, "not run", 0.0, 0, "interrupted before it started")
     # In the order of the tasks (each outcome carries a copy of its task from the worker: match by index).
     outcomes = [done[i] for i in range(len(tasks))]
     if supervisor.signum:
@@ -376,7 +406,7 @@ def compare(
             "wall_time_s": wall,
             "jobs": jobs or os.cpu_count(),
             "interrupted": interrupted is not None,
-            "runs": [asdict(o) for o in outcomes],
+            "runs": [o.as_dict() for o in outcomes],
             "metrics": [str(csv_path), str(md_path)],
             "figures": [str(p) for p in figure_paths],
         }
