@@ -927,17 +927,15 @@ def evaluate(
     study_auto: Mapping[str, Any] | None = None,
     tuning: Mapping[str, Any] | None = None,
     resolution: float = 0.0,
-    step_study: Mapping[str, Any] | None = None,
+    steps: Mapping[str, Any] | None = None,
     study_wide: Mapping[str, Any] | None = None,
-    sensitivity: Sequence[Mapping[str, Any]] | None = None,
+    sensitivity: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Every claim section from the data of a report run (what ``claims.json`` keeps besides them);
     ``study_auto``: the Monte Carlo study with the ``auto`` presets, ``tuning``: the tuning's summary,
-    ``resolution``: the time between two recorded samples of the matrix (the tie rule), ``step_study``: the
-    runs of the step-size study (:mod:`.steps`)."""
-    from . import sensitivity as sensitivity_mod
-    from . import steps as steps_mod
-
+    ``resolution``: the time between two recorded samples of the matrix (the tie rule); ``steps`` and
+    ``sensitivity``: the sections of the step-size and the sensitivity study as :mod:`.steps` and
+    :mod:`.sensitivity` evaluate them (their caller's: both build on this module's claims)."""
     robustness = robustness_claims(ablation, runs, noise)
     sections: dict[str, Any] = {
         "convergence": convergence_claims(runs, noise, stop_time, presets, resolution),
@@ -952,8 +950,8 @@ def evaluate(
         "monte_carlo_auto": monte_carlo_claims(study_auto, runs, noise),
         "monte_carlo_wide": wide_monte_carlo_claims(study_wide),
         "best": best_claims(tuning, runs),
-        "steps": steps_mod.evaluate(step_study),
-        "sensitivity": sensitivity_mod.evaluate(sensitivity),
+        "steps": steps,
+        "sensitivity": sensitivity,
     }
     sections["summary"] = summary({**sections, "thrust": [e for e in sections["thrust"] if own_gains(e)]})
     for name in ("monte_carlo", "monte_carlo_auto", "monte_carlo_wide"):

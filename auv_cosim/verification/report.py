@@ -74,9 +74,9 @@ def evaluate(claims: Mapping[str, Any]) -> dict[str, Any]:
     return claims_mod.evaluate(claims["runs"], claims["ablation"], claims["noise"], study,
                                claims["generated"]["stop_time"], PRESETS, claims.get("monte_carlo_auto_study"),
                                claims.get("tuning"), resolution=claims["generated"]["step_size"],
-                               step_study=claims.get("step_study"),
+                               steps=steps_mod.evaluate(claims.get("step_study")),
                                study_wide=claims.get("monte_carlo_wide_study"),
-                               sensitivity=claims.get("sensitivity_runs"))  # fmt: skip
+                               sensitivity=sensitivity_mod.evaluate(claims.get("sensitivity_runs")))  # fmt: skip
 
 
 def generate(
