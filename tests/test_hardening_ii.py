@@ -442,12 +442,16 @@ def test_workers_beyond_the_cores_are_warned_of_and_beyond_the_bound_refused_unl
     records: list[logging.LogRecord] = []
     handler = logging.Handler()
     handler.emit = records.append
-    logging.getLogger("auv_cosim").addHandler(handler)
+    logger = logging.getLogger("auv_cosim")
+    level = logger.level  # an in-process command of an earlier test (-q) may have raised it
+    logger.addHandler(handler)
+    logger.setLevel(logging.WARNING)
     try:
         check_workers(cores + 1)
         check_workers(cores)
     finally:
-        logging.getLogger("auv_cosim").removeHandler(handler)
+        logger.removeHandler(handler)
+        logger.setLevel(level)
     assert len(records) == 1 and "more than the" in records[0].getMessage()
 
 
