@@ -73,12 +73,14 @@ def test_a_run_that_keeps_up_sleeps_to_each_deadline_and_one_that_cannot_says_so
 
 def test_a_strict_run_that_cannot_keep_up_fails_and_says_where(tmp_path, capsys):
     out = tmp_path / "rt"
-    code = main(["run", str(ROOT / "systems" / "pid.ssd"), "--stop-time", "20", "--real-time", "1000",
+    # 100 s at 1e5 times real time is 1 ms of wall time: 10,000 steps of the Python FMUs cannot keep up on
+    # any machine (at factor 1000, 20 s, an idle machine kept within the 0.1 s lag it tolerates)
+    code = main(["run", str(ROOT / "systems" / "pid.ssd"), "--stop-time", "100", "--real-time", "100000",
                  "--real-time-strict", "-o", str(out), "--no-progress"])  # fmt: skip
     assert code == 1
     record = json.loads((out / "run.json").read_text())
     assert record["status"] == "failed" and "behind the wall clock" in record["error"]["message"]
-    assert record["real_time"]["factor"] == 1000 and not record["real_time"]["kept"]
+    assert record["real_time"]["factor"] == 100000 and not record["real_time"]["kept"]
     assert "--real-time-strict" in capsys.readouterr().err
 
 
