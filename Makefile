@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: run test test-fast lint format-check build benchmark clean os-deps
+.PHONY: run test test-fast lint build benchmark clean os-deps
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -41,12 +41,9 @@ test: $(STAMP) os-deps lint
 test-fast: $(STAMP) lint
 	$(BIN)/python -m pytest -q -m "not slow"
 
-## lint: ruff check over the tree (rules and line length in pyproject.toml)
+## lint: ruff check and ruff format --check over the tree (rules and line length in pyproject.toml)
 lint: $(STAMP)
 	$(BIN)/ruff check .
-
-## format-check: what `ruff format` would change (not yet part of `test`: the tree is formatted once, then it is)
-format-check: $(STAMP)
 	$(BIN)/ruff format --check .
 
 build: $(STAMP)

@@ -50,7 +50,8 @@ def check_workers(count: int | None, oversubscribe: bool = False) -> None:
     if count > MAX_WORKERS_PER_CORE * cores and not oversubscribe:
         raise CosimError(
             f"--workers {count} is more than {MAX_WORKERS_PER_CORE} per core on this machine of {cores} core(s): "
-            "--oversubscribe to start them all the same")
+            "--oversubscribe to start them all the same"
+        )
     if count > cores:
         log.warning("--workers %d is more than the %d core(s) of this machine: the workers share them (no faster, "
                     "more memory)", count, cores)  # fmt: skip

@@ -59,7 +59,7 @@ def c_study_text(source: Path, target: str | None = None) -> str:
         elif table == "plot" and re.match(r'title\s*=\s*"', stripped):
             line = line.replace('"', '"C twins: ', 1)
         if PYTHON_SYSTEMS in line and not stripped.startswith("#"):
-            line = line.replace(PYTHON_SYSTEMS, f'{PYTHON_SYSTEMS}{C_SYSTEMS}/')
+            line = line.replace(PYTHON_SYSTEMS, f"{PYTHON_SYSTEMS}{C_SYSTEMS}/")
         elif "systems/" in line and not stripped.startswith("#"):
             raise StudyTwinError(f"{source}:{number}: a path into systems/ not written as {PYTHON_SYSTEMS}...")
         out.append(line)

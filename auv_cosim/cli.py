@@ -235,8 +235,10 @@ def default_run_out(system: str | Path, parameter_sets, assignments) -> Path:
     stem = Path(system).stem
     if not parameter_sets and not assignments:
         return Path("results") / stem
-    given = {"parameter_sets": [str(Path(p).resolve()) for p in parameter_sets],
-             "set": sorted((k, repr(v)) for k, v in assignments.items())}
+    given = {
+        "parameter_sets": [str(Path(p).resolve()) for p in parameter_sets],
+        "set": sorted((k, repr(v)) for k, v in assignments.items()),
+    }
     digest = hashlib.sha256(json.dumps(given, sort_keys=True).encode()).hexdigest()[:8]
     return Path("results") / f"{stem}_{digest}"
 
@@ -535,8 +537,10 @@ ABOUT = {
         "docs/EXTENDING.md) x gain presets, in parallel worker processes; then metrics.csv, metrics.md and the "
         "paper's figure set for each scene (Figures 7-13 for Scene 1, 14-20 for Scene 2), and with --animate "
         "the controllers side by side as a GIF.",
-        ["auv-cosim compare --presets paper tuned",
-         "auv-cosim compare --scenes 2 --stop-time 20 --animate -o results/quick"],
+        [
+            "auv-cosim compare --presets paper tuned",
+            "auv-cosim compare --scenes 2 --stop-time 20 --animate -o results/quick",
+        ],
     ),
     "plot": (
         "The paper's figure set (trajectory, errors, control input, reaction torque) from saved results: "
@@ -567,8 +571,10 @@ ABOUT = {
         "A parameter sweep or Monte Carlo study (a TOML study file, docs/SWEEPS.md) on Dask: every sample "
         "is one run, and its metrics one row of the results file, written as samples finish; --resume "
         "goes on with an interrupted study.",
-        ["auv-cosim sweep studies/robustness.toml --plot",
-         "auv-cosim sweep studies/robustness.toml --samples 10 -o results/sweeps/quick.csv"],
+        [
+            "auv-cosim sweep studies/robustness.toml --plot",
+            "auv-cosim sweep studies/robustness.toml --samples 10 -o results/sweeps/quick.csv",
+        ],
     ),
     "sweep-plot": (
         "Box plots (one box per case and grid point) and a median/IQR summary table per case from the results "
@@ -580,9 +586,11 @@ ABOUT = {
         "the parameter values under resources/, bound on each component where other SSP tools apply them "
         "(libcosim, Ecos; FMPy's simulate_ssp ignores them, see the README). `auv-cosim run NAME.ssp` runs "
         "the archive.",
-        ["auv-cosim export systems/dlismc.ssd -o results/dlismc.ssp",
-         "auv-cosim export systems/dlismc.ssd -p systems/parameters/dlismc_tuned.ssv --set-name tuned "
-         "-o results/tuned.ssp"],
+        [
+            "auv-cosim export systems/dlismc.ssd -o results/dlismc.ssp",
+            "auv-cosim export systems/dlismc.ssd -p systems/parameters/dlismc_tuned.ssv --set-name tuned "
+            "-o results/tuned.ssp",
+        ],
     ),
     "multirate": (
         "DLISMC (tuned gains, Scene 1) with the controller sampling slower than the plant integrates (the "
@@ -594,8 +602,10 @@ ABOUT = {
         "scipy's differential evolution on Dask, every controller with the same cost, budget and seed, "
         "seeded and resumable; the best gains are checked on the Python FMUs in both scenes, and "
         "--write-preset makes them a preset of auv_core/data/controllers.toml.",
-        ["auv-cosim tune studies/tune.toml --quick -o results/tune/quick",
-         "auv-cosim tune studies/tune.toml --write-preset auto"],
+        [
+            "auv-cosim tune studies/tune.toml --quick -o results/tune/quick",
+            "auv-cosim tune studies/tune.toml --write-preset auto",
+        ],
     ),
     "report": (
         "The reproduction report: both scenes x three controllers with the paper's, the hand-tuned and the "
@@ -690,14 +700,15 @@ def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="auv-cosim",
         description="Co-simulation of a 6-DOF AUV with DLISMC, PID and DLPID: FMI 2.0 co-simulation FMUs\n"
-                    "(FMI 3.0 ones too) wired by SSP system files.",
+        "(FMI 3.0 ones too) wired by SSP system files.",
         epilog="`auv-cosim COMMAND --help` describes each command, with examples.\n\n" + exit_codes_text(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("-V", "--version", action=_VersionAction, nargs=0,
                         help="print the version (and fmpy's and Python's) and exit")  # fmt: skip
-    parser.add_argument("--debug", action="store_true",
-                        help="show the Python traceback of an error (default: one line)")
+    parser.add_argument(
+        "--debug", action="store_true", help="show the Python traceback of an error (default: one line)"
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("build", help="build every FMU into build/fmus (skips those that are current)")
@@ -706,10 +717,14 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_build)
 
     p = sub.add_parser("run", help="run one system (.ssd), an .ssp archive, or one FMU (.fmu)")
-    p.add_argument("system",
-                   help="the system structure file, e.g. systems/dlismc.ssd, an .ssp archive, or one FMU file")
-    p.add_argument("--stop-time", type=float,
-                   help="stop time [s] (default: the system's DefaultExperiment; for an FMU its own, else 1)")
+    p.add_argument(
+        "system", help="the system structure file, e.g. systems/dlismc.ssd, an .ssp archive, or one FMU file"
+    )
+    p.add_argument(
+        "--stop-time",
+        type=float,
+        help="stop time [s] (default: the system's DefaultExperiment; for an FMU its own, else 1)",
+    )
     p.add_argument("--start-time", type=float, help="start time [s] (default: the system's DefaultExperiment, else 0)")
     p.add_argument("--step", type=float, help="communication step [s] (default: the system's, else 0.01)")
     p.add_argument("--algorithm", choices=_AlgorithmNames(), metavar="NAME",
@@ -736,8 +751,11 @@ def make_parser() -> argparse.ArgumentParser:
                         "refuse)")  # fmt: skip
     p.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS, metavar="N",
                    help=f"refuse a run of more communication steps (default: {DEFAULT_MAX_STEPS})")  # fmt: skip
-    p.add_argument("--no-progress", action="store_true",
-                   help="no progress reporting (default: a bar on a terminal, a line every few seconds otherwise)")
+    p.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress reporting (default: a bar on a terminal, a line every few seconds otherwise)",
+    )
     p.add_argument("--no-build", action="store_true",
                    help="do not build missing or stale FMUs first (default: build them for the project's "
                         "systems)")  # fmt: skip
@@ -822,8 +840,12 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plot", help="the figure set from saved results (a run folder or a compare folder)")
     p.add_argument("results", help="a run folder (results.csv, run.json) or a folder of run folders")
-    p.add_argument("-o", "--out", help="where to write the figures, mirroring the folders of the runs (default: "
-                   "beside the results: the run folder itself, or the folder holding the runs of one scene)")
+    p.add_argument(
+        "-o",
+        "--out",
+        help="where to write the figures, mirroring the folders of the runs (default: "
+        "beside the results: the run folder itself, or the folder holding the runs of one scene)",
+    )
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("animate", help="a GIF (and MP4) of the vehicle along its path from saved runs")
@@ -840,8 +862,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_animate)
 
     p = sub.add_parser("validate", help="check FMUs and system files")
-    p.add_argument("paths", nargs="*",
-                   help=".fmu and .ssd files (default: build/fmus/*.fmu, systems/*.ssd and systems/c/*.ssd)")
+    p.add_argument(
+        "paths", nargs="*", help=".fmu and .ssd files (default: build/fmus/*.fmu, systems/*.ssd and systems/c/*.ssd)"
+    )
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("systems", help="write the paper's systems (.ssd) and parameter sets from the data files")
@@ -861,8 +884,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="tls://HOST:PORT", help="an existing Dask scheduler; its TLS credentials "
                    "from Dask's configuration, docs/SWEEPS.md; it must answer within 10 s (default: a local cluster "
                    "of one worker process per core, on TLS with temporary credentials)")  # fmt: skip
-    p.add_argument("--workers", type=workers, help="worker processes of the local cluster, at least 1 (default: one "
-                   f"per core; more than {MAX_WORKERS_PER_CORE} per core only with --oversubscribe)")
+    p.add_argument(
+        "--workers",
+        type=workers,
+        help="worker processes of the local cluster, at least 1 (default: one "
+        f"per core; more than {MAX_WORKERS_PER_CORE} per core only with --oversubscribe)",
+    )
     p.add_argument("--oversubscribe", action="store_true", help=f"allow --workers above {MAX_WORKERS_PER_CORE} per "
                    "core (default: refused)")  # fmt: skip
     p.add_argument("--samples", type=int, help="number of random draws (default: the study's `samples`)")
@@ -907,8 +934,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="tls://HOST:PORT", help="an existing Dask scheduler (as for sweep; its "
                    "workers need only this package: the FMUs are shipped to them; it must answer within 10 s; "
                    "default: a local cluster)")  # fmt: skip
-    p.add_argument("--workers", type=workers, help="worker processes of the local cluster, at least 1 (default: one "
-                   f"per core; more than {MAX_WORKERS_PER_CORE} per core only with --oversubscribe)")
+    p.add_argument(
+        "--workers",
+        type=workers,
+        help="worker processes of the local cluster, at least 1 (default: one "
+        f"per core; more than {MAX_WORKERS_PER_CORE} per core only with --oversubscribe)",
+    )
     p.add_argument("--oversubscribe", action="store_true", help=f"allow --workers above {MAX_WORKERS_PER_CORE} per "
                    "core (default: refused)")  # fmt: skip
     p.add_argument("--resume", action="store_true", help="go on from the evaluations on file (a killed tuning): "
@@ -929,8 +960,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-build", action="store_true", help="do not build missing or stale FMUs first (default: build)")
     p.set_defaults(func=cmd_tune)
 
-    p = sub.add_parser("report", help="the reproduction report from a fresh run, under results/report (--docs: over "
-                       "the committed docs/REPRODUCTION.md)")
+    p = sub.add_parser(
+        "report",
+        help="the reproduction report from a fresh run, under results/report (--docs: over "
+        "the committed docs/REPRODUCTION.md)",
+    )
     from .verification.options import add_arguments as add_report_arguments
 
     add_report_arguments(p)

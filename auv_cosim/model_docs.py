@@ -125,8 +125,11 @@ def options_table() -> str:
                 continue
             what, unit = _unit(spec.description)
             per = {p: _cell(values[p][spec.name]) for p in presets}
-            value = next(iter(per.values())) if len(set(per.values())) == 1 else ", ".join(
-                f"{p}: {v}" for p, v in per.items())
+            value = (
+                next(iter(per.values()))
+                if len(set(per.values())) == 1
+                else ", ".join(f"{p}: {v}" for p, v in per.items())
+            )
             rows.append([kind, f"`{spec.name}`", value, unit or "-", what])
     return _table(["controller", "option", "value (every preset)", "unit", "what"], rows)
 

@@ -107,8 +107,10 @@ def box_plots(results: str | Path, out: str | Path | None = None, metrics: Seque
         counts += [len(v) for v in values]
         ax.boxplot([v if len(v) else np.array([np.nan]) for v in values], showfliers=True,
                    flierprops={"markersize": 3, "alpha": 0.5}, medianprops={"color": "black"})  # fmt: skip
-        ax.set_xticks(range(1, len(boxes) + 1), [f"{label.replace(', ', chr(10))}\n(n={len(v)})"
-                                                 for (_, _, label), v in zip(boxes, values, strict=True)])
+        ax.set_xticks(
+            range(1, len(boxes) + 1),
+            [f"{label.replace(', ', chr(10))}\n(n={len(v)})" for (_, _, label), v in zip(boxes, values, strict=True)],
+        )
         finite = np.concatenate([v for v in values if len(v)]) if any(len(v) for v in values) else np.array([])
         if len(finite) and np.all(finite > 0) and np.max(finite) / np.min(finite) > 50:
             ax.set_yscale("log")

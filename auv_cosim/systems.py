@@ -63,7 +63,11 @@ def component_connectors(path: Path, components: dict[str, str]) -> dict[str, li
 
 
 def write_paper_system(
-    path: Path, controller: str, fmu_dir: str = FMU_DIR, in_c: tuple[str, ...] = (), name: str | None = None,
+    path: Path,
+    controller: str,
+    fmu_dir: str = FMU_DIR,
+    in_c: tuple[str, ...] = (),
+    name: str | None = None,
     c_suffix: str = "C",
 ) -> None:
     """The closed loop of Figure 6 with ``controller``; the components named in ``in_c`` are C twins (their

@@ -223,8 +223,10 @@ def write_preset(summary: Mapping[str, Any], name: str = "auto", path: Path = CO
                 raise ValueError(f"{path}: [{kind}.{case['preset']}] has no gain {variable!r} for {pname}")
             values[variable] = value
         values.update(fixed_controller_values(fixed, kind))
-        description = (f"auv-cosim tune {summary['tuning_file']}: best of {result['evaluations']} evaluations on "
-                       f"Scene 1 (seed {summary['seed']}, cost {result['cost']:.6g}), {summary['date'][:10]}")
+        description = (
+            f"auv-cosim tune {summary['tuning_file']}: best of {result['evaluations']} evaluations on "
+            f"Scene 1 (seed {summary['seed']}, cost {result['cost']:.6g}), {summary['date'][:10]}"
+        )
         block = _preset_block(kind, name, values, description)
         text = _replace_table(text, kind, name, block)
         written.append(kind)
@@ -313,10 +315,14 @@ def tune(path: str | Path, out: str | Path | None = None, *, scheduler: str | No
             for result in summary.cases:
                 same = [e for e in evaluation if (e["case"], e["gains"], e["scene"]) == (result.case, "best", 1)]
                 if same:
-                    log(f"{result.case}: best cost {result.cost!r} in the tuning, {same[0]['cost']!r} on the "
-                        "Python FMUs")
-        log(f"tuned in {summary.tuning_time_s:.0f} s ({summary.wall_time_s:.0f} s in this session) on "
-            f"{summary.workers} worker(s); {out / SUMMARY}, {out / FIGURE}")
+                    log(
+                        f"{result.case}: best cost {result.cost!r} in the tuning, {same[0]['cost']!r} on the "
+                        "Python FMUs"
+                    )
+        log(
+            f"tuned in {summary.tuning_time_s:.0f} s ({summary.wall_time_s:.0f} s in this session) on "
+            f"{summary.workers} worker(s); {out / SUMMARY}, {out / FIGURE}"
+        )
     if write:
         kinds = write_preset(data, write)
         regenerate_parameter_sets()

@@ -211,8 +211,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--label", default="idle", help="the measurement's name in the file (default: idle)")
     parser.add_argument("--busy", type=int, default=0, help="processes spinning on a core meanwhile (default: 0)")
-    parser.add_argument("--only", nargs="+", metavar="NAME", choices=[c.name for c in COMMANDS],
-                        help="these commands only (the long ones, report, sweep-full and test, run only when named)")
+    parser.add_argument(
+        "--only",
+        nargs="+",
+        metavar="NAME",
+        choices=[c.name for c in COMMANDS],
+        help="these commands only (the long ones, report, sweep-full and test, run only when named)",
+    )
     parser.add_argument("--file", type=Path, default=DEFAULT_FILE, help=f"the measurements (default: {DEFAULT_FILE})")
     parser.add_argument("--logs", type=Path, metavar="DIR", help="keep each command's output as DIR/<name>.log")
     parser.add_argument("--table", nargs="+", metavar="LABEL", help="print the table of these labels, run nothing")

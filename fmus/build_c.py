@@ -247,8 +247,12 @@ def c_twins(fmi_version: str | None = None) -> dict[str, CTwin]:
                 f"{c.fmu}C",
                 c.fmu,
                 _core(f"controllers_c/{c.kind}_fmu.c") + ("controllers_c/controller_glue.h",),
-                blocks=(MEASURED, REFERENCE, _names("tau_{}", AXES),
-                        *([_names("{}_d", AXES)] if "u_d" in c.module.OUTPUT_DEPENDENCIES else [])),
+                blocks=(
+                    MEASURED,
+                    REFERENCE,
+                    _names("tau_{}", AXES),
+                    *([_names("{}_d", AXES)] if "u_d" in c.module.OUTPUT_DEPENDENCIES else []),
+                ),
             )
             for c in controllers().values()
             if c.c_twin
@@ -601,8 +605,12 @@ def source_digest(twin: CTwin, files: dict[str, bytes], table: tuple[str, str], 
         h.update(f"win64\n{windows_id}\n{json.dumps([*WINDOWS_CFLAGS, *WINDOWS_LDLIBS])}\n".encode())
     for name, content in sorted(files.items()):
         h.update(name.encode() + b"\0" + hashlib.sha256(content).digest())
-    for path in (Path(__file__).resolve(), HERE / "build.py", HERE / "packaging.py",
-                 *sorted(headers.glob(f"fmi{twin.fmi_version[0]}*.h"))):
+    for path in (
+        Path(__file__).resolve(),
+        HERE / "build.py",
+        HERE / "packaging.py",
+        *sorted(headers.glob(f"fmi{twin.fmi_version[0]}*.h")),
+    ):
         h.update(path.name.encode() + b"\0" + hashlib.sha256(path.read_bytes()).digest())
     for part in (*table, xml.decode()):
         h.update(hashlib.sha256(part.encode()).digest())
@@ -636,7 +644,10 @@ GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 
 
 def build_c_fmu(
-    twin: CTwin | str, dest_dir: Path | str = DEFAULT_DEST, force: bool = False, compiler: str = "gcc",
+    twin: CTwin | str,
+    dest_dir: Path | str = DEFAULT_DEST,
+    force: bool = False,
+    compiler: str = "gcc",
     windows_compiler: str | None = WINDOWS_COMPILER,
 ) -> tuple[Path, bool]:
     """Build one C twin (a :class:`CTwin` or its model identifier) into ``dest_dir``; return its path and
@@ -689,9 +700,17 @@ def build_c_fmu(
         "compile": " ".join(compile_command(twin, "<fmpy>/c-code")),
         "fmi_headers": f"fmpy {fmpy.__version__} c-code",
         "interface_from": f"{twin.python_twin}.fmu modelDescription.xml",
-        **({"win64": {"compiler": windows_id, "flags": [*WINDOWS_CFLAGS, *WINDOWS_LDLIBS],
-                      "compile": " ".join(compile_command(twin, "<fmpy>/c-code", WINDOWS_COMPILER, "win64"))}}
-           if windows_id else {}),  # fmt: skip
+        **(
+            {
+                "win64": {
+                    "compiler": windows_id,
+                    "flags": [*WINDOWS_CFLAGS, *WINDOWS_LDLIBS],
+                    "compile": " ".join(compile_command(twin, "<fmpy>/c-code", WINDOWS_COMPILER, "win64")),
+                }
+            }
+            if windows_id
+            else {}
+        ),  # fmt: skip
     }
     platforms = PLATFORMS[twin.fmi_version]
     entries = {

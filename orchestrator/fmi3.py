@@ -43,8 +43,20 @@ def _getset(kind: str) -> tuple:
 
 
 SIGNATURES: dict[str, tuple] = {
-    "fmi3InstantiateCoSimulation": (c_char_p, c_char_p, c_char_p, c_bool, c_bool, c_bool, c_bool, VR, c_size_t,
-                                    c_void_p, LOG_MESSAGE, c_void_p),  # fmt: skip
+    "fmi3InstantiateCoSimulation": (
+        c_char_p,
+        c_char_p,
+        c_char_p,
+        c_bool,
+        c_bool,
+        c_bool,
+        c_bool,
+        VR,
+        c_size_t,
+        c_void_p,
+        LOG_MESSAGE,
+        c_void_p,
+    ),  # fmt: skip
     "fmi3FreeInstance": (Instance,),
     "fmi3EnterInitializationMode": (Instance, c_bool, c_double, c_double, c_bool, c_double),
     "fmi3ExitInitializationMode": (Instance,),
@@ -54,8 +66,16 @@ SIGNATURES: dict[str, tuple] = {
     "fmi3GetFMUState": (Instance, POINTER(c_void_p)),
     "fmi3SetFMUState": (Instance, c_void_p),
     "fmi3FreeFMUState": (Instance, POINTER(c_void_p)),
-    "fmi3DoStep": (Instance, c_double, c_double, c_bool, POINTER(c_bool), POINTER(c_bool), POINTER(c_bool),
-                   POINTER(c_double)),  # fmt: skip
+    "fmi3DoStep": (
+        Instance,
+        c_double,
+        c_double,
+        c_bool,
+        POINTER(c_bool),
+        POINTER(c_bool),
+        POINTER(c_bool),
+        POINTER(c_double),
+    ),  # fmt: skip
 }
 RESTYPES = {"fmi3InstantiateCoSimulation": c_void_p, "fmi3FreeInstance": None}
 HOT = ("fmi3DoStep", *(f"fmi3{op}{TYPES[k]}" for op in ("Get", "Set") for k in TYPES))

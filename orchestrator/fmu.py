@@ -369,7 +369,6 @@ class FmuArchive:
             shutil.rmtree(self.unzip_dir, ignore_errors=True)
 
 
-
 class ArrayElement:
     """One element of an FMI 3.0 array variable, as a variable of its own (``y[1]``, ``A[2,3]``: indices from 1,
     row-major as FMI 3.0 serializes arrays); everything else is the array's."""

@@ -308,8 +308,12 @@ def cached_extraction(root: Path, sha256: str, infos: Sequence[zipfile.ZipInfo],
         os.rename(tmp, entry)
     except OSError:  # another run put the entry there first: use theirs, if it is whole
         shutil.rmtree(tmp, ignore_errors=True)
-        if (os.path.lexists(entry) and _private_folder(entry) is None and _matches(entry, infos)
-                and _bytecode_ready(entry, infos)):
+        if (
+            os.path.lexists(entry)
+            and _private_folder(entry) is None
+            and _matches(entry, infos)
+            and _bytecode_ready(entry, infos)
+        ):
             return entry
         raise
     except BaseException:

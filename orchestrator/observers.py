@@ -354,8 +354,10 @@ class FmuLog(Observer):
             notes.append(f"fmu.log stopped at its limit of {self.limit / 2**20:g} MiB: {self._dropped} later "
                          "message(s) were cut or not written")  # fmt: skip
         if self._cut_by_proxy:
-            notes.append(f"{self._cut_by_proxy} FMU message(s) reached {PROXY_MESSAGE_LIMIT} bytes, the most fmpy's "
-                         "logger proxy passes on (it formats an FMU's printf-style message in C): they were cut there")
+            notes.append(
+                f"{self._cut_by_proxy} FMU message(s) reached {PROXY_MESSAGE_LIMIT} bytes, the most fmpy's "
+                "logger proxy passes on (it formats an FMU's printf-style message in C): they were cut there"
+            )
         if self._failed is not None:
             notes.append(f"fmu.log is incomplete: {self._failed}")
 

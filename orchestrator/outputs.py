@@ -246,8 +246,7 @@ class FolderLock:
                 holder = os.pread(fd, 200, 0).decode("utf-8", "replace").strip() or "unknown"
                 os.close(fd)
                 raise OutputError(
-                    f"another {self.what} is writing here (pid {holder}): wait for it to end or choose another "
-                    "--out",
+                    f"another {self.what} is writing here (pid {holder}): wait for it to end or choose another --out",
                     file=self.folder,
                 ) from None
             # The holder before us may have removed the file after we opened it: lock the file that is there.

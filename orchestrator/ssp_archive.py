@@ -133,7 +133,7 @@ def _values(system: SystemDescription, parameter_sets: Sequence[str | Path],
 
 
 def _plain_file_name(name: str) -> bool:
-    return bool(name) and name not in (".", "..") and not any(c in name for c in '/\\\0:') and len(name.encode()) < 250
+    return bool(name) and name not in (".", "..") and not any(c in name for c in "/\\\0:") and len(name.encode()) < 250
 
 
 def _step_size_hints(ssd: Path, steps: Mapping[str, float]) -> None:

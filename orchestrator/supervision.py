@@ -342,9 +342,13 @@ def record_crash(child: Child, signals: Sequence[int] = ()) -> dict[str, Any] | 
     how, text = _how(child.exitcode if child.exitcode is not None else -signal.SIGKILL)
     stopped = getattr(child, "stopped", None)
     if stopped is not None:
-        how, text = {"stopped_by": stopped}, (
-            f"was stopped by {stopped} (an FMU that stops its process or reads the terminal, or a terminal "
-            "with `stty tostop`) and would have waited for ever: killed")
+        how, text = (
+            {"stopped_by": stopped},
+            (
+                f"was stopped by {stopped} (an FMU that stops its process or reads the terminal, or a terminal "
+                "with `stty tostop`) and would have waited for ever: killed"
+            ),
+        )
     interrupted = bool(signals) and how in INTERRUPT_ENDINGS
     steps, time_reached = int(child.shared[0]), child.shared[1]
     crash: dict[str, Any] = {**how, "message": f"the simulating process (pid {child.pid}) {text}"}
@@ -378,10 +382,16 @@ def record_crash(child: Child, signals: Sequence[int] = ()) -> dict[str, Any] | 
         steps=steps if steps >= 0 else 0,
         time_reached=time_reached if steps >= 0 else None,
         crash=crash,
-        error={"type": kind, "message": crash["message"],
-               "file": record.get("system"), "line": None, "component": None, "variable": None,
-               "time": time_reached if steps >= 0 else None,
-               "text": crash["message"]},  # fmt: skip
+        error={
+            "type": kind,
+            "message": crash["message"],
+            "file": record.get("system"),
+            "line": None,
+            "component": None,
+            "variable": None,
+            "time": time_reached if steps >= 0 else None,
+            "text": crash["message"],
+        },  # fmt: skip
         finished=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
     )
     with contextlib.suppress(OSError, Exception):

@@ -41,8 +41,15 @@ from .fmu import FmuArchive, open_instance
 from .observers import structured
 from .status import DISCARD
 
-__all__ = ["FmuUnderTest", "Mismatch", "Snapshot", "assert_matches_reference", "compare_with_reference", "read_csv",
-           "write_csv"]
+__all__ = [
+    "FmuUnderTest",
+    "Mismatch",
+    "Snapshot",
+    "assert_matches_reference",
+    "compare_with_reference",
+    "read_csv",
+    "write_csv",
+]
 
 InputSignal = Any
 """One input's signal: a constant, a callable ``f(t)``, or a pair ``(times, values)`` of sequences."""
@@ -486,4 +493,3 @@ def _csv_cell(value: Any) -> str:
     if isinstance(value, bool):
         return "1" if value else "0"
     return str(value)
-

@@ -136,8 +136,19 @@ TYPES: dict[str, FmiType] = {
     t.name: t
     for t in (
         FmiType("Real", "float", "Real", ctypes.c_double, "Float64", ctypes.c_double, ssp="Real", csv="r"),
-        FmiType("Float32", "float", None, None, "Float32", ctypes.c_float, -FLOAT32_MAX, FLOAT32_MAX, "Real",
-                np.float32, "r"),  # fmt: skip
+        FmiType(
+            "Float32",
+            "float",
+            None,
+            None,
+            "Float32",
+            ctypes.c_float,
+            -FLOAT32_MAX,
+            FLOAT32_MAX,
+            "Real",
+            np.float32,
+            "r",
+        ),  # fmt: skip
         _int("Integer", ctypes.c_int32, fmi2="Integer", ctype2=ctypes.c_int),
         _int("Int8", ctypes.c_int8),
         _int("UInt8", ctypes.c_uint8),
@@ -147,10 +158,22 @@ TYPES: dict[str, FmiType] = {
         _int("Int64", ctypes.c_int64),
         _int("UInt64", ctypes.c_uint64, dtype=np.uint64),
         # An Enumeration travels as an FMI 2.0 Integer (a C int) and as an FMI 3.0 Int64.
-        FmiType("Enumeration", "int", "Integer", ctypes.c_int, "Int64", ctypes.c_int64, -(2**31), 2**31 - 1,
-                "Enumeration", np.int64, "i"),  # fmt: skip
-        FmiType("Boolean", "bool", "Boolean", ctypes.c_int, "Boolean", ctypes.c_bool, ssp="Boolean", dtype=np.bool_,
-                csv="b"),  # fmt: skip
+        FmiType(
+            "Enumeration",
+            "int",
+            "Integer",
+            ctypes.c_int,
+            "Int64",
+            ctypes.c_int64,
+            -(2**31),
+            2**31 - 1,
+            "Enumeration",
+            np.int64,
+            "i",
+        ),  # fmt: skip
+        FmiType(
+            "Boolean", "bool", "Boolean", ctypes.c_int, "Boolean", ctypes.c_bool, ssp="Boolean", dtype=np.bool_, csv="b"
+        ),  # fmt: skip
         FmiType("String", "str", "String", ctypes.c_char_p, "String", ctypes.c_char_p, ssp="String", dtype=object),
         FmiType("Binary", "bytes", None, None, "Binary", ctypes.c_void_p, ssp="Binary", dtype=object),
     )

@@ -92,8 +92,9 @@ def test_the_smoothness_criterion_sees_a_sustained_oscillation_below_the_jump_th
     assert np.max(np.abs(np.diff(fast))) < claims.JUMP_FRACTION * 200
     # the same oscillation at 0.5 ms gives the same figure: the criterion does not depend on the step
     t2 = np.arange(0, 200001) * 0.0005
-    assert claims.oscillation(t2, 20 * np.sin(11 * t2), 20.0) == pytest.approx(claims.oscillation(t, fast - slow, 20.0),
-                                                                              rel=0.02)
+    assert claims.oscillation(t2, 20 * np.sin(11 * t2), 20.0) == pytest.approx(
+        claims.oscillation(t, fast - slow, 20.0), rel=0.02
+    )
 
 
 def test_converging_against_a_baseline_that_does_not_track_is_not_a_win():

@@ -159,7 +159,8 @@ def test_a_run_that_failed_keeps_its_line_in_the_metrics_tables(tmp_path, fmu_pa
         rows = list(csv.DictReader(f))
     assert len(rows) == 1 and rows[0]["status"] == "failed" and rows[0]["controller"] == "PID"
     assert {k: v for k, v in rows[0].items() if k not in ("preset", "scene", "controller", "gains", "status")} == {
-        k: "" for k in rows[0] if k not in ("preset", "scene", "controller", "gains", "status")}
+        k: "" for k in rows[0] if k not in ("preset", "scene", "controller", "gains", "status")
+    }
     (entry,) = summary_rows(rows)
     assert entry["status"] == "failed" and "sat" not in entry and "iae" not in entry
     table = (tmp_path / "metrics.md").read_text().splitlines()

@@ -64,7 +64,16 @@ def test_compare_json_writes_each_outcome_from_the_engines_run_result_with_the_k
     (entry,) = json.loads((out / "compare.json").read_text())["runs"]
     assert list(entry) == ["task", "status", "wall_time", "steps", "error", "metrics"]
     assert entry["task"] == asdict(outcome.task) and list(entry["task"]) == [
-        "preset", "scene", "controller", "system", "parameter_sets", "out_dir", "stop_time", "step_size", "parameters"]
+        "preset",
+        "scene",
+        "controller",
+        "system",
+        "parameter_sets",
+        "out_dir",
+        "stop_time",
+        "step_size",
+        "parameters",
+    ]
     assert (entry["status"], entry["steps"], entry["error"]) == ("completed", 20, None)
     assert entry["wall_time"] == outcome.run.wall_time > 0
     assert json.dumps(entry) == json.dumps(outcome.as_dict(), default=str)  # every value as it was (NaN included)

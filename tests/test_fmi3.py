@@ -160,8 +160,10 @@ def test_an_fmu_that_asks_to_stop_inside_a_retried_step_ends_the_run_terminated_
     "variable, what",
     [
         ('<Float32 name="f32" valueReference="20" causality="output"/>', "of type Float32"),
-        ('<Int64 name="i64" valueReference="20" causality="parameter" variability="fixed" start="1"/>',
-         "of type Int64"),
+        (
+            '<Int64 name="i64" valueReference="20" causality="parameter" variability="fixed" start="1"/>',
+            "of type Int64",
+        ),
         ('<UInt8 name="u8" valueReference="20" causality="input" start="1"/>', "of type UInt8"),
         ('<Binary name="blob" valueReference="20" causality="output"/>', "of type Binary"),
         ('<Float64 name="vec" valueReference="20" causality="output"><Dimension start="3"/></Float64>', "an array"),

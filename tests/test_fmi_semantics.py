@@ -125,7 +125,8 @@ def test_a_stop_inside_a_step_keeps_the_rows_up_to_the_last_point_every_fmu_comp
 
 def test_enumeration_parameters_take_item_names_as_ssp_writes_them(tmp_path, probe_fmu):
     ssv = tmp_path / "mode.ssv"
-    ssv.write_text(textwrap.dedent("""\
+    ssv.write_text(
+        textwrap.dedent("""\
         <?xml version="1.0" encoding="UTF-8"?>
         <ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0"
             name="m">
@@ -133,7 +134,8 @@ def test_enumeration_parameters_take_item_names_as_ssp_writes_them(tmp_path, pro
             <ssv:Parameter name="p.mode"><ssv:Enumeration value="Option 2"/></ssv:Parameter>
           </ssv:Parameters>
         </ssv:ParameterSet>
-        """))
+        """)
+    )
     write_ssd(tmp_path / "s.ssd", "s", {"p": str(probe_fmu)}, [], stop_time=0.1, step_size=0.1)
     assert list(simulate(tmp_path / "s.ssd", parameter_sets=[ssv], record=["p.mode_out"])["p.mode_out"]) == [2, 2]
     on_line = simulate(tmp_path / "s.ssd", parameters={"p.mode": "Option 3"}, record=["p.mode_out"])

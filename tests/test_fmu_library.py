@@ -96,6 +96,8 @@ VALGRIND_SCRIPT = textwrap.dedent(
     print("done")
     """
 )
+
+
 def valgrind(script: Path, suppressions: Path, fmus: list[Path], errors: bool) -> str:
     cmd = ["valgrind", f"--suppressions={suppressions}", "--num-callers=30", sys.executable, str(script)]
     cmd.append("--errors" if errors else "--no-errors")

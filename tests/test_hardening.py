@@ -152,9 +152,11 @@ def test_out_naming_a_file_and_a_system_file_that_is_not_utf8_are_one_line_error
     proc = cli("run", str(bad), "--out", str(tmp_path / "o"), "--no-progress")
     assert proc.returncode == Exit.ERROR and str(bad) in one_line(proc) and "Invalid bytes" in proc.stderr
     ssv = tmp_path / "bad.ssv"
-    ssv.write_bytes(b'<?xml version="1.0" encoding="UTF-8"?>\n<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/'
-                    b'SSP1/SystemStructureParameterValues" version="1.0" name="\xe9"><ssv:Parameters/>'
-                    b"</ssv:ParameterSet>")
+    ssv.write_bytes(
+        b'<?xml version="1.0" encoding="UTF-8"?>\n<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/'
+        b'SSP1/SystemStructureParameterValues" version="1.0" name="\xe9"><ssv:Parameters/>'
+        b"</ssv:ParameterSet>"
+    )
     proc = cli("run", str(system), "-p", str(ssv), "--out", str(tmp_path / "o"), "--no-progress")
     assert proc.returncode == Exit.ERROR and str(ssv) in one_line(proc)
     proc = cli("validate", str(bad), str(ssv), str(system))  # every file is reported
@@ -165,11 +167,13 @@ def test_out_naming_a_file_and_a_system_file_that_is_not_utf8_are_one_line_error
 
 def test_a_real_beyond_float64_in_a_parameter_set_is_refused_naming_it(tmp_path, hostile):
     ssv = tmp_path / "big.ssv"
-    ssv.write_text(textwrap.dedent("""\
+    ssv.write_text(
+        textwrap.dedent("""\
         <?xml version="1.0" encoding="UTF-8"?>
         <ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0"
             name="big"><ssv:Parameters><ssv:Parameter name="h.trigger_time"><ssv:Real value="1e400"/>
-            </ssv:Parameter></ssv:Parameters></ssv:ParameterSet>"""))
+            </ssv:Parameter></ssv:Parameters></ssv:ParameterSet>""")
+    )
     proc = cli("run", str(hostile_system(tmp_path / "h.ssd", hostile)), "-p", str(ssv), "--no-progress",
                "--out", str(tmp_path / "o"))  # fmt: skip
     line = one_line(proc)
@@ -261,7 +265,8 @@ def test_a_study_file_that_is_not_utf8_is_one_line(tmp_path):
 
 def test_samples_are_made_lazily_and_a_huge_study_is_refused_unless_asked(tmp_path, fmu_paths):
     path = tmp_path / "huge.toml"
-    path.write_text(textwrap.dedent(f"""
+    path.write_text(
+        textwrap.dedent(f"""
         [study]
         system = "{ROOT / "systems" / "dlismc.ssd"}"
         samples = 1_000_000_000
@@ -269,7 +274,8 @@ def test_samples_are_made_lazily_and_a_huge_study_is_refused_unless_asked(tmp_pa
         stop_time = 1.0
         [random]
         "disturbance.phase_u" = {{ distribution = "uniform", low = 0.0, high = 1.0 }}
-        """))
+        """)
+    )
     with pytest.raises(StudyError, match="1000000000 samples .* more than the limit of 1000000"):
         load_study(path)
     study = load_study(path, max_samples=None)

@@ -125,7 +125,8 @@ def test_the_worker_cannot_see_the_clients_files(isolated):
 def test_a_sweep_runs_on_a_worker_without_the_files_each_fmu_shipped_once(isolated, tmp_path):
     client, root = isolated
     study_path = root / "studies" / "remote.toml"
-    study_path.write_text(textwrap.dedent("""
+    study_path.write_text(
+        textwrap.dedent("""
         [study]
         name = "remote"
         analysis = "auv_cosim.metrics:TRACKING"
@@ -145,7 +146,8 @@ def test_a_sweep_runs_on_a_worker_without_the_files_each_fmu_shipped_once(isolat
 
         [random]
         "disturbance.phase_u" = { distribution = "uniform", low = 0.0, high = 6.283185307179586 }
-        """))
+        """)
+    )
     study = load_study(study_path)
     before = client.run(cache_stats)
     summary = run_sweep(study, tmp_path / "remote.csv", client=client, progress=False, log=None)

@@ -58,8 +58,11 @@ def test_every_axis_of_every_figure_has_its_quantity_and_unit(matrix):
         assert title.startswith(f"Fig. {int(stem[3:5])}:") and "Scene 1, paper gains" in title, title
         assert not re.search(r"\)\s*\(", title), f"doubled parentheses: {title}"
         if kind_of(stem) == "trajectory":
-            assert [axes[0].get_xlabel(), axes[0].get_ylabel(), axes[0].get_zlabel()] == ["x [m]", "y [m]",
-                                                                                         "z [m], down"]
+            assert [axes[0].get_xlabel(), axes[0].get_ylabel(), axes[0].get_zlabel()] == [
+                "x [m]",
+                "y [m]",
+                "z [m], down",
+            ]
             continue
         units = [re.fullmatch(r".+ \[(.+)\]", ax.get_ylabel()).group(1) for ax in axes]
         assert units == UNITS[kind_of(stem)], stem

@@ -81,9 +81,15 @@ def convergence_rows(markdown: str) -> dict[tuple, list[str]]:
 def check_convergence(claims: dict, metrics_csv: Path, markdown: str) -> None:
     """The convergence verdicts follow from the runs and reruns, the table shows them, and the runs'
     metrics in claims.json are metrics.csv's."""
-    recomputed = runs.jsonable(claims_mod.convergence_claims(claims["runs"], claims["noise"],
-                                                             claims["generated"]["stop_time"], report.PRESETS,
-                                                             resolution=claims["generated"]["step_size"]))
+    recomputed = runs.jsonable(
+        claims_mod.convergence_claims(
+            claims["runs"],
+            claims["noise"],
+            claims["generated"]["stop_time"],
+            report.PRESETS,
+            resolution=claims["generated"]["step_size"],
+        )
+    )
     assert recomputed == claims["convergence"]
     assert len(recomputed) == 12 * len(report.PRESETS)  # 12 paper numbers x the presets (paper, tuned, auto)
     cells = convergence_rows(markdown)
@@ -259,10 +265,23 @@ def test_a_fresh_cosimulation_gives_the_committed_numbers_again(committed, fmu_p
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory, fmu_paths):
     out = tmp_path_factory.mktemp("report") / "out"
-    argv = ["--out", str(out), "--stop-time", str(FRESH_STOP), "--no-build", "--monte-carlo", str(MONTE_CARLO),
-            "--monte-carlo-auto", str(MONTE_CARLO_AUTO), "--monte-carlo-wide", str(MONTE_CARLO_WIDE),
-            "--tuning", str(DOCS / "reproduction" / "tuning.json"),
-            "--study-steps", "10"]  # one step of the step-size study: its runs are checked, its cost kept small
+    argv = [
+        "--out",
+        str(out),
+        "--stop-time",
+        str(FRESH_STOP),
+        "--no-build",
+        "--monte-carlo",
+        str(MONTE_CARLO),
+        "--monte-carlo-auto",
+        str(MONTE_CARLO_AUTO),
+        "--monte-carlo-wide",
+        str(MONTE_CARLO_WIDE),
+        "--tuning",
+        str(DOCS / "reproduction" / "tuning.json"),
+        "--study-steps",
+        "10",
+    ]  # one step of the step-size study: its runs are checked, its cost kept small
     assert report.main(argv) == 0
     return out, argv
 

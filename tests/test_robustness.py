@@ -47,8 +47,9 @@ def test_the_c_disturbance_swapped_in_by_its_source_gives_the_same_trajectory(tm
     text = python_ssd.read_text()
     assert text.count('source="../build/fmus/Disturbance.fmu"') == 1
     text = text.replace('source="../build/fmus/Disturbance.fmu"', 'source="../build/fmus/DisturbanceC.fmu"')
-    c_ssd.write_text(text.replace('source="../', f'source="{ROOT}/').replace('source="parameters/',
-                                                                             f'source="{SYSTEMS}/parameters/'))
+    c_ssd.write_text(
+        text.replace('source="../', f'source="{ROOT}/').replace('source="parameters/', f'source="{SYSTEMS}/parameters/')
+    )
     runs = [simulate(path, record=["plant.*", "disturbance.*"]) for path in (python_ssd, c_ssd)]
     info = Execution(c_ssd)
     info.load()
@@ -152,8 +153,9 @@ def test_a_discarded_step_is_retried_in_smaller_steps_from_a_rolled_back_state(t
 
 
 def test_a_discard_that_persists_stops_cleanly_after_the_halvings(tmp_path, blocks):
-    path = loop_system(tmp_path / "loop.ssd", blocks, integrator={"discard_at": 0.45, "max_step": 0.0},
-                       integrator_fmu="CIntegrator")
+    path = loop_system(
+        tmp_path / "loop.ssd", blocks, integrator={"discard_at": 0.45, "max_step": 0.0}, integrator_fmu="CIntegrator"
+    )
     out = tmp_path / "out"
     with pytest.raises(FmuCallError) as info:
         Execution(path, RunSettings(max_halvings=2), observers=output_observers(out)).run()

@@ -30,12 +30,24 @@ def connected_loop(path: Path, blocks, **kw) -> Path:
 @pytest.mark.parametrize(
     "edit, message, component",
     [
-        (('<ssd:Connector name="u" kind="input">', '<ssd:Connector name="u" kind="output">'),
-         "declared of kind 'output' but the FMU variable has causality 'input'", "integrator"),
-        (('<ssd:Connector name="k" kind="parameter">\n            <ssc:Real/>',
-          '<ssd:Connector name="k" kind="parameter">\n            <ssc:Integer/>'), "declared Integer", "gain1"),
-        (('<ssd:Connector name="y" kind="output">', '<ssd:Connector name="yy" kind="output">'),
-         "declares its connectors, but not 'y'", "gain1"),
+        (
+            ('<ssd:Connector name="u" kind="input">', '<ssd:Connector name="u" kind="output">'),
+            "declared of kind 'output' but the FMU variable has causality 'input'",
+            "integrator",
+        ),
+        (
+            (
+                '<ssd:Connector name="k" kind="parameter">\n            <ssc:Real/>',
+                '<ssd:Connector name="k" kind="parameter">\n            <ssc:Integer/>',
+            ),
+            "declared Integer",
+            "gain1",
+        ),
+        (
+            ('<ssd:Connector name="y" kind="output">', '<ssd:Connector name="yy" kind="output">'),
+            "declares its connectors, but not 'y'",
+            "gain1",
+        ),
     ],
 )
 def test_declared_connectors_are_checked_against_the_fmu(tmp_path, blocks, edit, message, component):
@@ -81,7 +93,8 @@ def test_export_writes_a_standard_archive_that_run_reads_back(tmp_path, blocks):
     for component in tree.iterfind(".//ssd:Component", NS):
         assert component.get("source").startswith("resources/")
         assert component.find("ssd:ParameterBindings/ssd:ParameterBinding", NS).get("source") == (
-            f"resources/{component.get('name')}.ssv")
+            f"resources/{component.get('name')}.ssv"
+        )
         assert component.find("ssd:Connectors/ssd:Connector", NS) is not None
     for text in sets.values():
         assert b'name="mine"' in text  # one name for every component's set (Ecos: --parameterSet mine)

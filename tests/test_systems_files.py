@@ -30,8 +30,10 @@ def test_systems_parameters_only_writes_the_parameter_sets_of_both_kinds_of_syst
     from auv_cosim.cli import main
 
     assert main(["systems", "--parameters-only", "--dir", str(tmp_path), "-q"]) == 0
-    python, c = sorted(p.name for p in (tmp_path / "parameters").glob("*.ssv")), sorted(
-        p.name for p in (tmp_path / "c" / "parameters").glob("*.ssv"))
+    python, c = (
+        sorted(p.name for p in (tmp_path / "parameters").glob("*.ssv")),
+        sorted(p.name for p in (tmp_path / "c" / "parameters").glob("*.ssv")),
+    )
     assert python and python == c == sorted(p.name for p in (SYSTEMS / "c" / "parameters").glob("*.ssv"))
 
 

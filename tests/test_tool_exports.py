@@ -135,7 +135,8 @@ def test_set_and_record_take_modelica_names_on_the_command_line_of_one_fmu(tmp_p
 
 def test_an_ssv_sets_a_bracketed_name(tmp_path, modelica_fmu):
     ssv = tmp_path / "m.ssv"
-    ssv.write_text(textwrap.dedent("""\
+    ssv.write_text(
+        textwrap.dedent("""\
         <?xml version="1.0" encoding="UTF-8"?>
         <ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0"
             name="m">
@@ -143,7 +144,8 @@ def test_an_ssv_sets_a_bracketed_name(tmp_path, modelica_fmu):
             <ssv:Parameter name="m.a.b[2,3]"><ssv:Real value="-3.5"/></ssv:Parameter>
           </ssv:Parameters>
         </ssv:ParameterSet>
-        """))
+        """)
+    )
     write_ssd(tmp_path / "s.ssd", "s", {"m": str(modelica_fmu)}, [], stop_time=0.1, step_size=0.1)
     assert list(simulate(tmp_path / "s.ssd", parameter_sets=[ssv], record=["m.y"])["m.y"]) == [-3.5, -3.5]
 
@@ -151,13 +153,15 @@ def test_an_ssv_sets_a_bracketed_name(tmp_path, modelica_fmu):
 def test_a_study_varies_a_bracketed_parameter_by_its_exact_name(tmp_path, modelica_fmu):
     write_ssd(tmp_path / "s.ssd", "s", {"m": str(modelica_fmu)}, [], stop_time=0.1, step_size=0.1)
     path = tmp_path / "study.toml"
-    path.write_text(textwrap.dedent(f"""
+    path.write_text(
+        textwrap.dedent(f"""
         [study]
         system = "{tmp_path / "s.ssd"}"
         stop_time = 0.1
         [grid]
         "m.a.b[2,3]" = [1.0, 2.0]
-        """))
+        """)
+    )
     study = load_study(path)
     assert study.n_samples == 2
     assert [s.inputs["m.a.b[2,3]"] for s in study.iter_samples()] == [1.0, 2.0]
@@ -274,8 +278,12 @@ def test_a_model_description_slip_is_refused_with_a_hint_and_run_with_a_warning_
     err = capsys.readouterr().err
     assert "invalid modelDescription.xml" in err and "--lenient (lenient=True) accepts it with a warning" in err
     out = tmp_path / "lenient"
-    assert cli_main(["run", str(fmu), "--out", str(out), "--no-progress", "--stop-time", "0.2", "--step", "0.1",
-                     "--lenient"]) == 0
+    assert (
+        cli_main(
+            ["run", str(fmu), "--out", str(out), "--no-progress", "--stop-time", "0.2", "--step", "0.1", "--lenient"]
+        )
+        == 0
+    )
     warnings = json.loads((out / "run.json").read_text())["warnings"]
     assert any(f"Probe.fmu: {says}" in w and "accepted by --lenient" in w for w in warnings), warnings
     assert list(read_results(out)["Probe.count"]) == [0, 1, 2]  # it runs as the strict reading of the same FMU
@@ -305,8 +313,28 @@ def test_one_element_of_an_fmi3_array_is_recorded_by_its_bracketed_name(tmp_path
     fmu = build_fmi3_types(tmp_path)
     out = tmp_path / "run"
     name = fmu.stem
-    assert cli_main(["run", str(fmu), "--out", str(out), "--no-progress", "--stop-time", "0.2", "--step", "0.1",
-                     "--set", "v_in[2]=10", "--record", f"{name}.v_out[2]", "--record", f"{name}.m_out[2,3]"]) == 0
+    assert (
+        cli_main(
+            [
+                "run",
+                str(fmu),
+                "--out",
+                str(out),
+                "--no-progress",
+                "--stop-time",
+                "0.2",
+                "--step",
+                "0.1",
+                "--set",
+                "v_in[2]=10",
+                "--record",
+                f"{name}.v_out[2]",
+                "--record",
+                f"{name}.m_out[2,3]",
+            ]
+        )
+        == 0
+    )
     r = read_results(out)
     assert r.dtype.names == ("time", f"{name}.v_out[2]", f"{name}.m_out[2,3]")  # one element each, not a pattern
     assert list(r[f"{name}.v_out[2]"]) == [20.0] * 3 and list(r[f"{name}.m_out[2,3]"]) == [7.0] * 3

@@ -56,7 +56,8 @@ def tuning_file(root: Path, name: str = "t", population: int = 5, generations: i
         "controller.Kp_{x,y,z}" = { low = 10.0, high = 10000.0, scale = "log" }
         "controller.Kd_{x,y,z}" = { low = 1.0, high = 1000.0, scale = "log" }
         """)
-    path.write_text(textwrap.dedent(f"""
+    path.write_text(
+        textwrap.dedent(f"""
         [study]
         name = "{name}"
         analysis = "auv_cosim.metrics:TRACKING"
@@ -77,7 +78,10 @@ def tuning_file(root: Path, name: str = "t", population: int = 5, generations: i
         [fixed]
         parameter_sets = ["../systems/c/parameters/scene1.ssv"]
         values = {{ "controller.compensate_reaction_torque" = true }}
-        """) + (cases or default) + search)
+        """)
+        + (cases or default)
+        + search
+    )
     return path
 
 
@@ -116,8 +120,11 @@ def test_the_tuning_file_is_checked_before_anything_runs(project):
             load_tuning(path, analysis=TRACKING)
         assert str(path) in str(info.value)
     path = tuning_file(project, "given", search='"controller.derivative_filter_time" = { low = 0.01, high = 0.1 }\n')
-    path.write_text(path.read_text().replace('preset = "paper"', 'preset = "paper"\n'
-                                             'values = { "controller.derivative_filter_time" = 0.05 }'))
+    path.write_text(
+        path.read_text().replace(
+            'preset = "paper"', 'preset = "paper"\nvalues = { "controller.derivative_filter_time" = 0.05 }'
+        )
+    )
     with pytest.raises(StudyError, match="also given a value"):
         load_tuning(path, analysis=TRACKING)
     path = tuning_file(project, "cost")
@@ -161,6 +168,7 @@ def test_tune_quick_runs_end_to_end_and_checks_the_best_gains_on_the_python_fmus
 
 def _same_row(a: dict, b: dict) -> bool:
     """Rows equal, NaN (a convergence that never came) equal to NaN."""
+
     def same(x, y) -> bool:
         return x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y))
 
@@ -237,7 +245,8 @@ def test_the_best_gains_become_a_preset_of_controllers_toml_and_nothing_else_cha
     auto = data["pid"]["auto"]
     assert auto["Kp_x"] == 123.5 and auto["Kd_x"] == 0.25
     assert {k: v for k, v in auto.items() if k not in ("Kp_x", "Kd_x", "description")} == {
-        k: v for k, v in original["pid"]["paper"].items() if k not in ("Kp_x", "Kd_x", "description")}
+        k: v for k, v in original["pid"]["paper"].items() if k not in ("Kp_x", "Kd_x", "description")
+    }
     assert "my_studies/t.toml" in auto["description"]
     assert {k: v for k, v in data["pid"].items() if k != "auto"} == {k: v for k, v in original["pid"].items()
                                                                        if k != "auto"}  # fmt: skip

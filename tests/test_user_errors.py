@@ -63,14 +63,16 @@ def test_a_connection_to_a_misspelt_variable_or_component_suggests_the_name(tmp_
 def test_a_study_with_a_misspelt_parameter_key_or_metric_suggests_the_name(tmp_path, fmu_paths):
     def study(body: str) -> Path:
         path = tmp_path / "s.toml"
-        path.write_text(textwrap.dedent(f"""
+        path.write_text(
+            textwrap.dedent(f"""
             [study]
             name = "t"
             analysis = "auv_cosim.metrics:TRACKING"
-            system = "{SYSTEMS / 'pid.ssd'}"
+            system = "{SYSTEMS / "pid.ssd"}"
             stop_time = 0.1
             {body}
-        """))
+        """)
+        )
         return path
 
     cases = [

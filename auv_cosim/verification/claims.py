@@ -258,6 +258,7 @@ FACTORS = (("entry",), ("dwell",), ("band",), ("entry", "dwell"), ("entry", "ban
 def _describe(fields: Sequence[str], values: Sequence[Any], angular: bool = False) -> str:
     """``first entry, dwell 0 s, band 0.05 or 0.1 m``: the last field may hold several values; ``angular``:
     the band in rad (the angular band of each position band)."""
+
     def one(field: str, v: Any) -> str:
         if field == "band" and angular:
             return "band " + " or ".join(f"{b * ANGULAR_PER_METRE:g}" for b in v) + " rad"
@@ -267,8 +268,9 @@ def _describe(fields: Sequence[str], values: Sequence[Any], angular: bool = Fals
             return "dwell " + " or ".join(f"{d:g}" for d in v) + " s"
         return " or ".join(v) + " entry"
 
-    return ", ".join(one(f, v if k == len(fields) - 1 else (v,)) for k, (f, v) in enumerate(zip(fields, values,
-                                                                                               strict=True)))
+    return ", ".join(
+        one(f, v if k == len(fields) - 1 else (v,)) for k, (f, v) in enumerate(zip(fields, values, strict=True))
+    )
 
 
 def where_it_flips(outcomes: Mapping[str, str], angular: bool = False) -> str:
@@ -304,7 +306,10 @@ def _tracking(run: Mapping[str, Any]) -> tuple[bool, float | None]:
 
 
 def convergence_claims(
-    runs: Sequence[Mapping[str, Any]], noise: Sequence[Mapping[str, Any]], stop_time: float, presets: Sequence[str],
+    runs: Sequence[Mapping[str, Any]],
+    noise: Sequence[Mapping[str, Any]],
+    stop_time: float,
+    presets: Sequence[str],
     resolution: float = 0.0,
 ) -> list[dict[str, Any]]:
     """Per preset, scene, axis and baseline: the paper's "DLISMC converges X % faster", over the grid
@@ -455,7 +460,9 @@ def _converges(value: float | None, fragile: bool) -> str:
 
 
 def roll_verdicts(
-    ablation: Sequence[Mapping[str, Any]], runs: Sequence[Mapping[str, Any]], noise: Sequence[Mapping[str, Any]],
+    ablation: Sequence[Mapping[str, Any]],
+    runs: Sequence[Mapping[str, Any]],
+    noise: Sequence[Mapping[str, Any]],
     presets: Sequence[str] = ("paper", "tuned"),
 ) -> list[dict[str, Any]]:
     """The paper's roll statements per preset, scene and reaction-torque mode, over the grid of definitions.
@@ -581,7 +588,7 @@ runs its ``paper`` ones there; every controller has its ``auto`` gains)."""
 
 
 def robustness_comparisons(robustness: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """"DLISMC is more robust to model error than the baseline": per preset set, scene and baseline, over the
+    """ "DLISMC is more robust to model error than the baseline": per preset set, scene and baseline, over the
     six plant perturbations, the DLISMC's final-RMS ratio (perturbed / nominal) smaller than the
     baseline's, beyond the noise floor (the two nominal-relative margins)."""
     index = {(e["controller"], e["preset"], e["scene"], e["group"], e["factor"]): e
@@ -687,8 +694,13 @@ def monte_carlo_claims(
         by_case.setdefault(r["case"], {})[r["draw"]] = r
     stats = []
     for case in cases:
-        entry = {"case": case, "controller": cases[case][0], "preset": cases[case][1],
-                 "samples": sum(1 for r in study["rows"] if r["case"] == case), "completed": len(by_case.get(case, {}))}
+        entry = {
+            "case": case,
+            "controller": cases[case][0],
+            "preset": cases[case][1],
+            "samples": sum(1 for r in study["rows"] if r["case"] == case),
+            "completed": len(by_case.get(case, {})),
+        }
         for m in MONTE_CARLO_METRICS:
             entry[m] = _quartiles([r[m] for r in by_case.get(case, {}).values() if r[m] is not None])
         stats.append(entry)  # fmt: skip
@@ -698,7 +710,7 @@ def monte_carlo_claims(
     for baseline in (c for c in cases if c != "DLISMC"):
         common = sorted(set(by_case.get("DLISMC", {})) & set(by_case.get(baseline, {})))
         for m in MONTE_CARLO_METRICS:
-            margin = (reruns.spread((*cases["DLISMC"], 1), m) + reruns.spread((*cases[baseline], 1), m))
+            margin = reruns.spread((*cases["DLISMC"], 1), m) + reruns.spread((*cases[baseline], 1), m)
             better = worse = tied = 0
             draws = [d for d in common if by_case["DLISMC"][d][m] is not None and by_case[baseline][d][m] is not None]
             for d in draws:
@@ -859,7 +871,7 @@ def best_claims(tuning: Mapping[str, Any] | None, runs: Sequence[Mapping[str, An
         entry["ratio"] = s2 / s1 if s1 and s2 is not None else None
         result = tuned.get(entry["controller"]) if entry["gains"] == "auto" else None
         entry["tuning_cost"] = result["cost"] if result else None
-        entry["tuning_difference"] = (abs(result["cost"] - s1) / s1 if result and s1 else None)
+        entry["tuning_difference"] = abs(result["cost"] - s1) / s1 if result and s1 else None
     ranking = {}
     for scene in sorted({str(r["scene"]) for r in runs}):
         auto = [e for e in seen.values() if e["gains"] == "auto" and e["cost"].get(scene) is not None]
@@ -957,5 +969,3 @@ def evaluate(
     for name in ("monte_carlo", "monte_carlo_auto", "monte_carlo_wide"):
         sections["summary"][name] = summary({"c": sections[name]["comparisons"]})["c"]
     return sections
-
-

@@ -158,8 +158,9 @@ def closed_loop(
         unsupported = next(iter(reference))
         raise ParameterError(f"reference.{unsupported}: only reference.scene is supported by the reference model")
     if number == 0:
-        raise ParameterError("reference.scene = 0 (a custom path): the reference model supports the paper's "
-                             "scenes only")
+        raise ParameterError(
+            "reference.scene = 0 (a custom path): the reference model supports the paper's scenes only"
+        )
     trajectory = scene(number)
 
     loop = ClosedLoop(vehicle, state0, controller, values, Disturbance(dist), trajectory, ignored)

@@ -32,32 +32,56 @@ def study_steps(text: str) -> tuple[float, ...]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The generator's options on ``parser`` (``python -m auv_cosim.verification.report`` and ``auv-cosim report``)."""
-    parser.add_argument("-o", "--out", default=DEFAULT_OUT,
-                        help=f"folder for the runs and, without --docs, the report (default: {DEFAULT_OUT})")
-    parser.add_argument("--docs", action="store_true",
-                        help="write the report over the committed docs/REPRODUCTION.md and docs/reproduction/ "
-                             "(default: OUT/REPRODUCTION.md and OUT/reproduction/)")
-    parser.add_argument("--monte-carlo", default=DEFAULT_MONTE_CARLO, metavar="RESULTS.csv",
-                        help="results of `auv-cosim sweep studies/robustness.toml` (default: "
-                             f"{DEFAULT_MONTE_CARLO}); required with --docs")
+    parser.add_argument(
+        "-o",
+        "--out",
+        default=DEFAULT_OUT,
+        help=f"folder for the runs and, without --docs, the report (default: {DEFAULT_OUT})",
+    )
+    parser.add_argument(
+        "--docs",
+        action="store_true",
+        help="write the report over the committed docs/REPRODUCTION.md and docs/reproduction/ "
+        "(default: OUT/REPRODUCTION.md and OUT/reproduction/)",
+    )
+    parser.add_argument(
+        "--monte-carlo",
+        default=DEFAULT_MONTE_CARLO,
+        metavar="RESULTS.csv",
+        help="results of `auv-cosim sweep studies/robustness.toml` (default: "
+        f"{DEFAULT_MONTE_CARLO}); required with --docs",
+    )
     parser.add_argument("--monte-carlo-auto", default=DEFAULT_MONTE_CARLO_AUTO, metavar="RESULTS.csv",
                         help="results of `auv-cosim sweep studies/robustness.toml --preset auto`, the same "
                              f"realisations with the auto gains (default: {DEFAULT_MONTE_CARLO_AUTO}); required "
                              "with --docs")  # fmt: skip
-    parser.add_argument("--monte-carlo-wide", default=DEFAULT_MONTE_CARLO_WIDE, metavar="RESULTS.csv",
-                        help="results of `auv-cosim sweep studies/robustness_wide_c.toml`, the wide study (both "
-                             "scenes; initial state, disturbance and plant drawn; default: "
-                             f"{DEFAULT_MONTE_CARLO_WIDE}); required with --docs")
-    parser.add_argument("--tuning", default=DEFAULT_TUNING, metavar="tune.json",
-                        help="the summary of `auv-cosim tune studies/tune.toml` that made the auto presets (default: "
-                             f"{DEFAULT_TUNING}, with its convergence.png beside it); required with --docs")
-    parser.add_argument("--no-monte-carlo", action="store_true",
-                        help="leave the Monte Carlo studies out (default: include them)")
+    parser.add_argument(
+        "--monte-carlo-wide",
+        default=DEFAULT_MONTE_CARLO_WIDE,
+        metavar="RESULTS.csv",
+        help="results of `auv-cosim sweep studies/robustness_wide_c.toml`, the wide study (both "
+        "scenes; initial state, disturbance and plant drawn; default: "
+        f"{DEFAULT_MONTE_CARLO_WIDE}); required with --docs",
+    )
+    parser.add_argument(
+        "--tuning",
+        default=DEFAULT_TUNING,
+        metavar="tune.json",
+        help="the summary of `auv-cosim tune studies/tune.toml` that made the auto presets (default: "
+        f"{DEFAULT_TUNING}, with its convergence.png beside it); required with --docs",
+    )
+    parser.add_argument(
+        "--no-monte-carlo", action="store_true", help="leave the Monte Carlo studies out (default: include them)"
+    )
     parser.add_argument("--stop-time", type=float, default=100.0, help="length of every run [s] (default: 100)")
     parser.add_argument("--step", type=float, default=0.01, help="communication step [s] (default: 0.01)")
-    parser.add_argument("--study-steps", default=DEFAULT_STUDY_STEPS, metavar="MS,MS,...",
-                        help="the communication steps of the step-size study on the C twins, in ms, coarsest first "
-                             f"(default: {DEFAULT_STUDY_STEPS}; 'none' leaves the study out)")
+    parser.add_argument(
+        "--study-steps",
+        default=DEFAULT_STUDY_STEPS,
+        metavar="MS,MS,...",
+        help="the communication steps of the step-size study on the C twins, in ms, coarsest first "
+        f"(default: {DEFAULT_STUDY_STEPS}; 'none' leaves the study out)",
+    )
     parser.add_argument("--jobs", type=int, help="worker processes (default: one per core)")
     parser.add_argument("--no-build", action="store_true",
                         help="do not build missing or stale FMUs first (default: build them)")  # fmt: skip

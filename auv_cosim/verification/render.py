@@ -226,8 +226,9 @@ def entry_name(kind: str, e: Mapping[str, Any]) -> str:
     if kind == "robustness":
         return f"DLISMC vs {e['baseline']}, scene {e['scene']} (`{e['presets']}` presets)"
     if kind == "model":
-        return (f"{_label(e['controller'])} `{e['preset']}` scene {e['scene']}, {e['side']} {e['group']} "
-                f"x{e['factor']:g}")
+        return (
+            f"{_label(e['controller'])} `{e['preset']}` scene {e['scene']}, {e['side']} {e['group']} x{e['factor']:g}"
+        )
     if kind == "monte_carlo_wide":
         return f"scene {e['scene']} DLISMC vs {e['baseline']}, {e['metric']}"
     return f"DLISMC vs {e['baseline']}, {e['metric']}"
@@ -332,8 +333,13 @@ def _steps(claims) -> str:
         if r["preset"] == "paper" and r["controller"] in ("dlismc", "pid"):
             for name, label, spec, scale in STEP_FIGURES:
                 v = r["values"][name]
-                relay_runs.append([f"{_label(r['controller'])} `paper` scene {r['scene']}", label,
-                                   *(num(None if v.get(repr(s)) is None else scale * v[repr(s)], spec) for s in steps)])
+                relay_runs.append(
+                    [
+                        f"{_label(r['controller'])} `paper` scene {r['scene']}",
+                        label,
+                        *(num(None if v.get(repr(s)) is None else scale * v[repr(s)], spec) for s in steps),
+                    ]
+                )
     ratio_x = rf["ratio"]["x"]
     phi = rf["ratio"]["phi"]
     return fill(
@@ -430,9 +436,17 @@ def _best(claims) -> str:
     for case, r in results.items():
         e = by_gains.get((case, "auto"))
         # best_evaluation is the 0-based index of the tuning's history; the plot counts evaluations from 1
-        result_rows.append([case, str(r["evaluations"]), str(r["best_evaluation"] + 1), num(r["cost"], ".6g"),
-                            num(e["cost"].get("1") if e else None, ".6g"),
-                            num(e["tuning_difference"] if e else None, ".1e"), f"{r['tuning_time_s']:.0f}"])
+        result_rows.append(
+            [
+                case,
+                str(r["evaluations"]),
+                str(r["best_evaluation"] + 1),
+                num(r["cost"], ".6g"),
+                num(e["cost"].get("1") if e else None, ".6g"),
+                num(e["tuning_difference"] if e else None, ".1e"),
+                f"{r['tuning_time_s']:.0f}",
+            ]
+        )
     runs = {(x["kind"], x["gains"], x["scene"]): x["metrics"] for x in claims["runs"]}
     cost_rows = []
     for e in best["gains"]:
@@ -506,12 +520,21 @@ def _verification(claims) -> str:
         rows = []
         for r in v["relay"]:
             h, cm, rm = r["horizon"], r["cosim_metrics"], r["reference_metrics"]
-            rows.append([str(r["scene"]), r["controller"], r["preset"], num(h.get("1"), ".2f", "never"),
-                         num(h.get("4"), ".2f", "never"), g(r["horizon_required"]), num(r["reference_drift"], ".2e"),
-                         num(r["reference_drift_first_above"], ".2f", "never"),
-                         f"{num(r['local_position'], '.1e')} / {num(r['local_attitude'], '.1e')}",
-                         f"{num(cm['position.iae'], '.4g')} / {num(rm['position.iae'], '.4g')}",
-                         f"{num(cm['position.final_rms'], '.3g')} / {num(rm['position.final_rms'], '.3g')}"])
+            rows.append(
+                [
+                    str(r["scene"]),
+                    r["controller"],
+                    r["preset"],
+                    num(h.get("1"), ".2f", "never"),
+                    num(h.get("4"), ".2f", "never"),
+                    g(r["horizon_required"]),
+                    num(r["reference_drift"], ".2e"),
+                    num(r["reference_drift_first_above"], ".2f", "never"),
+                    f"{num(r['local_position'], '.1e')} / {num(r['local_attitude'], '.1e')}",
+                    f"{num(cm['position.iae'], '.4g')} / {num(rm['position.iae'], '.4g')}",
+                    f"{num(cm['position.final_rms'], '.3g')} / {num(rm['position.final_rms'], '.3g')}",
+                ]
+            )
         header = ["scene", "controller", "preset", f"{g(v['tolerance'])} kept until [s], 1 RK4 substep",
                   "... 4 substeps", "required [s]", "reference vs tight reference: max diff. [m, rad]",
                   f"... first t above {g(v['tolerance'])} [s]", "max one-step error pos. [m] / att. [rad]",
@@ -595,14 +618,28 @@ def _roll(claims) -> str:
             detail = f"change {e['change']:+.1f} % (noise floor {e['noise_margin']:.2g} %)"
             outcomes = "-"
         else:
-            detail = (f"stabilised: {num(e['stabilised'])}, without torque: {num(e['stabilised_without_torque'])}"
-                      if e["controller"] == "dlpid" else f"stabilised: {num(e['stabilised'])}")
+            detail = (
+                f"stabilised: {num(e['stabilised'])}, without torque: {num(e['stabilised_without_torque'])}"
+                if e["controller"] == "dlpid"
+                else f"stabilised: {num(e['stabilised'])}"
+            )
             outcomes = _outcomes(e)
         rows.append([e["claim"], e["preset"], str(e["scene"]), e["mode"], "on" if e["compensation"] else "off",
                      num(e["roll_rms"], ".3g"), num(e["roll_final_rms"], ".3g"), detail, outcomes, e["verdict"],
                      e["why"]])  # fmt: skip
-    header = ["claim", "preset", "scene", "reaction torque", "compensation", "roll RMS [rad]",
-              "final-20 s roll RMS [rad]", "default definition", "outcomes over the grid", "verdict", "why"]
+    header = [
+        "claim",
+        "preset",
+        "scene",
+        "reaction torque",
+        "compensation",
+        "roll RMS [rad]",
+        "final-20 s roll RMS [rad]",
+        "default definition",
+        "outcomes over the grid",
+        "verdict",
+        "why",
+    ]
     ablation_rows = []
     for e in claims["roll"]:
         change = num(e["compensation_change"], "+.1f") + " %" if e["compensation_change"] is not None else "n/a"
@@ -646,11 +683,37 @@ def _robustness(claims) -> str:
                     tally(e["counts"]), e["verdict"]] for e in claims["robustness_comparisons"]]  # fmt: skip
     comparison_header = ["presets", "scene", "DLISMC vs", "ratio DLISMC / baseline per perturbation",
                          "outcomes", "verdict"]  # fmt: skip
-    runs = [[_label(e["controller"]), e["preset"], str(e["scene"]), e["side"], e["group"], f"{e['factor']:g}",
-             num(e["position_final_rms"], ".3g"), num(e["position_final_rms_nominal"], ".3g"), num(e["ratio"], ".2f"),
-             num(e["roll_rms"], ".4f"), num(e["roll_rms_nominal"], ".4f"), e["verdict"]] for e in robustness]
-    runs_header = ["controller", "gains", "scene", "side", "parameters scaled", "factor",
-                   "final-20 s RMS [m]", "nominal [m]", "ratio", "roll RMS [rad]", "nominal [rad]", "verdict"]
+    runs = [
+        [
+            _label(e["controller"]),
+            e["preset"],
+            str(e["scene"]),
+            e["side"],
+            e["group"],
+            f"{e['factor']:g}",
+            num(e["position_final_rms"], ".3g"),
+            num(e["position_final_rms_nominal"], ".3g"),
+            num(e["ratio"], ".2f"),
+            num(e["roll_rms"], ".4f"),
+            num(e["roll_rms_nominal"], ".4f"),
+            e["verdict"],
+        ]
+        for e in robustness
+    ]
+    runs_header = [
+        "controller",
+        "gains",
+        "scene",
+        "side",
+        "parameters scaled",
+        "factor",
+        "final-20 s RMS [m]",
+        "nominal [m]",
+        "ratio",
+        "roll RMS [rad]",
+        "nominal [rad]",
+        "verdict",
+    ]
     text = fill("robustness", statement=claims["paper"]["statements"]["robustness"],
                 factors=", ".join(g(f) for f in d["model_factors"]), groups="; ".join(d["model_groups"]),
                 factor=g(claims["criteria"]["robust_final_rms_factor"]), table=table(header, rows),
@@ -672,6 +735,7 @@ def _sensitivity(claims) -> str:
         return fill("sensitivity_missing")
     kinds = list(CONTROLLERS)
     rows = []
+
     def cell(r: Mapping[str, Any], k: str, values: Mapping[str, Any], spec: str) -> str:
         return num(values[k], spec) + ("" if r["applies"][k] or r["variation"] == "nominal" else " (nominal)")
 
@@ -684,8 +748,13 @@ def _sensitivity(claims) -> str:
     header = ["variation", "scene", *(f"final-20 s RMS e_pos [m], {_label(k)}" for k in kinds),
               "DLISMC / best baseline", *(f"final-20 s roll RMS [rad], {_label(k)}" for k in kinds),
               "roll not converged", "max abs T_f [N m]"]  # fmt: skip
-    return fill("sensitivity", preset=sens["preset"], bound=num(v["reaction_torque_bound"], ".3g"),
-                restoring=num(v["restoring_moment"], ".4g"), table=table(header, rows))
+    return fill(
+        "sensitivity",
+        preset=sens["preset"],
+        bound=num(v["reaction_torque_bound"], ".3g"),
+        restoring=num(v["restoring_moment"], ".4g"),
+        table=table(header, rows),
+    )
 
 
 def _monte_carlo_wide(claims) -> str:
@@ -751,12 +820,26 @@ def _ablation(claims) -> str:
              num(e["metrics"]["reaction_torque.max_abs"], ".2f")] for e in entries]  # fmt: skip
     header = ["controller", "gains", "scene", "mode", "compensation", "roll RMS [rad]", "position IAE [m s]",
               "final-20 s RMS e_pos [m]", "max abs T_f [N m]"]  # fmt: skip
-    eps_rows = [[str(e["scene"]), g(e["factor"]), num(e["position_iae"], ".3f"), num(e["position_final_rms"], ".4f"),
-                 num(e["roll_rms"], ".4f"), num(100 * e["saturated_fraction"], ".1f")] for e in claims["eps"]]
+    eps_rows = [
+        [
+            str(e["scene"]),
+            g(e["factor"]),
+            num(e["position_iae"], ".3f"),
+            num(e["position_final_rms"], ".4f"),
+            num(e["roll_rms"], ".4f"),
+            num(100 * e["saturated_fraction"], ".1f"),
+        ]
+        for e in claims["eps"]
+    ]
     eps_header = ["scene", "eps factor", "position IAE [m s]", "final-20 s RMS e_pos [m]", "roll RMS [rad]",
                   "time at limit, worst channel [%]"]  # fmt: skip
-    return fill("ablation", modes=", ".join(d["reaction_torque_modes"]), table=table(header, rows),
-                eps_factors=", ".join(g(f) for f in d["eps_factors"]), eps_table=table(eps_header, eps_rows))
+    return fill(
+        "ablation",
+        modes=", ".join(d["reaction_torque_modes"]),
+        table=table(header, rows),
+        eps_factors=", ".join(g(f) for f in d["eps_factors"]),
+        eps_table=table(eps_header, eps_rows),
+    )
 
 
 def _multirate(claims) -> str:
@@ -806,14 +889,40 @@ def _per_run(claims) -> str:
                 force = sum(mm.get(f"tau_{a}.chattering") or 0.0 for a in AXES[:3])
                 moment = sum(mm.get(f"tau_{a}.chattering") or 0.0 for a in AXES[3:])
                 final = mm.get("position.final_rms")
-                rows.append([controller, r["gains"], r["status"], "yes" if final is not None and final <= claims[
-                    "definitions"]["tracking_limit"] else "**no**", num(mm.get("x.convergence_time"), ".2f"),
-                    num(mm.get("y.convergence_time"), ".2f"), num(mm.get("z.convergence_time"), ".2f"),
-                    num(mm.get("position.iae"), ".1f"), num(final, ".3f"), num(mm.get("position.final_max"), ".3f"),
-                    num(mm.get("phi.rmse"), ".4f"), num(100 * sat, ".1f"), num(force, ".0f"), num(moment, ".0f")])
-            header = ["controller", "gains", "status", "tracks", "t_conv x [s]", "t_conv y [s]", "t_conv z [s]",
-                      "position IAE [m s]", "final-20 s RMS e_pos [m]", "final-20 s max e_pos [m]", "roll RMS [rad]",
-                      "time at limit, worst channel [%]", "TV(tau) u, v, w [N]", "TV(tau) p, q, r [N m]"]
+                rows.append(
+                    [
+                        controller,
+                        r["gains"],
+                        r["status"],
+                        "yes" if final is not None and final <= claims["definitions"]["tracking_limit"] else "**no**",
+                        num(mm.get("x.convergence_time"), ".2f"),
+                        num(mm.get("y.convergence_time"), ".2f"),
+                        num(mm.get("z.convergence_time"), ".2f"),
+                        num(mm.get("position.iae"), ".1f"),
+                        num(final, ".3f"),
+                        num(mm.get("position.final_max"), ".3f"),
+                        num(mm.get("phi.rmse"), ".4f"),
+                        num(100 * sat, ".1f"),
+                        num(force, ".0f"),
+                        num(moment, ".0f"),
+                    ]
+                )
+            header = [
+                "controller",
+                "gains",
+                "status",
+                "tracks",
+                "t_conv x [s]",
+                "t_conv y [s]",
+                "t_conv z [s]",
+                "position IAE [m s]",
+                "final-20 s RMS e_pos [m]",
+                "final-20 s max e_pos [m]",
+                "roll RMS [rad]",
+                "time at limit, worst channel [%]",
+                "TV(tau) u, v, w [N]",
+                "TV(tau) p, q, r [N m]",
+            ]
             links = " | ".join(f"[{Path(p).stem}]({p})" for p in figs) or "(no figures)"
             parts.append(fill("per_run_scene", preset=preset, scene=scene, links=links, table=table(header, rows),
                               trajectory=figs[0] if figs else ""))  # fmt: skip
@@ -903,5 +1012,3 @@ def _not_reproduced(claims) -> str:
                 f"vs {c['baseline']}, {c['metric']}: better in {c['better']} of {c['draws']}, worse in {c['worse']} "
                 f"({c['verdict']})" for c in mc)))  # fmt: skip
     return fill("not_reproduced", items="\n".join(items) or "- nothing")
-
-

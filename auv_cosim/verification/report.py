@@ -132,8 +132,11 @@ def generate(
     }
     from orchestrator.sweeps.store import meta_path
 
-    for key, source, info in (("monte_carlo", monte_carlo, study), ("monte_carlo_auto", monte_carlo_auto, study_auto),
-                              ("monte_carlo_wide", monte_carlo_wide, study_wide)):
+    for key, source, info in (
+        ("monte_carlo", monte_carlo, study),
+        ("monte_carlo_auto", monte_carlo_auto, study_auto),
+        ("monte_carlo_wide", monte_carlo_wide, study_wide),
+    ):
         if source is not None:
             shutil.copyfile(source, data / info["file"])
             shutil.copyfile(meta_path(source), meta_path(data / info["file"]))
@@ -179,8 +182,11 @@ def generate(
             "oscillation_window": claims_mod.OSCILLATION_WINDOW,
         },
         "definitions": claims_mod.grid_description(),
-        "noise_design": {"perturbation": noise_mod.PERTURBATION, "reruns": noise_mod.RERUNS,
-                         "seed": noise_mod.SEED},  # fmt: skip
+        "noise_design": {
+            "perturbation": noise_mod.PERTURBATION,
+            "reruns": noise_mod.RERUNS,
+            "seed": noise_mod.SEED,
+        },  # fmt: skip
         "facts": claims_mod.preset_facts(),
         "matrix_parameters": runs.ALIKE,
         "runs": matrix,
@@ -233,9 +239,12 @@ def run_from_args(args: argparse.Namespace, prog: str = "python -m auv_cosim.ver
         return 2
     monte_carlo = None if args.no_monte_carlo else Path(args.monte_carlo)
     if monte_carlo is not None and not monte_carlo.is_file():
-        print(f"{prog}: error: {monte_carlo}: no results of the Monte Carlo study; run `auv-cosim sweep "
-              "studies/robustness.toml` first (about 10 minutes on 2 cores), or pass --no-monte-carlo"
-              + (" (not with --docs: the committed report is complete)" if args.docs else ""), file=sys.stderr)
+        print(
+            f"{prog}: error: {monte_carlo}: no results of the Monte Carlo study; run `auv-cosim sweep "
+            "studies/robustness.toml` first (about 10 minutes on 2 cores), or pass --no-monte-carlo"
+            + (" (not with --docs: the committed report is complete)" if args.docs else ""),
+            file=sys.stderr,
+        )
         return 2
     if args.docs and monte_carlo is None:
         print(f"{prog}: error: --docs needs the Monte Carlo study (drop --no-monte-carlo)", file=sys.stderr)

@@ -232,8 +232,16 @@ def evaluate(study: Mapping[str, Any] | None) -> dict[str, Any]:
         for section, items in per_step[s].items():
             for e in items:
                 key = claim_key(section, e)
-                entry = entries.setdefault(key, {"key": key, "family": family_of(section, e),
-                                                 "name": _entry_name(section, e), "verdicts": {}, "why": {}})
+                entry = entries.setdefault(
+                    key,
+                    {
+                        "key": key,
+                        "family": family_of(section, e),
+                        "name": _entry_name(section, e),
+                        "verdicts": {},
+                        "why": {},
+                    },
+                )
                 entry["verdicts"][repr(s)] = e["verdict"]
                 entry["why"][repr(s)] = e.get("why", "")
     for entry in entries.values():
@@ -249,11 +257,18 @@ def evaluate(study: Mapping[str, Any] | None) -> dict[str, Any]:
         for e in members:
             coarse[e["coarse"]] = coarse.get(e["coarse"], 0) + 1
             fine[e["fine"]] = fine.get(e["fine"], 0) + 1
-        families.append({"family": family, "title": title, "entries": len(members),
-                         "moved": sum(e["moves"] for e in members),
-                         "still_moving": sum(not e["settled"] for e in members),
-                         "coarse": coarse, "fine": fine,
-                         "per_step": {repr(s): _tally([e["verdicts"].get(repr(s)) for e in members]) for s in steps}})
+        families.append(
+            {
+                "family": family,
+                "title": title,
+                "entries": len(members),
+                "moved": sum(e["moves"] for e in members),
+                "still_moving": sum(not e["settled"] for e in members),
+                "coarse": coarse,
+                "fine": fine,
+                "per_step": {repr(s): _tally([e["verdicts"].get(repr(s)) for e in members]) for s in steps},
+            }
+        )
     figures = []
     for r in study["runs"]:
         if r["study"] != "matrix" or r["step"] != steps[0]:
@@ -271,8 +286,13 @@ def evaluate(study: Mapping[str, Any] | None) -> dict[str, Any]:
 
 def _metric(study, step, ref, name) -> float | None:
     for r in study["runs"]:
-        if (r["step"], r["study"], r["scene"], r["controller"], r["preset"]) == (step, "matrix", ref["scene"],
-                                                                                 ref["controller"], ref["preset"]):
+        if (r["step"], r["study"], r["scene"], r["controller"], r["preset"]) == (
+            step,
+            "matrix",
+            ref["scene"],
+            ref["controller"],
+            ref["preset"],
+        ):
             v = r["metrics"].get(name)
             return None if v is None or not math.isfinite(v) else float(v)
     return None

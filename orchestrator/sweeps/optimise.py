@@ -259,16 +259,21 @@ def load_tuning(path: str | Path, analysis: Analysis | None = None, population: 
         if "fixed" in data:
             one["fixed"] = data["fixed"]
         parsed = parse_study(one, path, default_analysis=analysis)
-        given = {**(data.get("fixed", {}).get("values", {}) if isinstance(data.get("fixed"), dict) else {}),
-                 **(table.get("values", {}) if isinstance(table.get("values"), dict) else {})}
+        given = {
+            **(data.get("fixed", {}).get("values", {}) if isinstance(data.get("fixed"), dict) else {}),
+            **(table.get("values", {}) if isinstance(table.get("values"), dict) else {}),
+        }
         dims = _dimensions(r, parsed, search, where, given)
         cases.append(TuningCase(case_name, parsed, dims))
         matched = {}
         for entry in weights:
             names = [m for pattern in expand(entry) for m in parsed.metrics if fnmatch.fnmatchcase(m, pattern)]
             if not names:
-                raise r.fail(f'cost."{entry}"', weights[entry], f"names no metric of the analysis "
-                                                                f"{parsed.analysis.name!r} for case {case_name}")
+                raise r.fail(
+                    f'cost."{entry}"',
+                    weights[entry],
+                    f"names no metric of the analysis {parsed.analysis.name!r} for case {case_name}",
+                )
             matched[entry] = tuple(dict.fromkeys(names))
         if cost is not None and matched != cost.metrics:
             raise r.fail('cost', weights, f"names other metrics for case {case_name} than for the first case: "

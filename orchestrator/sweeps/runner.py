@@ -104,8 +104,11 @@ def local_cluster(workers: int | None = None, quiet: bool = True, local_director
                 host="127.0.0.1",
                 dashboard_address=None,
                 # No dashboard; the scheduler's small HTTP server (health routes) on a free loopback port, not 8787
-                scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0",
-                                  "local_directory": str(local_directory)},
+                scheduler_kwargs={
+                    "dashboard": False,
+                    "dashboard_address": "127.0.0.1:0",
+                    "local_directory": str(local_directory),
+                },
                 silence_logs=logging.CRITICAL if quiet else logging.WARNING,
                 local_directory=str(local_directory),
             )
@@ -130,8 +133,9 @@ class _SyncCancelRace(logging.Filter):
         while tb is not None and tb.tb_next is not None:
             tb = tb.tb_next
         code = tb.tb_frame.f_code if tb is not None else None
-        return not (code and code.co_name == "cancel" and code.co_filename.endswith(os.path.join("distributed",
-                                                                                                 "utils.py")))
+        return not (
+            code and code.co_name == "cancel" and code.co_filename.endswith(os.path.join("distributed", "utils.py"))
+        )
 
 
 _SYNC_CANCEL_RACE = _SyncCancelRace()

@@ -492,7 +492,10 @@ def load_study(path: str | Path, samples: int | None = None, analysis: Analysis 
 
 
 def parse_study(
-    data: Mapping[str, Any], path: Path, samples: int | None = None, default_analysis: Analysis | None = None,
+    data: Mapping[str, Any],
+    path: Path,
+    samples: int | None = None,
+    default_analysis: Analysis | None = None,
     preset: str | None = None,
 ) -> Study:
     r = _Reader(path)

@@ -162,8 +162,9 @@ def run_sample(task: SampleTask) -> dict[str, Any]:
     try:
         run = run_system(
             task.system,
-            settings=RunSettings(stop_time=task.stop_time, step_size=task.step, algorithm=task.algorithm,
-                                 record=task.analysis.record),  # fmt: skip
+            settings=RunSettings(
+                stop_time=task.stop_time, step_size=task.step, algorithm=task.algorithm, record=task.analysis.record
+            ),  # fmt: skip
             overrides=task.overrides,
             archives=_CACHE.archives(task.fmus),
         )
