@@ -696,6 +696,18 @@ class _Parser(argparse.ArgumentParser):
         super().error(message)
 
 
+def _add_worker_options(p: argparse.ArgumentParser) -> None:
+    """``--workers`` and ``--oversubscribe``, as ``sweep`` and ``tune`` take them."""
+    p.add_argument(
+        "--workers",
+        type=workers,
+        help="worker processes of the local cluster, at least 1 (default: one "
+        f"per core; more than {MAX_WORKERS_PER_CORE} per core only with --oversubscribe)",
+    )
+    p.add_argument("--oversubscribe", action="store_true", help=f"allow --workers above {MAX_WORKERS_PER_CORE} per "
+                   "core (default: refused)")  # fmt: skip
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="auv-cosim",
@@ -884,14 +896,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="tls://HOST:PORT", help="an existing Dask scheduler; its TLS credentials "
                    "from Dask's configuration, docs/SWEEPS.md; it must answer within 10 s (default: a local cluster "
                    "of one worker process per core, on TLS with temporary credentials)")  # fmt: skip
-    p.add_argument(
-        "--workers",
-        type=workers,
-        help="worker processes of the local cluster, at least 1 (default: one "
-        f"per core; more than {MAX_WORKERS_PER_CORE} per core only with --oversubscribe)",
-    )
-    p.add_argument("--oversubscribe", action="store_true", help=f"allow --workers above {MAX_WORKERS_PER_CORE} per "
-                   "core (default: refused)")  # fmt: skip
+    _add_worker_options(p)
     p.add_argument("--samples", type=int, help="number of random draws (default: the study's `samples`)")
     p.add_argument("--preset", metavar="NAME", help="run every case with this gain preset instead of its own (the "
                    "same realisations; the study is named <name>_<NAME>, its results results/sweeps/<name>_<NAME>.csv "
@@ -934,14 +939,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="tls://HOST:PORT", help="an existing Dask scheduler (as for sweep; its "
                    "workers need only this package: the FMUs are shipped to them; it must answer within 10 s; "
                    "default: a local cluster)")  # fmt: skip
-    p.add_argument(
-        "--workers",
-        type=workers,
-        help="worker processes of the local cluster, at least 1 (default: one "
-        f"per core; more than {MAX_WORKERS_PER_CORE} per core only with --oversubscribe)",
-    )
-    p.add_argument("--oversubscribe", action="store_true", help=f"allow --workers above {MAX_WORKERS_PER_CORE} per "
-                   "core (default: refused)")  # fmt: skip
+    _add_worker_options(p)
     p.add_argument("--resume", action="store_true", help="go on from the evaluations on file (a killed tuning): "
                    "finished ones are read back, not run again (default: start afresh)")  # fmt: skip
     p.add_argument("--force", action="store_true",
